@@ -1,0 +1,48 @@
+//! Subcommands. Each returns `anyhow::Result`; `main` prints the error chain on one line.
+
+mod solve;
+
+use clap::{Parser, Subcommand};
+
+/// Motion model, sweeps and figures for Roller Rings active-surface hands.
+#[derive(Debug, Parser)]
+#[command(name = "ringsweep", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Solve one equilibrium: the object's angular velocity for given belt speeds.
+    Solve(solve::SolveArgs),
+    /// List the bundled presets with their descriptions.
+    Presets,
+}
+
+/// Runs the parsed command.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Solve(args) => solve::run(&args),
+        Command::Presets => {
+            list_presets();
+            Ok(())
+        }
+    }
+}
+
+fn list_presets() {
+    let width = ringsweep::preset::BUNDLED
+        .iter()
+        .map(|(name, _)| name.len())
+        .max()
+        .unwrap_or(0);
+    for (name, _) in ringsweep::preset::BUNDLED {
+        // Bundled presets are validated by the test suite; show an error rather than hide one.
+        let description = match ringsweep::preset::Preset::bundled(name) {
+            Ok(preset) => preset.description,
+            Err(error) => format!("(invalid: {error})"),
+        };
+        println!("{name:<width$}  {description}");
+    }
+}

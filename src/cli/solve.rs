@@ -1,0 +1,241 @@
+//! `ringsweep solve`: one equilibrium, as text or JSON.
+
+use anyhow::{Context, bail};
+use clap::Args;
+use glam::DVec3;
+use serde::Serialize;
+
+use ringsweep::model::equilibrium::{self, Equilibrium, EquilibriumModel, SolverSettings};
+use ringsweep::preset::{Preset, fmt_vec};
+
+/// Arguments of `ringsweep solve`.
+#[derive(Debug, Args)]
+pub struct SolveArgs {
+    /// Preset file, or the name of a bundled preset (see `ringsweep presets`).
+    preset: String,
+    /// Belt speeds in mm/s, one per ring, comma separated (e.g. 10,-6,3).
+    #[arg(long, allow_hyphen_values = true)]
+    speeds: String,
+    /// Equilibrium model; defaults to the preset's `[model] equilibrium`.
+    #[arg(long, value_parser = ["dissipation", "paper"])]
+    model: Option<String>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Per-ring part of the JSON report.
+#[derive(Debug, Serialize)]
+struct RingReport {
+    label: String,
+    speed_mm_s: f64,
+    contact_mm: [f64; 3],
+    normal: [f64; 3],
+    belt_dir: [f64; 3],
+    /// Slip of the belt relative to the object at the contact point (mm/s).
+    slip_mm_s: [f64; 3],
+    /// |slip_mm_s|.
+    slip_speed_mm_s: f64,
+    sticking: bool,
+}
+
+/// The JSON report (keys are a user contract; see the README).
+#[derive(Debug, Serialize)]
+struct SolveReport {
+    preset: String,
+    model: EquilibriumModel,
+    contact: String,
+    speeds_mm_s: Vec<f64>,
+    omega_rad_s: [f64; 3],
+    /// Unit rotation axis, `null` when the object does not turn.
+    axis: Option<[f64; 3]>,
+    speed_rad_s: f64,
+    iterations: u32,
+    converged: bool,
+    residual_torque_rel: f64,
+    underdetermined: bool,
+    rings: Vec<RingReport>,
+    omega_paper_rad_s: [f64; 3],
+    /// Angle between this answer and the paper model's (degrees), `null` if either is zero.
+    angle_to_paper_deg: Option<f64>,
+}
+
+fn parse_speeds(text: &str, preset: &Preset) -> anyhow::Result<Vec<f64>> {
+    let speeds = text
+        .split(',')
+        .map(|item| {
+            let item = item.trim();
+            match item.parse::<f64>() {
+                Ok(x) if x.is_finite() => Ok(x),
+                _ => bail!("--speeds: `{item}` is not a finite number (mm/s)"),
+            }
+        })
+        .collect::<anyhow::Result<Vec<f64>>>()?;
+    let rings = &preset.layout.rings;
+    if speeds.len() != rings.len() {
+        bail!(
+            "--speeds has {} value(s) but preset `{}` has {} ring(s): {}",
+            speeds.len(),
+            preset.name,
+            rings.len(),
+            preset.labels.join(", ")
+        );
+    }
+    for ((speed, ring), label) in speeds.iter().zip(rings).zip(&preset.labels) {
+        if speed.abs() > ring.max_speed_mm_s {
+            bail!(
+                "--speeds: {speed} mm/s for ring `{label}` exceeds its max_speed_mm_s = {}",
+                ring.max_speed_mm_s
+            );
+        }
+    }
+    Ok(speeds)
+}
+
+fn arr(v: DVec3) -> [f64; 3] {
+    v.to_array()
+}
+
+fn angle_deg(a: DVec3, b: DVec3) -> Option<f64> {
+    if a.length() == 0.0 || b.length() == 0.0 {
+        return None;
+    }
+    Some(a.angle_between(b).to_degrees())
+}
+
+fn report(preset: &Preset, speeds: &[f64], model: EquilibriumModel) -> SolveReport {
+    let settings = SolverSettings::default();
+    let samples = preset.layout.samples(speeds);
+    let answer: Equilibrium = equilibrium::solve(model, &samples, &settings);
+    let paper = equilibrium::solve_paper(&samples, &settings);
+    let max_speed = speeds.iter().fold(0.0_f64, |m, s| m.max(s.abs()));
+    let sticking_limit = settings.sticking_slip_rel * max_speed;
+    let rings = preset
+        .layout
+        .geometry
+        .iter()
+        .enumerate()
+        .map(|(index, geometry)| {
+            let ring_slips = samples
+                .iter()
+                .zip(&answer.slip_mm_s)
+                .filter(|(s, _)| s.ring == index);
+            let sticking = ring_slips
+                .clone()
+                .all(|(_, slip)| slip.length() <= sticking_limit);
+            let centre = ring_slips.map(|(_, slip)| *slip).sum::<DVec3>()
+                / preset.layout.contact.samples_per_ring() as f64;
+            RingReport {
+                label: preset.labels[index].clone(),
+                speed_mm_s: speeds[index],
+                contact_mm: arr(geometry.contact_mm),
+                normal: arr(geometry.normal),
+                belt_dir: arr(geometry.belt_dir),
+                slip_mm_s: arr(centre),
+                slip_speed_mm_s: centre.length(),
+                sticking,
+            }
+        })
+        .collect();
+    let speed = answer.omega_rad_s.length();
+    SolveReport {
+        preset: preset.name.clone(),
+        model,
+        contact: match preset.layout.contact {
+            ringsweep::model::ContactModel::Point => "point".to_owned(),
+            ringsweep::model::ContactModel::Patch { samples } => {
+                format!("patch ({samples} samples)")
+            }
+        },
+        speeds_mm_s: speeds.to_vec(),
+        omega_rad_s: arr(answer.omega_rad_s),
+        axis: (speed > 0.0).then(|| arr(answer.omega_rad_s / speed)),
+        speed_rad_s: speed,
+        iterations: answer.iterations,
+        converged: answer.converged,
+        residual_torque_rel: answer.residual_torque_rel,
+        underdetermined: answer.underdetermined,
+        rings,
+        omega_paper_rad_s: arr(paper.omega_rad_s),
+        angle_to_paper_deg: angle_deg(answer.omega_rad_s, paper.omega_rad_s),
+    }
+}
+
+fn print_text(r: &SolveReport) {
+    let v = |a: [f64; 3]| fmt_vec(DVec3::from_array(a));
+    println!(
+        "preset        {} (model {}, contact {})",
+        r.preset,
+        r.model.name(),
+        r.contact
+    );
+    println!("speeds_mm_s   {:?}", r.speeds_mm_s);
+    println!("omega_rad_s   {}   (hand frame)", v(r.omega_rad_s));
+    match r.axis {
+        Some(axis) => println!("axis          {}", v(axis)),
+        None => println!("axis          none (the object does not turn)"),
+    }
+    println!("speed_rad_s   {:.6}", r.speed_rad_s);
+    println!(
+        "iterations    {}{}",
+        r.iterations,
+        if r.converged {
+            ""
+        } else {
+            " (iteration cap reached, not converged)"
+        }
+    );
+    println!(
+        "residual      {:.3e} (relative net torque)",
+        r.residual_torque_rel
+    );
+    println!(
+        "underdetermined {}",
+        if r.underdetermined {
+            "yes: a spin costs no friction; omega is the minimum-norm answer"
+        } else {
+            "no"
+        }
+    );
+    let angle = r
+        .angle_to_paper_deg
+        .map(|a| format!("{a:.2} deg from this answer"))
+        .unwrap_or_else(|| "angle undefined".to_owned());
+    println!("paper model   {}   ({angle})", v(r.omega_paper_rad_s));
+    println!();
+    println!(
+        "{:<10} {:>9}  {:<24} {:<24} {:<24} {:<24} {:>10} sticking",
+        "ring", "speed", "contact_mm", "normal", "belt_dir", "slip_mm_s", "|slip|"
+    );
+    for ring in &r.rings {
+        println!(
+            "{:<10} {:>9.3}  {:<24} {:<24} {:<24} {:<24} {:>10.4} {}",
+            ring.label,
+            ring.speed_mm_s,
+            v(ring.contact_mm),
+            v(ring.normal),
+            v(ring.belt_dir),
+            v(ring.slip_mm_s),
+            ring.slip_speed_mm_s,
+            if ring.sticking { "yes" } else { "no" }
+        );
+    }
+}
+
+/// Runs `ringsweep solve`.
+pub fn run(args: &SolveArgs) -> anyhow::Result<()> {
+    let preset = Preset::resolve(&args.preset)?;
+    let speeds = parse_speeds(&args.speeds, &preset)?;
+    let model = match &args.model {
+        Some(name) => EquilibriumModel::from_name(name)
+            .with_context(|| format!("--model: unknown model `{name}`"))?,
+        None => preset.equilibrium,
+    };
+    let report = report(&preset, &speeds, model);
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print_text(&report);
+    }
+    Ok(())
+}

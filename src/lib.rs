@@ -1,0 +1,5 @@
+//! ringsweep: the motion model of Roller Rings active-surface hands (see `docs/model.md`),
+//! presets, sweeps of ring tilts, contact points and belt speed ratios, and their results.
+
+pub mod model;
+pub mod preset;

@@ -1,0 +1,348 @@
+//! Equilibrium solvers (MODEL.md §2 and §3), in f64: the CPU reference every other
+//! implementation is checked against.
+//!
+//! - [`solve_dissipation`]: the object's angular velocity ω minimises the frictional power
+//!   P(ω) = Σ c |σ(ω)| (smoothed by ε), with the IRLS weights of MODEL.md §2 and Newton
+//!   steps.
+//! - [`solve_paper`]: the paper's averaging model ω* = Σ r k ω_i / Σ r k (Eq. 7, 9).
+//!
+//! Both take the same contact samples, so a patch contact is simply more samples.
+
+use glam::{DMat3, DVec3};
+
+use super::layout::ContactSample;
+use super::linalg::{skew, smallest_eigenvalue_symmetric, tangent_projector};
+
+/// Which equilibrium model to solve.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EquilibriumModel {
+    /// Minimum frictional power (the default; MODEL.md §2).
+    Dissipation,
+    /// The paper's averaging model (MODEL.md §3).
+    Paper,
+}
+
+impl EquilibriumModel {
+    /// The name used in presets and on the command line.
+    pub fn name(&self) -> &'static str {
+        match self {
+            EquilibriumModel::Dissipation => "dissipation",
+            EquilibriumModel::Paper => "paper",
+        }
+    }
+
+    /// Parses a preset / command-line name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "dissipation" => Some(EquilibriumModel::Dissipation),
+            "paper" => Some(EquilibriumModel::Paper),
+            _ => None,
+        }
+    }
+}
+
+/// Convergence and smoothing controls, all relative so they do not depend on units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolverSettings {
+    /// Iteration cap.
+    pub max_iterations: u32,
+    /// Stop when |Δω| ≤ tolerance · max(|ω|, ω_floor).
+    pub tolerance: f64,
+    /// ω_floor as a fraction of the natural scale max|u| / max|q| (rad/s).
+    pub omega_floor_rel: f64,
+    /// Slip smoothing ε as a fraction of the largest belt speed.
+    pub smoothing_rel: f64,
+    /// λ in H + λ·trace(A)·I, which picks the minimum-norm answer when a spin is free.
+    pub regularisation: f64,
+    /// `underdetermined` when the smallest eigenvalue of A/trace(A) is below this.
+    pub underdetermined_eigenvalue_rel: f64,
+    /// A ring sticks when every sample's slip is at most this fraction of the largest
+    /// belt speed.
+    pub sticking_slip_rel: f64,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        Self {
+            max_iterations: 200,
+            tolerance: 1e-10,
+            omega_floor_rel: 1e-3,
+            smoothing_rel: 1e-4,
+            regularisation: 1e-9,
+            underdetermined_eigenvalue_rel: 1e-6,
+            sticking_slip_rel: 1e-3,
+        }
+    }
+}
+
+/// The result of one equilibrium solve.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Equilibrium {
+    /// Which model produced it.
+    pub model: EquilibriumModel,
+    /// Object angular velocity ω (rad/s, hand frame).
+    pub omega_rad_s: DVec3,
+    /// Iterations taken.
+    pub iterations: u32,
+    /// Whether the step criterion was met before the iteration cap.
+    pub converged: bool,
+    /// |Σ q × f| / Σ c |q| with the (smoothed) sliding friction f at the answer.
+    pub residual_torque_rel: f64,
+    /// The contacts leave a spin free (smallest eigenvalue of A/trace(A) below the limit);
+    /// ω is then the minimum-norm answer.
+    pub underdetermined: bool,
+    /// Smallest eigenvalue of A/trace(A) with A = Σ c BᵀB (a weight-free measure: the null
+    /// space of A is the same for any positive weights).
+    pub smallest_eigenvalue_rel: f64,
+    /// Slip σ = P(u − ω × q) of every sample (mm/s), same order as the samples.
+    pub slip_mm_s: Vec<DVec3>,
+    /// Slip smoothing ε used (mm/s).
+    pub smoothing_mm_s: f64,
+}
+
+/// The natural scales of a contact set: largest belt speed and largest lever arm.
+fn scales(samples: &[ContactSample]) -> (f64, f64) {
+    let max_speed = samples
+        .iter()
+        .map(|s| s.belt_velocity_mm_s.length())
+        .fold(0.0, f64::max);
+    let max_radius = samples
+        .iter()
+        .map(|s| s.point_mm.length())
+        .fold(0.0, f64::max);
+    (max_speed, max_radius)
+}
+
+/// Slip of the belt relative to the object at a sample, in the tangent plane (mm/s).
+pub fn slip_mm_s(sample: &ContactSample, omega_rad_s: DVec3) -> DVec3 {
+    let relative = sample.belt_velocity_mm_s - omega_rad_s.cross(sample.point_mm);
+    relative - relative.dot(sample.normal) * sample.normal
+}
+
+/// Frictional power P(ω) = Σ c |σ| (N·mm/s), with hard Coulomb friction.
+pub fn frictional_power(samples: &[ContactSample], omega_rad_s: DVec3) -> f64 {
+    samples
+        .iter()
+        .map(|s| s.weight_n * slip_mm_s(s, omega_rad_s).length())
+        .sum()
+}
+
+/// Smoothed frictional power Σ c sqrt(|σ|² + ε²), the objective the solver minimises.
+pub fn smoothed_power(samples: &[ContactSample], omega_rad_s: DVec3, smoothing_mm_s: f64) -> f64 {
+    samples
+        .iter()
+        .map(|s| {
+            let slip = slip_mm_s(s, omega_rad_s);
+            s.weight_n * (slip.length_squared() + smoothing_mm_s * smoothing_mm_s).sqrt()
+        })
+        .sum()
+}
+
+/// Net friction torque on the object Σ q × c σ / sqrt(|σ|² + ε²) (N·mm).
+pub fn friction_torque(
+    samples: &[ContactSample],
+    omega_rad_s: DVec3,
+    smoothing_mm_s: f64,
+) -> DVec3 {
+    samples
+        .iter()
+        .map(|s| {
+            let slip = slip_mm_s(s, omega_rad_s);
+            let force = s.weight_n * slip / (slip.length_squared() + smoothing_mm_s.powi(2)).sqrt();
+            s.point_mm.cross(force)
+        })
+        .sum()
+}
+
+/// |net friction torque| / Σ c |q|: 0 at a torque balance, at most 1.
+pub fn residual_torque_rel(
+    samples: &[ContactSample],
+    omega_rad_s: DVec3,
+    smoothing_mm_s: f64,
+) -> f64 {
+    let lever: f64 = samples
+        .iter()
+        .map(|s| s.weight_n * s.point_mm.length())
+        .sum();
+    if lever > 0.0 {
+        friction_torque(samples, omega_rad_s, smoothing_mm_s).length() / lever
+    } else {
+        0.0
+    }
+}
+
+/// B = P [q]×, so that σ = P u + B ω.
+fn slip_jacobian(sample: &ContactSample) -> DMat3 {
+    tangent_projector(sample.normal) * skew(sample.point_mm)
+}
+
+/// a bᵀ.
+fn outer(a: DVec3, b: DVec3) -> DMat3 {
+    DMat3::from_cols(a * b.x, a * b.y, a * b.z)
+}
+
+fn trace(m: DMat3) -> f64 {
+    m.x_axis.x + m.y_axis.y + m.z_axis.z
+}
+
+/// Smallest eigenvalue of A/trace(A), A = Σ c BᵀB.
+fn smallest_eigenvalue_rel(samples: &[ContactSample]) -> f64 {
+    let a = samples.iter().fold(DMat3::ZERO, |acc, s| {
+        let b = slip_jacobian(s);
+        acc + b.transpose() * b * s.weight_n
+    });
+    let t = trace(a);
+    if t > 0.0 {
+        smallest_eigenvalue_symmetric(a * (1.0 / t))
+    } else {
+        0.0
+    }
+}
+
+fn finish(
+    model: EquilibriumModel,
+    samples: &[ContactSample],
+    settings: &SolverSettings,
+    omega_rad_s: DVec3,
+    iterations: u32,
+    converged: bool,
+    smoothing_mm_s: f64,
+) -> Equilibrium {
+    let smallest = smallest_eigenvalue_rel(samples);
+    Equilibrium {
+        model,
+        omega_rad_s,
+        iterations,
+        converged,
+        residual_torque_rel: residual_torque_rel(samples, omega_rad_s, smoothing_mm_s),
+        underdetermined: smallest < settings.underdetermined_eigenvalue_rel,
+        smallest_eigenvalue_rel: smallest,
+        slip_mm_s: samples.iter().map(|s| slip_mm_s(s, omega_rad_s)).collect(),
+        smoothing_mm_s,
+    }
+}
+
+/// Solves `model` on `samples`.
+pub fn solve(
+    model: EquilibriumModel,
+    samples: &[ContactSample],
+    settings: &SolverSettings,
+) -> Equilibrium {
+    match model {
+        EquilibriumModel::Dissipation => solve_dissipation(samples, settings),
+        EquilibriumModel::Paper => solve_paper(samples, settings),
+    }
+}
+
+/// Armijo constant of the backtracking line search.
+pub const LINE_SEARCH_ARMIJO: f64 = 1e-4;
+/// Most halvings of the step in one line search.
+pub const LINE_SEARCH_HALVINGS: u32 = 40;
+
+/// Minimum-dissipation equilibrium (MODEL.md §2), from ω = 0.
+///
+/// With the IRLS weights k = c / s, s = sqrt(|σ|² + ε²), the gradient of the smoothed
+/// power is g = Σ k Bᵀσ (= − net friction torque) and the IRLS matrix is A = Σ k BᵀB; the
+/// plain IRLS step solves A ω = −Σ k Bᵀ P u. That step converges slowly when contacts slip
+/// (A overstates the curvature along each slip), so each iteration takes the Newton step
+/// of the same objective, H = A − Σ (k/s²)(Bᵀσ)(Bᵀσ)ᵀ, regularised as H + λ tr(A) I
+/// (minimum-norm answer when a spin is free), with a backtracking line search. Same
+/// minimiser, quadratic convergence.
+pub fn solve_dissipation(samples: &[ContactSample], settings: &SolverSettings) -> Equilibrium {
+    let model = EquilibriumModel::Dissipation;
+    let (max_speed, max_radius) = scales(samples);
+    if max_speed == 0.0 || max_radius == 0.0 {
+        return finish(model, samples, settings, DVec3::ZERO, 0, true, 0.0);
+    }
+    let smoothing = settings.smoothing_rel * max_speed;
+    let omega_floor = settings.omega_floor_rel * max_speed / max_radius;
+    let mut omega = DVec3::ZERO;
+    let mut power = smoothed_power(samples, omega, smoothing);
+    let mut iterations = 0;
+    let mut converged = false;
+    while iterations < settings.max_iterations {
+        iterations += 1;
+        let mut irls_matrix = DMat3::ZERO;
+        let mut hessian = DMat3::ZERO;
+        let mut gradient = DVec3::ZERO;
+        for s in samples {
+            let jacobian = slip_jacobian(s);
+            let slip = slip_mm_s(s, omega);
+            let slip_sq = slip.length_squared() + smoothing * smoothing;
+            let k = s.weight_n / slip_sq.sqrt();
+            let gram = jacobian.transpose() * jacobian * k;
+            let torque_dir = jacobian.transpose() * slip;
+            irls_matrix += gram;
+            hessian += gram - outer(torque_dir, torque_dir) * (k / slip_sq);
+            gradient += torque_dir * k;
+        }
+        let regularisation = settings.regularisation * trace(irls_matrix);
+        let regularised = hessian + DMat3::from_diagonal(DVec3::splat(regularisation));
+        let direction = -(regularised.inverse() * gradient);
+        let slope = gradient.dot(direction);
+        let mut step = 1.0;
+        let mut accepted = false;
+        for _ in 0..LINE_SEARCH_HALVINGS {
+            let trial = smoothed_power(samples, omega + direction * step, smoothing);
+            if trial <= power + LINE_SEARCH_ARMIJO * step * slope {
+                power = trial;
+                accepted = true;
+                break;
+            }
+            step *= 0.5;
+        }
+        if !accepted {
+            // No decrease is measurable any more: ω is at the minimum to working precision.
+            converged = true;
+            break;
+        }
+        let delta = direction * step;
+        omega += delta;
+        if delta.length() <= settings.tolerance * omega.length().max(omega_floor) {
+            converged = true;
+            break;
+        }
+    }
+    finish(
+        model, samples, settings, omega, iterations, converged, smoothing,
+    )
+}
+
+/// The paper's averaging model (MODEL.md §3): ω_i = q × u / |q|², r = |q|,
+/// ω* = Σ r k ω_i / Σ r k with k = c / sqrt(|u − ω* × q|² + ε²), iterated from ω* = 0.
+pub fn solve_paper(samples: &[ContactSample], settings: &SolverSettings) -> Equilibrium {
+    let model = EquilibriumModel::Paper;
+    let (max_speed, max_radius) = scales(samples);
+    if max_speed == 0.0 || max_radius == 0.0 {
+        return finish(model, samples, settings, DVec3::ZERO, 0, true, 0.0);
+    }
+    let smoothing = settings.smoothing_rel * max_speed;
+    let omega_floor = settings.omega_floor_rel * max_speed / max_radius;
+    let mut omega = DVec3::ZERO;
+    let mut iterations = 0;
+    let mut converged = false;
+    while iterations < settings.max_iterations {
+        iterations += 1;
+        let mut weighted_sum = DVec3::ZERO;
+        let mut weight_total = 0.0;
+        for s in samples {
+            let radius = s.point_mm.length();
+            let alone = s.point_mm.cross(s.belt_velocity_mm_s) / (radius * radius);
+            let relative = s.belt_velocity_mm_s - omega.cross(s.point_mm);
+            let k = s.weight_n / (relative.length_squared() + smoothing * smoothing).sqrt();
+            weighted_sum += radius * k * alone;
+            weight_total += radius * k;
+        }
+        let next = weighted_sum / weight_total;
+        let step = (next - omega).length();
+        omega = next;
+        if step <= settings.tolerance * omega.length().max(omega_floor) {
+            converged = true;
+            break;
+        }
+    }
+    finish(
+        model, samples, settings, omega, iterations, converged, smoothing,
+    )
+}

@@ -1,0 +1,66 @@
+//! Small 3×3 helpers the solvers need beyond glam.
+
+use glam::{DMat3, DVec3};
+
+/// The cross-product matrix [q]×, with [q]× v = q × v.
+pub fn skew(q: DVec3) -> DMat3 {
+    DMat3::from_cols(
+        DVec3::new(0.0, q.z, -q.y),
+        DVec3::new(-q.z, 0.0, q.x),
+        DVec3::new(q.y, -q.x, 0.0),
+    )
+}
+
+/// P = I − n nᵀ, the projector onto the plane normal to unit `n`.
+pub fn tangent_projector(n: DVec3) -> DMat3 {
+    DMat3::IDENTITY - DMat3::from_cols(n * n.x, n * n.y, n * n.z)
+}
+
+/// Smallest eigenvalue of a symmetric 3×3 matrix (closed form, Smith 1961).
+pub fn smallest_eigenvalue_symmetric(a: DMat3) -> f64 {
+    let (a00, a11, a22) = (a.x_axis.x, a.y_axis.y, a.z_axis.z);
+    let (a01, a02, a12) = (a.y_axis.x, a.z_axis.x, a.z_axis.y);
+    let off = a01 * a01 + a02 * a02 + a12 * a12;
+    if off == 0.0 {
+        return a00.min(a11).min(a22);
+    }
+    let mean = (a00 + a11 + a22) / 3.0;
+    let spread =
+        ((a00 - mean).powi(2) + (a11 - mean).powi(2) + (a22 - mean).powi(2) + 2.0 * off) / 6.0;
+    let p = spread.sqrt();
+    let b = (a - DMat3::from_diagonal(DVec3::splat(mean))) * (1.0 / p);
+    let r = (b.determinant() / 2.0).clamp(-1.0, 1.0);
+    let phi = r.acos() / 3.0;
+    mean + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn skew_is_cross_product() {
+        let q = DVec3::new(1.0, -2.0, 3.0);
+        let v = DVec3::new(0.5, 4.0, -1.0);
+        assert!((skew(q) * v - q.cross(v)).length() < 1e-12);
+    }
+
+    #[test]
+    fn projector_removes_normal_component() {
+        let n = DVec3::new(1.0, 2.0, 2.0) / 3.0;
+        let v = DVec3::new(3.0, -1.0, 0.5);
+        let p = tangent_projector(n) * v;
+        assert!(p.dot(n).abs() < 1e-12);
+        assert!((p - (v - v.dot(n) * n)).length() < 1e-12);
+    }
+
+    #[test]
+    fn smallest_eigenvalue_of_rotated_diagonal() {
+        let rotation = DMat3::from_axis_angle(DVec3::new(1.0, 1.0, 0.3).normalize(), 0.7);
+        let a = rotation * DMat3::from_diagonal(DVec3::new(3.0, 0.25, 1.5)) * rotation.transpose();
+        assert!((smallest_eigenvalue_symmetric(a) - 0.25).abs() < 1e-12);
+        let singular =
+            rotation * DMat3::from_diagonal(DVec3::new(2.0, 0.0, 1.0)) * rotation.transpose();
+        assert!(smallest_eigenvalue_symmetric(singular).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,404 @@
+//! Presets: named setups in TOML (README "Preset reference"). Loading validates everything
+//! a solve needs, and every error names the file, the key and what was expected.
+
+mod bundled;
+pub mod reader;
+
+use std::path::Path;
+
+use glam::DVec3;
+
+use crate::model::{ContactModel, EquilibriumModel, Layout, RingSpec, Shape};
+use reader::TableReader;
+
+pub use bundled::{BUNDLED, bundled_text};
+
+/// Defaults of optional keys (documented in the README's preset reference).
+pub mod defaults {
+    /// `[model] friction`.
+    pub const FRICTION: f64 = 0.8;
+    /// `[model] patch_samples`.
+    pub const PATCH_SAMPLES: u32 = 5;
+    /// `[[rings]] tilt_deg`.
+    pub const TILT_DEG: f64 = 30.0;
+    /// `[[rings]] normal_force_n`.
+    pub const NORMAL_FORCE_N: f64 = 1.0;
+    /// `[[rings]] max_speed_mm_s`.
+    pub const MAX_SPEED_MM_S: f64 = 10.0;
+    /// `[[rings]] belt_width_mm` (the paper's belt).
+    pub const BELT_WIDTH_MM: f64 = 18.0;
+}
+
+/// Most patch samples per ring (keeps GPU work per solve bounded).
+pub const MAX_PATCH_SAMPLES: i64 = 32;
+
+/// What went wrong loading a preset.
+#[derive(Debug, thiserror::Error)]
+pub enum PresetError {
+    /// The file could not be read.
+    #[error("cannot read preset file {path}: {source}")]
+    Io {
+        /// The path given.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// Neither a file nor a bundled preset.
+    #[error(
+        "no preset file or bundled preset named `{name}` (bundled: {available}; see `ringsweep presets`)"
+    )]
+    NotFound {
+        /// The name given.
+        name: String,
+        /// The bundled names.
+        available: String,
+    },
+    /// The text is not valid TOML.
+    #[error("{origin}:{line}:{column}: TOML syntax error: {message}")]
+    Syntax {
+        /// File or bundled name.
+        origin: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// The parser's message.
+        message: String,
+    },
+    /// A key is missing, unknown or has a bad value.
+    #[error("{origin}: {key}: {message}")]
+    Invalid {
+        /// File or bundled name.
+        origin: String,
+        /// Full key path, e.g. `rings[1] ("index").tilt_deg`.
+        key: String,
+        /// What was expected.
+        message: String,
+    },
+}
+
+/// One ring of a preset: its label and the physics.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RingPreset {
+    /// Label shown in outputs (`ring1`, `ring2`, … when absent).
+    pub label: String,
+    /// The ring as the model sees it.
+    pub spec: RingSpec,
+}
+
+/// A loaded, validated preset.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Preset {
+    /// Preset name (the file stem when absent).
+    pub name: String,
+    /// One-line description.
+    pub description: String,
+    /// Where it came from: a path, or `bundled:NAME`.
+    pub origin: String,
+    /// Equilibrium model to solve (`[model] equilibrium`).
+    pub equilibrium: EquilibriumModel,
+    /// Ring labels, same order as `layout.rings`.
+    pub labels: Vec<String>,
+    /// Object, rings and contact model with computed geometry.
+    pub layout: Layout,
+    /// The TOML text it was loaded from.
+    pub text: String,
+}
+
+impl Preset {
+    /// Loads `name_or_path`: a file if one exists there (or the name looks like a path),
+    /// otherwise a bundled preset of that name.
+    pub fn resolve(name_or_path: &str) -> Result<Self, PresetError> {
+        let path = Path::new(name_or_path);
+        let looks_like_path = name_or_path.ends_with(".toml") || name_or_path.contains('/');
+        if path.exists() || looks_like_path {
+            return Self::load(path);
+        }
+        Self::bundled(name_or_path)
+    }
+
+    /// Loads the bundled preset `name`.
+    pub fn bundled(name: &str) -> Result<Self, PresetError> {
+        match bundled_text(name) {
+            Some(text) => Self::from_toml_str(text, &format!("bundled:{name}"), name),
+            None => Err(PresetError::NotFound {
+                name: name.to_owned(),
+                available: BUNDLED
+                    .iter()
+                    .map(|(n, _)| *n)
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            }),
+        }
+    }
+
+    /// Loads a preset file.
+    pub fn load(path: &Path) -> Result<Self, PresetError> {
+        let text = std::fs::read_to_string(path).map_err(|source| PresetError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        let stem = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        Self::from_toml_str(&text, &path.display().to_string(), &stem)
+    }
+
+    /// Parses and validates preset text. `origin` names it in errors; `default_name` is used
+    /// when the text has no `name`.
+    pub fn from_toml_str(
+        text: &str,
+        origin: &str,
+        default_name: &str,
+    ) -> Result<Self, PresetError> {
+        let table: toml::Table =
+            toml::from_str(text).map_err(|e| syntax_error(text, origin, &e))?;
+        let top = TableReader::top(origin, &table);
+        top.deny_unknown(&["name", "description", "object", "model", "rings"])?;
+        let name = top
+            .string("name")?
+            .unwrap_or_else(|| default_name.to_owned());
+        let description = top.string("description")?.unwrap_or_default();
+
+        let object = top.sub_table("object")?;
+        let object = top.required("object", object, "an [object] table")?;
+        let shape = read_shape(&object)?;
+
+        let (equilibrium, contact, default_friction) = match top.sub_table("model")? {
+            Some(model) => read_model(&model)?,
+            None => (
+                EquilibriumModel::Dissipation,
+                ContactModel::Point,
+                defaults::FRICTION,
+            ),
+        };
+
+        let ring_tables = top.table_array("rings")?;
+        if ring_tables.is_empty() {
+            return Err(top.error("rings", "no rings; add at least one [[rings]] table"));
+        }
+        let mut labels = Vec::new();
+        let mut rings = Vec::new();
+        for (index, ring_table) in ring_tables.iter().enumerate() {
+            let (label, spec) = read_ring(origin, index, ring_table, default_friction)?;
+            labels.push(label);
+            rings.push(spec);
+        }
+        let layout = Layout::new(shape, rings, contact).map_err(|e| {
+            let ring = TableReader {
+                origin,
+                prefix: ring_prefix(e.ring, &labels[e.ring]),
+                table: ring_tables[e.ring],
+            };
+            ring.error(
+                "finger_axis",
+                format!(
+                    "{} is parallel to the contact normal {} at direction {}; the belt direction is undefined",
+                    fmt_vec(e.source.finger_axis),
+                    fmt_vec(e.source.normal),
+                    fmt_vec(layout_direction(ring_tables[e.ring])),
+                ),
+            )
+        })?;
+        Ok(Self {
+            name,
+            description,
+            origin: origin.to_owned(),
+            equilibrium,
+            labels,
+            layout,
+            text: text.to_owned(),
+        })
+    }
+}
+
+fn layout_direction(table: &toml::Table) -> DVec3 {
+    let reader = TableReader::top("", table);
+    reader
+        .vec3("direction")
+        .ok()
+        .flatten()
+        .unwrap_or(DVec3::ZERO)
+}
+
+/// Formats a vector as `[x, y, z]` with short numbers.
+pub fn fmt_vec(v: DVec3) -> String {
+    format!("[{}, {}, {}]", short(v.x), short(v.y), short(v.z))
+}
+
+fn short(x: f64) -> String {
+    let s = format!("{x:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".to_owned()
+    } else {
+        s.to_owned()
+    }
+}
+
+fn ring_prefix(index: usize, label: &str) -> String {
+    format!("rings[{index}] (\"{label}\")")
+}
+
+fn syntax_error(text: &str, origin: &str, error: &toml::de::Error) -> PresetError {
+    let offset = error.span().map(|s| s.start).unwrap_or(0).min(text.len());
+    let before = &text[..offset];
+    let line = before.matches('\n').count() + 1;
+    let column = before.len() - before.rfind('\n').map(|i| i + 1).unwrap_or(0) + 1;
+    PresetError::Syntax {
+        origin: origin.to_owned(),
+        line,
+        column,
+        message: error.message().replace('\n', " ").trim().to_owned(),
+    }
+}
+
+fn read_shape(object: &TableReader) -> Result<Shape, PresetError> {
+    let kind = object.string("shape")?;
+    let kind = object.required("shape", kind, "one of sphere, box, cylinder, ellipsoid")?;
+    let keys: &[&str] = match kind.as_str() {
+        "sphere" => &["shape", "radius_mm"],
+        "box" | "ellipsoid" => &["shape", "half_extents_mm"],
+        "cylinder" => &["shape", "radius_mm", "half_length_mm"],
+        other => {
+            return Err(object.error(
+                "shape",
+                format!(
+                    "unknown shape `{other}`; expected one of sphere, box, cylinder, ellipsoid"
+                ),
+            ));
+        }
+    };
+    if let Some(key) = object.table.keys().find(|k| !keys.contains(&k.as_str())) {
+        return Err(object.error(
+            key,
+            format!(
+                "unknown key for shape `{kind}`; expected one of: {}",
+                keys.join(", ")
+            ),
+        ));
+    }
+    let radius = || {
+        let r = object.positive("radius_mm")?;
+        object.required("radius_mm", r, "a radius in mm (> 0)")
+    };
+    let half_extents = || {
+        let h = object.vec3("half_extents_mm")?;
+        let h = object.required("half_extents_mm", h, "[x, y, z] half extents in mm")?;
+        if h.min_element() <= 0.0 {
+            return Err(object.error(
+                "half_extents_mm",
+                format!("every half extent must be > 0, found {}", fmt_vec(h)),
+            ));
+        }
+        Ok(h)
+    };
+    Ok(match kind.as_str() {
+        "sphere" => Shape::Sphere {
+            radius_mm: radius()?,
+        },
+        "box" => Shape::Box {
+            half_extents_mm: half_extents()?,
+        },
+        "ellipsoid" => Shape::Ellipsoid {
+            half_extents_mm: half_extents()?,
+        },
+        _ => {
+            let half_length = object.positive("half_length_mm")?;
+            Shape::Cylinder {
+                radius_mm: radius()?,
+                half_length_mm: object.required(
+                    "half_length_mm",
+                    half_length,
+                    "a half length along z in mm (> 0)",
+                )?,
+            }
+        }
+    })
+}
+
+fn read_model(model: &TableReader) -> Result<(EquilibriumModel, ContactModel, f64), PresetError> {
+    model.deny_unknown(&["equilibrium", "contact", "patch_samples", "friction"])?;
+    let equilibrium = match model.string("equilibrium")? {
+        None => EquilibriumModel::Dissipation,
+        Some(name) => EquilibriumModel::from_name(&name).ok_or_else(|| {
+            model.error(
+                "equilibrium",
+                format!("unknown model `{name}`; expected dissipation or paper"),
+            )
+        })?,
+    };
+    let samples = model.integer_in("patch_samples", 1..=MAX_PATCH_SAMPLES)?;
+    let samples = samples.map(|s| s as u32).unwrap_or(defaults::PATCH_SAMPLES);
+    let contact = match model.string("contact")?.as_deref() {
+        None | Some("point") => ContactModel::Point,
+        Some("patch") => ContactModel::Patch { samples },
+        Some(other) => {
+            return Err(model.error(
+                "contact",
+                format!("unknown contact `{other}`; expected point or patch"),
+            ));
+        }
+    };
+    let friction = model.positive("friction")?.unwrap_or(defaults::FRICTION);
+    Ok((equilibrium, contact, friction))
+}
+
+fn read_ring(
+    origin: &str,
+    index: usize,
+    table: &toml::Table,
+    default_friction: f64,
+) -> Result<(String, RingSpec), PresetError> {
+    let unlabelled = TableReader {
+        origin,
+        prefix: format!("rings[{index}]"),
+        table,
+    };
+    let label = unlabelled
+        .string("label")?
+        .unwrap_or_else(|| format!("ring{}", index + 1));
+    let ring = TableReader {
+        origin,
+        prefix: ring_prefix(index, &label),
+        table,
+    };
+    ring.deny_unknown(&[
+        "label",
+        "direction",
+        "finger_axis",
+        "tilt_deg",
+        "normal_force_n",
+        "max_speed_mm_s",
+        "belt_width_mm",
+        "friction",
+    ])?;
+    let nonzero = |key: &str| -> Result<DVec3, PresetError> {
+        let v = ring.vec3(key)?;
+        let v = ring.required(key, v, "[x, y, z], not all zero")?;
+        if v.length() < 1e-9 {
+            return Err(ring.error(
+                key,
+                format!("must not be the zero vector, found {}", fmt_vec(v)),
+            ));
+        }
+        Ok(v)
+    };
+    let spec = RingSpec {
+        direction: nonzero("direction")?,
+        finger_axis: nonzero("finger_axis")?,
+        tilt_deg: ring.number("tilt_deg")?.unwrap_or(defaults::TILT_DEG),
+        normal_force_n: ring
+            .positive("normal_force_n")?
+            .unwrap_or(defaults::NORMAL_FORCE_N),
+        friction: ring.positive("friction")?.unwrap_or(default_friction),
+        belt_width_mm: ring
+            .positive("belt_width_mm")?
+            .unwrap_or(defaults::BELT_WIDTH_MM),
+        max_speed_mm_s: ring
+            .positive("max_speed_mm_s")?
+            .unwrap_or(defaults::MAX_SPEED_MM_S),
+    };
+    Ok((label, spec))
+}
