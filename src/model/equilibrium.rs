@@ -45,12 +45,16 @@ impl EquilibriumModel {
 /// Convergence and smoothing controls, all relative so they do not depend on units.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolverSettings {
-    /// Iteration cap.
+    /// Iteration cap. Newton (dissipation) needs tens; the paper's fixed-point iteration
+    /// converges linearly and can need a thousand when one contact nearly sticks.
     pub max_iterations: u32,
     /// Stop when |Δω| ≤ tolerance · max(|ω|, ω_floor).
     pub tolerance: f64,
     /// ω_floor as a fraction of the natural scale max|u| / max|q| (rad/s).
     pub omega_floor_rel: f64,
+    /// Also stop when the relative net torque |Σ q × f| / Σ c |q| is at most this (the
+    /// answer is a torque balance to working precision; steps are then rounding noise).
+    pub residual_tolerance: f64,
     /// Slip smoothing ε as a fraction of the largest belt speed.
     pub smoothing_rel: f64,
     /// λ in H + λ·trace(A)·I, which picks the minimum-norm answer when a spin is free.
@@ -65,9 +69,10 @@ pub struct SolverSettings {
 impl Default for SolverSettings {
     fn default() -> Self {
         Self {
-            max_iterations: 200,
+            max_iterations: 2000,
             tolerance: 1e-10,
             omega_floor_rel: 1e-3,
+            residual_tolerance: 1e-13,
             smoothing_rel: 1e-4,
             regularisation: 1e-9,
             underdetermined_eigenvalue_rel: 1e-6,
@@ -237,6 +242,9 @@ pub fn solve(
 
 /// Armijo constant of the backtracking line search.
 pub const LINE_SEARCH_ARMIJO: f64 = 1e-4;
+/// Relative size of rounding in the summed power (f64), below which the line search
+/// compares net torques instead.
+pub const POWER_ROUNDING_REL: f64 = 1e-12;
 /// Most halvings of the step in one line search.
 pub const LINE_SEARCH_HALVINGS: u32 = 40;
 
@@ -257,6 +265,10 @@ pub fn solve_dissipation(samples: &[ContactSample], settings: &SolverSettings) -
     }
     let smoothing = settings.smoothing_rel * max_speed;
     let omega_floor = settings.omega_floor_rel * max_speed / max_radius;
+    let lever: f64 = samples
+        .iter()
+        .map(|s| s.weight_n * s.point_mm.length())
+        .sum();
     let mut omega = DVec3::ZERO;
     let mut power = smoothed_power(samples, omega, smoothing);
     let mut iterations = 0;
@@ -277,6 +289,10 @@ pub fn solve_dissipation(samples: &[ContactSample], settings: &SolverSettings) -
             hessian += gram - outer(torque_dir, torque_dir) * (k / slip_sq);
             gradient += torque_dir * k;
         }
+        if gradient.length() <= settings.residual_tolerance * lever {
+            converged = true;
+            break;
+        }
         let regularisation = settings.regularisation * trace(irls_matrix);
         let regularised = hessian + DMat3::from_diagonal(DVec3::splat(regularisation));
         let direction = -(regularised.inverse() * gradient);
@@ -284,8 +300,17 @@ pub fn solve_dissipation(samples: &[ContactSample], settings: &SolverSettings) -
         let mut step = 1.0;
         let mut accepted = false;
         for _ in 0..LINE_SEARCH_HALVINGS {
-            let trial = smoothed_power(samples, omega + direction * step, smoothing);
-            if trial <= power + LINE_SEARCH_ARMIJO * step * slope {
+            let trial_omega = omega + direction * step;
+            let trial = smoothed_power(samples, trial_omega, smoothing);
+            // Armijo decrease; or, once power differences drown in rounding, a smaller
+            // net torque (the gradient), which stays measurable down to the minimum.
+            let decreases = trial <= power + LINE_SEARCH_ARMIJO * step * slope;
+            let within_rounding = trial <= power * (1.0 + POWER_ROUNDING_REL);
+            if decreases
+                || (within_rounding
+                    && friction_torque(samples, trial_omega, smoothing).length_squared()
+                        < gradient.length_squared())
+            {
                 power = trial;
                 accepted = true;
                 break;

@@ -171,6 +171,9 @@ mod tests {
     #[test]
     fn patch_offsets_are_midpoints() {
         let offsets = RingGeometry::sample_offsets_mm(ContactModel::Patch { samples: 3 }, 18.0);
-        assert_eq!(offsets, vec![-6.0, 0.0, 6.0]);
+        for (got, want) in offsets.iter().zip([-6.0, 0.0, 6.0]) {
+            assert!((got - want).abs() < 1e-12, "{offsets:?}");
+        }
+        assert_eq!(offsets.len(), 3);
     }
 }

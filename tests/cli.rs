@@ -1,0 +1,203 @@
+//! The command line as a user meets it: outputs, JSON keys and one-line errors.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::process::{Command, Output};
+
+fn ringsweep(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ringsweep"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run ringsweep")
+}
+
+fn stdout(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+fn solve_json(preset: &str, speeds: &str, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec!["solve", preset, "--speeds", speeds, "--json"];
+    args.extend_from_slice(extra);
+    let output = ringsweep(&args);
+    assert!(output.status.success(), "{}", stderr(&output));
+    serde_json::from_str(&stdout(&output)).expect("solve --json prints one JSON object")
+}
+
+fn vec3(value: &serde_json::Value) -> [f64; 3] {
+    let a = value.as_array().expect("an array");
+    assert_eq!(a.len(), 3);
+    [
+        a[0].as_f64().unwrap(),
+        a[1].as_f64().unwrap(),
+        a[2].as_f64().unwrap(),
+    ]
+}
+
+#[test]
+fn solve_json_has_the_documented_keys_and_balances_torque_on_every_bundled_preset() {
+    let list = stdout(&ringsweep(&["presets"]));
+    let names: Vec<&str> = list
+        .lines()
+        .map(|l| l.split_whitespace().next().unwrap())
+        .collect();
+    assert!(names.len() >= 5, "{list}");
+    for name in names {
+        let preset = ringsweep::preset::Preset::bundled(name).unwrap();
+        let speeds: Vec<String> = (0..preset.layout.rings.len())
+            .map(|i| ["10", "-6", "3", "-8"][i % 4].to_owned())
+            .collect();
+        let report = solve_json(name, &speeds.join(","), &[]);
+        for key in [
+            "omega_rad_s",
+            "axis",
+            "speed_rad_s",
+            "iterations",
+            "residual_torque_rel",
+            "underdetermined",
+            "rings",
+            "omega_paper_rad_s",
+        ] {
+            assert!(report.get(key).is_some(), "{name}: no key {key}");
+        }
+        assert!(
+            report["residual_torque_rel"].as_f64().unwrap() < 1e-6,
+            "{name}"
+        );
+        let rings = report["rings"].as_array().unwrap();
+        assert_eq!(rings.len(), preset.layout.rings.len());
+        for ring in rings {
+            for key in [
+                "label",
+                "contact_mm",
+                "normal",
+                "belt_dir",
+                "slip_mm_s",
+                "sticking",
+            ] {
+                assert!(ring.get(key).is_some(), "{name}: ring has no key {key}");
+            }
+        }
+        let omega = vec3(&report["omega_rad_s"]);
+        let paper = vec3(&report["omega_paper_rad_s"]);
+        let difference: f64 = omega.iter().zip(&paper).map(|(a, b)| (a - b).powi(2)).sum();
+        assert!(
+            difference.sqrt() > 1e-3,
+            "{name}: models agree for unequal speeds"
+        );
+    }
+}
+
+#[test]
+fn model_flag_switches_the_primary_answer() {
+    let dissipation = solve_json("three-rings-sphere", "10,-6,3", &[]);
+    let paper = solve_json("three-rings-sphere", "10,-6,3", &["--model", "paper"]);
+    assert_eq!(paper["model"], "paper");
+    assert_eq!(
+        vec3(&paper["omega_rad_s"]),
+        vec3(&dissipation["omega_paper_rad_s"])
+    );
+}
+
+#[test]
+fn text_output_shows_omega_and_every_ring() {
+    let output = ringsweep(&[
+        "solve",
+        "presets/three-rings-sphere.toml",
+        "--speeds",
+        "10,-6,3",
+    ]);
+    assert!(output.status.success());
+    let text = stdout(&output);
+    for part in [
+        "omega_rad_s",
+        "axis",
+        "residual",
+        "paper model",
+        "thumb",
+        "index",
+        "middle",
+    ] {
+        assert!(text.contains(part), "no `{part}` in\n{text}");
+    }
+}
+
+#[test]
+fn bad_inputs_exit_non_zero_with_one_line_naming_the_problem() {
+    let dir = std::env::temp_dir().join(format!("ringsweep-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad_preset = dir.join("bad.toml");
+    std::fs::write(
+        &bad_preset,
+        "[object]\nshape = \"sphere\"\nradius_mm = 30\n[[rings]]\ndirection = [1, 0, 0]\nfinger_axis = [0, 0, 1]\nnormal_force_n = -2\n",
+    )
+    .unwrap();
+    let bad_preset = bad_preset.to_string_lossy().into_owned();
+    let cases: &[(&[&str], &[&str])] = &[
+        (
+            &["solve", "three-rings-sphere", "--speeds", "10,-6"],
+            &["--speeds", "2 value", "3 ring"],
+        ),
+        (
+            &["solve", "three-rings-sphere", "--speeds", "10,-6,abc"],
+            &["--speeds", "`abc`", "not a finite number"],
+        ),
+        (
+            &["solve", "three-rings-sphere", "--speeds", "10,-6,nan"],
+            &["`nan`"],
+        ),
+        (
+            &["solve", "three-rings-sphere", "--speeds", "12,-6,3"],
+            &["12", "thumb", "max_speed_mm_s"],
+        ),
+        (
+            &["solve", "three-rings-sphere", "--speeds", "-6,-12,3"],
+            &["-12", "index", "max_speed_mm_s"],
+        ),
+        (
+            &["solve", "missing/preset.toml", "--speeds", "1"],
+            &["missing/preset.toml"],
+        ),
+        (
+            &["solve", "no-such-preset", "--speeds", "1"],
+            &["no-such-preset", "bundled"],
+        ),
+        (
+            &["solve", &bad_preset, "--speeds", "1"],
+            &[&bad_preset, "normal_force_n", "> 0"],
+        ),
+    ];
+    for (args, expected) in cases {
+        let output = ringsweep(args);
+        assert!(!output.status.success(), "{args:?} succeeded");
+        let message = stderr(&output);
+        assert_eq!(
+            message.trim_end().lines().count(),
+            1,
+            "{args:?}: not one line:\n{message}"
+        );
+        assert!(message.starts_with("error: "), "{message}");
+        assert!(!message.contains("panicked"), "{message}");
+        for part in *expected {
+            assert!(
+                message.contains(part),
+                "{args:?}: `{message}` lacks `{part}`"
+            );
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn presets_lists_every_bundled_preset_with_its_description() {
+    let output = ringsweep(&["presets"]);
+    assert!(output.status.success());
+    let text = stdout(&output);
+    for (name, _) in ringsweep::preset::BUNDLED {
+        let line = text.lines().find(|l| l.starts_with(name)).unwrap();
+        assert!(line.len() > name.len() + 10, "no description: {line}");
+    }
+}
