@@ -371,7 +371,7 @@ fn the_dissipation_answer_balances_torque_and_minimises_power() {
         worst_residual < 1e-10,
         "worst relative residual torque {worst_residual:e}"
     );
-    assert!(most_iterations < 100, "most iterations {most_iterations}");
+    assert!(most_iterations < 40, "most iterations {most_iterations}");
 }
 
 #[test]

@@ -240,6 +240,13 @@ pub fn solve(
     }
 }
 
+/// The first smoothing stage's ε as a fraction of the largest belt speed; each stage
+/// divides it by 1/CONTINUATION_FACTOR until it reaches `smoothing_rel`.
+pub const CONTINUATION_START_REL: f64 = 1e-1;
+/// Ratio of successive smoothing stages.
+pub const CONTINUATION_FACTOR: f64 = 0.1;
+/// Step tolerance of the intermediate stages.
+pub const CONTINUATION_STAGE_TOLERANCE: f64 = 1e-2;
 /// Armijo constant of the backtracking line search.
 pub const LINE_SEARCH_ARMIJO: f64 = 1e-4;
 /// Relative size of rounding in the summed power (f64), below which the line search
@@ -252,18 +259,24 @@ pub const LINE_SEARCH_HALVINGS: u32 = 40;
 ///
 /// With the IRLS weights k = c / s, s = sqrt(|σ|² + ε²), the gradient of the smoothed
 /// power is g = Σ k Bᵀσ (= − net friction torque) and the IRLS matrix is A = Σ k BᵀB; the
-/// plain IRLS step solves A ω = −Σ k Bᵀ P u. That step converges slowly when contacts slip
-/// (A overstates the curvature along each slip), so each iteration takes the Newton step
-/// of the same objective, H = A − Σ (k/s²)(Bᵀσ)(Bᵀσ)ᵀ, regularised as H + λ tr(A) I
-/// (minimum-norm answer when a spin is free), with a backtracking line search. Same
-/// minimiser, quadratic convergence.
+/// plain IRLS step −A⁻¹g converges slowly (hundreds of iterations) whenever contacts
+/// slip, because A overstates the curvature along each slip. So each iteration takes the
+/// Newton step of the same objective, H = A − Σ (k/s²)(Bᵀσ)(Bᵀσ)ᵀ, regularised as
+/// H + λ tr(A) I (minimum-norm answer when a spin is free), with a backtracking line
+/// search. Same minimiser, quadratic convergence.
+///
+/// Continuation in ε: the first stage smooths with ε = 0.1 max|u|, where the power is
+/// gently curved and Newton converges in a few steps; each further stage divides ε by 10
+/// and starts from the last answer, until ε = `smoothing_rel` · max|u|. Intermediate
+/// stages stop at a loose step tolerance; only the last one has to converge.
 pub fn solve_dissipation(samples: &[ContactSample], settings: &SolverSettings) -> Equilibrium {
     let model = EquilibriumModel::Dissipation;
     let (max_speed, max_radius) = scales(samples);
     if max_speed == 0.0 || max_radius == 0.0 {
         return finish(model, samples, settings, DVec3::ZERO, 0, true, 0.0);
     }
-    let smoothing = settings.smoothing_rel * max_speed;
+    let final_smoothing = settings.smoothing_rel * max_speed;
+    let mut smoothing = final_smoothing.max(CONTINUATION_START_REL * max_speed);
     let omega_floor = settings.omega_floor_rel * max_speed / max_radius;
     let lever: f64 = samples
         .iter()
@@ -289,16 +302,19 @@ pub fn solve_dissipation(samples: &[ContactSample], settings: &SolverSettings) -
             hessian += gram - outer(torque_dir, torque_dir) * (k / slip_sq);
             gradient += torque_dir * k;
         }
-        if gradient.length() <= settings.residual_tolerance * lever {
+        let last_stage = smoothing <= final_smoothing;
+        if last_stage && gradient.length() <= settings.residual_tolerance * lever {
             converged = true;
             break;
         }
-        let regularisation = settings.regularisation * trace(irls_matrix);
-        let regularised = hessian + DMat3::from_diagonal(DVec3::splat(regularisation));
-        let direction = -(regularised.inverse() * gradient);
+        let regularisation =
+            DMat3::from_diagonal(DVec3::splat(settings.regularisation * trace(irls_matrix)));
+        let direction = -((hessian + regularisation).inverse() * gradient);
         let slope = gradient.dot(direction);
+        // Backtracking from the full Newton step (along a slip the power is nearly
+        // linear, so a Newton step can overshoot).
         let mut step = 1.0;
-        let mut accepted = false;
+        let mut chosen = None;
         for _ in 0..LINE_SEARCH_HALVINGS {
             let trial_omega = omega + direction * step;
             let trial = smoothed_power(samples, trial_omega, smoothing);
@@ -311,26 +327,43 @@ pub fn solve_dissipation(samples: &[ContactSample], settings: &SolverSettings) -
                     && friction_torque(samples, trial_omega, smoothing).length_squared()
                         < gradient.length_squared())
             {
-                power = trial;
-                accepted = true;
+                chosen = Some((step, trial));
                 break;
             }
             step *= 0.5;
         }
-        if !accepted {
-            // No decrease is measurable any more: ω is at the minimum to working precision.
-            converged = true;
-            break;
-        }
-        let delta = direction * step;
-        omega += delta;
-        if delta.length() <= settings.tolerance * omega.length().max(omega_floor) {
-            converged = true;
-            break;
+        let stage_done = match chosen {
+            Some((step, trial)) => {
+                power = trial;
+                let delta = direction * step;
+                omega += delta;
+                let tolerance = if last_stage {
+                    settings.tolerance
+                } else {
+                    CONTINUATION_STAGE_TOLERANCE
+                };
+                delta.length() <= tolerance * omega.length().max(omega_floor)
+            }
+            // No decrease is measurable any more: ω is at this stage's minimum.
+            None => true,
+        };
+        if stage_done {
+            if last_stage {
+                converged = true;
+                break;
+            }
+            smoothing = final_smoothing.max(smoothing * CONTINUATION_FACTOR);
+            power = smoothed_power(samples, omega, smoothing);
         }
     }
     finish(
-        model, samples, settings, omega, iterations, converged, smoothing,
+        model,
+        samples,
+        settings,
+        omega,
+        iterations,
+        converged,
+        final_smoothing,
     )
 }
 

@@ -3,6 +3,7 @@
 
 mod bundled;
 pub mod reader;
+pub mod sweep_tables;
 
 use std::path::Path;
 
@@ -12,6 +13,7 @@ use crate::model::{ContactModel, EquilibriumModel, Layout, RingSpec, Shape};
 use reader::TableReader;
 
 pub use bundled::{BUNDLED, bundled_text};
+pub use sweep_tables::{CoverageConfig, DirectionVariation, SweepConfig, TiltRange, TiltSweep};
 
 /// Defaults of optional keys (documented in the README's preset reference).
 pub mod defaults {
@@ -101,6 +103,10 @@ pub struct Preset {
     pub labels: Vec<String>,
     /// Object, rings and contact model with computed geometry.
     pub layout: Layout,
+    /// What a sweep varies (`[sweep]`; absent: one setup).
+    pub sweep: SweepConfig,
+    /// Coverage binning (`[coverage]`).
+    pub coverage: CoverageConfig,
     /// The TOML text it was loaded from.
     pub text: String,
 }
@@ -155,7 +161,15 @@ impl Preset {
         let table: toml::Table =
             toml::from_str(text).map_err(|e| syntax_error(text, origin, &e))?;
         let top = TableReader::top(origin, &table);
-        top.deny_unknown(&["name", "description", "object", "model", "rings"])?;
+        top.deny_unknown(&[
+            "name",
+            "description",
+            "object",
+            "model",
+            "rings",
+            "sweep",
+            "coverage",
+        ])?;
         let name = top
             .string("name")?
             .unwrap_or_else(|| default_name.to_owned());
@@ -182,9 +196,17 @@ impl Preset {
         let mut rings = Vec::new();
         for (index, ring_table) in ring_tables.iter().enumerate() {
             let (label, spec) = read_ring(origin, index, ring_table, default_friction)?;
+            if labels.contains(&label) {
+                return Err(top.error(
+                    &format!("{}.label", ring_prefix(index, &label)),
+                    "duplicate label; ring labels must be unique",
+                ));
+            }
             labels.push(label);
             rings.push(spec);
         }
+        let sweep = sweep_tables::read_sweep(top.sub_table("sweep")?, &labels)?;
+        let coverage = sweep_tables::read_coverage(top.sub_table("coverage")?)?;
         let layout = Layout::new(shape, rings, contact).map_err(|e| {
             let ring = TableReader {
                 origin,
@@ -208,6 +230,8 @@ impl Preset {
             equilibrium,
             labels,
             layout,
+            sweep,
+            coverage,
             text: text.to_owned(),
         })
     }

@@ -1,0 +1,34 @@
+// select: after solve has settled the chunk's maxima, each evaluation whose |ω| equals
+// its pixel's maximum offers its code 1 + 2·sample + sign; the largest code wins
+// (later chunks have larger samples, so a raised maximum also takes its winner).
+// CPU twin: sweep::coverage::select.
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> evals: array<Eval>;
+@group(0) @binding(2) var<storage, read> map_bits: array<u32>;
+@group(0) @binding(3) var<storage, read_write> map_winner: array<atomic<u32>>;
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let local = gid.x;
+    if (local >= params.eval_count) {
+        return;
+    }
+    let eval = evals[local];
+    if (eval.speed_rad_s <= 0.0) {
+        return;
+    }
+    let e = params.eval_start + local;
+    let setup_local = e / params.samples_per_setup;
+    let sample = e % params.samples_per_setup;
+    let bits = bitcast<u32>(eval.speed_rad_s);
+    let base = setup_local * params.pixel_count;
+    let plus = base + healpix_pixel(params.nside, eval.axis);
+    if (map_bits[plus] == bits) {
+        atomicMax(&map_winner[plus], 1u + 2u * sample);
+    }
+    let minus = base + healpix_pixel(params.nside, -eval.axis);
+    if (map_bits[minus] == bits) {
+        atomicMax(&map_winner[minus], 2u + 2u * sample);
+    }
+}

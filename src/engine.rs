@@ -1,0 +1,167 @@
+//! Picks the backend (GPU or its CPU twin), runs a sweep batch by batch, reports progress
+//! and hands each setup's results to the caller as soon as its batch is done.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use crate::gpu::sweep::{BatchRun, SweepKernels};
+use crate::gpu::{GpuContext, GpuError};
+use crate::sweep::coverage::run_batch_cpu;
+use crate::sweep::plan::{PlanError, SetupResult, SweepPlan};
+
+/// Which backend the user asked for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BackendChoice {
+    /// GPU if an adapter opens, else the CPU twin with a warning.
+    Auto,
+    /// GPU or fail.
+    Gpu,
+    /// The CPU twin.
+    Cpu,
+}
+
+impl BackendChoice {
+    /// Parses `auto`, `gpu` or `cpu`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "auto" => Some(Self::Auto),
+            "gpu" => Some(Self::Gpu),
+            "cpu" => Some(Self::Cpu),
+            _ => None,
+        }
+    }
+}
+
+/// An opened backend.
+pub enum Backend {
+    /// A wgpu device with the sweep kernels.
+    Gpu {
+        /// Device.
+        ctx: GpuContext,
+        /// Compiled kernels.
+        kernels: SweepKernels,
+    },
+    /// The CPU twin on `threads` rayon threads.
+    Cpu {
+        /// Worker threads.
+        threads: usize,
+    },
+}
+
+/// A sweep failed.
+#[derive(Debug, thiserror::Error)]
+pub enum EngineError {
+    /// The GPU backend failed.
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    /// The preset cannot be swept.
+    #[error(transparent)]
+    Plan(#[from] PlanError),
+    /// The consumer of results failed (e.g. writing output).
+    #[error("{0}")]
+    Sink(String),
+}
+
+impl Backend {
+    /// Opens the backend; with `Auto` and no adapter, returns the CPU twin and a warning.
+    pub fn open(choice: BackendChoice) -> Result<(Self, Option<String>), GpuError> {
+        let cpu = Backend::Cpu {
+            threads: rayon::current_num_threads(),
+        };
+        match choice {
+            BackendChoice::Cpu => Ok((cpu, None)),
+            BackendChoice::Gpu => Ok((Self::open_gpu()?, None)),
+            BackendChoice::Auto => match Self::open_gpu() {
+                Ok(gpu) => Ok((gpu, None)),
+                Err(error) => Ok((
+                    cpu,
+                    Some(format!(
+                        "warning: GPU backend unavailable, using the CPU twin: {error}"
+                    )),
+                )),
+            },
+        }
+    }
+
+    fn open_gpu() -> Result<Self, GpuError> {
+        let ctx = GpuContext::new()?;
+        let kernels = SweepKernels::new(&ctx)?;
+        Ok(Backend::Gpu { ctx, kernels })
+    }
+
+    /// `gpu` or `cpu`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Backend::Gpu { .. } => "gpu",
+            Backend::Cpu { .. } => "cpu",
+        }
+    }
+
+    /// The adapter, or the CPU description.
+    pub fn adapter(&self) -> String {
+        match self {
+            Backend::Gpu { ctx, .. } => ctx.describe(),
+            Backend::Cpu { threads } => format!("CPU twin, {threads} thread(s)"),
+        }
+    }
+}
+
+/// How a sweep ended.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SweepStatus {
+    /// Every setup was computed.
+    Completed {
+        /// Wall time (s).
+        seconds: f64,
+    },
+    /// Stopped by the cancel flag; the setups delivered so far are a prefix.
+    Cancelled,
+}
+
+/// Runs `plan` on `backend`. `progress(solves done, total)` is called after every chunk;
+/// `on_setup` receives results in setup order.
+pub fn run_sweep(
+    plan: &SweepPlan,
+    backend: &Backend,
+    cancel: &AtomicBool,
+    progress: &mut dyn FnMut(u64, u64),
+    on_setup: &mut dyn FnMut(SetupResult) -> Result<(), String>,
+) -> Result<SweepStatus, EngineError> {
+    let started = Instant::now();
+    let total = plan.total_solves();
+    let mut done = 0u64;
+    let mut first = 0u64;
+    progress(0, total);
+    while first < plan.setup_count() {
+        if cancel.load(Ordering::Relaxed) {
+            return Ok(SweepStatus::Cancelled);
+        }
+        let count = (plan.setup_count() - first).min(u64::from(plan.batch_setups)) as u32;
+        let (setups, input) = plan.batch(first, count)?;
+        let output = match backend {
+            Backend::Gpu { ctx, kernels } => {
+                let mut report = |n: u64| {
+                    done += n;
+                    progress(done, total);
+                };
+                match kernels.run_batch(ctx, &input, cancel, &mut report)? {
+                    BatchRun::Done(output) => output,
+                    BatchRun::Cancelled => return Ok(SweepStatus::Cancelled),
+                }
+            }
+            Backend::Cpu { .. } => {
+                let output = run_batch_cpu(&input);
+                done += u64::from(count) * u64::from(plan.samples_per_setup);
+                progress(done, total);
+                output
+            }
+        };
+        for result in plan.results(setups, &output) {
+            on_setup(result).map_err(EngineError::Sink)?;
+        }
+        first += u64::from(count);
+    }
+    Ok(SweepStatus::Completed {
+        seconds: started.elapsed().as_secs_f64(),
+    })
+}

@@ -1,0 +1,28 @@
+//! The WGSL kernels, assembled exactly as the app runs them: generated constants, then
+//! `shaders/common.wgsl`, then the kernel. The naga test validates these same strings.
+
+use crate::sweep::coverage::wgsl_coverage_constants;
+use crate::sweep::kernel_types::wgsl_constants;
+
+/// Code shared by every kernel.
+pub const COMMON: &str = include_str!("../../shaders/common.wgsl");
+
+/// (name, source) of every kernel, in pipeline order.
+pub const KERNELS: &[(&str, &str)] = &[
+    ("solve", include_str!("../../shaders/solve.wgsl")),
+    ("select", include_str!("../../shaders/select.wgsl")),
+    ("targets", include_str!("../../shaders/targets.wgsl")),
+    ("pairs", include_str!("../../shaders/pairs.wgsl")),
+    ("metrics", include_str!("../../shaders/metrics.wgsl")),
+];
+
+/// The full source of kernel `name`, or `None` if there is no such kernel.
+pub fn assemble(name: &str) -> Option<String> {
+    KERNELS.iter().find(|(n, _)| *n == name).map(|(_, kernel)| {
+        format!(
+            "{}{}{COMMON}\n{kernel}",
+            wgsl_constants(),
+            wgsl_coverage_constants()
+        )
+    })
+}

@@ -1,0 +1,376 @@
+//! The GPU backend of a sweep batch: buffers, the five kernels in chunked dispatches, and
+//! the readback of the per-setup summaries (coverage maps, counters, metrics) — never of
+//! the per-evaluation records, which stay on the device.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use wgpu::util::DeviceExt;
+
+use super::context::{GpuContext, GpuError};
+use super::shaders::assemble;
+use crate::sweep::coverage::{BatchInput, BatchOutput, EVALS_PER_CHUNK};
+use crate::sweep::kernel_types::{
+    GpuEval, GpuMetrics, GpuParams, METRIC_WORDS, STATS_PER_SETUP, WORKGROUP_SIZE,
+};
+
+/// The five compiled kernels.
+pub struct SweepKernels {
+    solve: wgpu::ComputePipeline,
+    select: wgpu::ComputePipeline,
+    targets: wgpu::ComputePipeline,
+    pairs: wgpu::ComputePipeline,
+    metrics: wgpu::ComputePipeline,
+    /// Evaluations per dispatch on this device.
+    pub chunk_evals: u32,
+}
+
+/// What a batch run ended with.
+pub enum BatchRun {
+    /// The batch completed.
+    Done(BatchOutput),
+    /// `cancel` was set; nothing of the batch is returned.
+    Cancelled,
+}
+
+fn storage(ctx: &GpuContext, label: &str, bytes: &[u8]) -> wgpu::Buffer {
+    ctx.device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents: bytes,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        })
+}
+
+fn zeroed(ctx: &GpuContext, label: &str, words: u64) -> wgpu::Buffer {
+    // Zero-initialised by wgpu.
+    ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: (words.max(1)) * 4,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    })
+}
+
+fn bind(
+    ctx: &GpuContext,
+    pipeline: &wgpu::ComputePipeline,
+    buffers: &[&wgpu::Buffer],
+) -> wgpu::BindGroup {
+    let entries: Vec<wgpu::BindGroupEntry> = buffers
+        .iter()
+        .enumerate()
+        .map(|(i, b)| wgpu::BindGroupEntry {
+            binding: i as u32,
+            resource: b.as_entire_binding(),
+        })
+        .collect();
+    ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: None,
+        layout: &pipeline.get_bind_group_layout(0),
+        entries: &entries,
+    })
+}
+
+/// Copies `buffers` into one mappable buffer, waits, and returns their words.
+pub fn read_back(ctx: &GpuContext, buffers: &[&wgpu::Buffer]) -> Result<Vec<Vec<u32>>, GpuError> {
+    let total: u64 = buffers.iter().map(|b| b.size()).sum();
+    let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback"),
+        size: total,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    let mut offset = 0;
+    for b in buffers {
+        encoder.copy_buffer_to_buffer(b, 0, &staging, offset, b.size());
+        offset += b.size();
+    }
+    ctx.queue.submit([encoder.finish()]);
+    let slice = staging.slice(..);
+    let (sender, receiver) = std::sync::mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |result| {
+        let _ = sender.send(result);
+    });
+    ctx.device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| GpuError::Readback {
+            message: e.to_string(),
+        })?;
+    receiver
+        .recv()
+        .map_err(|e| GpuError::Readback {
+            message: e.to_string(),
+        })?
+        .map_err(|e| GpuError::Readback {
+            message: e.to_string(),
+        })?;
+    let data = slice.get_mapped_range().map_err(|e| GpuError::Readback {
+        message: e.to_string(),
+    })?;
+    let words: &[u32] = bytemuck::cast_slice(&data);
+    let mut out = Vec::new();
+    let mut start = 0usize;
+    for b in buffers {
+        let n = (b.size() / 4) as usize;
+        out.push(words[start..start + n].to_vec());
+        start += n;
+    }
+    drop(data);
+    staging.unmap();
+    Ok(out)
+}
+
+impl SweepKernels {
+    /// Runs only the solve kernel over the batch (at most one chunk) and reads back every
+    /// evaluation record. For agreement tests on small batches, not for sweeps.
+    pub fn solve_and_read(
+        &self,
+        ctx: &GpuContext,
+        input: &BatchInput,
+    ) -> Result<Vec<GpuEval>, GpuError> {
+        let p = input.params;
+        let count = input.setups.len() as u64 * u64::from(p.samples_per_setup);
+        if count > u64::from(self.chunk_evals) {
+            return Err(GpuError::TooLarge {
+                message: format!("solve_and_read takes at most one chunk, got {count} evaluations"),
+            });
+        }
+        let params = GpuParams {
+            eval_start: 0,
+            eval_count: count as u32,
+            ..p
+        };
+        let params_buf = ctx
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("params"),
+                contents: bytemuck::bytes_of(&params),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+        let setups_buf = storage(ctx, "setups", bytemuck::cast_slice(&input.setups));
+        let samples_buf = storage(ctx, "samples", bytemuck::cast_slice(&input.samples));
+        let speeds_buf = storage(
+            ctx,
+            "max_speeds",
+            bytemuck::cast_slice(&input.max_speeds_mm_s),
+        );
+        let evals_buf = zeroed(ctx, "evals", count * 4);
+        let map_bits = zeroed(
+            ctx,
+            "map_bits",
+            input.setups.len() as u64 * u64::from(p.pixel_count),
+        );
+        let stats = zeroed(
+            ctx,
+            "stats",
+            input.setups.len() as u64 * u64::from(STATS_PER_SETUP),
+        );
+        let solve_bind = bind(
+            ctx,
+            &self.solve,
+            &[
+                &params_buf,
+                &setups_buf,
+                &samples_buf,
+                &speeds_buf,
+                &evals_buf,
+                &map_bits,
+                &stats,
+            ],
+        );
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&self.solve);
+            pass.set_bind_group(0, &solve_bind, &[]);
+            pass.dispatch_workgroups(count.div_ceil(u64::from(WORKGROUP_SIZE)) as u32, 1, 1);
+        }
+        ctx.queue.submit([encoder.finish()]);
+        let words = read_back(ctx, &[&evals_buf])?;
+        Ok(bytemuck::cast_slice(&words[0]).to_vec())
+    }
+
+    /// Compiles the kernels for `ctx`.
+    pub fn new(ctx: &GpuContext) -> Result<Self, GpuError> {
+        let build = |name: &str| {
+            let source = assemble(name).ok_or_else(|| GpuError::Pipeline {
+                kernel: name.to_owned(),
+                message: "no such kernel".to_owned(),
+            })?;
+            ctx.compute_pipeline(name, &source)
+        };
+        let by_dispatch =
+            ctx.limits.max_compute_workgroups_per_dimension.min(65_535) * WORKGROUP_SIZE;
+        let by_binding = (u64::from(ctx.limits.max_storage_buffer_binding_size)
+            / std::mem::size_of::<GpuEval>() as u64)
+            .min(u64::from(u32::MAX)) as u32;
+        Ok(Self {
+            solve: build("solve")?,
+            select: build("select")?,
+            targets: build("targets")?,
+            pairs: build("pairs")?,
+            metrics: build("metrics")?,
+            chunk_evals: EVALS_PER_CHUNK.min(by_dispatch).min(by_binding),
+        })
+    }
+
+    /// Runs one batch; calls `progress(evaluations done)` after each chunk and stops at
+    /// the next chunk boundary once `cancel` is set.
+    pub fn run_batch(
+        &self,
+        ctx: &GpuContext,
+        input: &BatchInput,
+        cancel: &AtomicBool,
+        progress: &mut dyn FnMut(u64),
+    ) -> Result<BatchRun, GpuError> {
+        let p = input.params;
+        let setups = input.setups.len() as u64;
+        let total_evals = setups * u64::from(p.samples_per_setup);
+        if total_evals > u64::from(u32::MAX) {
+            return Err(GpuError::TooLarge {
+                message: format!("{total_evals} evaluations in one batch"),
+            });
+        }
+        let map_words = setups * u64::from(p.pixel_count);
+        let target_words = setups * u64::from(p.target_count);
+        let max_binding = u64::from(ctx.limits.max_storage_buffer_binding_size);
+        if map_words * 4 > max_binding || target_words * 4 > max_binding {
+            return Err(GpuError::TooLarge {
+                message: format!(
+                    "a batch of {setups} setups needs {} MiB per buffer, the device binds {} MiB",
+                    map_words.max(target_words) * 4 >> 20,
+                    max_binding >> 20
+                ),
+            });
+        }
+        let chunk = u64::from(self.chunk_evals).min(total_evals.max(1));
+
+        let setups_buf = storage(ctx, "setups", bytemuck::cast_slice(&input.setups));
+        let samples_buf = storage(ctx, "samples", bytemuck::cast_slice(&input.samples));
+        let speeds_buf = storage(
+            ctx,
+            "max_speeds",
+            bytemuck::cast_slice(&input.max_speeds_mm_s),
+        );
+        let targets_buf = storage(ctx, "targets", bytemuck::cast_slice(&input.targets));
+        let evals_buf = zeroed(ctx, "evals", chunk * 4);
+        let map_bits = zeroed(ctx, "map_bits", map_words);
+        let map_winner = zeroed(ctx, "map_winner", map_words);
+        let stats = zeroed(ctx, "stats", setups * u64::from(STATS_PER_SETUP));
+        let target_best = zeroed(ctx, "target_best", target_words);
+        let metrics = zeroed(ctx, "metrics", setups * u64::from(METRIC_WORDS));
+        let params_buf = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("params"),
+            size: std::mem::size_of::<GpuParams>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+
+        let solve_bind = bind(
+            ctx,
+            &self.solve,
+            &[
+                &params_buf,
+                &setups_buf,
+                &samples_buf,
+                &speeds_buf,
+                &evals_buf,
+                &map_bits,
+                &stats,
+            ],
+        );
+        let select_bind = bind(
+            ctx,
+            &self.select,
+            &[&params_buf, &evals_buf, &map_bits, &map_winner],
+        );
+        let targets_bind = bind(
+            ctx,
+            &self.targets,
+            &[&params_buf, &evals_buf, &targets_buf, &target_best],
+        );
+        let pairs_bind = bind(ctx, &self.pairs, &[&params_buf, &evals_buf, &stats]);
+        let metrics_bind = bind(
+            ctx,
+            &self.metrics,
+            &[&params_buf, &target_best, &map_bits, &metrics],
+        );
+
+        let n = u64::from(p.samples_per_setup);
+        let mut start = 0u64;
+        while start < total_evals {
+            if cancel.load(Ordering::Relaxed) {
+                return Ok(BatchRun::Cancelled);
+            }
+            let count = chunk.min(total_evals - start);
+            let params = GpuParams {
+                eval_start: start as u32,
+                eval_count: count as u32,
+                ..p
+            };
+            ctx.queue
+                .write_buffer(&params_buf, 0, bytemuck::bytes_of(&params));
+            let groups = count.div_ceil(u64::from(WORKGROUP_SIZE)) as u32;
+            let first_setup = start / n;
+            let last_setup = (start + count - 1) / n;
+            let chunk_setups = (last_setup - first_setup + 1) as u32;
+            let mut encoder = ctx.device.create_command_encoder(&Default::default());
+            {
+                let mut pass = encoder.begin_compute_pass(&Default::default());
+                pass.set_pipeline(&self.solve);
+                pass.set_bind_group(0, &solve_bind, &[]);
+                pass.dispatch_workgroups(groups, 1, 1);
+            }
+            {
+                let mut pass = encoder.begin_compute_pass(&Default::default());
+                pass.set_pipeline(&self.select);
+                pass.set_bind_group(0, &select_bind, &[]);
+                pass.dispatch_workgroups(groups, 1, 1);
+            }
+            {
+                let mut pass = encoder.begin_compute_pass(&Default::default());
+                pass.set_pipeline(&self.targets);
+                pass.set_bind_group(0, &targets_bind, &[]);
+                pass.dispatch_workgroups(p.target_count.div_ceil(WORKGROUP_SIZE), chunk_setups, 1);
+            }
+            {
+                let mut pass = encoder.begin_compute_pass(&Default::default());
+                pass.set_pipeline(&self.pairs);
+                pass.set_bind_group(0, &pairs_bind, &[]);
+                pass.dispatch_workgroups(groups, 1, 1);
+            }
+            ctx.queue.submit([encoder.finish()]);
+            ctx.device
+                .poll(wgpu::PollType::wait_indefinitely())
+                .map_err(|e| GpuError::Readback {
+                    message: e.to_string(),
+                })?;
+            start += count;
+            progress(count);
+        }
+        ctx.queue
+            .write_buffer(&params_buf, 0, bytemuck::bytes_of(&p));
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&self.metrics);
+            pass.set_bind_group(0, &metrics_bind, &[]);
+            pass.dispatch_workgroups(setups as u32, 1, 1);
+        }
+        ctx.queue.submit([encoder.finish()]);
+        let mut words = read_back(ctx, &[&map_bits, &map_winner, &stats, &metrics])?.into_iter();
+        let mut next = || words.next().unwrap_or_default();
+        let map_speed_bits = next();
+        let map_winner = next();
+        let stats = next();
+        let metric_words = next();
+        let metrics: Vec<GpuMetrics> = bytemuck::cast_slice(&metric_words).to_vec();
+        Ok(BatchRun::Done(BatchOutput {
+            map_speed_bits,
+            map_winner,
+            stats,
+            metrics,
+        }))
+    }
+}

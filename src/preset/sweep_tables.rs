@@ -1,0 +1,285 @@
+//! The `[sweep]` and `[coverage]` tables: what a sweep varies and how axes are binned.
+
+use glam::DVec3;
+
+use super::reader::TableReader;
+use super::{PresetError, fmt_vec};
+
+/// Defaults of the sweep and coverage keys (documented in the README).
+pub mod defaults {
+    /// `[sweep] seed`.
+    pub const SEED: u64 = 1;
+    /// `[sweep] speed_samples`: speed directions per setup.
+    pub const SPEED_SAMPLES: u32 = 4096;
+    /// `[coverage] nside` of the coverage map.
+    pub const NSIDE: u32 = 32;
+    /// `[coverage] target_nside` of the grid the coverage metrics are measured on.
+    pub const TARGET_NSIDE: u32 = 32;
+    /// `[coverage] stall_rel`: |ω| below this fraction of max speed / max radius is a stall.
+    pub const STALL_REL: f64 = 1e-3;
+}
+
+/// Most setups one sweep may enumerate.
+pub const MAX_SETUPS: u64 = 1 << 24;
+/// Most speed samples per setup.
+pub const MAX_SPEED_SAMPLES: i64 = 1 << 28;
+/// Largest coverage / target nside accepted.
+pub const MAX_COVERAGE_NSIDE: i64 = 256;
+
+/// Evenly spaced tilts `from..=to` in `steps` values (one value, `from`, when steps = 1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TiltRange {
+    /// First tilt (degrees).
+    pub from_deg: f64,
+    /// Last tilt (degrees).
+    pub to_deg: f64,
+    /// Number of values (≥ 1).
+    pub steps: u32,
+}
+
+impl TiltRange {
+    /// The `i`-th value.
+    pub fn value_deg(&self, i: u32) -> f64 {
+        if self.steps <= 1 {
+            self.from_deg
+        } else {
+            self.from_deg + (self.to_deg - self.from_deg) * f64::from(i) / f64::from(self.steps - 1)
+        }
+    }
+}
+
+/// How ring tilts vary across setups.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TiltSweep {
+    /// Every ring keeps its own `tilt_deg`.
+    Fixed,
+    /// One tilt for all rings, over a range.
+    AllRings(TiltRange),
+    /// A range per ring (`None`: keeps its `tilt_deg`); setups are the Cartesian product.
+    PerRing(Vec<Option<TiltRange>>),
+}
+
+/// How one ring's contact direction varies across setups.
+#[derive(Clone, Debug, PartialEq)]
+pub enum DirectionVariation {
+    /// The preset's direction only.
+    Nominal,
+    /// Variant 0 is the preset's direction, variants 1.. are seeded random directions
+    /// uniform inside a cone of `half_angle_deg` around it.
+    Cone {
+        /// Cone half-angle (degrees).
+        half_angle_deg: f64,
+        /// Number of variants, the nominal one included.
+        variants: u32,
+    },
+    /// Exactly these directions.
+    Alternatives(Vec<DVec3>),
+}
+
+/// The `[sweep]` table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepConfig {
+    /// Seed of every random choice (speed samples, direction perturbations).
+    pub seed: u64,
+    /// Speed directions sampled per setup on the surface of the box |s_i| ≤ max_speed_i.
+    pub speed_samples: u32,
+    /// Tilt variation.
+    pub tilt: TiltSweep,
+    /// Direction variation per ring, in ring order.
+    pub directions: Vec<DirectionVariation>,
+}
+
+/// The `[coverage]` table.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CoverageConfig {
+    /// HEALPix nside of the coverage map (nested, power of two).
+    pub nside: u32,
+    /// HEALPix nside of the fixed target grid the coverage metrics are measured on.
+    pub target_nside: u32,
+    /// Stall floor as a fraction of max belt speed / max contact radius (rad/s).
+    pub stall_rel: f64,
+}
+
+impl Default for CoverageConfig {
+    fn default() -> Self {
+        Self {
+            nside: defaults::NSIDE,
+            target_nside: defaults::TARGET_NSIDE,
+            stall_rel: defaults::STALL_REL,
+        }
+    }
+}
+
+impl SweepConfig {
+    /// One setup (the preset's own tilts and directions), default speed sampling.
+    pub fn single(rings: usize) -> Self {
+        Self {
+            seed: defaults::SEED,
+            speed_samples: defaults::SPEED_SAMPLES,
+            tilt: TiltSweep::Fixed,
+            directions: vec![DirectionVariation::Nominal; rings],
+        }
+    }
+}
+
+fn read_range(table: &TableReader, key: &str) -> Result<TiltRange, PresetError> {
+    let range = table
+        .sub_table(key)?
+        .ok_or_else(|| table.error(key, "expected a table { from = .., to = .., steps = .. }"))?;
+    range.deny_unknown(&["from", "to", "steps"])?;
+    let from = range.number("from")?;
+    let from_deg = range.required("from", from, "the first tilt in degrees")?;
+    let to = range.number("to")?;
+    let to_deg = range.required("to", to, "the last tilt in degrees")?;
+    let steps = range.integer_in("steps", 1..=100_000)?;
+    let steps = range.required("steps", steps, "the number of tilts (≥ 1)")? as u32;
+    Ok(TiltRange {
+        from_deg,
+        to_deg,
+        steps,
+    })
+}
+
+fn ring_index(table: &TableReader, key: &str, labels: &[String]) -> Result<usize, PresetError> {
+    labels.iter().position(|l| l == key).ok_or_else(|| {
+        table.error(
+            key,
+            format!("no ring labelled `{key}`; rings are: {}", labels.join(", ")),
+        )
+    })
+}
+
+/// Reads `[sweep]` (absent: one setup).
+pub fn read_sweep(
+    sweep: Option<TableReader>,
+    labels: &[String],
+) -> Result<SweepConfig, PresetError> {
+    let mut config = SweepConfig::single(labels.len());
+    let Some(sweep) = sweep else {
+        return Ok(config);
+    };
+    sweep.deny_unknown(&[
+        "seed",
+        "speed_samples",
+        "tilt_deg",
+        "ring_tilt_deg",
+        "directions",
+    ])?;
+    if let Some(seed) = sweep.integer_in("seed", 0..=i64::MAX)? {
+        config.seed = seed as u64;
+    }
+    if let Some(samples) = sweep.integer_in("speed_samples", 1..=MAX_SPEED_SAMPLES)? {
+        config.speed_samples = samples as u32;
+    }
+    let all = sweep.table.contains_key("tilt_deg");
+    let per_ring = sweep.table.contains_key("ring_tilt_deg");
+    if all && per_ring {
+        return Err(sweep.error(
+            "ring_tilt_deg",
+            "give either tilt_deg (one tilt for all rings) or ring_tilt_deg (per ring), not both",
+        ));
+    }
+    if all {
+        config.tilt = TiltSweep::AllRings(read_range(&sweep, "tilt_deg")?);
+    }
+    if let Some(table) = sweep.sub_table("ring_tilt_deg")? {
+        let mut ranges = vec![None; labels.len()];
+        for key in table.table.keys() {
+            ranges[ring_index(&table, key, labels)?] = Some(read_range(&table, key)?);
+        }
+        config.tilt = TiltSweep::PerRing(ranges);
+    }
+    if let Some(table) = sweep.sub_table("directions")? {
+        for key in table.table.keys() {
+            let ring = ring_index(&table, key, labels)?;
+            let entry = table
+                .sub_table(key)?
+                .ok_or_else(|| table.error(key, "expected a table"))?;
+            config.directions[ring] = read_direction_variation(&entry)?;
+        }
+    }
+    Ok(config)
+}
+
+fn read_direction_variation(entry: &TableReader) -> Result<DirectionVariation, PresetError> {
+    entry.deny_unknown(&["cone_deg", "variants", "alternatives"])?;
+    let has_cone = entry.table.contains_key("cone_deg") || entry.table.contains_key("variants");
+    let has_list = entry.table.contains_key("alternatives");
+    if has_cone == has_list {
+        return Err(entry.table_error(
+            "give either cone_deg and variants (seeded perturbations) or alternatives (a list of directions)",
+        ));
+    }
+    if has_cone {
+        let cone = entry.positive("cone_deg")?;
+        let half_angle_deg = entry.required("cone_deg", cone, "the cone half-angle in degrees")?;
+        if half_angle_deg > 90.0 {
+            return Err(entry.error(
+                "cone_deg",
+                format!("must be at most 90, found {half_angle_deg}"),
+            ));
+        }
+        let variants = entry.integer_in("variants", 1..=100_000)?;
+        let variants = entry.required("variants", variants, "the number of directions (≥ 1)")?;
+        return Ok(DirectionVariation::Cone {
+            half_angle_deg,
+            variants: variants as u32,
+        });
+    }
+    let list = match entry.table.get("alternatives") {
+        Some(toml::Value::Array(items)) if !items.is_empty() => items,
+        _ => {
+            return Err(entry.error(
+                "alternatives",
+                "expected a non-empty array of [x, y, z] directions",
+            ));
+        }
+    };
+    let mut directions = Vec::new();
+    for (i, item) in list.iter().enumerate() {
+        let mut probe = toml::Table::new();
+        probe.insert(format!("alternatives[{i}]"), item.clone());
+        let reader = TableReader {
+            origin: entry.origin,
+            prefix: entry.prefix.clone(),
+            table: &probe,
+        };
+        let key = format!("alternatives[{i}]");
+        let v = reader.vec3(&key)?.unwrap_or(DVec3::ZERO);
+        if v.length() < 1e-9 {
+            return Err(reader.error(
+                &key,
+                format!("must not be the zero vector, found {}", fmt_vec(v)),
+            ));
+        }
+        directions.push(v);
+    }
+    Ok(DirectionVariation::Alternatives(directions))
+}
+
+/// Reads `[coverage]` (absent: defaults).
+pub fn read_coverage(coverage: Option<TableReader>) -> Result<CoverageConfig, PresetError> {
+    let mut config = CoverageConfig::default();
+    let Some(coverage) = coverage else {
+        return Ok(config);
+    };
+    coverage.deny_unknown(&["nside", "target_nside", "stall_rel"])?;
+    for (key, slot) in [
+        ("nside", &mut config.nside),
+        ("target_nside", &mut config.target_nside),
+    ] {
+        if let Some(n) = coverage.integer_in(key, 1..=MAX_COVERAGE_NSIDE)? {
+            if !(n as u32).is_power_of_two() {
+                return Err(coverage.error(key, format!("must be a power of two, found {n}")));
+            }
+            *slot = n as u32;
+        }
+    }
+    if let Some(stall) = coverage.positive("stall_rel")? {
+        if stall >= 1.0 {
+            return Err(coverage.error("stall_rel", format!("must be below 1, found {stall}")));
+        }
+        config.stall_rel = stall;
+    }
+    Ok(config)
+}

@@ -1,0 +1,274 @@
+//! Coverage maps and metrics (MODEL.md §4): the batch a backend computes, the CPU twins of
+//! `select.wgsl`, `targets.wgsl`, `pairs.wgsl` and `metrics.wgsl`, and the per-setup
+//! metrics both backends report.
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use super::healpix::{pixel_centres, vec_to_pixel_nest};
+use super::kernel_types::*;
+use super::solve::evaluate;
+
+/// Evaluations per chunk: the unit of GPU dispatch and of the pair search (orthogonality
+/// is searched over pairs within a chunk; a setup of at most this many samples is one
+/// chunk, so its search is exhaustive).
+pub const EVALS_PER_CHUNK: u32 = 1 << 20;
+/// Bytes a batch's coverage maps may take (speed bits + winners).
+pub const MAP_BUDGET_BYTES: u64 = 32 << 20;
+/// Bytes a batch's target bests may take.
+pub const TARGET_BUDGET_BYTES: u64 = 32 << 20;
+
+/// cos of the coverage tolerances 2°, 5°, 10° in f32, shared with the shader.
+pub fn coverage_cos() -> [f32; 3] {
+    [2.0f32, 5.0, 10.0].map(|deg: f32| deg.to_radians().cos())
+}
+
+/// WGSL constants of the coverage tolerances.
+pub fn wgsl_coverage_constants() -> String {
+    let [c2, c5, c10] = coverage_cos();
+    format!(
+        "const COS_2DEG: f32 = {c2:e};\nconst COS_5DEG: f32 = {c5:e};\nconst COS_10DEG: f32 = {c10:e};\n"
+    )
+}
+
+/// Everything a backend needs to compute one batch of setups.
+#[derive(Clone, Debug)]
+pub struct BatchInput {
+    /// Parameters; the chunk fields (`eval_start`, `eval_count`) are set per chunk by the
+    /// backend.
+    pub params: GpuParams,
+    /// The batch's setups (their `sample_start` / `ring_start` index the arrays below).
+    pub setups: Vec<GpuSetup>,
+    /// All samples of all setups.
+    pub samples: Vec<GpuSample>,
+    /// Max belt speed of every ring of every setup (mm/s).
+    pub max_speeds_mm_s: Vec<f32>,
+    /// Target grid directions (unit, w = 0).
+    pub targets: Vec<[f32; 4]>,
+}
+
+/// What a backend returns for a batch (the GPU reads back exactly this).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct BatchOutput {
+    /// Per setup × pixel: bits of the largest |ω| reached (0: not reached).
+    pub map_speed_bits: Vec<u32>,
+    /// Per setup × pixel: 1 + 2·sample + (1 if the axis is −ω of that sample), 0: none.
+    pub map_winner: Vec<u32>,
+    /// Per setup: [stalls, unconverged, max iterations, orthogonality bits].
+    pub stats: Vec<u32>,
+    /// Per setup reduction of targets and pixels.
+    pub metrics: Vec<GpuMetrics>,
+}
+
+/// The largest batch (in setups) that fits the chunk and memory budgets.
+pub fn batch_setups(samples_per_setup: u32, pixel_count: u32, target_count: u32) -> u32 {
+    let by_chunk = (EVALS_PER_CHUNK / samples_per_setup.max(1)).max(1);
+    let by_map = (MAP_BUDGET_BYTES / (u64::from(pixel_count) * 8)).max(1) as u32;
+    let by_targets = (TARGET_BUDGET_BYTES / (u64::from(target_count) * 4)).max(1) as u32;
+    by_chunk.min(by_map).min(by_targets).clamp(1, 65_535)
+}
+
+/// Target grid: HEALPix pixel centres at `target_nside`, as f32.
+pub fn target_grid(target_nside: u32) -> Vec<[f32; 4]> {
+    pixel_centres(target_nside)
+        .iter()
+        .map(|c| {
+            let v = c.as_vec3();
+            [v.x, v.y, v.z, 0.0]
+        })
+        .collect()
+}
+
+/// Twin of `select.wgsl` (with the binning half of `solve.wgsl`): the largest |ω| per
+/// pixel for ±axis, and its winner — the largest encoded sample among equal maxima.
+pub fn select(
+    nside: u32,
+    evals: &[GpuEval],
+    sample_offset: u32,
+    bits: &mut [u32],
+    winner: &mut [u32],
+) {
+    for (i, eval) in evals.iter().enumerate() {
+        if eval.speed_rad_s <= 0.0 {
+            continue;
+        }
+        let axis = Vec3::from_array(eval.axis);
+        let value = eval.speed_rad_s.to_bits();
+        let sample = sample_offset + i as u32;
+        for (sign, direction) in [(0u32, axis), (1u32, -axis)] {
+            let pixel = vec_to_pixel_nest(nside, direction) as usize;
+            let code = 1 + 2 * sample + sign;
+            if value > bits[pixel] || (value == bits[pixel] && code > winner[pixel]) {
+                bits[pixel] = value;
+                winner[pixel] = code;
+            }
+        }
+    }
+}
+
+/// Twin of `targets.wgsl`: per target, the largest |cos| to any reached axis (±).
+pub fn targets(evals: &[GpuEval], target_grid: &[[f32; 4]], best_cos: &mut [f32]) {
+    best_cos
+        .par_iter_mut()
+        .zip(target_grid)
+        .for_each(|(best, t)| {
+            let t = Vec3::new(t[0], t[1], t[2]);
+            for eval in evals {
+                if eval.speed_rad_s > 0.0 {
+                    *best = best.max(Vec3::from_array(eval.axis).dot(t).abs());
+                }
+            }
+        });
+}
+
+/// Twin of `pairs.wgsl`: the largest sin(angle) between two reached axes of the chunk.
+pub fn pairs(evals: &[GpuEval]) -> f32 {
+    evals
+        .par_iter()
+        .filter(|e| e.speed_rad_s > 0.0)
+        .map(|a| {
+            let a_axis = Vec3::from_array(a.axis);
+            let mut smallest_cos = 1.0f32;
+            for b in evals {
+                if b.speed_rad_s > 0.0 {
+                    smallest_cos = smallest_cos.min(a_axis.dot(Vec3::from_array(b.axis)).abs());
+                }
+            }
+            (1.0 - smallest_cos * smallest_cos).max(0.0).sqrt()
+        })
+        .reduce(|| 0.0, f32::max)
+}
+
+/// Twin of `metrics.wgsl`: counts and extremes over targets and pixels of one setup.
+pub fn metrics(best_cos: &[f32], map_bits: &[u32]) -> GpuMetrics {
+    let [c2, c5, c10] = coverage_cos();
+    let mut m = GpuMetrics {
+        worst_target_cos: 1.0,
+        ..Default::default()
+    };
+    for &best in best_cos {
+        m.targets_within_2deg += u32::from(best >= c2);
+        m.targets_within_5deg += u32::from(best >= c5);
+        m.targets_within_10deg += u32::from(best >= c10);
+        m.worst_target_cos = m.worst_target_cos.min(best);
+    }
+    for &bits in map_bits {
+        if bits > 0 {
+            let speed = f32::from_bits(bits);
+            m.reached_pixels += 1;
+            m.speed_max_rad_s = m.speed_max_rad_s.max(speed);
+            m.speed_sum_rad_s += speed;
+        }
+    }
+    m
+}
+
+/// The CPU twin of a whole batch: solve, select, targets, pairs and metrics per setup,
+/// chunked exactly like the GPU (rayon over setups and samples).
+pub fn run_batch_cpu(input: &BatchInput) -> BatchOutput {
+    let pixels = input.params.pixel_count as usize;
+    let n = input.params.samples_per_setup;
+    let per_setup: Vec<(Vec<u32>, Vec<u32>, [u32; 4], GpuMetrics)> = input
+        .setups
+        .par_iter()
+        .map(|setup| {
+            let samples = &input.samples
+                [setup.sample_start as usize..(setup.sample_start + setup.sample_count) as usize];
+            let max_speeds = &input.max_speeds_mm_s
+                [setup.ring_start as usize..(setup.ring_start + setup.ring_count) as usize];
+            let mut bits = vec![0u32; pixels];
+            let mut winner = vec![0u32; pixels];
+            let mut best_cos = vec![0.0f32; input.targets.len()];
+            let mut stats = [0u32; 4];
+            let mut orthogonality = 0.0f32;
+            let mut offset = 0;
+            while offset < n {
+                let count = EVALS_PER_CHUNK.min(n - offset);
+                let results: Vec<(GpuEval, super::solve::SolveOutcome)> = (offset..offset + count)
+                    .into_par_iter()
+                    .map(|sample| evaluate(&input.params, setup, samples, max_speeds, sample))
+                    .collect();
+                let evals: Vec<GpuEval> = results.iter().map(|(e, _)| *e).collect();
+                for (eval, outcome) in &results {
+                    stats[0] += u32::from(eval.speed_rad_s == 0.0);
+                    stats[1] += u32::from(!outcome.converged);
+                    stats[2] = stats[2].max(outcome.iterations);
+                }
+                select(input.params.nside, &evals, offset, &mut bits, &mut winner);
+                targets(&evals, &input.targets, &mut best_cos);
+                orthogonality = orthogonality.max(pairs(&evals));
+                offset += count;
+            }
+            stats[3] = orthogonality.to_bits();
+            let m = metrics(&best_cos, &bits);
+            (bits, winner, stats, m)
+        })
+        .collect();
+    let mut out = BatchOutput::default();
+    for (bits, winner, stats, m) in per_setup {
+        out.map_speed_bits.extend(bits);
+        out.map_winner.extend(winner);
+        out.stats.extend(stats);
+        out.metrics.push(m);
+    }
+    out
+}
+
+/// The metrics of one setup (MODEL.md §4), as written to summary.json / summary.csv.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct SetupMetrics {
+    /// Fraction of the sphere's area within 2° of a reachable axis.
+    pub coverage_2deg: f64,
+    /// Within 5°.
+    pub coverage_5deg: f64,
+    /// Within 10°.
+    pub coverage_10deg: f64,
+    /// Largest angle from any axis to the nearest reachable one (degrees); `None` when
+    /// nothing is reachable.
+    pub max_gap_deg: Option<f64>,
+    /// Max over reachable pairs of sin(angle between them); 1: two orthogonal axes exist.
+    pub orthogonality: f64,
+    /// Largest angular speed over the map (rad/s).
+    pub axis_speed_max_rad_s: f64,
+    /// Mean over reached pixels of their largest angular speed (rad/s).
+    pub axis_speed_mean_rad_s: f64,
+    /// Fraction of speed samples that produced no rotation (|ω| below the stall floor).
+    pub stall_fraction: f64,
+    /// Fraction of solves that hit the iteration cap.
+    pub unconverged_fraction: f64,
+    /// Most iterations any solve took.
+    pub max_iterations: u32,
+    /// Coverage-map pixels reached.
+    pub reached_pixels: u32,
+}
+
+impl SetupMetrics {
+    /// Final metrics from a backend's per-setup reduction.
+    pub fn from_reduction(m: &GpuMetrics, stats: &[u32], samples: u32, targets: u32) -> Self {
+        let t = f64::from(targets.max(1));
+        let n = f64::from(samples.max(1));
+        let reached = m.reached_pixels > 0;
+        Self {
+            coverage_2deg: f64::from(m.targets_within_2deg) / t,
+            coverage_5deg: f64::from(m.targets_within_5deg) / t,
+            coverage_10deg: f64::from(m.targets_within_10deg) / t,
+            max_gap_deg: reached.then(|| {
+                f64::from(m.worst_target_cos)
+                    .clamp(0.0, 1.0)
+                    .acos()
+                    .to_degrees()
+            }),
+            orthogonality: f64::from(f32::from_bits(stats[3])),
+            axis_speed_max_rad_s: f64::from(m.speed_max_rad_s),
+            axis_speed_mean_rad_s: if reached {
+                f64::from(m.speed_sum_rad_s) / f64::from(m.reached_pixels)
+            } else {
+                0.0
+            },
+            stall_fraction: f64::from(stats[0]) / n,
+            unconverged_fraction: f64::from(stats[1]) / n,
+            max_iterations: stats[2],
+            reached_pixels: m.reached_pixels,
+        }
+    }
+}

@@ -1,0 +1,275 @@
+//! Structs and constants shared by the WGSL kernels and their CPU twins.
+//! Keep in sync with `shaders/common.wgsl` (same names, same field order, same values;
+//! the shader's constants are generated from [`wgsl_constants`], so they cannot drift).
+
+use bytemuck::{Pod, Zeroable};
+use glam::DVec3;
+
+use crate::model::Layout;
+use crate::model::linalg::{skew, tangent_projector};
+
+/// Invocations per workgroup of every 1-D kernel.
+pub const WORKGROUP_SIZE: u32 = 64;
+/// Most rings per setup.
+pub const MAX_RINGS: usize = 16;
+/// Most contact samples per setup (rings × patch samples).
+pub const MAX_SAMPLES_PER_SETUP: usize = 128;
+/// Newton iteration cap of the f32 dissipation solve.
+pub const DISSIPATION_MAX_ITERATIONS: u32 = 48;
+/// Iteration cap of the f32 paper fixed-point solve (it converges linearly).
+pub const PAPER_MAX_ITERATIONS: u32 = 1000;
+/// Cap on the estimated contraction rate of the paper iteration in its error estimate.
+pub const PAPER_MAX_RATE: f32 = 0.999;
+/// Stop when |Δω| ≤ STEP_TOLERANCE · max(|ω|, ω_floor).
+pub const STEP_TOLERANCE: f32 = 1e-5;
+/// ω_floor as a fraction of max|u| / max|q|.
+pub const OMEGA_FLOOR_REL: f32 = 1e-3;
+/// Stop when |net torque| ≤ RESIDUAL_TOLERANCE · Σ c |q|.
+pub const RESIDUAL_TOLERANCE: f32 = 1e-6;
+/// ε as a fraction of the largest belt speed of the evaluation.
+pub const SMOOTHING_REL: f32 = 1e-4;
+/// λ of H + λ tr(A) I (larger than the f64 reference's: f32 has 7 digits).
+pub const REGULARISATION: f32 = 1e-6;
+/// Most step halvings per line search.
+pub const LINE_SEARCH_HALVINGS: u32 = 16;
+/// First smoothing stage: ε = CONTINUATION_START_REL · max|u| (as the f64 reference).
+pub const CONTINUATION_START_REL: f32 = 1e-1;
+/// Ratio of successive smoothing stages.
+pub const CONTINUATION_FACTOR: f32 = 0.1;
+/// Step tolerance of the intermediate stages.
+pub const CONTINUATION_STAGE_TOLERANCE: f32 = 1e-2;
+/// Armijo constant.
+pub const LINE_SEARCH_ARMIJO: f32 = 1e-4;
+/// Relative rounding of an f32 power sum, below which net torques are compared instead.
+pub const POWER_ROUNDING_REL: f32 = 1e-6;
+/// Equilibrium model codes in [`GpuParams::model`].
+pub const MODEL_DISSIPATION: u32 = 0;
+/// See [`MODEL_DISSIPATION`].
+pub const MODEL_PAPER: u32 = 1;
+/// Per-setup counters in the stats buffer: stalls, unconverged, max iterations,
+/// orthogonality (f32 bits).
+pub const STATS_PER_SETUP: u32 = 4;
+/// Words per setup in the metrics buffer (see [`GpuMetrics`]).
+pub const METRIC_WORDS: u32 = 8;
+/// Invocations per workgroup of the metrics reduction (one workgroup per setup).
+pub const METRICS_WORKGROUP_SIZE: u32 = 256;
+
+/// WGSL `const` declarations of the constants above, prepended to every kernel.
+pub fn wgsl_constants() -> String {
+    format!(
+        "const WORKGROUP_SIZE: u32 = {WORKGROUP_SIZE}u;\n\
+         const MAX_RINGS: u32 = {MAX_RINGS}u;\n\
+         const MAX_SAMPLES_PER_SETUP: u32 = {MAX_SAMPLES_PER_SETUP}u;\n\
+         const DISSIPATION_MAX_ITERATIONS: u32 = {DISSIPATION_MAX_ITERATIONS}u;\n\
+         const PAPER_MAX_ITERATIONS: u32 = {PAPER_MAX_ITERATIONS}u;\n\
+         const PAPER_MAX_RATE: f32 = {PAPER_MAX_RATE:e};\n\
+         const STEP_TOLERANCE: f32 = {STEP_TOLERANCE:e};\n\
+         const OMEGA_FLOOR_REL: f32 = {OMEGA_FLOOR_REL:e};\n\
+         const RESIDUAL_TOLERANCE: f32 = {RESIDUAL_TOLERANCE:e};\n\
+         const SMOOTHING_REL: f32 = {SMOOTHING_REL:e};\n\
+         const REGULARISATION: f32 = {REGULARISATION:e};\n\
+         const LINE_SEARCH_HALVINGS: u32 = {LINE_SEARCH_HALVINGS}u;\n\
+         const CONTINUATION_START_REL: f32 = {CONTINUATION_START_REL:e};\n\
+         const CONTINUATION_FACTOR: f32 = {CONTINUATION_FACTOR:e};\n\
+         const CONTINUATION_STAGE_TOLERANCE: f32 = {CONTINUATION_STAGE_TOLERANCE:e};\n\
+         const LINE_SEARCH_ARMIJO: f32 = {LINE_SEARCH_ARMIJO:e};\n\
+         const POWER_ROUNDING_REL: f32 = {POWER_ROUNDING_REL:e};\n\
+         const MODEL_DISSIPATION: u32 = {MODEL_DISSIPATION}u;\n\
+         const MODEL_PAPER: u32 = {MODEL_PAPER}u;\n\
+         const STATS_PER_SETUP: u32 = {STATS_PER_SETUP}u;\n\
+         const METRIC_WORDS: u32 = {METRIC_WORDS}u;\n\
+         const METRICS_WORKGROUP_SIZE: u32 = {METRICS_WORKGROUP_SIZE}u;\n"
+    )
+}
+
+/// One contact sample of a setup as the kernels read it (96 bytes).
+/// Keep in sync with `struct Sample` in shaders/common.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct GpuSample {
+    /// Sample point q (mm).
+    pub point_mm: [f32; 3],
+    /// Friction weight c = μN/M (N).
+    pub weight_n: f32,
+    /// Outward unit normal n.
+    pub normal: [f32; 3],
+    /// Ring index within the setup.
+    pub ring: u32,
+    /// Unit belt direction û.
+    pub belt_dir: [f32; 3],
+    /// |q| (mm), the paper's r.
+    pub radius_mm: f32,
+    /// Diagonal (xx, yy, zz) of G = BᵀB = |q|² I − q qᵀ − m mᵀ, m = n × q.
+    pub gram_diag: [f32; 3],
+    /// Padding.
+    pub _pad0: f32,
+    /// Off-diagonal (xy, xz, yz) of G.
+    pub gram_off: [f32; 3],
+    /// Padding.
+    pub _pad1: f32,
+    /// (q × û) / |q|²: the paper's ω_i per unit belt speed (rad/s per mm/s).
+    pub alone_per_speed: [f32; 3],
+    /// Padding.
+    pub _pad2: f32,
+}
+const _: () = assert!(std::mem::size_of::<GpuSample>() == 96);
+
+/// One setup as the kernels read it (32 bytes).
+/// Keep in sync with `struct Setup` in shaders/common.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct GpuSetup {
+    /// First sample in the samples buffer.
+    pub sample_start: u32,
+    /// Number of samples.
+    pub sample_count: u32,
+    /// First ring in the ring-speed buffer.
+    pub ring_start: u32,
+    /// Number of rings.
+    pub ring_count: u32,
+    /// Largest |q| (mm).
+    pub max_radius_mm: f32,
+    /// Stall floor (rad/s): |ω| below it counts as no rotation.
+    pub stall_rad_s: f32,
+    /// Σ c |q| (N·mm), the residual's denominator.
+    pub lever_n_mm: f32,
+    /// Global setup index (the speed hash input).
+    pub setup_index: u32,
+}
+const _: () = assert!(std::mem::size_of::<GpuSetup>() == 32);
+
+/// Per-dispatch parameters (uniform, 48 bytes).
+/// Keep in sync with `struct Params` in shaders/common.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuParams {
+    /// Low 32 bits of the seed.
+    pub seed_lo: u32,
+    /// High 32 bits of the seed.
+    pub seed_hi: u32,
+    /// Speed samples per setup.
+    pub samples_per_setup: u32,
+    /// [`MODEL_DISSIPATION`] or [`MODEL_PAPER`].
+    pub model: u32,
+    /// First evaluation of this chunk, counted from the batch's first setup (sample 0).
+    pub eval_start: u32,
+    /// Evaluations in this chunk.
+    pub eval_count: u32,
+    /// Setups in this batch.
+    pub batch_setups: u32,
+    /// Coverage map nside.
+    pub nside: u32,
+    /// Coverage map pixels, 12 nside².
+    pub pixel_count: u32,
+    /// Target grid points.
+    pub target_count: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
+}
+const _: () = assert!(std::mem::size_of::<GpuParams>() == 48);
+
+/// One evaluation's outcome in the chunk buffer (16 bytes): the unit axis and |ω|, or
+/// all zero for a stall. Keep in sync with `struct Eval` in shaders/common.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuEval {
+    /// Unit rotation axis (zero for a stall).
+    pub axis: [f32; 3],
+    /// |ω| (rad/s), zero for a stall.
+    pub speed_rad_s: f32,
+}
+const _: () = assert!(std::mem::size_of::<GpuEval>() == 16);
+
+/// Per-setup reduction written by the metrics kernel (8 words).
+/// Keep in sync with `metrics.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuMetrics {
+    /// Targets within 2° of a reached axis.
+    pub targets_within_2deg: u32,
+    /// Targets within 5°.
+    pub targets_within_5deg: u32,
+    /// Targets within 10°.
+    pub targets_within_10deg: u32,
+    /// Smallest over targets of the best |cos| to a reached axis (0 if none reached).
+    pub worst_target_cos: f32,
+    /// Pixels reached.
+    pub reached_pixels: u32,
+    /// Largest per-pixel |ω| (rad/s).
+    pub speed_max_rad_s: f32,
+    /// Sum over reached pixels of their |ω| (rad/s).
+    pub speed_sum_rad_s: f32,
+    /// Padding.
+    pub _pad: u32,
+}
+const _: () = assert!(std::mem::size_of::<GpuMetrics>() == 32);
+
+fn f32x3(v: DVec3) -> [f32; 3] {
+    v.as_vec3().to_array()
+}
+
+/// The kernel form of a layout: its samples at unit belt speed, and its setup record
+/// (`sample_start` and `ring_start` relative to this setup; the caller offsets them).
+pub fn gpu_setup_data(
+    layout: &Layout,
+    setup_index: u32,
+    stall_rel: f64,
+) -> (GpuSetup, Vec<GpuSample>, Vec<f32>) {
+    let unit_speeds = vec![1.0; layout.rings.len()];
+    let samples: Vec<GpuSample> = layout
+        .samples(&unit_speeds)
+        .iter()
+        .map(|s| {
+            let q = s.point_mm;
+            let b = tangent_projector(s.normal) * skew(q);
+            let gram = b.transpose() * b;
+            let radius = q.length();
+            GpuSample {
+                point_mm: f32x3(q),
+                weight_n: s.weight_n as f32,
+                normal: f32x3(s.normal),
+                ring: s.ring as u32,
+                belt_dir: f32x3(s.belt_velocity_mm_s),
+                radius_mm: radius as f32,
+                gram_diag: [
+                    gram.x_axis.x as f32,
+                    gram.y_axis.y as f32,
+                    gram.z_axis.z as f32,
+                ],
+                _pad0: 0.0,
+                gram_off: [
+                    gram.y_axis.x as f32,
+                    gram.z_axis.x as f32,
+                    gram.z_axis.y as f32,
+                ],
+                _pad1: 0.0,
+                alone_per_speed: f32x3(q.cross(s.belt_velocity_mm_s) / (radius * radius)),
+                _pad2: 0.0,
+            }
+        })
+        .collect();
+    let max_radius = samples.iter().map(|s| s.radius_mm).fold(0.0, f32::max);
+    let max_speed = layout
+        .rings
+        .iter()
+        .map(|r| r.max_speed_mm_s)
+        .fold(0.0, f64::max);
+    let setup = GpuSetup {
+        sample_start: 0,
+        sample_count: samples.len() as u32,
+        ring_start: 0,
+        ring_count: layout.rings.len() as u32,
+        max_radius_mm: max_radius,
+        stall_rad_s: (stall_rel * max_speed / f64::from(max_radius)) as f32,
+        lever_n_mm: samples.iter().map(|s| s.weight_n * s.radius_mm).sum(),
+        setup_index,
+    };
+    let max_speeds = layout
+        .rings
+        .iter()
+        .map(|r| r.max_speed_mm_s as f32)
+        .collect();
+    (setup, samples, max_speeds)
+}

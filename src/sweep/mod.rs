@@ -1,0 +1,9 @@
+//! What a sweep is: setups (ring tilts × contact points), speed sampling, the coverage
+//! grid, results and metrics, and the CPU twins of the GPU kernels. No wgpu here.
+
+pub mod coverage;
+pub mod healpix;
+pub mod kernel_types;
+pub mod plan;
+pub mod setup;
+pub mod solve;

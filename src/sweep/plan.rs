@@ -1,0 +1,182 @@
+//! A sweep plan: the setups of a preset, the speed sampling and coverage grids, cut into
+//! batches that both backends compute, and the per-setup results they yield.
+
+use crate::model::EquilibriumModel;
+use crate::preset::Preset;
+use crate::preset::sweep_tables::CoverageConfig;
+
+use super::coverage::{BatchInput, BatchOutput, SetupMetrics, batch_setups, target_grid};
+use super::healpix::pixel_count;
+use super::kernel_types::{
+    GpuParams, MAX_RINGS, MAX_SAMPLES_PER_SETUP, MODEL_DISSIPATION, MODEL_PAPER, gpu_setup_data,
+};
+use super::setup::{Setup, SetupError, SetupSpace};
+
+/// A preset that cannot be swept.
+#[derive(Debug, thiserror::Error)]
+pub enum PlanError {
+    /// Bad setup space.
+    #[error(transparent)]
+    Setup(#[from] SetupError),
+    /// Too many rings or samples for the kernels.
+    #[error("{what} is {value}; the sweep kernels support at most {max}")]
+    Limit {
+        /// What is too large.
+        what: &'static str,
+        /// The value.
+        value: usize,
+        /// The limit.
+        max: usize,
+    },
+}
+
+/// Everything needed to run a sweep.
+#[derive(Clone, Debug)]
+pub struct SweepPlan {
+    /// Setups.
+    pub space: SetupSpace,
+    /// Equilibrium model solved.
+    pub model: EquilibriumModel,
+    /// Seed.
+    pub seed: u64,
+    /// Speed samples per setup.
+    pub samples_per_setup: u32,
+    /// Coverage settings.
+    pub coverage: CoverageConfig,
+    /// Target grid directions.
+    pub targets: Vec<[f32; 4]>,
+    /// Setups per batch.
+    pub batch_setups: u32,
+}
+
+/// One setup's results.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SetupResult {
+    /// The setup (tilts, directions, layout).
+    pub setup: Setup,
+    /// Its metrics.
+    pub metrics: SetupMetrics,
+    /// Largest |ω| per pixel (rad/s), 0 where not reached.
+    pub map_speed_rad_s: Vec<f32>,
+    /// Winner per pixel: 1 + 2·sample + (1 for −ω), 0 where not reached.
+    pub map_winner: Vec<u32>,
+}
+
+impl SweepPlan {
+    /// Plans the sweep of `preset` with `model`.
+    pub fn new(preset: &Preset, model: EquilibriumModel) -> Result<Self, PlanError> {
+        let space = SetupSpace::new(preset)?;
+        let rings = space.ring_count();
+        if rings > MAX_RINGS {
+            return Err(PlanError::Limit {
+                what: "the number of rings",
+                value: rings,
+                max: MAX_RINGS,
+            });
+        }
+        let samples = rings * preset.layout.contact.samples_per_ring() as usize;
+        if samples > MAX_SAMPLES_PER_SETUP {
+            return Err(PlanError::Limit {
+                what: "rings × patch samples",
+                value: samples,
+                max: MAX_SAMPLES_PER_SETUP,
+            });
+        }
+        let coverage = preset.coverage;
+        let targets = target_grid(coverage.target_nside);
+        let batch = batch_setups(
+            preset.sweep.speed_samples,
+            pixel_count(coverage.nside),
+            targets.len() as u32,
+        );
+        Ok(Self {
+            space,
+            model,
+            seed: preset.sweep.seed,
+            samples_per_setup: preset.sweep.speed_samples,
+            coverage,
+            targets,
+            batch_setups: batch,
+        })
+    }
+
+    /// Number of setups.
+    pub fn setup_count(&self) -> u64 {
+        self.space.count()
+    }
+
+    /// Total equilibrium solves.
+    pub fn total_solves(&self) -> u64 {
+        self.setup_count() * u64::from(self.samples_per_setup)
+    }
+
+    /// Coverage-map pixels per setup.
+    pub fn pixel_count(&self) -> u32 {
+        pixel_count(self.coverage.nside)
+    }
+
+    /// Parameters common to every chunk.
+    pub fn params(&self, batch_setups: u32) -> GpuParams {
+        GpuParams {
+            seed_lo: self.seed as u32,
+            seed_hi: (self.seed >> 32) as u32,
+            samples_per_setup: self.samples_per_setup,
+            model: match self.model {
+                EquilibriumModel::Dissipation => MODEL_DISSIPATION,
+                EquilibriumModel::Paper => MODEL_PAPER,
+            },
+            batch_setups,
+            nside: self.coverage.nside,
+            pixel_count: self.pixel_count(),
+            target_count: self.targets.len() as u32,
+            ..Default::default()
+        }
+    }
+
+    /// The setups `first..first + count` and their kernel input.
+    pub fn batch(&self, first: u64, count: u32) -> Result<(Vec<Setup>, BatchInput), PlanError> {
+        let mut setups = Vec::new();
+        let mut input = BatchInput {
+            params: self.params(count),
+            setups: Vec::new(),
+            samples: Vec::new(),
+            max_speeds_mm_s: Vec::new(),
+            targets: self.targets.clone(),
+        };
+        for index in first..first + u64::from(count) {
+            let setup = self.space.setup(index)?;
+            let (mut record, samples, speeds) =
+                gpu_setup_data(&setup.layout, index as u32, self.coverage.stall_rel);
+            record.sample_start = input.samples.len() as u32;
+            record.ring_start = input.max_speeds_mm_s.len() as u32;
+            input.setups.push(record);
+            input.samples.extend(samples);
+            input.max_speeds_mm_s.extend(speeds);
+            setups.push(setup);
+        }
+        Ok((setups, input))
+    }
+
+    /// Splits a backend's batch output into per-setup results.
+    pub fn results(&self, setups: Vec<Setup>, output: &BatchOutput) -> Vec<SetupResult> {
+        let pixels = self.pixel_count() as usize;
+        setups
+            .into_iter()
+            .enumerate()
+            .map(|(i, setup)| {
+                let bits = &output.map_speed_bits[i * pixels..(i + 1) * pixels];
+                SetupResult {
+                    metrics: SetupMetrics::from_reduction(
+                        &output.metrics[i],
+                        &output.stats[i * 4..i * 4 + 4],
+                        self.samples_per_setup,
+                        self.targets.len() as u32,
+                    ),
+                    map_speed_rad_s: bits.iter().map(|b| f32::from_bits(*b)).collect(),
+                    map_winner: output.map_winner[i * pixels..(i + 1) * pixels].to_vec(),
+                    setup,
+                }
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,301 @@
+//! CPU twin of `shaders/solve.wgsl` (and of the solver in `shaders/common.wgsl`): the f32
+//! equilibrium solve of one (setup, speed sample) evaluation, step for step as the
+//! shader does it. The f64 reference in `model::equilibrium` is what both are checked
+//! against; this twin is what the GPU is checked against and the fallback without one.
+
+use glam::Vec3;
+
+use super::kernel_types::*;
+
+/// PCG hash (O'Neill; "Hash Functions for GPU Rendering", Jarzynski & Olano 2020).
+pub fn pcg_hash(v: u32) -> u32 {
+    let state = v.wrapping_mul(747_796_405).wrapping_add(2_891_336_453);
+    let word = ((state >> ((state >> 28) + 4)) ^ state).wrapping_mul(277_803_737);
+    (word >> 22) ^ word
+}
+
+/// 32 random bits for (seed, setup, sample, dim).
+pub fn random_bits(params: &GpuParams, setup_index: u32, sample: u32, dim: u32) -> u32 {
+    pcg_hash(
+        params.seed_lo
+            ^ pcg_hash(params.seed_hi ^ pcg_hash(setup_index ^ pcg_hash(sample ^ pcg_hash(dim)))),
+    )
+}
+
+/// Uniform in [0, 1), exact in f32 (24 bits).
+pub fn random_unit(bits: u32) -> f32 {
+    (bits >> 8) as f32 * (1.0 / 16_777_216.0)
+}
+
+/// Belt speeds of speed sample `sample` of a setup: a point on the surface of the box
+/// |s_i| ≤ max_i, uniform over its 2R faces in normalised coordinates: one ring (chosen
+/// with its sign) at full speed, every other ring uniform in [−max_i, max_i).
+pub fn speed_vector(
+    params: &GpuParams,
+    setup: &GpuSetup,
+    max_speeds_mm_s: &[f32],
+    sample: u32,
+) -> [f32; MAX_RINGS] {
+    let rings = setup.ring_count;
+    let mut speeds = [0.0f32; MAX_RINGS];
+    let face = random_bits(params, setup.setup_index, sample, 0) % (2 * rings);
+    for i in 0..rings {
+        let max = max_speeds_mm_s[i as usize];
+        speeds[i as usize] = if i == face / 2 {
+            if face % 2 == 0 { max } else { -max }
+        } else {
+            let u = random_unit(random_bits(params, setup.setup_index, sample, i + 1));
+            (2.0 * u - 1.0) * max
+        };
+    }
+    speeds
+}
+
+/// Outcome of one f32 solve.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SolveOutcome {
+    /// ω (rad/s).
+    pub omega_rad_s: Vec3,
+    /// Iterations taken.
+    pub iterations: u32,
+    /// Whether a stopping criterion was met before the cap.
+    pub converged: bool,
+}
+
+fn v3(a: [f32; 3]) -> Vec3 {
+    Vec3::from_array(a)
+}
+
+fn belt_velocity(sample: &GpuSample, speeds: &[f32; MAX_RINGS]) -> Vec3 {
+    v3(sample.belt_dir) * speeds[sample.ring as usize]
+}
+
+fn slip(sample: &GpuSample, u: Vec3, omega: Vec3) -> Vec3 {
+    let n = v3(sample.normal);
+    let relative = u - omega.cross(v3(sample.point_mm));
+    relative - n * relative.dot(n)
+}
+
+fn smoothed_power(samples: &[GpuSample], speeds: &[f32; MAX_RINGS], omega: Vec3, eps: f32) -> f32 {
+    let mut total = 0.0;
+    for s in samples {
+        let sigma = slip(s, belt_velocity(s, speeds), omega);
+        total += s.weight_n * (sigma.length_squared() + eps * eps).sqrt();
+    }
+    total
+}
+
+/// Σ k σ × q, the gradient of the smoothed power (minus the net friction torque).
+fn power_gradient(samples: &[GpuSample], speeds: &[f32; MAX_RINGS], omega: Vec3, eps: f32) -> Vec3 {
+    let mut g = Vec3::ZERO;
+    for s in samples {
+        let sigma = slip(s, belt_velocity(s, speeds), omega);
+        let k = s.weight_n / (sigma.length_squared() + eps * eps).sqrt();
+        g += sigma.cross(v3(s.point_mm)) * k;
+    }
+    g
+}
+
+/// Solves the symmetric system [a b c; b d e; c e f] x = r by cofactors.
+fn solve_symmetric(m: [f32; 6], r: Vec3) -> Vec3 {
+    let [a, b, c, d, e, f] = m;
+    let c00 = d * f - e * e;
+    let c01 = c * e - b * f;
+    let c02 = b * e - c * d;
+    let c11 = a * f - c * c;
+    let c12 = b * c - a * e;
+    let c22 = a * d - b * b;
+    let det = a * c00 + b * c01 + c * c02;
+    if det == 0.0 {
+        return Vec3::ZERO;
+    }
+    Vec3::new(
+        c00 * r.x + c01 * r.y + c02 * r.z,
+        c01 * r.x + c11 * r.y + c12 * r.z,
+        c02 * r.x + c12 * r.y + c22 * r.z,
+    ) / det
+}
+
+fn max_belt_speed(samples: &[GpuSample], speeds: &[f32; MAX_RINGS]) -> f32 {
+    samples
+        .iter()
+        .map(|s| speeds[s.ring as usize].abs())
+        .fold(0.0, f32::max)
+}
+
+/// Newton on the smoothed power with continuation in ε, as `solve_dissipation` in
+/// solve.wgsl (the f64 reference: `model::equilibrium::solve_dissipation`).
+pub fn solve_dissipation(
+    samples: &[GpuSample],
+    setup: &GpuSetup,
+    speeds: &[f32; MAX_RINGS],
+) -> SolveOutcome {
+    let max_speed = max_belt_speed(samples, speeds);
+    if max_speed == 0.0 {
+        return SolveOutcome {
+            converged: true,
+            ..Default::default()
+        };
+    }
+    let final_eps = SMOOTHING_REL * max_speed;
+    let mut eps = CONTINUATION_START_REL * max_speed;
+    let floor = OMEGA_FLOOR_REL * max_speed / setup.max_radius_mm;
+    let mut omega = Vec3::ZERO;
+    let mut power = smoothed_power(samples, speeds, omega, eps);
+    let mut iterations = 0;
+    let mut converged = false;
+    while iterations < DISSIPATION_MAX_ITERATIONS {
+        iterations += 1;
+        // Hessian (xx, xy, xz, yy, yz, zz), gradient, trace of the IRLS matrix.
+        let mut h = [0.0f32; 6];
+        let mut g = Vec3::ZERO;
+        let mut trace = 0.0;
+        for s in samples {
+            let sigma = slip(s, belt_velocity(s, speeds), omega);
+            let s2 = sigma.length_squared() + eps * eps;
+            let k = s.weight_n / s2.sqrt();
+            let t = sigma.cross(v3(s.point_mm));
+            let kt = k / s2;
+            h[0] += k * s.gram_diag[0] - kt * t.x * t.x;
+            h[1] += k * s.gram_off[0] - kt * t.x * t.y;
+            h[2] += k * s.gram_off[1] - kt * t.x * t.z;
+            h[3] += k * s.gram_diag[1] - kt * t.y * t.y;
+            h[4] += k * s.gram_off[2] - kt * t.y * t.z;
+            h[5] += k * s.gram_diag[2] - kt * t.z * t.z;
+            g += t * k;
+            trace += k * (s.gram_diag[0] + s.gram_diag[1] + s.gram_diag[2]);
+        }
+        let last_stage = eps <= final_eps;
+        if last_stage && g.length() <= RESIDUAL_TOLERANCE * setup.lever_n_mm {
+            converged = true;
+            break;
+        }
+        let lambda = REGULARISATION * trace;
+        h[0] += lambda;
+        h[3] += lambda;
+        h[5] += lambda;
+        let direction = -solve_symmetric(h, g);
+        let slope = g.dot(direction);
+        let mut step = 1.0;
+        let mut accepted = false;
+        for _ in 0..LINE_SEARCH_HALVINGS {
+            let trial = omega + direction * step;
+            let trial_power = smoothed_power(samples, speeds, trial, eps);
+            let decreases = trial_power <= power + LINE_SEARCH_ARMIJO * step * slope;
+            let within_rounding = trial_power <= power * (1.0 + POWER_ROUNDING_REL);
+            if decreases
+                || (within_rounding
+                    && power_gradient(samples, speeds, trial, eps).length_squared()
+                        < g.length_squared())
+            {
+                power = trial_power;
+                accepted = true;
+                break;
+            }
+            step *= 0.5;
+        }
+        let mut stage_done = true;
+        if accepted {
+            let delta = direction * step;
+            omega += delta;
+            let tolerance = if last_stage {
+                STEP_TOLERANCE
+            } else {
+                CONTINUATION_STAGE_TOLERANCE
+            };
+            stage_done = delta.length() <= tolerance * omega.length().max(floor);
+        }
+        if stage_done {
+            if last_stage {
+                converged = true;
+                break;
+            }
+            eps = final_eps.max(eps * CONTINUATION_FACTOR);
+            power = smoothed_power(samples, speeds, omega, eps);
+        }
+    }
+    SolveOutcome {
+        omega_rad_s: omega,
+        iterations,
+        converged,
+    }
+}
+
+/// The paper's fixed point, as `solve_paper` in common.wgsl.
+pub fn solve_paper(
+    samples: &[GpuSample],
+    setup: &GpuSetup,
+    speeds: &[f32; MAX_RINGS],
+) -> SolveOutcome {
+    let max_speed = max_belt_speed(samples, speeds);
+    if max_speed == 0.0 {
+        return SolveOutcome {
+            converged: true,
+            ..Default::default()
+        };
+    }
+    let eps = SMOOTHING_REL * max_speed;
+    let floor = OMEGA_FLOOR_REL * max_speed / setup.max_radius_mm;
+    let mut omega = Vec3::ZERO;
+    let mut iterations = 0;
+    let mut converged = false;
+    let mut previous_step = 0.0f32;
+    while iterations < PAPER_MAX_ITERATIONS {
+        iterations += 1;
+        let mut sum = Vec3::ZERO;
+        let mut total = 0.0;
+        for s in samples {
+            let speed = speeds[s.ring as usize];
+            let relative = v3(s.belt_dir) * speed - omega.cross(v3(s.point_mm));
+            let w = s.radius_mm * s.weight_n / (relative.length_squared() + eps * eps).sqrt();
+            sum += v3(s.alone_per_speed) * (speed * w);
+            total += w;
+        }
+        let next = sum / total;
+        let step = (next - omega).length();
+        omega = next;
+        // Linear convergence at rate r leaves an error below step / (1 − r); the rate is
+        // estimated from successive steps.
+        let rate = if previous_step > 0.0 {
+            (step / previous_step).min(PAPER_MAX_RATE)
+        } else {
+            0.0
+        };
+        previous_step = step;
+        if step / (1.0 - rate) <= STEP_TOLERANCE * omega.length().max(floor) {
+            converged = true;
+            break;
+        }
+    }
+    SolveOutcome {
+        omega_rad_s: omega,
+        iterations,
+        converged,
+    }
+}
+
+/// One evaluation: speeds of `sample`, the solve, and its record (a stall is all zero).
+pub fn evaluate(
+    params: &GpuParams,
+    setup: &GpuSetup,
+    samples: &[GpuSample],
+    max_speeds_mm_s: &[f32],
+    sample: u32,
+) -> (GpuEval, SolveOutcome) {
+    let speeds = speed_vector(params, setup, max_speeds_mm_s, sample);
+    let outcome = if params.model == MODEL_PAPER {
+        solve_paper(samples, setup, &speeds)
+    } else {
+        solve_dissipation(samples, setup, &speeds)
+    };
+    let speed = outcome.omega_rad_s.length();
+    let eval = if speed >= setup.stall_rad_s && speed > 0.0 {
+        GpuEval {
+            axis: (outcome.omega_rad_s / speed).to_array(),
+            speed_rad_s: speed,
+        }
+    } else {
+        GpuEval::default()
+    };
+    (eval, outcome)
+}

@@ -1,0 +1,241 @@
+//! The GPU kernels agree with their CPU twins, and both with the f64 reference, within the
+//! tolerances stated in each test. These run on whatever adapter opens (lavapipe in CI);
+//! with no adapter they fail loudly unless RINGSWEEP_ALLOW_NO_GPU=1 is set.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use glam::DVec3;
+use ringsweep::gpu::GpuContext;
+use ringsweep::gpu::sweep::SweepKernels;
+use ringsweep::model::equilibrium::{self, EquilibriumModel, SolverSettings};
+use ringsweep::model::{ContactModel, Layout, RingSpec, Shape};
+use ringsweep::rng::SplitMix64;
+use ringsweep::sweep::coverage::BatchInput;
+use ringsweep::sweep::kernel_types::{GpuParams, MODEL_DISSIPATION, MODEL_PAPER, gpu_setup_data};
+use ringsweep::sweep::solve::{evaluate, speed_vector};
+
+fn gpu() -> Option<(GpuContext, SweepKernels)> {
+    match GpuContext::new() {
+        Ok(ctx) => {
+            eprintln!("GPU tests run on: {}", ctx.describe());
+            let kernels = SweepKernels::new(&ctx).expect("kernels build");
+            Some((ctx, kernels))
+        }
+        Err(error) => {
+            if std::env::var("RINGSWEEP_ALLOW_NO_GPU").as_deref() == Ok("1") {
+                eprintln!(
+                    "!!!! SKIPPING GPU TEST: no adapter ({error}) and RINGSWEEP_ALLOW_NO_GPU=1 !!!!"
+                );
+                None
+            } else {
+                panic!(
+                    "no GPU adapter: {error} (install mesa-vulkan-drivers, or set RINGSWEEP_ALLOW_NO_GPU=1 to skip loudly)"
+                );
+            }
+        }
+    }
+}
+
+fn random_layout(rng: &mut SplitMix64) -> Layout {
+    let shape = match rng.below(4) {
+        0 => Shape::Sphere {
+            radius_mm: rng.range(10.0, 50.0),
+        },
+        1 => Shape::Box {
+            half_extents_mm: DVec3::new(
+                rng.range(10.0, 40.0),
+                rng.range(10.0, 40.0),
+                rng.range(10.0, 40.0),
+            ),
+        },
+        2 => Shape::Cylinder {
+            radius_mm: rng.range(10.0, 30.0),
+            half_length_mm: rng.range(20.0, 80.0),
+        },
+        _ => Shape::Ellipsoid {
+            half_extents_mm: DVec3::new(
+                rng.range(10.0, 40.0),
+                rng.range(10.0, 40.0),
+                rng.range(10.0, 40.0),
+            ),
+        },
+    };
+    let contact = if rng.below(2) == 0 {
+        ContactModel::Point
+    } else {
+        ContactModel::Patch { samples: 5 }
+    };
+    loop {
+        let rings = (0..2 + rng.below(3))
+            .map(|_| RingSpec {
+                direction: rng.unit_vector(),
+                finger_axis: rng.unit_vector(),
+                tilt_deg: rng.range(0.0, 90.0),
+                normal_force_n: rng.range(0.5, 2.0),
+                friction: rng.range(0.3, 1.2),
+                belt_width_mm: 18.0,
+                max_speed_mm_s: rng.range(5.0, 15.0),
+            })
+            .collect();
+        if let Ok(layout) = Layout::new(shape, rings, contact) {
+            return layout;
+        }
+    }
+}
+
+fn input_for(layouts: &[Layout], model: u32, samples_per_setup: u32) -> BatchInput {
+    let mut input = BatchInput {
+        params: GpuParams {
+            seed_lo: 11,
+            seed_hi: 0,
+            samples_per_setup,
+            model,
+            batch_setups: layouts.len() as u32,
+            nside: 8,
+            pixel_count: 768,
+            target_count: 0,
+            ..Default::default()
+        },
+        setups: Vec::new(),
+        samples: Vec::new(),
+        max_speeds_mm_s: Vec::new(),
+        targets: Vec::new(),
+    };
+    for (i, layout) in layouts.iter().enumerate() {
+        let (mut setup, samples, speeds) = gpu_setup_data(layout, i as u32, 1e-3);
+        setup.sample_start = input.samples.len() as u32;
+        setup.ring_start = input.max_speeds_mm_s.len() as u32;
+        input.setups.push(setup);
+        input.samples.extend(samples);
+        input.max_speeds_mm_s.extend(speeds);
+    }
+    input
+}
+
+/// Angle (degrees) and relative speed difference between two angular velocities.
+fn difference(a: DVec3, b: DVec3) -> (f64, f64) {
+    let scale = a.length().max(b.length());
+    if scale == 0.0 {
+        return (0.0, 0.0);
+    }
+    let angle = if a.length() > 0.0 && b.length() > 0.0 {
+        a.angle_between(b).to_degrees()
+    } else {
+        180.0
+    };
+    (angle, (a.length() - b.length()).abs() / scale)
+}
+
+/// f32 twin vs the f64 reference: within 0.05° in axis and 0.1 % in speed for 99 % of
+/// evaluations, and within 1° / 2 % for all (f32 Newton near sticking contacts).
+#[test]
+fn cpu_twin_matches_the_f64_reference() {
+    let mut rng = SplitMix64::new(21);
+    let layouts: Vec<Layout> = (0..40).map(|_| random_layout(&mut rng)).collect();
+    for (model_code, model) in [
+        (MODEL_DISSIPATION, EquilibriumModel::Dissipation),
+        (MODEL_PAPER, EquilibriumModel::Paper),
+    ] {
+        let input = input_for(&layouts, model_code, 64);
+        let mut worst = (0.0f64, 0.0f64);
+        let mut loose = 0;
+        let mut total = 0;
+        for (setup, layout) in input.setups.iter().zip(&layouts) {
+            let samples = &input.samples
+                [setup.sample_start as usize..(setup.sample_start + setup.sample_count) as usize];
+            let max_speeds = &input.max_speeds_mm_s
+                [setup.ring_start as usize..(setup.ring_start + setup.ring_count) as usize];
+            for sample in 0..64 {
+                let speeds = speed_vector(&input.params, setup, max_speeds, sample);
+                let speeds64: Vec<f64> = speeds[..layout.rings.len()]
+                    .iter()
+                    .map(|&s| f64::from(s))
+                    .collect();
+                let reference = equilibrium::solve(
+                    model,
+                    &layout.samples(&speeds64),
+                    &SolverSettings::default(),
+                );
+                if reference.underdetermined || !reference.converged {
+                    continue;
+                }
+                let (_, outcome) = evaluate(&input.params, setup, samples, max_speeds, sample);
+                let (angle, speed) =
+                    difference(outcome.omega_rad_s.as_dvec3(), reference.omega_rad_s);
+                worst = (worst.0.max(angle), worst.1.max(speed));
+                if angle > 1.0 && std::env::var("DEBUG_TWIN").is_ok() {
+                    eprintln!(
+                        "twin {} it {} conv {} | ref {} it {} | rings {} contact {:?}",
+                        outcome.omega_rad_s,
+                        outcome.iterations,
+                        outcome.converged,
+                        reference.omega_rad_s,
+                        reference.iterations,
+                        layout.rings.len(),
+                        layout.contact
+                    );
+                }
+                total += 1;
+                if angle > 0.05 || speed > 1e-3 {
+                    loose += 1;
+                }
+            }
+        }
+        eprintln!(
+            "{}: worst twin-vs-f64 {:.4} deg, {:.2e} rel speed; {loose}/{total} beyond 0.05 deg / 0.1 %",
+            model.name(),
+            worst.0,
+            worst.1
+        );
+        assert!(total > 2000);
+        assert!(
+            loose * 100 <= total,
+            "{loose} of {total} beyond 0.05 deg / 0.1 %"
+        );
+        assert!(worst.0 < 1.0 && worst.1 < 0.02, "worst {worst:?}");
+    }
+}
+
+/// GPU vs CPU twin, same f32 algorithm: within 0.01° and 0.01 % for 99 % of
+/// evaluations, 0.5° / 1 % for all (different rounding, FMA contraction, sqrt).
+#[test]
+fn gpu_matches_the_cpu_twin_per_evaluation() {
+    let Some((ctx, kernels)) = gpu() else { return };
+    let mut rng = SplitMix64::new(22);
+    let layouts: Vec<Layout> = (0..40).map(|_| random_layout(&mut rng)).collect();
+    for model in [MODEL_DISSIPATION, MODEL_PAPER] {
+        let input = input_for(&layouts, model, 256);
+        let gpu_evals = kernels.solve_and_read(&ctx, &input).unwrap();
+        assert_eq!(gpu_evals.len(), 40 * 256);
+        let mut worst = (0.0f64, 0.0f64);
+        let mut loose = 0;
+        let mut stall_mismatch = 0;
+        for (s, setup) in input.setups.iter().enumerate() {
+            let samples = &input.samples
+                [setup.sample_start as usize..(setup.sample_start + setup.sample_count) as usize];
+            let max_speeds = &input.max_speeds_mm_s
+                [setup.ring_start as usize..(setup.ring_start + setup.ring_count) as usize];
+            for sample in 0..256u32 {
+                let (cpu, _) = evaluate(&input.params, setup, samples, max_speeds, sample);
+                let gpu = gpu_evals[s * 256 + sample as usize];
+                if (cpu.speed_rad_s == 0.0) != (gpu.speed_rad_s == 0.0) {
+                    stall_mismatch += 1;
+                    continue;
+                }
+                let a = glam::Vec3::from_array(cpu.axis).as_dvec3() * f64::from(cpu.speed_rad_s);
+                let b = glam::Vec3::from_array(gpu.axis).as_dvec3() * f64::from(gpu.speed_rad_s);
+                let (angle, speed) = difference(a, b);
+                worst = (worst.0.max(angle), worst.1.max(speed));
+                if angle > 0.01 || speed > 1e-4 {
+                    loose += 1;
+                }
+            }
+        }
+        eprintln!(
+            "model {model}: worst GPU-vs-twin {:.5} deg, {:.2e} rel speed; {loose} beyond 0.01 deg / 0.01 %; {stall_mismatch} stall mismatches",
+            worst.0, worst.1
+        );
+        assert!(stall_mismatch <= 2, "{stall_mismatch} stall mismatches");
+        assert!(loose * 100 <= 40 * 256, "{loose} beyond 0.01 deg");
+        assert!(worst.0 < 0.5 && worst.1 < 0.01, "worst {worst:?}");
+    }
+}
