@@ -41,7 +41,7 @@ struct Params {
     nside: u32,
     pixel_count: u32,
     target_count: u32,
-    _pad0: u32,
+    setup_stride: u32,
     _pad1: u32,
 }
 

@@ -16,7 +16,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (a.speed_rad_s <= 0.0) {
         return;
     }
-    let n = params.samples_per_setup;
+    let n = params.setup_stride;
     let e = params.eval_start + local;
     let setup_local = e / n;
     let setup_begin = max(setup_local * n, params.eval_start);

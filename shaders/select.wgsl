@@ -19,8 +19,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let e = params.eval_start + local;
-    let setup_local = e / params.samples_per_setup;
-    let sample = e % params.samples_per_setup;
+    let setup_local = e / params.setup_stride;
+    let sample = e % params.setup_stride;
     let bits = bitcast<u32>(eval.speed_rad_s);
     let base = setup_local * params.pixel_count;
     let plus = base + healpix_pixel(params.nside, eval.axis);

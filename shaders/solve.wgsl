@@ -2,6 +2,10 @@
 // sample's belt speeds, solves the equilibrium in f32, writes the evaluation record and
 // folds |ω| into the coverage map (atomicMax on the f32 bits, for +axis and −axis).
 // CPU twin: src/sweep/solve.rs (same steps, same constants).
+//
+// SAMPLE_COUNT (contact samples per setup, the same for every setup of a sweep) is a
+// constant generated at assembly, so the per-sample loops have a fixed trip count and
+// the samples live in private arrays that the compiler can keep in registers.
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> setups: array<Setup>;
@@ -11,7 +15,16 @@
 @group(0) @binding(5) var<storage, read_write> map_bits: array<atomic<u32>>;
 @group(0) @binding(6) var<storage, read_write> stats: array<atomic<u32>>;
 
-var<private> speeds: array<f32, MAX_RINGS>;
+// This invocation's contact samples: point q, normal n, belt velocity u = s û (its own
+// speeds), weight c, G = BᵀB (diagonal, off-diagonal), and the paper's r and ω_i.
+var<private> q: array<vec3<f32>, SAMPLE_COUNT>;
+var<private> n: array<vec3<f32>, SAMPLE_COUNT>;
+var<private> u: array<vec3<f32>, SAMPLE_COUNT>;
+var<private> c: array<f32, SAMPLE_COUNT>;
+var<private> gram_diag: array<vec3<f32>, SAMPLE_COUNT>;
+var<private> gram_off: array<vec3<f32>, SAMPLE_COUNT>;
+var<private> radius: array<f32, SAMPLE_COUNT>;
+var<private> alone: array<vec3<f32>, SAMPLE_COUNT>;
 
 struct Outcome {
     omega: vec3<f32>,
@@ -19,68 +32,74 @@ struct Outcome {
     converged: bool,
 }
 
-fn fill_speeds(setup: Setup, sample: u32) {
+// Belt speeds of `sample` (twin: sweep::solve::speed_vector), then the samples with their
+// belt velocities. Returns the largest |belt speed|.
+fn load_samples(setup: Setup, sample: u32) -> f32 {
+    var speeds: array<f32, MAX_RINGS>;
     let rings = setup.ring_count;
     let face = random_bits(params.seed_lo, params.seed_hi, setup.setup_index, sample, 0u) % (2u * rings);
-    for (var i = 0u; i < rings; i = i + 1u) {
-        let max_speed = max_speeds[setup.ring_start + i];
-        if (i == face / 2u) {
-            if (face % 2u == 0u) {
-                speeds[i] = max_speed;
+    var max_speed = 0.0;
+    for (var i = 0u; i < MAX_RINGS; i = i + 1u) {
+        var speed = 0.0;
+        if (i < rings) {
+            let limit = max_speeds[setup.ring_start + i];
+            if (i == face / 2u) {
+                speed = select(-limit, limit, face % 2u == 0u);
             } else {
-                speeds[i] = -max_speed;
+                let x = random_unit(random_bits(params.seed_lo, params.seed_hi, setup.setup_index, sample, i + 1u));
+                speed = (2.0 * x - 1.0) * limit;
             }
-        } else {
-            let u = random_unit(random_bits(params.seed_lo, params.seed_hi, setup.setup_index, sample, i + 1u));
-            speeds[i] = (2.0 * u - 1.0) * max_speed;
         }
+        speeds[i] = speed;
+        max_speed = max(max_speed, abs(speed));
     }
-}
-
-fn slip(s: Sample, omega: vec3<f32>) -> vec3<f32> {
-    let u = s.belt_dir * speeds[s.ring];
-    let relative = u - cross(omega, s.point_mm);
-    return relative - s.normal * dot(relative, s.normal);
-}
-
-fn smoothed_power(setup: Setup, omega: vec3<f32>, eps: f32) -> f32 {
-    var total = 0.0;
-    for (var j = 0u; j < setup.sample_count; j = j + 1u) {
+    for (var j = 0u; j < SAMPLE_COUNT; j = j + 1u) {
         let s = samples[setup.sample_start + j];
-        let sigma = slip(s, omega);
-        total = total + s.weight_n * sqrt(dot(sigma, sigma) + eps * eps);
+        q[j] = s.point_mm;
+        n[j] = s.normal;
+        u[j] = s.belt_dir * speeds[s.ring];
+        c[j] = s.weight_n;
+        gram_diag[j] = s.gram_diag;
+        gram_off[j] = s.gram_off;
+        radius[j] = s.radius_mm;
+        alone[j] = s.alone_per_speed * speeds[s.ring];
+    }
+    return max_speed;
+}
+
+fn slip(j: u32, omega: vec3<f32>) -> vec3<f32> {
+    let relative = u[j] - cross(omega, q[j]);
+    return relative - n[j] * dot(relative, n[j]);
+}
+
+fn smoothed_power(omega: vec3<f32>, eps: f32) -> f32 {
+    var total = 0.0;
+    for (var j = 0u; j < SAMPLE_COUNT; j = j + 1u) {
+        let sigma = slip(j, omega);
+        total = total + c[j] * sqrt(dot(sigma, sigma) + eps * eps);
     }
     return total;
 }
 
-fn power_gradient(setup: Setup, omega: vec3<f32>, eps: f32) -> vec3<f32> {
+fn power_gradient(omega: vec3<f32>, eps: f32) -> vec3<f32> {
     var g = vec3<f32>(0.0);
-    for (var j = 0u; j < setup.sample_count; j = j + 1u) {
-        let s = samples[setup.sample_start + j];
-        let sigma = slip(s, omega);
-        let k = s.weight_n / sqrt(dot(sigma, sigma) + eps * eps);
-        g = g + cross(sigma, s.point_mm) * k;
+    for (var j = 0u; j < SAMPLE_COUNT; j = j + 1u) {
+        let sigma = slip(j, omega);
+        let k = c[j] / sqrt(dot(sigma, sigma) + eps * eps);
+        g = g + cross(sigma, q[j]) * k;
     }
     return g;
 }
 
-fn max_belt_speed(setup: Setup) -> f32 {
-    var m = 0.0;
-    for (var i = 0u; i < setup.ring_count; i = i + 1u) {
-        m = max(m, abs(speeds[i]));
-    }
-    return m;
-}
-
 // [a b c; b d e; c e f] x = r by cofactors.
-fn solve_symmetric(a: f32, b: f32, c: f32, d: f32, e: f32, f: f32, r: vec3<f32>) -> vec3<f32> {
+fn solve_symmetric(a: f32, b: f32, c3: f32, d: f32, e: f32, f: f32, r: vec3<f32>) -> vec3<f32> {
     let c00 = d * f - e * e;
-    let c01 = c * e - b * f;
-    let c02 = b * e - c * d;
-    let c11 = a * f - c * c;
-    let c12 = b * c - a * e;
+    let c01 = c3 * e - b * f;
+    let c02 = b * e - c3 * d;
+    let c11 = a * f - c3 * c3;
+    let c12 = b * c3 - a * e;
     let c22 = a * d - b * b;
-    let det = a * c00 + b * c01 + c * c02;
+    let det = a * c00 + b * c01 + c3 * c02;
     if (det == 0.0) {
         return vec3<f32>(0.0);
     }
@@ -91,10 +110,21 @@ fn solve_symmetric(a: f32, b: f32, c: f32, d: f32, e: f32, f: f32, r: vec3<f32>)
     ) / det;
 }
 
+// Warm start Σ r c ω_i / Σ r c; twin: sweep::solve::paper_first_iterate.
+fn paper_first_iterate() -> vec3<f32> {
+    var sum = vec3<f32>(0.0);
+    var total = 0.0;
+    for (var j = 0u; j < SAMPLE_COUNT; j = j + 1u) {
+        let w = radius[j] * c[j];
+        sum = sum + alone[j] * w;
+        total = total + w;
+    }
+    return sum / total;
+}
+
 // Newton on the smoothed power with continuation in ε; twin: sweep::solve::solve_dissipation.
-fn solve_dissipation(setup: Setup) -> Outcome {
+fn solve_dissipation(setup: Setup, max_speed: f32) -> Outcome {
     var out = Outcome(vec3<f32>(0.0), 0u, false);
-    let max_speed = max_belt_speed(setup);
     if (max_speed == 0.0) {
         out.converged = true;
         return out;
@@ -102,8 +132,8 @@ fn solve_dissipation(setup: Setup) -> Outcome {
     let final_eps = SMOOTHING_REL * max_speed;
     var eps = CONTINUATION_START_REL * max_speed;
     let floor_rad_s = OMEGA_FLOOR_REL * max_speed / setup.max_radius_mm;
-    var omega = vec3<f32>(0.0);
-    var power = smoothed_power(setup, omega, eps);
+    var omega = paper_first_iterate();
+    var power = smoothed_power(omega, eps);
     var iterations = 0u;
     var converged = false;
     loop {
@@ -114,21 +144,22 @@ fn solve_dissipation(setup: Setup) -> Outcome {
         var h0 = 0.0; var h1 = 0.0; var h2 = 0.0; var h3 = 0.0; var h4 = 0.0; var h5 = 0.0;
         var g = vec3<f32>(0.0);
         var trace = 0.0;
-        for (var j = 0u; j < setup.sample_count; j = j + 1u) {
-            let s = samples[setup.sample_start + j];
-            let sigma = slip(s, omega);
+        for (var j = 0u; j < SAMPLE_COUNT; j = j + 1u) {
+            let sigma = slip(j, omega);
             let s2 = dot(sigma, sigma) + eps * eps;
-            let k = s.weight_n / sqrt(s2);
-            let t = cross(sigma, s.point_mm);
+            let k = c[j] / sqrt(s2);
+            let t = cross(sigma, q[j]);
             let kt = k / s2;
-            h0 = h0 + (k * s.gram_diag.x - kt * t.x * t.x);
-            h1 = h1 + (k * s.gram_off.x - kt * t.x * t.y);
-            h2 = h2 + (k * s.gram_off.y - kt * t.x * t.z);
-            h3 = h3 + (k * s.gram_diag.y - kt * t.y * t.y);
-            h4 = h4 + (k * s.gram_off.z - kt * t.y * t.z);
-            h5 = h5 + (k * s.gram_diag.z - kt * t.z * t.z);
+            let gd = gram_diag[j];
+            let go = gram_off[j];
+            h0 = h0 + (k * gd.x - kt * t.x * t.x);
+            h1 = h1 + (k * go.x - kt * t.x * t.y);
+            h2 = h2 + (k * go.y - kt * t.x * t.z);
+            h3 = h3 + (k * gd.y - kt * t.y * t.y);
+            h4 = h4 + (k * go.z - kt * t.y * t.z);
+            h5 = h5 + (k * gd.z - kt * t.z * t.z);
             g = g + t * k;
-            trace = trace + k * (s.gram_diag.x + s.gram_diag.y + s.gram_diag.z);
+            trace = trace + k * (gd.x + gd.y + gd.z);
         }
         let last_stage = eps <= final_eps;
         if (last_stage && length(g) <= RESIDUAL_TOLERANCE * setup.lever_n_mm) {
@@ -142,12 +173,12 @@ fn solve_dissipation(setup: Setup) -> Outcome {
         var accepted = false;
         for (var halving = 0u; halving < LINE_SEARCH_HALVINGS; halving = halving + 1u) {
             let trial = omega + direction * step;
-            let trial_power = smoothed_power(setup, trial, eps);
+            let trial_power = smoothed_power(trial, eps);
             let decreases = trial_power <= power + LINE_SEARCH_ARMIJO * step * slope;
             let within_rounding = trial_power <= power * (1.0 + POWER_ROUNDING_REL);
             var better = decreases;
             if (!better && within_rounding) {
-                let gt = power_gradient(setup, trial, eps);
+                let gt = power_gradient(trial, eps);
                 better = dot(gt, gt) < dot(g, g);
             }
             if (better) {
@@ -173,7 +204,7 @@ fn solve_dissipation(setup: Setup) -> Outcome {
                 break;
             }
             eps = max(final_eps, eps * CONTINUATION_FACTOR);
-            power = smoothed_power(setup, omega, eps);
+            power = smoothed_power(omega, eps);
         }
     }
     out.omega = omega;
@@ -182,9 +213,9 @@ fn solve_dissipation(setup: Setup) -> Outcome {
     return out;
 }
 
-fn solve_paper(setup: Setup) -> Outcome {
+// The paper's fixed point; twin: sweep::solve::solve_paper.
+fn solve_paper(setup: Setup, max_speed: f32) -> Outcome {
     var out = Outcome(vec3<f32>(0.0), 0u, false);
-    let max_speed = max_belt_speed(setup);
     if (max_speed == 0.0) {
         out.converged = true;
         return out;
@@ -202,12 +233,10 @@ fn solve_paper(setup: Setup) -> Outcome {
         iterations = iterations + 1u;
         var sum = vec3<f32>(0.0);
         var total = 0.0;
-        for (var j = 0u; j < setup.sample_count; j = j + 1u) {
-            let s = samples[setup.sample_start + j];
-            let speed = speeds[s.ring];
-            let relative = s.belt_dir * speed - cross(omega, s.point_mm);
-            let w = s.radius_mm * s.weight_n / sqrt(dot(relative, relative) + eps * eps);
-            sum = sum + s.alone_per_speed * (speed * w);
+        for (var j = 0u; j < SAMPLE_COUNT; j = j + 1u) {
+            let relative = u[j] - cross(omega, q[j]);
+            let w = radius[j] * c[j] / sqrt(dot(relative, relative) + eps * eps);
+            sum = sum + alone[j] * w;
             total = total + w;
         }
         let next = sum / total;
@@ -231,21 +260,25 @@ fn solve_paper(setup: Setup) -> Outcome {
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let local = gid.x;
     if (local >= params.eval_count) {
         return;
     }
-    let e = params.eval_start + local;
-    let setup_local = e / params.samples_per_setup;
-    let sample = e % params.samples_per_setup;
+    // The setup comes from the workgroup (uniform), the sample from the invocation.
+    let setup_local = (params.eval_start + wid.x * WORKGROUP_SIZE) / params.setup_stride;
+    let sample = (params.eval_start + local) % params.setup_stride;
+    if (sample >= params.samples_per_setup) {
+        evals[local] = Eval(vec3<f32>(0.0), 0.0);
+        return;
+    }
     let setup = setups[setup_local];
-    fill_speeds(setup, sample);
+    let max_speed = load_samples(setup, sample);
     var outcome: Outcome;
     if (params.model == MODEL_PAPER) {
-        outcome = solve_paper(setup);
+        outcome = solve_paper(setup, max_speed);
     } else {
-        outcome = solve_dissipation(setup);
+        outcome = solve_dissipation(setup, max_speed);
     }
     let speed = length(outcome.omega);
     var eval = Eval(vec3<f32>(0.0), 0.0);

@@ -14,7 +14,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (t >= params.target_count) {
         return;
     }
-    let n = params.samples_per_setup;
+    let n = params.setup_stride;
     let first_setup = params.eval_start / n;
     let setup_local = first_setup + gid.y;
     // This setup's evaluations within the chunk, as chunk-local indices.

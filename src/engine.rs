@@ -33,6 +33,7 @@ impl BackendChoice {
 }
 
 /// An opened backend.
+#[allow(clippy::large_enum_variant)] // one per run; boxing buys nothing
 pub enum Backend {
     /// A wgpu device with the sweep kernels.
     Gpu {

@@ -3,6 +3,7 @@
 
 pub mod engine;
 pub mod gpu;
+pub mod hash;
 pub mod model;
 pub mod preset;
 pub mod rng;

@@ -203,20 +203,24 @@ fn gpu_matches_the_cpu_twin_per_evaluation() {
     let mut rng = SplitMix64::new(22);
     let layouts: Vec<Layout> = (0..40).map(|_| random_layout(&mut rng)).collect();
     for model in [MODEL_DISSIPATION, MODEL_PAPER] {
-        let input = input_for(&layouts, model, 256);
-        let gpu_evals = kernels.solve_and_read(&ctx, &input).unwrap();
-        assert_eq!(gpu_evals.len(), 40 * 256);
         let mut worst = (0.0f64, 0.0f64);
         let mut loose = 0;
         let mut stall_mismatch = 0;
-        for (s, setup) in input.setups.iter().enumerate() {
-            let samples = &input.samples
-                [setup.sample_start as usize..(setup.sample_start + setup.sample_count) as usize];
-            let max_speeds = &input.max_speeds_mm_s
-                [setup.ring_start as usize..(setup.ring_start + setup.ring_count) as usize];
+        // One batch per layout: a batch's setups share their number of contact samples.
+        for layout in &layouts {
+            let input = input_for(std::slice::from_ref(layout), model, 256);
+            let gpu_evals = kernels.solve_and_read(&ctx, &input).unwrap();
+            assert_eq!(gpu_evals.len(), 256);
+            let setup = &input.setups[0];
             for sample in 0..256u32 {
-                let (cpu, _) = evaluate(&input.params, setup, samples, max_speeds, sample);
-                let gpu = gpu_evals[s * 256 + sample as usize];
+                let (cpu, _) = evaluate(
+                    &input.params,
+                    setup,
+                    &input.samples,
+                    &input.max_speeds_mm_s,
+                    sample,
+                );
+                let gpu = gpu_evals[sample as usize];
                 if (cpu.speed_rad_s == 0.0) != (gpu.speed_rad_s == 0.0) {
                     stall_mismatch += 1;
                     continue;

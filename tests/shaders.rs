@@ -3,6 +3,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use ringsweep::gpu::shaders::{KERNELS, assemble};
+use ringsweep::sweep::kernel_types::MAX_SAMPLES_PER_SETUP;
 
 #[test]
 fn every_shader_validates_as_assembled() {
@@ -25,19 +26,22 @@ fn every_shader_validates_as_assembled() {
             KERNELS.iter().any(|(name, _)| name == file),
             "shaders/{file}.wgsl is not in gpu::shaders::KERNELS"
         );
-        let source = assemble(file).unwrap();
-        let module = naga::front::wgsl::parse_str(&source)
+        // The solve kernel is specialised on the samples per setup: check the extremes.
+        for sample_count in [1, 3, 15, MAX_SAMPLES_PER_SETUP as u32] {
+            let source = assemble(file, sample_count).unwrap();
+            let module = naga::front::wgsl::parse_str(&source)
+                .unwrap_or_else(|e| panic!("{file}: {}", e.emit_to_string(&source)));
+            naga::valid::Validator::new(
+                naga::valid::ValidationFlags::all(),
+                naga::valid::Capabilities::default(),
+            )
+            .validate(&module)
             .unwrap_or_else(|e| panic!("{file}: {}", e.emit_to_string(&source)));
-        naga::valid::Validator::new(
-            naga::valid::ValidationFlags::all(),
-            naga::valid::Capabilities::default(),
-        )
-        .validate(&module)
-        .unwrap_or_else(|e| panic!("{file}: {}", e.emit_to_string(&source)));
-        assert!(
-            module.entry_points.iter().any(|e| e.name == "main"),
-            "{file} has no entry point main"
-        );
+            assert!(
+                module.entry_points.iter().any(|e| e.name == "main"),
+                "{file} has no entry point main"
+            );
+        }
         validated += 1;
     }
     assert_eq!(validated, KERNELS.len(), "every kernel must have its file");

@@ -1,6 +1,9 @@
 //! Subcommands. Each returns `anyhow::Result`; `main` prints the error chain on one line.
 
+mod bench;
+mod progress;
 mod solve;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 
@@ -18,12 +21,18 @@ enum Command {
     Solve(solve::SolveArgs),
     /// List the bundled presets with their descriptions.
     Presets,
+    /// Sweep a preset: coverage maps and metrics per setup, written to a folder.
+    Sweep(sweep::SweepArgs),
+    /// Equilibrium solves per second: GPU kernel and CPU twin on the same work.
+    Bench(bench::BenchArgs),
 }
 
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Solve(args) => solve::run(&args),
+        Command::Sweep(args) => sweep::run(&args),
+        Command::Bench(args) => bench::run(&args),
         Command::Presets => {
             list_presets();
             Ok(())

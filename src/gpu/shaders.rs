@@ -16,13 +16,16 @@ pub const KERNELS: &[(&str, &str)] = &[
     ("metrics", include_str!("../../shaders/metrics.wgsl")),
 ];
 
-/// The full source of kernel `name`, or `None` if there is no such kernel.
-pub fn assemble(name: &str) -> Option<String> {
+/// The full source of kernel `name` for setups of `sample_count` contact samples (the
+/// solve kernel is specialised on it; the others ignore it), or `None` if there is no
+/// such kernel.
+pub fn assemble(name: &str, sample_count: u32) -> Option<String> {
     KERNELS.iter().find(|(n, _)| *n == name).map(|(_, kernel)| {
         format!(
-            "{}{}{COMMON}\n{kernel}",
+            "{}{}const SAMPLE_COUNT: u32 = {}u;\n{COMMON}\n{kernel}",
             wgsl_constants(),
-            wgsl_coverage_constants()
+            wgsl_coverage_constants(),
+            sample_count.max(1)
         )
     })
 }

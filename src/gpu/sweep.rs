@@ -13,9 +13,9 @@ use crate::sweep::kernel_types::{
     GpuEval, GpuMetrics, GpuParams, METRIC_WORDS, STATS_PER_SETUP, WORKGROUP_SIZE,
 };
 
-/// The five compiled kernels.
+/// The five compiled kernels (solve once per samples-per-setup count, on demand).
 pub struct SweepKernels {
-    solve: wgpu::ComputePipeline,
+    solve: std::sync::Mutex<std::collections::HashMap<u32, wgpu::ComputePipeline>>,
     select: wgpu::ComputePipeline,
     targets: wgpu::ComputePipeline,
     pairs: wgpu::ComputePipeline,
@@ -30,6 +30,14 @@ pub enum BatchRun {
     Done(BatchOutput),
     /// `cancel` was set; nothing of the batch is returned.
     Cancelled,
+}
+
+/// `params` with `setup_stride` set: samples per setup rounded up to whole workgroups.
+pub fn with_stride(params: GpuParams) -> GpuParams {
+    GpuParams {
+        setup_stride: params.samples_per_setup.div_ceil(WORKGROUP_SIZE) * WORKGROUP_SIZE,
+        ..params
+    }
 }
 
 fn storage(ctx: &GpuContext, label: &str, bytes: &[u8]) -> wgpu::Buffer {
@@ -122,6 +130,126 @@ pub fn read_back(ctx: &GpuContext, buffers: &[&wgpu::Buffer]) -> Result<Vec<Vec<
 }
 
 impl SweepKernels {
+    /// The solve pipeline for setups of `sample_count` contact samples.
+    fn solve_pipeline(
+        &self,
+        ctx: &GpuContext,
+        sample_count: u32,
+    ) -> Result<wgpu::ComputePipeline, GpuError> {
+        let mut cache = self.solve.lock().map_err(|_| GpuError::Pipeline {
+            kernel: "solve".to_owned(),
+            message: "pipeline cache poisoned".to_owned(),
+        })?;
+        if let Some(pipeline) = cache.get(&sample_count) {
+            return Ok(pipeline.clone());
+        }
+        let source = assemble("solve", sample_count).ok_or_else(|| GpuError::Pipeline {
+            kernel: "solve".to_owned(),
+            message: "no such kernel".to_owned(),
+        })?;
+        let pipeline = ctx.compute_pipeline("solve", &source)?;
+        cache.insert(sample_count, pipeline.clone());
+        Ok(pipeline)
+    }
+
+    /// Every setup of a batch has the same number of samples (same rings and contact).
+    fn batch_solve_pipeline(
+        &self,
+        ctx: &GpuContext,
+        input: &BatchInput,
+    ) -> Result<wgpu::ComputePipeline, GpuError> {
+        let count = input.setups.first().map_or(1, |s| s.sample_count);
+        if input.setups.iter().any(|s| s.sample_count != count) {
+            return Err(GpuError::TooLarge {
+                message: "setups of one batch must have the same number of contact samples"
+                    .to_owned(),
+            });
+        }
+        self.solve_pipeline(ctx, count)
+    }
+
+    /// Times the solve kernel (with its coverage binning) over every evaluation of the
+    /// batch, chunk by chunk, without reading anything back. Returns seconds.
+    pub fn time_solve(&self, ctx: &GpuContext, input: &BatchInput) -> Result<f64, GpuError> {
+        let p = with_stride(input.params);
+        let total = input.setups.len() as u64 * u64::from(p.setup_stride);
+        let chunk = u64::from(self.chunk_evals).min(total.max(1));
+        let setups_buf = storage(ctx, "setups", bytemuck::cast_slice(&input.setups));
+        let samples_buf = storage(ctx, "samples", bytemuck::cast_slice(&input.samples));
+        let speeds_buf = storage(
+            ctx,
+            "max_speeds",
+            bytemuck::cast_slice(&input.max_speeds_mm_s),
+        );
+        let evals_buf = zeroed(ctx, "evals", chunk * 4);
+        let map_bits = zeroed(
+            ctx,
+            "map_bits",
+            input.setups.len() as u64 * u64::from(p.pixel_count),
+        );
+        let stats = zeroed(
+            ctx,
+            "stats",
+            input.setups.len() as u64 * u64::from(STATS_PER_SETUP),
+        );
+        let solve = self.batch_solve_pipeline(ctx, input)?;
+        // One uniform per chunk, so that all chunks go in one submission.
+        let chunks: Vec<GpuParams> = (0..total.div_ceil(chunk))
+            .map(|i| GpuParams {
+                eval_start: (i * chunk) as u32,
+                eval_count: chunk.min(total - i * chunk) as u32,
+                ..p
+            })
+            .collect();
+        let binds: Vec<(wgpu::BindGroup, u32)> = chunks
+            .iter()
+            .map(|params| {
+                let params_buf = ctx
+                    .device
+                    .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some("params"),
+                        contents: bytemuck::bytes_of(params),
+                        usage: wgpu::BufferUsages::UNIFORM,
+                    });
+                let group = bind(
+                    ctx,
+                    &solve,
+                    &[
+                        &params_buf,
+                        &setups_buf,
+                        &samples_buf,
+                        &speeds_buf,
+                        &evals_buf,
+                        &map_bits,
+                        &stats,
+                    ],
+                );
+                (group, params.eval_count.div_ceil(WORKGROUP_SIZE))
+            })
+            .collect();
+        // Warm-up: the first dispatch compiles the pipeline on some drivers.
+        let run = |binds: &[(wgpu::BindGroup, u32)]| -> Result<(), GpuError> {
+            let mut encoder = ctx.device.create_command_encoder(&Default::default());
+            for (group, groups) in binds {
+                let mut pass = encoder.begin_compute_pass(&Default::default());
+                pass.set_pipeline(&solve);
+                pass.set_bind_group(0, group, &[]);
+                pass.dispatch_workgroups(*groups, 1, 1);
+            }
+            ctx.queue.submit([encoder.finish()]);
+            ctx.device
+                .poll(wgpu::PollType::wait_indefinitely())
+                .map(|_| ())
+                .map_err(|e| GpuError::Readback {
+                    message: e.to_string(),
+                })
+        };
+        run(&binds[..1])?;
+        let started = std::time::Instant::now();
+        run(&binds)?;
+        Ok(started.elapsed().as_secs_f64())
+    }
+
     /// Runs only the solve kernel over the batch (at most one chunk) and reads back every
     /// evaluation record. For agreement tests on small batches, not for sweeps.
     pub fn solve_and_read(
@@ -129,8 +257,8 @@ impl SweepKernels {
         ctx: &GpuContext,
         input: &BatchInput,
     ) -> Result<Vec<GpuEval>, GpuError> {
-        let p = input.params;
-        let count = input.setups.len() as u64 * u64::from(p.samples_per_setup);
+        let p = with_stride(input.params);
+        let count = input.setups.len() as u64 * u64::from(p.setup_stride);
         if count > u64::from(self.chunk_evals) {
             return Err(GpuError::TooLarge {
                 message: format!("solve_and_read takes at most one chunk, got {count} evaluations"),
@@ -166,9 +294,10 @@ impl SweepKernels {
             "stats",
             input.setups.len() as u64 * u64::from(STATS_PER_SETUP),
         );
+        let solve = self.batch_solve_pipeline(ctx, input)?;
         let solve_bind = bind(
             ctx,
-            &self.solve,
+            &solve,
             &[
                 &params_buf,
                 &setups_buf,
@@ -182,7 +311,7 @@ impl SweepKernels {
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&self.solve);
+            pass.set_pipeline(&solve);
             pass.set_bind_group(0, &solve_bind, &[]);
             pass.dispatch_workgroups(count.div_ceil(u64::from(WORKGROUP_SIZE)) as u32, 1, 1);
         }
@@ -194,7 +323,7 @@ impl SweepKernels {
     /// Compiles the kernels for `ctx`.
     pub fn new(ctx: &GpuContext) -> Result<Self, GpuError> {
         let build = |name: &str| {
-            let source = assemble(name).ok_or_else(|| GpuError::Pipeline {
+            let source = assemble(name, 1).ok_or_else(|| GpuError::Pipeline {
                 kernel: name.to_owned(),
                 message: "no such kernel".to_owned(),
             })?;
@@ -202,11 +331,13 @@ impl SweepKernels {
         };
         let by_dispatch =
             ctx.limits.max_compute_workgroups_per_dimension.min(65_535) * WORKGROUP_SIZE;
-        let by_binding = (u64::from(ctx.limits.max_storage_buffer_binding_size)
+        let by_binding = (ctx.limits.max_storage_buffer_binding_size
             / std::mem::size_of::<GpuEval>() as u64)
-            .min(u64::from(u32::MAX)) as u32;
+            .min(u64::from(u32::MAX)) as u32
+            / WORKGROUP_SIZE
+            * WORKGROUP_SIZE;
         Ok(Self {
-            solve: build("solve")?,
+            solve: Default::default(),
             select: build("select")?,
             targets: build("targets")?,
             pairs: build("pairs")?,
@@ -224,9 +355,9 @@ impl SweepKernels {
         cancel: &AtomicBool,
         progress: &mut dyn FnMut(u64),
     ) -> Result<BatchRun, GpuError> {
-        let p = input.params;
+        let p = with_stride(input.params);
         let setups = input.setups.len() as u64;
-        let total_evals = setups * u64::from(p.samples_per_setup);
+        let total_evals = setups * u64::from(p.setup_stride);
         if total_evals > u64::from(u32::MAX) {
             return Err(GpuError::TooLarge {
                 message: format!("{total_evals} evaluations in one batch"),
@@ -234,12 +365,12 @@ impl SweepKernels {
         }
         let map_words = setups * u64::from(p.pixel_count);
         let target_words = setups * u64::from(p.target_count);
-        let max_binding = u64::from(ctx.limits.max_storage_buffer_binding_size);
+        let max_binding = ctx.limits.max_storage_buffer_binding_size;
         if map_words * 4 > max_binding || target_words * 4 > max_binding {
             return Err(GpuError::TooLarge {
                 message: format!(
                     "a batch of {setups} setups needs {} MiB per buffer, the device binds {} MiB",
-                    map_words.max(target_words) * 4 >> 20,
+                    (map_words.max(target_words) * 4) >> 20,
                     max_binding >> 20
                 ),
             });
@@ -267,9 +398,10 @@ impl SweepKernels {
             mapped_at_creation: false,
         });
 
+        let solve = self.batch_solve_pipeline(ctx, input)?;
         let solve_bind = bind(
             ctx,
-            &self.solve,
+            &solve,
             &[
                 &params_buf,
                 &setups_buf,
@@ -297,7 +429,7 @@ impl SweepKernels {
             &[&params_buf, &target_best, &map_bits, &metrics],
         );
 
-        let n = u64::from(p.samples_per_setup);
+        let n = u64::from(p.setup_stride);
         let mut start = 0u64;
         while start < total_evals {
             if cancel.load(Ordering::Relaxed) {
@@ -318,7 +450,7 @@ impl SweepKernels {
             let mut encoder = ctx.device.create_command_encoder(&Default::default());
             {
                 let mut pass = encoder.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&self.solve);
+                pass.set_pipeline(&solve);
                 pass.set_bind_group(0, &solve_bind, &[]);
                 pass.dispatch_workgroups(groups, 1, 1);
             }

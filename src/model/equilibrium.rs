@@ -228,6 +228,24 @@ fn finish(
     }
 }
 
+/// Σ r c ω_i / Σ r c with ω_i = q × u / |q|², r = |q|: the paper's average with equal
+/// slips, the dissipation solver's warm start.
+pub fn paper_first_iterate(samples: &[ContactSample]) -> DVec3 {
+    let (sum, total) = samples.iter().fold((DVec3::ZERO, 0.0), |(sum, total), s| {
+        let r = s.point_mm.length();
+        let w = r * s.weight_n;
+        (
+            sum + s.point_mm.cross(s.belt_velocity_mm_s) / (r * r) * w,
+            total + w,
+        )
+    });
+    if total > 0.0 {
+        sum / total
+    } else {
+        DVec3::ZERO
+    }
+}
+
 /// Solves `model` on `samples`.
 pub fn solve(
     model: EquilibriumModel,
@@ -246,7 +264,7 @@ pub const CONTINUATION_START_REL: f64 = 1e-1;
 /// Ratio of successive smoothing stages.
 pub const CONTINUATION_FACTOR: f64 = 0.1;
 /// Step tolerance of the intermediate stages.
-pub const CONTINUATION_STAGE_TOLERANCE: f64 = 1e-2;
+pub const CONTINUATION_STAGE_TOLERANCE: f64 = 3e-2;
 /// Armijo constant of the backtracking line search.
 pub const LINE_SEARCH_ARMIJO: f64 = 1e-4;
 /// Relative size of rounding in the summed power (f64), below which the line search
@@ -268,7 +286,8 @@ pub const LINE_SEARCH_HALVINGS: u32 = 40;
 /// Continuation in ε: the first stage smooths with ε = 0.1 max|u|, where the power is
 /// gently curved and Newton converges in a few steps; each further stage divides ε by 10
 /// and starts from the last answer, until ε = `smoothing_rel` · max|u|. Intermediate
-/// stages stop at a loose step tolerance; only the last one has to converge.
+/// stages stop at a loose step tolerance; only the last one has to converge. The start
+/// is the warm start [`paper_first_iterate`] rather than ω = 0.
 pub fn solve_dissipation(samples: &[ContactSample], settings: &SolverSettings) -> Equilibrium {
     let model = EquilibriumModel::Dissipation;
     let (max_speed, max_radius) = scales(samples);
@@ -282,7 +301,8 @@ pub fn solve_dissipation(samples: &[ContactSample], settings: &SolverSettings) -
         .iter()
         .map(|s| s.weight_n * s.point_mm.length())
         .sum();
-    let mut omega = DVec3::ZERO;
+    // Warm start: the paper's average with equal slips, Σ r c ω_i / Σ r c.
+    let mut omega = paper_first_iterate(samples);
     let mut power = smoothed_power(samples, omega, smoothing);
     let mut iterations = 0;
     let mut converged = false;

@@ -62,7 +62,9 @@ pub struct BatchOutput {
 
 /// The largest batch (in setups) that fits the chunk and memory budgets.
 pub fn batch_setups(samples_per_setup: u32, pixel_count: u32, target_count: u32) -> u32 {
-    let by_chunk = (EVALS_PER_CHUNK / samples_per_setup.max(1)).max(1);
+    // The GPU pads each setup to whole workgroups (GpuParams::setup_stride).
+    let stride = samples_per_setup.max(1).div_ceil(WORKGROUP_SIZE) * WORKGROUP_SIZE;
+    let by_chunk = (EVALS_PER_CHUNK / stride).max(1);
     let by_map = (MAP_BUDGET_BYTES / (u64::from(pixel_count) * 8)).max(1) as u32;
     let by_targets = (TARGET_BUDGET_BYTES / (u64::from(target_count) * 4)).max(1) as u32;
     by_chunk.min(by_map).min(by_targets).clamp(1, 65_535)
@@ -163,12 +165,15 @@ pub fn metrics(best_cos: &[f32], map_bits: &[u32]) -> GpuMetrics {
     m
 }
 
+/// One setup's share of a [`BatchOutput`]: map bits, winners, stats, metrics.
+type SetupOutput = (Vec<u32>, Vec<u32>, [u32; 4], GpuMetrics);
+
 /// The CPU twin of a whole batch: solve, select, targets, pairs and metrics per setup,
 /// chunked exactly like the GPU (rayon over setups and samples).
 pub fn run_batch_cpu(input: &BatchInput) -> BatchOutput {
     let pixels = input.params.pixel_count as usize;
     let n = input.params.samples_per_setup;
-    let per_setup: Vec<(Vec<u32>, Vec<u32>, [u32; 4], GpuMetrics)> = input
+    let per_setup: Vec<SetupOutput> = input
         .setups
         .par_iter()
         .map(|setup| {

@@ -37,7 +37,7 @@ pub const CONTINUATION_START_REL: f32 = 1e-1;
 /// Ratio of successive smoothing stages.
 pub const CONTINUATION_FACTOR: f32 = 0.1;
 /// Step tolerance of the intermediate stages.
-pub const CONTINUATION_STAGE_TOLERANCE: f32 = 1e-2;
+pub const CONTINUATION_STAGE_TOLERANCE: f32 = 3e-2;
 /// Armijo constant.
 pub const LINE_SEARCH_ARMIJO: f32 = 1e-4;
 /// Relative rounding of an f32 power sum, below which net torques are compared instead.
@@ -163,8 +163,10 @@ pub struct GpuParams {
     pub pixel_count: u32,
     /// Target grid points.
     pub target_count: u32,
-    /// Padding.
-    pub _pad0: u32,
+    /// Evaluation slots per setup: samples_per_setup rounded up to a multiple of
+    /// WORKGROUP_SIZE, so that every workgroup works on one setup (a uniform setup lets
+    /// the device load its samples once per workgroup). Slots past the last sample idle.
+    pub setup_stride: u32,
     /// Padding.
     pub _pad1: u32,
 }

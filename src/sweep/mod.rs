@@ -4,6 +4,7 @@
 pub mod coverage;
 pub mod healpix;
 pub mod kernel_types;
+pub mod output;
 pub mod plan;
 pub mod setup;
 pub mod solve;

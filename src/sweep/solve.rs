@@ -42,7 +42,7 @@ pub fn speed_vector(
     for i in 0..rings {
         let max = max_speeds_mm_s[i as usize];
         speeds[i as usize] = if i == face / 2 {
-            if face % 2 == 0 { max } else { -max }
+            if face.is_multiple_of(2) { max } else { -max }
         } else {
             let u = random_unit(random_bits(params, setup.setup_index, sample, i + 1));
             (2.0 * u - 1.0) * max
@@ -123,6 +123,19 @@ fn max_belt_speed(samples: &[GpuSample], speeds: &[f32; MAX_RINGS]) -> f32 {
         .fold(0.0, f32::max)
 }
 
+/// The warm start Σ r c ω_i / Σ r c: the paper's average with equal slips, a cheap guess
+/// that is usually near the answer.
+fn paper_first_iterate(samples: &[GpuSample], speeds: &[f32; MAX_RINGS]) -> Vec3 {
+    let mut sum = Vec3::ZERO;
+    let mut total = 0.0;
+    for s in samples {
+        let w = s.radius_mm * s.weight_n;
+        sum += (v3(s.alone_per_speed) * speeds[s.ring as usize]) * w;
+        total += w;
+    }
+    sum / total
+}
+
 /// Newton on the smoothed power with continuation in ε, as `solve_dissipation` in
 /// solve.wgsl (the f64 reference: `model::equilibrium::solve_dissipation`).
 pub fn solve_dissipation(
@@ -140,7 +153,7 @@ pub fn solve_dissipation(
     let final_eps = SMOOTHING_REL * max_speed;
     let mut eps = CONTINUATION_START_REL * max_speed;
     let floor = OMEGA_FLOOR_REL * max_speed / setup.max_radius_mm;
-    let mut omega = Vec3::ZERO;
+    let mut omega = paper_first_iterate(samples, speeds);
     let mut power = smoothed_power(samples, speeds, omega, eps);
     let mut iterations = 0;
     let mut converged = false;
@@ -248,7 +261,8 @@ pub fn solve_paper(
             let speed = speeds[s.ring as usize];
             let relative = v3(s.belt_dir) * speed - omega.cross(v3(s.point_mm));
             let w = s.radius_mm * s.weight_n / (relative.length_squared() + eps * eps).sqrt();
-            sum += v3(s.alone_per_speed) * (speed * w);
+            // Same association as the shader: (ω_i per speed · speed) · w.
+            sum += (v3(s.alone_per_speed) * speed) * w;
             total += w;
         }
         let next = sum / total;

@@ -1,0 +1,188 @@
+//! `ringsweep bench`: equilibrium solves per second, GPU kernel vs CPU twin, on the same
+//! standard work.
+
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::Args;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use ringsweep::engine::{Backend, BackendChoice};
+use ringsweep::model::{ContactModel, Layout};
+use ringsweep::preset::Preset;
+use ringsweep::sweep::coverage::BatchInput;
+use ringsweep::sweep::healpix::pixel_count;
+use ringsweep::sweep::kernel_types::{
+    DISSIPATION_MAX_ITERATIONS, GpuParams, LINE_SEARCH_HALVINGS, MODEL_DISSIPATION, STEP_TOLERANCE,
+    gpu_setup_data,
+};
+use ringsweep::sweep::solve::evaluate;
+
+use super::progress::compact;
+
+/// Arguments of `ringsweep bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Solves per GPU measurement.
+    #[arg(long, default_value_t = 1 << 22)]
+    gpu_solves: u32,
+    /// Solves per CPU measurement with all threads (one thread does a quarter).
+    #[arg(long, default_value_t = 1 << 17)]
+    cpu_solves: u32,
+    /// Backend for the GPU rows: auto skips them with a warning when no adapter opens.
+    #[arg(long, default_value = "auto", value_parser = ["auto", "gpu"])]
+    backend: String,
+}
+
+/// One measurement.
+#[derive(Debug, Serialize)]
+struct BenchResult {
+    backend: &'static str,
+    contact: &'static str,
+    threads: Option<usize>,
+    solves: u64,
+    seconds: f64,
+    solves_per_s: f64,
+    adapter: String,
+}
+
+const STANDARD_PRESET: &str = "three-rings-sphere";
+const NSIDE: u32 = 32;
+
+fn input_for(layout: &Layout, solves: u32) -> BatchInput {
+    let (setup, samples, speeds) = gpu_setup_data(layout, 0, 1e-3);
+    BatchInput {
+        params: GpuParams {
+            seed_lo: 1,
+            seed_hi: 0,
+            samples_per_setup: solves,
+            model: MODEL_DISSIPATION,
+            batch_setups: 1,
+            nside: NSIDE,
+            pixel_count: pixel_count(NSIDE),
+            target_count: 0,
+            ..Default::default()
+        },
+        setups: vec![setup],
+        samples,
+        max_speeds_mm_s: speeds,
+        targets: Vec::new(),
+    }
+}
+
+fn time_cpu(input: &BatchInput, threads: usize) -> anyhow::Result<f64> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("cannot start the CPU thread pool")?;
+    let setup = &input.setups[0];
+    let started = Instant::now();
+    let stalls: u32 = pool.install(|| {
+        (0..input.params.samples_per_setup)
+            .into_par_iter()
+            .map(|sample| {
+                let (eval, _) = evaluate(
+                    &input.params,
+                    setup,
+                    &input.samples,
+                    &input.max_speeds_mm_s,
+                    sample,
+                );
+                u32::from(eval.speed_rad_s == 0.0)
+            })
+            .sum()
+    });
+    let seconds = started.elapsed().as_secs_f64();
+    // Use the result, so the work cannot be optimised away.
+    std::hint::black_box(stalls);
+    Ok(seconds)
+}
+
+/// Runs `ringsweep bench`.
+pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
+    let preset = Preset::bundled(STANDARD_PRESET)?;
+    let choice = BackendChoice::from_name(&args.backend).context("--backend")?;
+    let (backend, warning) = Backend::open(choice)?;
+    if let Some(warning) = warning {
+        eprintln!("{warning}");
+    }
+    let threads = rayon::current_num_threads();
+    eprintln!(
+        "work: preset {STANDARD_PRESET} ({} rings), dissipation model, f32 Newton: at most {DISSIPATION_MAX_ITERATIONS} iterations, {LINE_SEARCH_HALVINGS} halvings, step tolerance {STEP_TOLERANCE:e}; speed samples on the box surface; binned into HEALPix nside {NSIDE}",
+        preset.layout.rings.len()
+    );
+    let mut results = Vec::new();
+    for (contact_name, contact) in [
+        ("point", ContactModel::Point),
+        ("patch", ContactModel::Patch { samples: 5 }),
+    ] {
+        let layout = Layout {
+            contact,
+            ..preset.layout.clone()
+        };
+        if let Backend::Gpu { ctx, kernels } = &backend {
+            let input = input_for(&layout, args.gpu_solves);
+            let seconds = kernels.time_solve(ctx, &input)?;
+            results.push(BenchResult {
+                backend: "gpu",
+                contact: contact_name,
+                threads: None,
+                solves: u64::from(args.gpu_solves),
+                seconds,
+                solves_per_s: f64::from(args.gpu_solves) / seconds,
+                adapter: ctx.describe(),
+            });
+        }
+        for n in [1, threads] {
+            let solves = if n == 1 {
+                (args.cpu_solves / 4).max(1)
+            } else {
+                args.cpu_solves
+            };
+            let input = input_for(&layout, solves);
+            let seconds = time_cpu(&input, n)?;
+            results.push(BenchResult {
+                backend: "cpu",
+                contact: contact_name,
+                threads: Some(n),
+                solves: u64::from(solves),
+                seconds,
+                solves_per_s: f64::from(solves) / seconds,
+                adapter: format!("CPU twin, {n} thread(s)"),
+            });
+            if threads == 1 {
+                break;
+            }
+        }
+    }
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({ "results": results }))?
+        );
+    } else {
+        println!(
+            "{:<8} {:<8} {:>8} {:>10} {:>9} {:>12}  adapter",
+            "backend", "contact", "threads", "solves", "seconds", "solves/s"
+        );
+        for r in &results {
+            println!(
+                "{:<8} {:<8} {:>8} {:>10} {:>9.3} {:>12}  {}",
+                r.backend,
+                r.contact,
+                r.threads
+                    .map(|t| t.to_string())
+                    .unwrap_or_else(|| "-".to_owned()),
+                r.solves,
+                r.seconds,
+                compact(r.solves_per_s),
+                r.adapter
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,200 @@
+//! `ringsweep sweep`: a preset's sweep on the GPU (or its CPU twin), written atomically.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::{Context, bail};
+use clap::Args;
+
+use ringsweep::engine::{Backend, BackendChoice, SweepStatus, run_sweep};
+use ringsweep::model::EquilibriumModel;
+use ringsweep::preset::Preset;
+use ringsweep::sweep::healpix::pixel_spacing_deg;
+use ringsweep::sweep::output::SweepWriter;
+use ringsweep::sweep::plan::SweepPlan;
+
+use super::progress::{Progress, compact};
+
+/// Arguments of `ringsweep sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// Preset file, or the name of a bundled preset.
+    preset: String,
+    /// Output folder (default: ringsweep-out/<preset name>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Backend: gpu, cpu, or auto (GPU if an adapter opens, else the CPU twin).
+    #[arg(long, default_value = "auto", value_parser = ["auto", "gpu", "cpu"])]
+    backend: String,
+    /// Equilibrium model; defaults to the preset's `[model] equilibrium`.
+    #[arg(long, value_parser = ["dissipation", "paper"])]
+    model: Option<String>,
+}
+
+/// A Ctrl-C flag shared with the handler (installed once per process).
+pub fn cancel_flag() -> anyhow::Result<Arc<AtomicBool>> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let handler_flag = flag.clone();
+    ctrlc::set_handler(move || {
+        if handler_flag.swap(true, Ordering::SeqCst) {
+            // A second Ctrl-C: stop now (the staging folder is the only leftover).
+            std::process::exit(130);
+        }
+        eprintln!("\ninterrupt: stopping after the current chunk (Ctrl-C again to quit now)");
+    })
+    .context("cannot install the Ctrl-C handler")?;
+    Ok(flag)
+}
+
+/// Runs `ringsweep sweep`.
+pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
+    let preset = Preset::resolve(&args.preset)?;
+    let model = match &args.model {
+        Some(name) => EquilibriumModel::from_name(name).context("--model")?,
+        None => preset.equilibrium,
+    };
+    let plan =
+        SweepPlan::new(&preset, model).with_context(|| format!("preset {}", preset.origin))?;
+    let choice = BackendChoice::from_name(&args.backend).context("--backend")?;
+    let (backend, warning) = Backend::open(choice).context("--backend gpu")?;
+    if let Some(warning) = warning {
+        eprintln!("{warning}");
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("ringsweep-out").join(&preset.name));
+    eprintln!(
+        "sweep {}: {} setup(s) x {} speed samples = {} solves ({} model, {} contact), seed {}",
+        preset.name,
+        plan.setup_count(),
+        plan.samples_per_setup,
+        compact(plan.total_solves() as f64),
+        model.name(),
+        match preset.layout.contact {
+            ringsweep::model::ContactModel::Point => "point".to_owned(),
+            ringsweep::model::ContactModel::Patch { samples } => format!("{samples}-sample patch"),
+        },
+        plan.seed
+    );
+    eprintln!(
+        "coverage: HEALPix nside {} ({} pixels, {:.2} deg), metrics on nside {} ({} targets, {:.2} deg); backend {} on {}",
+        plan.coverage.nside,
+        plan.pixel_count(),
+        pixel_spacing_deg(plan.coverage.nside),
+        plan.coverage.target_nside,
+        plan.targets.len(),
+        pixel_spacing_deg(plan.coverage.target_nside),
+        backend.name(),
+        backend.adapter()
+    );
+    let cancel = cancel_flag()?;
+    let mut writer = SweepWriter::create(&out, &preset.labels, plan.pixel_count() as usize)?;
+    let mut progress = Progress::new("solves");
+    let mut shown = Vec::new();
+    let status = run_sweep(
+        &plan,
+        &backend,
+        &cancel,
+        &mut |done, total| progress.update(done, total),
+        &mut |result| {
+            if shown.len() < 12 {
+                shown.push((result.setup.tilt_deg.clone(), result.metrics));
+            }
+            writer.push(&result).map_err(|e| e.to_string())
+        },
+    );
+    progress.finish();
+    let status = match status {
+        Ok(status) => status,
+        Err(error) => {
+            writer.abandon();
+            return Err(error).context(format!(
+                "sweep {} failed; nothing was written to {}",
+                preset.name,
+                out.display()
+            ));
+        }
+    };
+    let seconds = match status {
+        SweepStatus::Cancelled => {
+            writer.abandon();
+            bail!(
+                "cancelled by Ctrl-C; nothing was written to {}",
+                out.display()
+            );
+        }
+        SweepStatus::Completed { seconds } => seconds,
+    };
+    let manifest = serde_json::json!({
+        "preset": preset.name,
+        "preset_origin": preset.origin,
+        "preset_hash_fnv1a64": ringsweep::hash::fnv1a64_hex(preset.text.as_bytes()),
+        "ringsweep_version": env!("CARGO_PKG_VERSION"),
+        "backend": backend.name(),
+        "adapter": backend.adapter(),
+        "model": model.name(),
+        "seed": plan.seed,
+        "setups": plan.setup_count(),
+        "speed_samples_per_setup": plan.samples_per_setup,
+        "solves": plan.total_solves(),
+        "nside": plan.coverage.nside,
+        "pixels": plan.pixel_count(),
+        "target_nside": plan.coverage.target_nside,
+        "targets": plan.targets.len(),
+        "stall_rel": plan.coverage.stall_rel,
+        "batch_setups": plan.batch_setups,
+        "wall_time_s": seconds,
+        "solves_per_s": plan.total_solves() as f64 / seconds.max(1e-9),
+        "coverage_npy": {
+            "shape": [plan.setup_count(), plan.pixel_count()],
+            "dtype": "float32",
+            "meaning": "largest angular speed (rad/s) reached per setup (rows, summary order) and nested HEALPix pixel (columns); 0 where no axis reached",
+        },
+    });
+    let files = writer.finish(&manifest)?;
+    eprintln!(
+        "done in {seconds:.2} s ({} solves/s)",
+        compact(plan.total_solves() as f64 / seconds.max(1e-9))
+    );
+    println!(
+        "{:<24} {:>8} {:>8} {:>8} {:>9} {:>7} {:>10} {:>10} {:>7}",
+        "tilt_deg",
+        "cov_2deg",
+        "cov_5deg",
+        "cov_10deg",
+        "max_gap",
+        "orthog",
+        "speed_max",
+        "speed_mean",
+        "stall"
+    );
+    for (tilts, m) in &shown {
+        let tilts: Vec<String> = tilts.iter().map(|t| format!("{t:.1}")).collect();
+        println!(
+            "{:<24} {:>8.4} {:>8.4} {:>8.4} {:>9} {:>7.4} {:>10.4} {:>10.4} {:>7.4}",
+            tilts.join("/"),
+            m.coverage_2deg,
+            m.coverage_5deg,
+            m.coverage_10deg,
+            m.max_gap_deg
+                .map(|g| format!("{g:.2}"))
+                .unwrap_or_else(|| "none".to_owned()),
+            m.orthogonality,
+            m.axis_speed_max_rad_s,
+            m.axis_speed_mean_rad_s,
+            m.stall_fraction
+        );
+    }
+    if plan.setup_count() > shown.len() as u64 {
+        println!(
+            "... {} more setup(s) in summary.csv",
+            plan.setup_count() - shown.len() as u64
+        );
+    }
+    for file in files {
+        println!("wrote {}", file.display());
+    }
+    Ok(())
+}

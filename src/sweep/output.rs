@@ -1,0 +1,270 @@
+//! Sweep output files, written so that a failed or cancelled run never leaves anything
+//! that looks complete: everything is streamed into a staging folder inside the output
+//! folder and moved into place only when the sweep has finished (manifest.json last).
+
+use std::fs::{self, File};
+use std::io::{BufWriter, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+
+use super::plan::SetupResult;
+
+/// Files a sweep writes, in the order they are moved into place (manifest last).
+pub const SWEEP_FILES: [&str; 4] = [
+    "summary.json",
+    "summary.csv",
+    "coverage.npy",
+    "manifest.json",
+];
+
+/// Writing output failed.
+#[derive(Debug, thiserror::Error)]
+#[error("{action} {path}: {source}")]
+pub struct OutputError {
+    /// What was being done.
+    pub action: &'static str,
+    /// The file or folder.
+    pub path: String,
+    /// The OS error.
+    pub source: std::io::Error,
+}
+
+fn io_error<'a>(
+    action: &'static str,
+    path: &'a Path,
+) -> impl FnOnce(std::io::Error) -> OutputError + 'a {
+    move |source| OutputError {
+        action,
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+/// An .npy file of f32 rows, streamed; the header's row count is patched at the end.
+pub struct NpyWriter {
+    file: BufWriter<File>,
+    path: PathBuf,
+    columns: usize,
+    rows: u64,
+}
+
+/// Length of the fixed header block (magic, version, length, dict, padding).
+const NPY_HEADER_LEN: usize = 128;
+
+fn npy_header(rows: u64, columns: usize) -> Vec<u8> {
+    let dict =
+        format!("{{'descr': '<f4', 'fortran_order': False, 'shape': ({rows}, {columns}), }}");
+    let mut header = Vec::with_capacity(NPY_HEADER_LEN);
+    header.extend_from_slice(b"\x93NUMPY\x01\x00");
+    let body_len = NPY_HEADER_LEN - 10;
+    header.extend_from_slice(&(body_len as u16).to_le_bytes());
+    header.extend_from_slice(dict.as_bytes());
+    header.resize(NPY_HEADER_LEN - 1, b' ');
+    header.push(b'\n');
+    header
+}
+
+impl NpyWriter {
+    /// Creates `path` for rows of `columns` f32 values.
+    pub fn create(path: &Path, columns: usize) -> Result<Self, OutputError> {
+        let mut file = BufWriter::new(File::create(path).map_err(io_error("cannot create", path))?);
+        file.write_all(&npy_header(0, columns))
+            .map_err(io_error("cannot write", path))?;
+        Ok(Self {
+            file,
+            path: path.to_owned(),
+            columns,
+            rows: 0,
+        })
+    }
+
+    /// Appends one row.
+    pub fn push_row(&mut self, row: &[f32]) -> Result<(), OutputError> {
+        debug_assert_eq!(row.len(), self.columns);
+        let bytes: &[u8] = bytemuck::cast_slice(row);
+        // .npy '<f4' is little-endian; so is every platform wgpu runs on.
+        self.file
+            .write_all(bytes)
+            .map_err(io_error("cannot write", &self.path))?;
+        self.rows += 1;
+        Ok(())
+    }
+
+    /// Writes the final row count and closes the file.
+    pub fn finish(mut self) -> Result<(), OutputError> {
+        let path = self.path.clone();
+        self.file.flush().map_err(io_error("cannot write", &path))?;
+        let mut file = self
+            .file
+            .into_inner()
+            .map_err(|e| io_error("cannot write", &path)(e.into_error()))?;
+        file.seek(SeekFrom::Start(0))
+            .map_err(io_error("cannot write", &path))?;
+        file.write_all(&npy_header(self.rows, self.columns))
+            .map_err(io_error("cannot write", &path))?;
+        file.sync_all().map_err(io_error("cannot write", &path))
+    }
+}
+
+/// Streams a sweep's summary and coverage into a staging folder.
+pub struct SweepWriter {
+    out_dir: PathBuf,
+    staging: PathBuf,
+    json: BufWriter<File>,
+    csv: BufWriter<File>,
+    coverage: NpyWriter,
+    labels: Vec<String>,
+    rows: u64,
+}
+
+fn fmt_f64(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x}")
+    } else {
+        String::new()
+    }
+}
+
+impl SweepWriter {
+    /// Prepares `out_dir` (created if missing) and a staging folder inside it.
+    pub fn create(out_dir: &Path, labels: &[String], pixels: usize) -> Result<Self, OutputError> {
+        fs::create_dir_all(out_dir).map_err(io_error("cannot create folder", out_dir))?;
+        let staging = out_dir.join(format!(".ringsweep-partial-{}", std::process::id()));
+        if staging.exists() {
+            fs::remove_dir_all(&staging).map_err(io_error("cannot clear", &staging))?;
+        }
+        fs::create_dir(&staging).map_err(io_error("cannot create folder", &staging))?;
+        let create = |name: &str| -> Result<BufWriter<File>, OutputError> {
+            let path = staging.join(name);
+            Ok(BufWriter::new(
+                File::create(&path).map_err(io_error("cannot create", &path))?,
+            ))
+        };
+        let mut json = create("summary.json")?;
+        let mut csv = create("summary.csv")?;
+        let coverage = NpyWriter::create(&staging.join("coverage.npy"), pixels)?;
+        let json_path = staging.join("summary.json");
+        json.write_all(b"{\"setups\": [")
+            .map_err(io_error("cannot write", &json_path))?;
+        let mut header = vec!["setup".to_owned()];
+        header.extend(labels.iter().map(|l| format!("tilt_deg_{l}")));
+        for l in labels {
+            for axis in ["x", "y", "z"] {
+                header.push(format!("direction_{l}_{axis}"));
+            }
+        }
+        header.extend(METRIC_COLUMNS.iter().map(|s| s.to_string()));
+        let csv_path = staging.join("summary.csv");
+        writeln!(csv, "{}", header.join(",")).map_err(io_error("cannot write", &csv_path))?;
+        Ok(Self {
+            out_dir: out_dir.to_owned(),
+            staging,
+            json,
+            csv,
+            coverage,
+            labels: labels.to_vec(),
+            rows: 0,
+        })
+    }
+
+    /// Appends one setup's results.
+    pub fn push(&mut self, result: &SetupResult) -> Result<(), OutputError> {
+        let m = &result.metrics;
+        let object = serde_json::json!({
+            "setup": result.setup.index,
+            "tilt_deg": result.setup.tilt_deg,
+            "directions": result.setup.directions.iter().map(|d| d.to_array()).collect::<Vec<_>>(),
+            "labels": self.labels,
+            "coverage_2deg": m.coverage_2deg,
+            "coverage_5deg": m.coverage_5deg,
+            "coverage_10deg": m.coverage_10deg,
+            "max_gap_deg": m.max_gap_deg,
+            "orthogonality": m.orthogonality,
+            "axis_speed_max_rad_s": m.axis_speed_max_rad_s,
+            "axis_speed_mean_rad_s": m.axis_speed_mean_rad_s,
+            "stall_fraction": m.stall_fraction,
+            "unconverged_fraction": m.unconverged_fraction,
+            "max_iterations": m.max_iterations,
+            "reached_pixels": m.reached_pixels,
+        });
+        let json_path = self.staging.join("summary.json");
+        let separator = if self.rows == 0 { "\n  " } else { ",\n  " };
+        write!(self.json, "{separator}{object}").map_err(io_error("cannot write", &json_path))?;
+        let mut row = vec![result.setup.index.to_string()];
+        row.extend(result.setup.tilt_deg.iter().map(|t| fmt_f64(*t)));
+        for d in &result.setup.directions {
+            row.extend(d.to_array().iter().map(|x| fmt_f64(*x)));
+        }
+        row.extend([
+            fmt_f64(m.coverage_2deg),
+            fmt_f64(m.coverage_5deg),
+            fmt_f64(m.coverage_10deg),
+            m.max_gap_deg.map(fmt_f64).unwrap_or_default(),
+            fmt_f64(m.orthogonality),
+            fmt_f64(m.axis_speed_max_rad_s),
+            fmt_f64(m.axis_speed_mean_rad_s),
+            fmt_f64(m.stall_fraction),
+            fmt_f64(m.unconverged_fraction),
+            m.max_iterations.to_string(),
+            m.reached_pixels.to_string(),
+        ]);
+        let csv_path = self.staging.join("summary.csv");
+        writeln!(self.csv, "{}", row.join(",")).map_err(io_error("cannot write", &csv_path))?;
+        self.coverage.push_row(&result.map_speed_rad_s)?;
+        self.rows += 1;
+        Ok(())
+    }
+
+    /// Closes the files, writes the manifest, and moves everything into place.
+    pub fn finish(mut self, manifest: &serde_json::Value) -> Result<Vec<PathBuf>, OutputError> {
+        let json_path = self.staging.join("summary.json");
+        self.json
+            .write_all(b"\n]}\n")
+            .and_then(|_| self.json.flush())
+            .map_err(io_error("cannot write", &json_path))?;
+        let csv_path = self.staging.join("summary.csv");
+        self.csv
+            .flush()
+            .map_err(io_error("cannot write", &csv_path))?;
+        self.coverage.finish()?;
+        let manifest_path = self.staging.join("manifest.json");
+        let text = serde_json::to_string_pretty(manifest).unwrap_or_default();
+        fs::write(&manifest_path, text + "\n").map_err(io_error("cannot write", &manifest_path))?;
+        // An old manifest would vouch for a mix of old and new files while they move.
+        let old_manifest = self.out_dir.join("manifest.json");
+        if old_manifest.exists() {
+            fs::remove_file(&old_manifest).map_err(io_error("cannot remove", &old_manifest))?;
+        }
+        let mut written = Vec::new();
+        for name in SWEEP_FILES {
+            let to = self.out_dir.join(name);
+            fs::rename(self.staging.join(name), &to)
+                .map_err(io_error("cannot move into place", &to))?;
+            written.push(to);
+        }
+        fs::remove_dir(&self.staging).map_err(io_error("cannot remove", &self.staging))?;
+        Ok(written)
+    }
+
+    /// Deletes the staging folder (cancel or failure); the output folder keeps whatever
+    /// it held before.
+    pub fn abandon(self) {
+        let staging = self.staging.clone();
+        drop(self);
+        let _ = fs::remove_dir_all(staging);
+    }
+}
+
+/// Metric columns of summary.csv (after setup, tilts and directions).
+pub const METRIC_COLUMNS: [&str; 11] = [
+    "coverage_2deg",
+    "coverage_5deg",
+    "coverage_10deg",
+    "max_gap_deg",
+    "orthogonality",
+    "axis_speed_max_rad_s",
+    "axis_speed_mean_rad_s",
+    "stall_fraction",
+    "unconverged_fraction",
+    "max_iterations",
+    "reached_pixels",
+];
