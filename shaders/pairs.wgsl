@@ -1,33 +1,58 @@
-// pairs: for each reached axis of the chunk, the most nearly orthogonal reached axis of
-// the same setup in the chunk; the setup's orthogonality max sin(angle) is folded with
-// atomicMax on the f32 bits. CPU twin: sweep::coverage::pairs.
+// pairs: for each reached axis of the chunk, the most nearly orthogonal reached axis among
+// the setup's first PAIR_PARTNERS samples in the chunk; the setup's orthogonality
+// max sin(angle) is folded with atomicMax on the f32 bits. Each invocation takes
+// AXES_PER_INVOCATION consecutive evaluations of one setup (setups are padded to whole
+// workgroups, so a block never straddles two). CPU twin: sweep::coverage::pairs.
+
+const AXES_PER_INVOCATION: u32 = 8u;
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> evals: array<Eval>;
 @group(0) @binding(2) var<storage, read_write> stats: array<atomic<u32>>;
 
+fn axis_or_none(local: u32) -> vec4<f32> {
+    if (local >= params.eval_count) {
+        return vec4<f32>(0.0);
+    }
+    let e = evals[local];
+    return vec4<f32>(e.axis, e.speed_rad_s);
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let local = gid.x;
-    if (local >= params.eval_count) {
-        return;
-    }
-    let a = evals[local];
-    if (a.speed_rad_s <= 0.0) {
+    let first = gid.x * AXES_PER_INVOCATION;
+    if (first >= params.eval_count) {
         return;
     }
     let n = params.setup_stride;
-    let e = params.eval_start + local;
-    let setup_local = e / n;
+    let setup_local = (params.eval_start + first) / n;
     let setup_begin = max(setup_local * n, params.eval_start);
-    let setup_end = min((setup_local + 1u) * n, params.eval_start + params.eval_count);
-    var smallest_cos = 1.0;
+    let setup_end = min(min((setup_local + 1u) * n, setup_local * n + PAIR_PARTNERS), params.eval_start + params.eval_count);
+    var a: array<vec4<f32>, 8>;
+    var any_reached = false;
+    for (var k = 0u; k < AXES_PER_INVOCATION; k = k + 1u) {
+        a[k] = axis_or_none(first + k);
+        any_reached = any_reached || a[k].w > 0.0;
+    }
+    if (!any_reached) {
+        return;
+    }
+    var smallest_lo = vec4<f32>(1.0);
+    var smallest_hi = vec4<f32>(1.0);
     for (var j = setup_begin; j < setup_end; j = j + 1u) {
         let b = evals[j - params.eval_start];
         if (b.speed_rad_s > 0.0) {
-            smallest_cos = min(smallest_cos, abs(dot(a.axis, b.axis)));
+            let x = b.axis;
+            smallest_lo = min(smallest_lo, abs(vec4<f32>(dot(a[0].xyz, x), dot(a[1].xyz, x), dot(a[2].xyz, x), dot(a[3].xyz, x))));
+            smallest_hi = min(smallest_hi, abs(vec4<f32>(dot(a[4].xyz, x), dot(a[5].xyz, x), dot(a[6].xyz, x), dot(a[7].xyz, x))));
         }
     }
-    let sine = sqrt(max(1.0 - smallest_cos * smallest_cos, 0.0));
-    atomicMax(&stats[setup_local * STATS_PER_SETUP + 3u], bitcast<u32>(sine));
+    var best = 0.0;
+    for (var k = 0u; k < AXES_PER_INVOCATION; k = k + 1u) {
+        if (a[k].w > 0.0) {
+            let m = select(smallest_hi[k & 3u], smallest_lo[k & 3u], k < 4u);
+            best = max(best, sqrt(max(1.0 - m * m, 0.0)));
+        }
+    }
+    atomicMax(&stats[setup_local * STATS_PER_SETUP + 3u], bitcast<u32>(best));
 }

@@ -9,6 +9,11 @@ use wgpu::util::DeviceExt;
 use super::context::{GpuContext, GpuError};
 use super::shaders::assemble;
 use crate::sweep::coverage::{BatchInput, BatchOutput, EVALS_PER_CHUNK};
+/// Targets per invocation of targets.wgsl (keep in sync with TARGETS_PER_INVOCATION there).
+const TARGETS_PER_INVOCATION: u32 = 8;
+/// Axes per invocation of pairs.wgsl (keep in sync with AXES_PER_INVOCATION there).
+const AXES_PER_INVOCATION: u32 = 8;
+
 use crate::sweep::kernel_types::{
     GpuEval, GpuMetrics, GpuParams, METRIC_WORDS, STATS_PER_SETUP, WORKGROUP_SIZE,
 };
@@ -464,13 +469,19 @@ impl SweepKernels {
                 let mut pass = encoder.begin_compute_pass(&Default::default());
                 pass.set_pipeline(&self.targets);
                 pass.set_bind_group(0, &targets_bind, &[]);
-                pass.dispatch_workgroups(p.target_count.div_ceil(WORKGROUP_SIZE), chunk_setups, 1);
+                pass.dispatch_workgroups(
+                    p.target_count
+                        .div_ceil(WORKGROUP_SIZE * TARGETS_PER_INVOCATION),
+                    chunk_setups,
+                    1,
+                );
             }
             {
                 let mut pass = encoder.begin_compute_pass(&Default::default());
                 pass.set_pipeline(&self.pairs);
                 pass.set_bind_group(0, &pairs_bind, &[]);
-                pass.dispatch_workgroups(groups, 1, 1);
+                let blocks = count.div_ceil(u64::from(AXES_PER_INVOCATION));
+                pass.dispatch_workgroups(blocks.div_ceil(u64::from(WORKGROUP_SIZE)) as u32, 1, 1);
             }
             ctx.queue.submit([encoder.finish()]);
             ctx.device

@@ -14,7 +14,7 @@ pub mod defaults {
     /// `[coverage] nside` of the coverage map.
     pub const NSIDE: u32 = 32;
     /// `[coverage] target_nside` of the grid the coverage metrics are measured on.
-    pub const TARGET_NSIDE: u32 = 32;
+    pub const TARGET_NSIDE: u32 = 16;
     /// `[coverage] stall_rel`: |ω| below this fraction of max speed / max radius is a stall.
     pub const STALL_REL: f64 = 1e-3;
 }

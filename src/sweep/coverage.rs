@@ -123,15 +123,19 @@ pub fn targets(evals: &[GpuEval], target_grid: &[[f32; 4]], best_cos: &mut [f32]
         });
 }
 
-/// Twin of `pairs.wgsl`: the largest sin(angle) between two reached axes of the chunk.
-pub fn pairs(evals: &[GpuEval]) -> f32 {
+/// Twin of `pairs.wgsl`: the largest sin(angle) between a reached axis of the chunk and a
+/// reached axis among the chunk's evaluations of samples below PAIR_PARTNERS.
+/// `sample_offset` is the sample index of `evals[0]`.
+pub fn pairs(evals: &[GpuEval], sample_offset: u32) -> f32 {
+    let partners =
+        &evals[..(PAIR_PARTNERS.saturating_sub(sample_offset) as usize).min(evals.len())];
     evals
         .par_iter()
         .filter(|e| e.speed_rad_s > 0.0)
         .map(|a| {
             let a_axis = Vec3::from_array(a.axis);
             let mut smallest_cos = 1.0f32;
-            for b in evals {
+            for b in partners {
                 if b.speed_rad_s > 0.0 {
                     smallest_cos = smallest_cos.min(a_axis.dot(Vec3::from_array(b.axis)).abs());
                 }
@@ -201,7 +205,7 @@ pub fn run_batch_cpu(input: &BatchInput) -> BatchOutput {
                 }
                 select(input.params.nside, &evals, offset, &mut bits, &mut winner);
                 targets(&evals, &input.targets, &mut best_cos);
-                orthogonality = orthogonality.max(pairs(&evals));
+                orthogonality = orthogonality.max(pairs(&evals, offset));
                 offset += count;
             }
             stats[3] = orthogonality.to_bits();
@@ -231,7 +235,8 @@ pub struct SetupMetrics {
     /// Largest angle from any axis to the nearest reachable one (degrees); `None` when
     /// nothing is reachable.
     pub max_gap_deg: Option<f64>,
-    /// Max over reachable pairs of sin(angle between them); 1: two orthogonal axes exist.
+    /// Max over reachable pairs of sin(angle between them); 1: two orthogonal axes exist
+    /// (pairs with one member among the first PAIR_PARTNERS samples).
     pub orthogonality: f64,
     /// Largest angular speed over the map (rad/s).
     pub axis_speed_max_rad_s: f64,

@@ -51,6 +51,10 @@ pub const MODEL_PAPER: u32 = 1;
 pub const STATS_PER_SETUP: u32 = 4;
 /// Words per setup in the metrics buffer (see [`GpuMetrics`]).
 pub const METRIC_WORDS: u32 = 8;
+/// Orthogonality partners: each reached axis is paired with the reached axes of the
+/// setup's first PAIR_PARTNERS speed samples (exact when speed_samples ≤ PAIR_PARTNERS;
+/// otherwise a lower bound that a random subset this large makes tight).
+pub const PAIR_PARTNERS: u32 = 512;
 /// Invocations per workgroup of the metrics reduction (one workgroup per setup).
 pub const METRICS_WORKGROUP_SIZE: u32 = 256;
 
@@ -78,7 +82,8 @@ pub fn wgsl_constants() -> String {
          const MODEL_PAPER: u32 = {MODEL_PAPER}u;\n\
          const STATS_PER_SETUP: u32 = {STATS_PER_SETUP}u;\n\
          const METRIC_WORDS: u32 = {METRIC_WORDS}u;\n\
-         const METRICS_WORKGROUP_SIZE: u32 = {METRICS_WORKGROUP_SIZE}u;\n"
+         const METRICS_WORKGROUP_SIZE: u32 = {METRICS_WORKGROUP_SIZE}u;\n\
+         const PAIR_PARTNERS: u32 = {PAIR_PARTNERS}u;\n"
     )
 }
 
