@@ -201,3 +201,135 @@ fn presets_lists_every_bundled_preset_with_its_description() {
         assert!(line.len() > name.len() + 10, "no description: {line}");
     }
 }
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("ringsweep-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// Rows and columns from an .npy header (little-endian f32, C order).
+fn npy_shape(bytes: &[u8]) -> (usize, usize) {
+    assert_eq!(&bytes[..6], b"\x93NUMPY");
+    let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
+    let header = std::str::from_utf8(&bytes[10..10 + header_len]).unwrap();
+    assert!(
+        header.contains("'descr': '<f4'") && header.contains("'fortran_order': False"),
+        "{header}"
+    );
+    let shape = header
+        .split("'shape': (")
+        .nth(1)
+        .unwrap()
+        .split(')')
+        .next()
+        .unwrap();
+    let dims: Vec<usize> = shape
+        .split(',')
+        .filter(|s| !s.trim().is_empty())
+        .map(|s| s.trim().parse().unwrap())
+        .collect();
+    assert_eq!(
+        (10 + header_len) % 64,
+        0,
+        "header must align the data to 64 bytes"
+    );
+    assert_eq!(bytes.len(), 10 + header_len + dims[0] * dims[1] * 4);
+    (dims[0], dims[1])
+}
+
+#[test]
+fn sweep_writes_summary_coverage_and_manifest() {
+    let out = temp_dir("sweep");
+    for backend in ["cpu", "auto"] {
+        let output = ringsweep(&[
+            "sweep",
+            "two-rings-tilt-sweep",
+            "--out",
+            out.to_str().unwrap(),
+            "--backend",
+            backend,
+        ]);
+        assert!(output.status.success(), "{}", stderr(&output));
+        let log = stderr(&output);
+        assert!(
+            log.contains("progress") && log.contains("solves/s"),
+            "{log}"
+        );
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        let setups = summary["setups"].as_array().unwrap();
+        assert_eq!(setups.len(), 19);
+        for key in [
+            "tilt_deg",
+            "directions",
+            "coverage_2deg",
+            "coverage_5deg",
+            "coverage_10deg",
+            "max_gap_deg",
+            "orthogonality",
+            "axis_speed_max_rad_s",
+            "axis_speed_mean_rad_s",
+            "stall_fraction",
+        ] {
+            assert!(setups[0].get(key).is_some(), "summary.json has no {key}");
+        }
+        assert_eq!(setups[3]["tilt_deg"], serde_json::json!([15.0, 15.0]));
+        let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 20);
+        assert!(csv.lines().next().unwrap().contains("coverage_5deg"));
+        let (rows, columns) = npy_shape(&std::fs::read(out.join("coverage.npy")).unwrap());
+        assert_eq!((rows, columns), (19, 12 * 32 * 32));
+        let manifest: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap())
+                .unwrap();
+        assert_eq!(manifest["solves"], 19 * 4096);
+        assert!(manifest["adapter"].as_str().unwrap().len() > 3);
+        let leftovers: Vec<_> = std::fs::read_dir(&out)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(leftovers.len(), 4, "{leftovers:?}");
+    }
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn interrupting_a_large_sweep_leaves_nothing_that_looks_complete() {
+    let out = temp_dir("cancel");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ringsweep"))
+        .args(["sweep", "stress-1e8", "--out", out.to_str().unwrap()])
+        .stderr(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait for the sweep to start (its first progress line), then interrupt it.
+    let mut stderr_pipe = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut text = String::new();
+        std::io::Read::read_to_string(&mut stderr_pipe, &mut text).unwrap();
+        text
+    });
+    let started = std::time::Instant::now();
+    while !out.exists() && started.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let status = child.wait().unwrap();
+    let log = reader.join().unwrap();
+    assert!(!status.success(), "an interrupted sweep must fail: {log}");
+    assert!(log.contains("1e8") || log.contains("1.00e8"), "{log}");
+    assert!(log.contains("cancelled"), "{log}");
+    let left: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert!(left.is_empty(), "files left after cancel: {left:?}");
+    std::fs::remove_dir_all(&out).unwrap();
+}

@@ -263,7 +263,127 @@ const INVALID: &[(&str, &str, &[&str])] = &[
         "radius_mm = 30.0 30",
         &["case.toml:6:", "TOML syntax error"],
     ),
+    (
+        "label = \"index\"",
+        "label = \"thumb\"",
+        &["rings[1] (\"thumb\").label", "duplicate"],
+    ),
 ];
+
+/// Invalid `[sweep]` / `[coverage]` tables appended to VALID, and what the message names.
+const INVALID_SWEEP: &[(&str, &[&str])] = &[
+    (
+        "[sweep]\nspeed_samples = 0",
+        &["sweep.speed_samples", "1..="],
+    ),
+    ("[sweep]\nseed = -1", &["sweep.seed"]),
+    ("[sweep]\nsamples = 5", &["sweep.samples", "unknown key"]),
+    (
+        "[sweep]\ntilt_deg = { from = 0.0, to = 90.0 }",
+        &["sweep.tilt_deg.steps", "missing"],
+    ),
+    (
+        "[sweep]\ntilt_deg = { from = 0.0, to = 90.0, steps = 0 }",
+        &["sweep.tilt_deg.steps"],
+    ),
+    (
+        "[sweep]\ntilt_deg = 30.0",
+        &["sweep.tilt_deg", "expected a table"],
+    ),
+    (
+        "[sweep]\ntilt_deg = { from = 0, to = 9, steps = 2 }\n[sweep.ring_tilt_deg]\nthumb = { from = 0, to = 9, steps = 2 }",
+        &["ring_tilt_deg", "not both"],
+    ),
+    (
+        "[sweep.ring_tilt_deg]\npinky = { from = 0, to = 9, steps = 2 }",
+        &[
+            "sweep.ring_tilt_deg.pinky",
+            "no ring labelled",
+            "thumb, index",
+        ],
+    ),
+    (
+        "[sweep.directions]\nthumb = { cone_deg = 10.0 }",
+        &["sweep.directions.thumb.variants", "missing"],
+    ),
+    (
+        "[sweep.directions]\nthumb = { cone_deg = 100.0, variants = 3 }",
+        &["sweep.directions.thumb.cone_deg", "90"],
+    ),
+    (
+        "[sweep.directions]\nthumb = { cone_deg = 5.0, variants = 3, alternatives = [[1, 0, 0]] }",
+        &["sweep.directions.thumb", "either"],
+    ),
+    (
+        "[sweep.directions]\nthumb = { alternatives = [] }",
+        &["sweep.directions.thumb.alternatives", "non-empty"],
+    ),
+    (
+        "[sweep.directions]\nthumb = { alternatives = [[0, 0, 0]] }",
+        &["alternatives[0]", "zero vector"],
+    ),
+    (
+        "[coverage]\nnside = 12",
+        &["coverage.nside", "power of two"],
+    ),
+    ("[coverage]\nnside = 1024", &["coverage.nside", "1..=256"]),
+    ("[coverage]\ntarget_nside = 0", &["coverage.target_nside"]),
+    (
+        "[coverage]\nstall_rel = 2.0",
+        &["coverage.stall_rel", "below 1"],
+    ),
+    (
+        "[coverage]\nresolution = 3",
+        &["coverage.resolution", "unknown key"],
+    ),
+];
+
+#[test]
+fn every_invalid_sweep_table_names_the_key() {
+    for (table, expected) in INVALID_SWEEP {
+        let message = error_of(&format!("{VALID}\n{table}\n"));
+        assert!(message.starts_with("case.toml"), "{message}");
+        assert!(
+            !message.contains('\n'),
+            "message is not one line: `{message}`"
+        );
+        for part in *expected {
+            assert!(message.contains(part), "`{message}` lacks `{part}`");
+        }
+    }
+}
+
+#[test]
+fn sweep_tables_enumerate_setups() {
+    let text = format!(
+        "{VALID}\n[sweep]\nseed = 4\nspeed_samples = 100\n[sweep.ring_tilt_deg]\nthumb = {{ from = 0, to = 90, steps = 4 }}\n[sweep.directions]\nindex = {{ cone_deg = 10.0, variants = 3 }}\n"
+    );
+    let preset = load(&text).unwrap();
+    let space = ringsweep::sweep::setup::SetupSpace::new(&preset).unwrap();
+    assert_eq!(space.count(), 12);
+    let nominal = preset.layout.rings[1].direction;
+    for index in 0..12 {
+        let setup = space.setup(index).unwrap();
+        assert_eq!(
+            setup.tilt_deg[0],
+            [0.0, 30.0, 60.0, 90.0][(index / 3) as usize]
+        );
+        assert_eq!(setup.tilt_deg[1], 30.0, "the index ring keeps its own tilt");
+        let angle = setup.directions[1].angle_between(nominal).to_degrees();
+        assert!(
+            angle <= 10.0 + 1e-9,
+            "variant {index} is {angle} deg from nominal"
+        );
+        assert_eq!(
+            setup.directions[1] == nominal,
+            index % 3 == 0,
+            "variant 0 is the nominal direction"
+        );
+    }
+    // Same seed, same setups.
+    let again = ringsweep::sweep::setup::SetupSpace::new(&load(&text).unwrap()).unwrap();
+    assert_eq!(again.setup(5).unwrap(), space.setup(5).unwrap());
+}
 
 #[test]
 fn every_invalid_input_names_the_file_and_the_key() {

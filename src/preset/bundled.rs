@@ -11,14 +11,24 @@ pub const BUNDLED: &[(&str, &str)] = &[
         "pinch-sphere",
         include_str!("../../presets/pinch-sphere.toml"),
     ),
+    ("stress-1e7", include_str!("../../presets/stress-1e7.toml")),
+    ("stress-1e8", include_str!("../../presets/stress-1e8.toml")),
     (
         "three-rings-sphere",
         include_str!("../../presets/three-rings-sphere.toml"),
+    ),
+    (
+        "three-rings-tilt-sweep",
+        include_str!("../../presets/three-rings-tilt-sweep.toml"),
     ),
     ("tube-power", include_str!("../../presets/tube-power.toml")),
     (
         "two-rings-sphere",
         include_str!("../../presets/two-rings-sphere.toml"),
+    ),
+    (
+        "two-rings-tilt-sweep",
+        include_str!("../../presets/two-rings-tilt-sweep.toml"),
     ),
 ];
 

@@ -1,0 +1,312 @@
+//! Sweeps end to end: GPU and CPU twin agree on maps and metrics, the metrics show the
+//! behaviour MODEL.md §4 predicts, and the output files are complete or absent.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::sync::atomic::AtomicBool;
+
+use glam::Vec3;
+use ringsweep::engine::{Backend, BackendChoice, SweepStatus, run_sweep};
+use ringsweep::model::EquilibriumModel;
+use ringsweep::preset::Preset;
+use ringsweep::sweep::healpix::vec_to_pixel_nest;
+use ringsweep::sweep::kernel_types::gpu_setup_data;
+use ringsweep::sweep::plan::{SetupResult, SweepPlan};
+use ringsweep::sweep::solve::evaluate;
+
+fn gpu_backend() -> Option<Backend> {
+    match Backend::open(BackendChoice::Gpu) {
+        Ok((backend, _)) => {
+            eprintln!("GPU sweep tests run on: {}", backend.adapter());
+            Some(backend)
+        }
+        Err(error) => {
+            if std::env::var("RINGSWEEP_ALLOW_NO_GPU").as_deref() == Ok("1") {
+                eprintln!(
+                    "!!!! SKIPPING GPU TEST: no adapter ({error}) and RINGSWEEP_ALLOW_NO_GPU=1 !!!!"
+                );
+                None
+            } else {
+                panic!(
+                    "no GPU adapter: {error} (install mesa-vulkan-drivers, or set RINGSWEEP_ALLOW_NO_GPU=1 to skip loudly)"
+                );
+            }
+        }
+    }
+}
+
+fn cpu_backend() -> Backend {
+    Backend::open(BackendChoice::Cpu).unwrap().0
+}
+
+fn sweep(preset: &Preset, model: EquilibriumModel, backend: &Backend) -> Vec<SetupResult> {
+    let plan = SweepPlan::new(preset, model).unwrap();
+    let mut results = Vec::new();
+    let status = run_sweep(
+        &plan,
+        backend,
+        &AtomicBool::new(false),
+        &mut |_, _| {},
+        &mut |r| {
+            results.push(r);
+            Ok(())
+        },
+    )
+    .unwrap();
+    assert!(matches!(status, SweepStatus::Completed { .. }));
+    assert_eq!(results.len() as u64, plan.setup_count());
+    results
+}
+
+const THREE_RINGS: &str = r#"
+name = "agreement"
+[object]
+shape = "sphere"
+radius_mm = 30.0
+[model]
+contact = "CONTACT"
+[[rings]]
+label = "thumb"
+direction = [1.0, 0.0, 0.2]
+finger_axis = [0.0, 0.0, 1.0]
+[[rings]]
+label = "index"
+direction = [-0.5, 0.866, 0.2]
+finger_axis = [0.0, 0.0, 1.0]
+[[rings]]
+label = "middle"
+direction = [-0.5, -0.866, 0.2]
+finger_axis = [0.0, 0.0, 1.0]
+[sweep]
+seed = 3
+speed_samples = 1000
+tilt_deg = { from = 10.0, to = 80.0, steps = 3 }
+[sweep.directions]
+index = { cone_deg = 10.0, variants = 2 }
+[coverage]
+nside = 16
+target_nside = 16
+"#;
+
+/// Whether `axis` lies within `delta` radians of a pixel edge: some nearby direction bins
+/// elsewhere.
+fn near_bin_edge(nside: u32, axis: Vec3, delta: f32) -> bool {
+    let pixel = vec_to_pixel_nest(nside, axis);
+    let (e1, e2) = axis.any_orthonormal_pair();
+    (0..16).any(|k| {
+        let angle = k as f32 * std::f32::consts::TAU / 16.0;
+        let moved = axis + (e1 * angle.cos() + e2 * angle.sin()) * delta;
+        vec_to_pixel_nest(nside, moved) != pixel
+    })
+}
+
+/// Maps equal except pixels that an axis within 1e-3 rad of a bin edge explains (values
+/// per pixel within 1e-4 relative otherwise); coverage fractions within one target
+/// (1/3072) per edge pixel, mean speed by what the edge pixels can move, max gap within 0.05°, orthogonality within 1e-4,
+/// speeds within 1e-4 relative, stall fractions within 2 samples.
+#[test]
+fn gpu_and_cpu_twin_sweeps_agree() {
+    let Some(gpu) = gpu_backend() else { return };
+    let cpu = cpu_backend();
+    for contact in ["point", "patch"] {
+        for model in [EquilibriumModel::Dissipation, EquilibriumModel::Paper] {
+            let preset = Preset::from_toml_str(
+                &THREE_RINGS.replace("CONTACT", contact),
+                "agreement.toml",
+                "agreement",
+            )
+            .unwrap();
+            let on_gpu = sweep(&preset, model, &gpu);
+            let on_cpu = sweep(&preset, model, &cpu);
+            let nside = preset.coverage.nside;
+            let plan = SweepPlan::new(&preset, model).unwrap();
+            for (g, c) in on_gpu.iter().zip(&on_cpu) {
+                assert_eq!(g.setup, c.setup);
+                // Every axis the CPU twin reached, for the edge explanation.
+                let (setup, samples, speeds) = gpu_setup_data(
+                    &c.setup.layout,
+                    c.setup.index as u32,
+                    preset.coverage.stall_rel,
+                );
+                let params = plan.params(1);
+                let axes: Vec<Vec3> = (0..preset.sweep.speed_samples)
+                    .map(|i| evaluate(&params, &setup, &samples, &speeds, i).0)
+                    .filter(|e| e.speed_rad_s > 0.0)
+                    .flat_map(|e| [Vec3::from_array(e.axis), -Vec3::from_array(e.axis)])
+                    .collect();
+                let mut edge_pixels = 0;
+                for (pixel, (gv, cv)) in
+                    g.map_speed_rad_s.iter().zip(&c.map_speed_rad_s).enumerate()
+                {
+                    let same = (gv - cv).abs() <= 1e-4 * gv.abs().max(cv.abs());
+                    if same {
+                        continue;
+                    }
+                    let explained = axes.iter().any(|a| {
+                        let p = vec_to_pixel_nest(nside, *a) as usize;
+                        near_bin_edge(nside, *a, 1e-3)
+                            && (p == pixel || axes_near(*a, nside, pixel))
+                    });
+                    assert!(
+                        explained,
+                        "{contact} {}: pixel {pixel} differs ({gv} vs {cv}) with no axis near its edge",
+                        model.name()
+                    );
+                    edge_pixels += 1;
+                }
+                let (gm, cm) = (&g.metrics, &c.metrics);
+                let allowed = (edge_pixels as f64 + 1.0) / 3072.0;
+                assert!(
+                    (gm.coverage_2deg - cm.coverage_2deg).abs() <= allowed,
+                    "{gm:?} vs {cm:?}"
+                );
+                assert!((gm.coverage_5deg - cm.coverage_5deg).abs() <= allowed);
+                assert!((gm.coverage_10deg - cm.coverage_10deg).abs() <= allowed);
+                assert!((gm.max_gap_deg.unwrap() - cm.max_gap_deg.unwrap()).abs() < 0.05);
+                assert!((gm.orthogonality - cm.orthogonality).abs() < 1e-4);
+                assert!(
+                    (gm.axis_speed_max_rad_s - cm.axis_speed_max_rad_s).abs()
+                        < 1e-4 * cm.axis_speed_max_rad_s
+                );
+                // Each edge pixel can move the mean by at most max speed / reached pixels.
+                let mean_allowed = 1e-4 * cm.axis_speed_mean_rad_s
+                    + edge_pixels as f64 * cm.axis_speed_max_rad_s
+                        / f64::from(cm.reached_pixels.max(1));
+                assert!(
+                    (gm.axis_speed_mean_rad_s - cm.axis_speed_mean_rad_s).abs() <= mean_allowed
+                );
+                assert!((gm.stall_fraction - cm.stall_fraction).abs() <= 2.0 / 1000.0);
+                assert!(
+                    edge_pixels * 100 <= gm.reached_pixels.max(1) as usize,
+                    "{edge_pixels} edge pixels"
+                );
+            }
+        }
+    }
+}
+
+/// Whether `axis` moved by up to 1e-3 rad can land in `pixel`.
+fn axes_near(axis: Vec3, nside: u32, pixel: usize) -> bool {
+    let (e1, e2) = axis.any_orthonormal_pair();
+    (0..16).any(|k| {
+        let angle = k as f32 * std::f32::consts::TAU / 16.0;
+        vec_to_pixel_nest(nside, axis + (e1 * angle.cos() + e2 * angle.sin()) * 1e-3) as usize
+            == pixel
+    })
+}
+
+const TWO_RINGS: &str = r#"
+name = "two"
+[object]
+shape = "sphere"
+radius_mm = 30.0
+[[rings]]
+direction = [1.0, 0.0, 0.2]
+finger_axis = [0.0, 0.0, 1.0]
+tilt_deg = 30.0
+[[rings]]
+direction = [-0.3, 0.9, 0.1]
+finger_axis = [0.2, 0.0, 1.0]
+tilt_deg = 60.0
+[sweep]
+speed_samples = 8192
+[coverage]
+target_nside = 32
+"#;
+
+#[test]
+fn two_rings_reach_a_curve_of_axes() {
+    let preset = Preset::from_toml_str(TWO_RINGS, "two.toml", "two").unwrap();
+    let result = &sweep(&preset, EquilibriumModel::Dissipation, &cpu_backend())[0];
+    let m = &result.metrics;
+    eprintln!(
+        "two rings: coverage 2/5/10 deg = {:.4} {:.4} {:.4}",
+        m.coverage_2deg, m.coverage_5deg, m.coverage_10deg
+    );
+    // A curve's neighbourhood of half-width θ covers ~ L sin θ / 2π of the sphere: small
+    // and about linear in θ (ratios 2.5 and 2 between 2°, 5° and 10°).
+    assert!(m.coverage_5deg < 0.2, "{m:?}");
+    let r1 = m.coverage_5deg / m.coverage_2deg;
+    let r2 = m.coverage_10deg / m.coverage_5deg;
+    assert!((1.9..=3.1).contains(&r1), "coverage 5/2 ratio {r1}");
+    assert!((1.6..=2.4).contains(&r2), "coverage 10/5 ratio {r2}");
+}
+
+#[test]
+fn paper_model_with_two_point_contacts_reaches_one_great_circle() {
+    let preset = Preset::from_toml_str(TWO_RINGS, "two.toml", "two").unwrap();
+    let plan = SweepPlan::new(&preset, EquilibriumModel::Paper).unwrap();
+    let setup = plan.space.setup(0).unwrap();
+    let (gpu_setup, samples, speeds) = gpu_setup_data(&setup.layout, 0, preset.coverage.stall_rel);
+    // ω* is a weighted mean of ω_a and ω_b with signed speeds: in their plane.
+    let normal = (Vec3::from_array(samples[0].alone_per_speed))
+        .cross(Vec3::from_array(samples[1].alone_per_speed))
+        .normalize();
+    let params = plan.params(1);
+    let mut checked = 0;
+    for i in 0..preset.sweep.speed_samples {
+        let (eval, _) = evaluate(&params, &gpu_setup, &samples, &speeds, i);
+        if eval.speed_rad_s > 0.0 {
+            assert!(Vec3::from_array(eval.axis).dot(normal).abs() < 1e-4);
+            checked += 1;
+        }
+    }
+    assert!(checked > 8000);
+    let result = &sweep(&preset, EquilibriumModel::Paper, &cpu_backend())[0];
+    let gap = result.metrics.max_gap_deg.unwrap();
+    // The poles of the circle are 90° from it; the target grid (0.9° apart) comes close.
+    assert!((88.5..=90.0).contains(&gap), "max gap {gap}");
+}
+
+#[test]
+fn a_tilt_sweep_gives_smooth_metric_curves() {
+    let preset = Preset::bundled("three-rings-tilt-sweep").unwrap();
+    let results = sweep(&preset, EquilibriumModel::Dissipation, &cpu_backend());
+    assert_eq!(results.len(), 19);
+    // 0° and 90° are degenerate (every belt around, or along, its finger): leave them out.
+    let interior = &results[1..results.len() - 1];
+    let curves: [(&str, Vec<f64>); 5] = [
+        (
+            "coverage_2deg",
+            interior.iter().map(|r| r.metrics.coverage_2deg).collect(),
+        ),
+        (
+            "coverage_5deg",
+            interior.iter().map(|r| r.metrics.coverage_5deg).collect(),
+        ),
+        (
+            "coverage_10deg",
+            interior.iter().map(|r| r.metrics.coverage_10deg).collect(),
+        ),
+        (
+            "max_gap_deg",
+            interior
+                .iter()
+                .map(|r| r.metrics.max_gap_deg.unwrap())
+                .collect(),
+        ),
+        (
+            "axis_speed_mean_rad_s",
+            interior
+                .iter()
+                .map(|r| r.metrics.axis_speed_mean_rad_s)
+                .collect(),
+        ),
+    ];
+    for (name, values) in &curves {
+        let range = values.iter().cloned().fold(f64::MIN, f64::max)
+            - values.iter().cloned().fold(f64::MAX, f64::min);
+        let steps: Vec<f64> = values.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+        let largest = steps.iter().cloned().fold(0.0, f64::max);
+        let variation: f64 = steps.iter().sum();
+        eprintln!("{name}: {values:.3?}");
+        // Smooth: no step jumps by much of the range, and no noisy back and forth.
+        assert!(
+            largest <= 0.4 * range + 1e-3,
+            "{name}: step {largest} of range {range}"
+        );
+        assert!(
+            variation <= 3.0 * range + 1e-3,
+            "{name}: variation {variation} of range {range}"
+        );
+    }
+}
