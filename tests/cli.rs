@@ -333,3 +333,40 @@ fn interrupting_a_large_sweep_leaves_nothing_that_looks_complete() {
     assert!(left.is_empty(), "files left after cancel: {left:?}");
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+#[test]
+fn without_an_adapter_auto_warns_once_and_gpu_fails_with_the_reason() {
+    let out = temp_dir("noadapter");
+    let run = |backend: &str| {
+        Command::new(env!("CARGO_BIN_EXE_ringsweep"))
+            .args([
+                "sweep",
+                "two-rings-sphere",
+                "--out",
+                out.to_str().unwrap(),
+                "--backend",
+                backend,
+            ])
+            // An ICD list naming nothing: the Vulkan loader finds no device.
+            .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+            .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+            .output()
+            .unwrap()
+    };
+    let gpu = run("gpu");
+    assert!(!gpu.status.success());
+    let message = stderr(&gpu);
+    assert_eq!(message.trim_end().lines().count(), 1, "{message}");
+    assert!(
+        message.contains("--backend gpu") && message.contains("no GPU adapter"),
+        "{message}"
+    );
+    let auto = run("auto");
+    assert!(auto.status.success(), "{}", stderr(&auto));
+    let log = stderr(&auto);
+    let warnings: Vec<&str> = log.lines().filter(|l| l.starts_with("warning:")).collect();
+    assert_eq!(warnings.len(), 1, "{log}");
+    assert!(warnings[0].contains("CPU twin"), "{log}");
+    assert!(out.join("manifest.json").exists());
+    std::fs::remove_dir_all(&out).unwrap();
+}
