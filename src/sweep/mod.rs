@@ -2,6 +2,7 @@
 //! grid, results and metrics, and the CPU twins of the GPU kernels. No wgpu here.
 
 pub mod coverage;
+pub mod detour;
 pub mod healpix;
 pub mod kernel_types;
 pub mod output;

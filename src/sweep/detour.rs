@@ -1,0 +1,560 @@
+//! Detour cost (MODEL.md §5): the least time D(R) of a plan from the identity to R with the
+//! reachable axes of a coverage map, by value iteration on a grid over SO(3); detour
+//! factors, their statistics, maps over target axes, and plans. CPU twin of
+//! `shaders/detour.wgsl` (same grid, same f32 steps, same constants).
+//!
+//! Grid: rotation vectors r = θ â on a cubic lattice r_ijk = (i − c, j − c, k − c)·h,
+//! c = (n − 1)/2, covering |r_x|, |r_y|, |r_z| ≤ π + h so that every rotation (|r| ≤ π)
+//! has a whole interpolation cell. Cells with |r| > π are other representatives of
+//! rotations inside the ball; they are relaxed like the rest and serve interpolation.
+//!
+//! Reachability is decided exactly, not on the grid: the axes come in ± pairs, so by the
+//! Lie-algebra rank condition (Chow–Rashevskii) two non-parallel reachable axes reach all
+//! of SO(3), one axis reaches exactly the rotations about it, and none reaches nothing.
+//! Only the first case needs value iteration.
+//!
+//! Scheme (semi-Lagrangian Bellman relaxation, Jacobi): the last δ = h of a plan turns
+//! about some reachable axis â at speed w, so
+//!     D(R) = min( D(R), min_a D(exp(−δ â) R) + δ · τ_a ),  τ_a = 1/w_a (time) or 1 (angle),
+//! with D at exp(−δ â) R interpolated trilinearly at its canonical rotation vector
+//! (|r| ≤ π). The iteration starts from D = 0 outside the terminal set and rises
+//! monotonically to the fixed point (like Bellman–Ford from below), so no "unreached"
+//! values ever enter an interpolation. Terminal set: cells with
+//! |r| ≤ TERMINAL_RADIUS_CELLS · h, valued θ · τ_best (the direct rotation at the best
+//! speed), so a plan reaches R to within the grid resolution.
+
+use glam::{DVec3, Vec3, Vec4};
+use rayon::prelude::*;
+
+use crate::rng::SplitMix64;
+
+/// Larger than any plan time: the start of a minimum.
+pub const UNREACHABLE: f32 = 1e30;
+/// Terminal ball radius in grid steps (√3 and a margin: the identity's whole stencil).
+pub const TERMINAL_RADIUS_CELLS: f32 = 1.75;
+/// Invocations per workgroup of detour.wgsl.
+pub const DETOUR_WORKGROUP_SIZE: u32 = 64;
+/// ρ below this counts as a direct rotation.
+pub const DIRECT_DETOUR: f64 = 1.05;
+
+/// What a plan's time counts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DetourCost {
+    /// Seconds, every axis at its speed from the coverage map.
+    Time,
+    /// Radians turned, every axis at unit speed.
+    Angle,
+}
+
+/// One reachable axis with the speed the coverage map gives it and the command for it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReachableAxis {
+    /// Unit axis (hand frame).
+    pub axis: DVec3,
+    /// Angular speed about it (rad/s).
+    pub speed_rad_s: f64,
+    /// Belt speeds that produce it (mm/s), per ring.
+    pub speeds_mm_s: Vec<f64>,
+}
+
+/// The SO(3) grid.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct So3Grid {
+    /// Points per dimension (odd).
+    pub n: u32,
+    /// Grid step h (rad), also the relaxation step δ.
+    pub spacing_rad: f32,
+}
+
+impl So3Grid {
+    /// The grid of step `spacing_deg`.
+    pub fn new(spacing_deg: f64) -> Self {
+        let h = spacing_deg.to_radians();
+        let half = ((std::f64::consts::PI + h) / h).ceil() as u32;
+        Self {
+            n: 2 * half + 1,
+            spacing_rad: h as f32,
+        }
+    }
+
+    /// Number of cells, n³.
+    pub fn cell_count(&self) -> usize {
+        (self.n as usize).pow(3)
+    }
+
+    /// Rotation vector of cell `index`.
+    pub fn rotation_vector(&self, index: usize) -> Vec3 {
+        let n = self.n as usize;
+        let c = ((self.n - 1) / 2) as f32;
+        let (i, j, k) = (index % n, (index / n) % n, index / (n * n));
+        Vec3::new(i as f32 - c, j as f32 - c, k as f32 - c) * self.spacing_rad
+    }
+}
+
+/// Unit quaternion (x, y, z, w) of rotation vector `r`.
+pub fn quat_from_rotation_vector(r: Vec3) -> Vec4 {
+    let theta = r.length();
+    if theta < 1e-12 {
+        return Vec4::new(0.0, 0.0, 0.0, 1.0);
+    }
+    let s = (0.5 * theta).sin() / theta;
+    Vec4::new(r.x * s, r.y * s, r.z * s, (0.5 * theta).cos())
+}
+
+/// Hamilton product a ⊗ b (first b, then a).
+pub fn quat_mul(a: Vec4, b: Vec4) -> Vec4 {
+    let av = a.truncate();
+    let bv = b.truncate();
+    let v = bv * a.w + av * b.w + av.cross(bv);
+    Vec4::new(v.x, v.y, v.z, a.w * b.w - av.dot(bv))
+}
+
+/// Canonical rotation vector (|r| ≤ π) of unit quaternion `q`.
+pub fn rotation_vector_from_quat(q: Vec4) -> Vec3 {
+    let q = if q.w < 0.0 { -q } else { q };
+    let v = q.truncate();
+    let s = v.length();
+    if s < 1e-12 {
+        return v * 2.0;
+    }
+    v * (2.0 * s.atan2(q.w) / s)
+}
+
+/// The kernel's per-axis record: quaternion of exp(−δ â) and the step cost δ·τ_a.
+/// Keep in sync with `struct DetourAxis` in shaders/detour.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct GpuDetourAxis {
+    /// Quaternion (x, y, z, w) of the backward step exp(−δ â).
+    pub step_back: [f32; 4],
+    /// δ · τ_a (s or rad).
+    pub step_cost: f32,
+    /// Padding.
+    pub _pad: [f32; 3],
+}
+const _: () = assert!(std::mem::size_of::<GpuDetourAxis>() == 32);
+
+/// Per-dispatch parameters of detour.wgsl (16 bytes). Keep in sync with `DetourParams`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct GpuDetourParams {
+    /// Grid points per dimension.
+    pub n: u32,
+    /// Number of axes.
+    pub axis_count: u32,
+    /// Grid step (rad).
+    pub spacing_rad: f32,
+    /// Terminal ball radius (rad).
+    pub terminal_radius_rad: f32,
+}
+const _: () = assert!(std::mem::size_of::<GpuDetourParams>() == 16);
+
+/// A value-iteration problem: grid, axes, cost.
+#[derive(Clone, Debug)]
+pub struct DetourProblem {
+    /// The grid.
+    pub grid: So3Grid,
+    /// Kernel records of the axes.
+    pub axes: Vec<GpuDetourAxis>,
+    /// Cost per radian of the best axis: 1/ω_max (time) or 1 (angle).
+    pub best_cost_per_rad: f32,
+}
+
+/// Axes whose sin(angle) is below this count as one axis for reachability.
+pub const PARALLEL_SIN: f64 = 1e-3;
+
+/// What a set of reachable axes can do, and the work it needs.
+#[derive(Clone, Debug)]
+pub enum DetourSetup {
+    /// No axis: nothing but the identity is reachable.
+    Nothing,
+    /// All axes parallel: exactly the rotations about that axis (no grid needed).
+    SingleAxis(DetourField),
+    /// Two non-parallel axes: all of SO(3); value iteration decides the cost.
+    Relax(DetourProblem),
+}
+
+impl DetourProblem {
+    /// Sets up value iteration for `axes` under `cost`, or decides reachability exactly
+    /// when the axes cannot reach all of SO(3).
+    pub fn setup(grid: So3Grid, axes: &[ReachableAxis], cost: DetourCost) -> DetourSetup {
+        let Some(first) = axes.first() else {
+            return DetourSetup::Nothing;
+        };
+        let spans = axes
+            .iter()
+            .any(|a| a.axis.cross(first.axis).length() > PARALLEL_SIN);
+        match Self::new(grid, axes, cost) {
+            None => DetourSetup::Nothing,
+            Some(problem) if spans => DetourSetup::Relax(problem),
+            Some(problem) => DetourSetup::SingleAxis(DetourField {
+                grid,
+                values: Vec::new(),
+                best_cost_per_rad: problem.best_cost_per_rad,
+                sweeps: 0,
+                final_change: 0.0,
+                converged: true,
+                single_axis: Some(first.axis.as_vec3()),
+            }),
+        }
+    }
+
+    /// Sets up value iteration for `axes` under `cost`; `None` if no axis turns.
+    fn new(grid: So3Grid, axes: &[ReachableAxis], cost: DetourCost) -> Option<Self> {
+        let fastest = axes.iter().map(|a| a.speed_rad_s).fold(0.0, f64::max);
+        if fastest <= 0.0 {
+            return None;
+        }
+        let per_rad = |speed: f64| match cost {
+            DetourCost::Time => (1.0 / speed) as f32,
+            DetourCost::Angle => 1.0,
+        };
+        let kernel_axes = axes
+            .iter()
+            .map(|a| {
+                let step_back = quat_from_rotation_vector(-a.axis.as_vec3() * grid.spacing_rad);
+                GpuDetourAxis {
+                    step_back: step_back.to_array(),
+                    step_cost: grid.spacing_rad * per_rad(a.speed_rad_s),
+                    _pad: [0.0; 3],
+                }
+            })
+            .collect();
+        Some(Self {
+            grid,
+            axes: kernel_axes,
+            best_cost_per_rad: per_rad(fastest),
+        })
+    }
+
+    /// Kernel parameters.
+    pub fn params(&self) -> GpuDetourParams {
+        GpuDetourParams {
+            n: self.grid.n,
+            axis_count: self.axes.len() as u32,
+            spacing_rad: self.grid.spacing_rad,
+            terminal_radius_rad: TERMINAL_RADIUS_CELLS * self.grid.spacing_rad,
+        }
+    }
+
+    /// Initial values: the terminal cost inside the terminal ball, 0 elsewhere (a lower
+    /// bound the iteration rises from).
+    pub fn initial_values(&self) -> Vec<f32> {
+        let radius = TERMINAL_RADIUS_CELLS * self.grid.spacing_rad;
+        (0..self.grid.cell_count())
+            .map(|i| {
+                let theta = self.grid.rotation_vector(i).length();
+                if theta <= radius {
+                    theta * self.best_cost_per_rad
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    }
+}
+
+/// D interpolated trilinearly at rotation vector `r` (|r| ≤ π).
+pub fn interpolate(grid: &So3Grid, values: &[f32], r: Vec3) -> f32 {
+    let n = grid.n as i64;
+    let c = ((grid.n - 1) / 2) as f32;
+    let g = r / grid.spacing_rad + Vec3::splat(c);
+    let base = g.floor();
+    let f = g - base;
+    // |r| ≤ π keeps the cell inside the grid; clamp against rounding at the edge.
+    let i0 = (base.x as i64).clamp(0, n - 2);
+    let j0 = (base.y as i64).clamp(0, n - 2);
+    let k0 = (base.z as i64).clamp(0, n - 2);
+    let at = |i: i64, j: i64, k: i64| values[(i + n * (j + n * k)) as usize];
+    let x00 = at(i0, j0, k0) * (1.0 - f.x) + at(i0 + 1, j0, k0) * f.x;
+    let x10 = at(i0, j0 + 1, k0) * (1.0 - f.x) + at(i0 + 1, j0 + 1, k0) * f.x;
+    let x01 = at(i0, j0, k0 + 1) * (1.0 - f.x) + at(i0 + 1, j0, k0 + 1) * f.x;
+    let x11 = at(i0, j0 + 1, k0 + 1) * (1.0 - f.x) + at(i0 + 1, j0 + 1, k0 + 1) * f.x;
+    let y0 = x00 * (1.0 - f.y) + x10 * f.y;
+    let y1 = x01 * (1.0 - f.y) + x11 * f.y;
+    y0 * (1.0 - f.z) + y1 * f.z
+}
+
+/// Twin of detour.wgsl: one Jacobi sweep of D ← min_a D(exp(−δ â) R) + δ τ_a outside
+/// the terminal set. Returns the largest change.
+pub fn relax(problem: &DetourProblem, values: &[f32], next: &mut [f32]) -> f32 {
+    let grid = &problem.grid;
+    let radius = TERMINAL_RADIUS_CELLS * grid.spacing_rad;
+    next.par_iter_mut()
+        .enumerate()
+        .map(|(i, out)| {
+            let old = values[i];
+            let r = grid.rotation_vector(i);
+            if r.length() <= radius {
+                *out = old;
+                return 0.0;
+            }
+            let q = quat_from_rotation_vector(r);
+            let mut best = UNREACHABLE;
+            for axis in &problem.axes {
+                let previous = quat_mul(Vec4::from_array(axis.step_back), q);
+                let v = interpolate(grid, values, rotation_vector_from_quat(previous));
+                best = best.min(v + axis.step_cost);
+            }
+            *out = best;
+            (best - old).abs()
+        })
+        .reduce(|| 0.0, f32::max)
+}
+
+/// Converged value function.
+#[derive(Clone, Debug)]
+pub struct DetourField {
+    /// The grid.
+    pub grid: So3Grid,
+    /// D per cell (UNREACHABLE where no plan).
+    pub values: Vec<f32>,
+    /// Cost per radian of the best axis.
+    pub best_cost_per_rad: f32,
+    /// Jacobi sweeps run.
+    pub sweeps: u32,
+    /// Largest decrease in the last sweep.
+    pub final_change: f32,
+    /// Whether the change fell below the tolerance before the sweep cap.
+    pub converged: bool,
+    /// Set when every reachable axis is this one (±): D is exact, `values` is empty.
+    pub single_axis: Option<Vec3>,
+}
+
+/// Relaxation stops when no value changes by more than this fraction of one grid step at
+/// the best speed.
+pub const CONVERGENCE_STEP_FRACTION: f32 = 1e-4;
+
+impl DetourField {
+    /// D at rotation `q` (unit quaternion), or `None` when unreachable.
+    pub fn value(&self, q: Vec4) -> Option<f32> {
+        let r = rotation_vector_from_quat(q);
+        if let Some(axis) = self.single_axis {
+            // Only rotations about the axis, to within half a grid step.
+            return (r.cross(axis).length() <= 0.5 * self.grid.spacing_rad)
+                .then(|| r.length() * self.best_cost_per_rad);
+        }
+        let v = interpolate(&self.grid, &self.values, r);
+        (v < UNREACHABLE).then_some(v)
+    }
+}
+
+/// Runs value iteration to convergence on the CPU twin.
+pub fn solve_detours_cpu(problem: &DetourProblem, max_sweeps: u32) -> DetourField {
+    let mut values = problem.initial_values();
+    let mut next = values.clone();
+    let tolerance =
+        CONVERGENCE_STEP_FRACTION * problem.grid.spacing_rad * problem.best_cost_per_rad;
+    let mut sweeps = 0;
+    let mut change = 0.0;
+    let mut converged = false;
+    while sweeps < max_sweeps {
+        let largest = relax(problem, &values, &mut next);
+        std::mem::swap(&mut values, &mut next);
+        sweeps += 1;
+        change = largest;
+        if largest <= tolerance {
+            converged = true;
+            break;
+        }
+    }
+    DetourField {
+        grid: problem.grid,
+        values,
+        best_cost_per_rad: problem.best_cost_per_rad,
+        sweeps,
+        final_change: change,
+        converged,
+        single_axis: None,
+    }
+}
+
+/// Detour factor ρ = D / (θ · cost per rad of the best axis), or `None` if unreachable.
+pub fn detour_factor(field: &DetourField, q: Vec4) -> Option<f64> {
+    let theta = 2.0 * q.w.abs().clamp(0.0, 1.0).acos();
+    let d = field.value(q)?;
+    if theta < 1e-6 {
+        return Some(1.0);
+    }
+    Some(f64::from(d) / (f64::from(theta) * f64::from(field.best_cost_per_rad)))
+}
+
+/// A uniformly distributed random rotation (Shoemake 1992).
+pub fn random_rotation(rng: &mut SplitMix64) -> Vec4 {
+    let (u1, u2, u3) = (rng.uniform(), rng.uniform(), rng.uniform());
+    let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+    let (t2, t3) = (std::f64::consts::TAU * u2, std::f64::consts::TAU * u3);
+    Vec4::new(
+        (a * t2.sin()) as f32,
+        (a * t2.cos()) as f32,
+        (b * t3.sin()) as f32,
+        (b * t3.cos()) as f32,
+    )
+}
+
+/// Detour statistics over random targets (MODEL.md §5), written to the sweep summary.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct DetourStats {
+    /// Mean ρ over reachable targets (`None` if none is).
+    pub detour_mean: Option<f64>,
+    /// Median ρ over reachable targets.
+    pub detour_median: Option<f64>,
+    /// 95th percentile of ρ over reachable targets.
+    pub detour_p95: Option<f64>,
+    /// Largest ρ over reachable targets.
+    pub detour_max: Option<f64>,
+    /// Share of all targets with ρ < 1.05.
+    pub direct_fraction: f64,
+    /// Share of all targets with no plan.
+    pub unreachable_fraction: f64,
+    /// Sweeps the value iteration ran.
+    pub detour_sweeps: u32,
+    /// Largest change in its last sweep (s or rad).
+    pub detour_final_change: f64,
+}
+
+/// Statistics of `field` over `targets` random rotations drawn from `seed`.
+pub fn detour_stats(field: &DetourField, targets: u32, seed: u64) -> DetourStats {
+    let mut rng = SplitMix64::new(seed ^ 0x5DEE_CE66_D1CE_4E5B);
+    let mut factors = Vec::new();
+    let mut unreachable = 0u32;
+    for _ in 0..targets {
+        match detour_factor(field, random_rotation(&mut rng)) {
+            Some(rho) => factors.push(rho),
+            None => unreachable += 1,
+        }
+    }
+    factors.sort_by(f64::total_cmp);
+    let quantile = |p: f64| -> Option<f64> {
+        if factors.is_empty() {
+            return None;
+        }
+        let index = ((factors.len() - 1) as f64 * p).round() as usize;
+        Some(factors[index])
+    };
+    let total = f64::from(targets.max(1));
+    DetourStats {
+        detour_mean: (!factors.is_empty())
+            .then(|| factors.iter().sum::<f64>() / factors.len() as f64),
+        detour_median: quantile(0.5),
+        detour_p95: quantile(0.95),
+        detour_max: factors.last().copied(),
+        direct_fraction: factors.iter().filter(|&&r| r < DIRECT_DETOUR).count() as f64 / total,
+        unreachable_fraction: f64::from(unreachable) / total,
+        detour_sweeps: field.sweeps,
+        detour_final_change: f64::from(field.final_change),
+    }
+}
+
+/// ρ at rotations by `angle_deg` about every centre of a HEALPix grid (NaN: unreachable).
+pub fn detour_map(field: &DetourField, nside: u32, angle_deg: f64) -> Vec<f32> {
+    super::healpix::pixel_centres(nside)
+        .iter()
+        .map(|axis| {
+            let q = quat_from_rotation_vector(axis.as_vec3() * angle_deg.to_radians() as f32);
+            detour_factor(field, q).map_or(f32::NAN, |r| r as f32)
+        })
+        .collect()
+}
+
+/// One segment of a plan: turn about `axis` for `duration_s` with `speeds_mm_s`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct PlanSegment {
+    /// Belt speeds (mm/s), per ring.
+    pub speeds_mm_s: Vec<f64>,
+    /// Unit axis (hand frame) the coverage map gives for these speeds.
+    pub axis: [f64; 3],
+    /// Duration (s).
+    pub duration_s: f64,
+    /// Angle turned (degrees) at the map's speed.
+    pub angle_deg: f64,
+}
+
+/// Most backtracking steps of a plan (a plan longer than this is a failure of the field).
+pub const MAX_PLAN_STEPS: usize = 4096;
+/// Greedy direct steps inside the terminal ball.
+pub const TERMINAL_STEPS: usize = 4;
+
+/// The best plan to `target` (unit quaternion, f64) found by descending `field`, as
+/// segments in execution order; `None` if the target is unreachable.
+pub fn extract_plan(
+    field: &DetourField,
+    axes: &[ReachableAxis],
+    cost: DetourCost,
+    target: glam::DQuat,
+) -> Option<Vec<PlanSegment>> {
+    let delta = f64::from(field.grid.spacing_rad);
+    let radius = f64::from(TERMINAL_RADIUS_CELLS * field.grid.spacing_rad);
+    let step_cost = |a: &ReachableAxis| match cost {
+        DetourCost::Time => delta / a.speed_rad_s,
+        DetourCost::Angle => delta,
+    };
+    let as_vec4 = |q: glam::DQuat| Vec4::new(q.x as f32, q.y as f32, q.z as f32, q.w as f32);
+    field.value(as_vec4(target))?;
+    // Found last-executed first: (axis index, angle).
+    let mut found: Vec<(usize, f64)> = Vec::new();
+    let mut rotation = target;
+    while rotation.to_scaled_axis().length() > radius {
+        if found.len() >= MAX_PLAN_STEPS {
+            return None;
+        }
+        let mut best: Option<(f64, usize, glam::DQuat)> = None;
+        for (index, a) in axes.iter().enumerate() {
+            let previous = glam::DQuat::from_scaled_axis(-a.axis * delta) * rotation;
+            if let Some(v) = field.value(as_vec4(previous)) {
+                let total = f64::from(v) + step_cost(a);
+                if best.is_none_or(|(b, _, _)| total < b) {
+                    best = Some((total, index, previous));
+                }
+            }
+        }
+        let (_, index, previous) = best?;
+        found.push((index, delta));
+        rotation = previous;
+    }
+    // Inside the terminal ball: greedy direct turns about the best-aligned axis.
+    for _ in 0..TERMINAL_STEPS {
+        let r = rotation.to_scaled_axis();
+        let theta = r.length();
+        if theta < 1e-9 {
+            break;
+        }
+        let Some((index, angle)) = axes
+            .iter()
+            .enumerate()
+            .map(|(i, a)| (i, r.dot(a.axis)))
+            .filter(|(_, t)| *t > 0.0)
+            .max_by(|x, y| x.1.total_cmp(&y.1))
+        else {
+            break;
+        };
+        let previous = glam::DQuat::from_scaled_axis(-axes[index].axis * angle) * rotation;
+        if previous.to_scaled_axis().length() >= theta {
+            break;
+        }
+        found.push((index, angle));
+        rotation = previous;
+    }
+    // Execution order, merging repeated axes.
+    let mut segments: Vec<PlanSegment> = Vec::new();
+    let mut last: Option<usize> = None;
+    for (index, angle) in found.into_iter().rev() {
+        let a = &axes[index];
+        let duration = angle / a.speed_rad_s;
+        match (last, segments.last_mut()) {
+            (Some(previous), Some(segment)) if previous == index => {
+                segment.duration_s += duration;
+                segment.angle_deg += angle.to_degrees();
+            }
+            _ => segments.push(PlanSegment {
+                speeds_mm_s: a.speeds_mm_s.clone(),
+                axis: a.axis.to_array(),
+                duration_s: duration,
+                angle_deg: angle.to_degrees(),
+            }),
+        }
+        last = Some(index);
+    }
+    Some(segments)
+}
