@@ -4,9 +4,15 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
+use crate::gpu::detour::DetourKernel;
 use crate::gpu::sweep::{BatchRun, SweepKernels};
 use crate::gpu::{GpuContext, GpuError};
+use crate::preset::DetourConfig;
 use crate::sweep::coverage::run_batch_cpu;
+use crate::sweep::detour::{
+    DetourField, DetourProblem, DetourSetup, DetourStats, ReachableAxis, So3Grid, detour_map,
+    detour_stats, solve_detours_cpu,
+};
 use crate::sweep::plan::{PlanError, SetupResult, SweepPlan};
 
 /// Which backend the user asked for.
@@ -39,8 +45,10 @@ pub enum Backend {
     Gpu {
         /// Device.
         ctx: GpuContext,
-        /// Compiled kernels.
+        /// Compiled sweep kernels.
         kernels: SweepKernels,
+        /// Compiled detour kernel.
+        detour: DetourKernel,
     },
     /// The CPU twin on `threads` rayon threads.
     Cpu {
@@ -87,7 +95,12 @@ impl Backend {
     fn open_gpu() -> Result<Self, GpuError> {
         let ctx = GpuContext::new()?;
         let kernels = SweepKernels::new(&ctx)?;
-        Ok(Backend::Gpu { ctx, kernels })
+        let detour = DetourKernel::new(&ctx)?;
+        Ok(Backend::Gpu {
+            ctx,
+            kernels,
+            detour,
+        })
     }
 
     /// `gpu` or `cpu`.
@@ -95,6 +108,18 @@ impl Backend {
         match self {
             Backend::Gpu { .. } => "gpu",
             Backend::Cpu { .. } => "cpu",
+        }
+    }
+
+    /// Value iteration of `problem` to convergence (at most `max_sweeps`).
+    pub fn solve_detours(
+        &self,
+        problem: &DetourProblem,
+        max_sweeps: u32,
+    ) -> Result<DetourField, GpuError> {
+        match self {
+            Backend::Gpu { ctx, detour, .. } => detour.solve(ctx, problem, max_sweeps),
+            Backend::Cpu { .. } => Ok(solve_detours_cpu(problem, max_sweeps)),
         }
     }
 
@@ -140,7 +165,7 @@ pub fn run_sweep(
         let count = (plan.setup_count() - first).min(u64::from(plan.batch_setups)) as u32;
         let (setups, input) = plan.batch(first, count)?;
         let output = match backend {
-            Backend::Gpu { ctx, kernels } => {
+            Backend::Gpu { ctx, kernels, .. } => {
                 let mut report = |n: u64| {
                     done += n;
                     progress(done, total);
@@ -164,5 +189,55 @@ pub fn run_sweep(
     }
     Ok(SweepStatus::Completed {
         seconds: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// A setup's detour results (MODEL.md §5).
+#[derive(Clone, Debug)]
+pub struct DetourOutcome {
+    /// Reachable axes used (from the coverage map).
+    pub axes: Vec<ReachableAxis>,
+    /// The value function, `None` when nothing is reachable.
+    pub field: Option<DetourField>,
+    /// Statistics over the random targets.
+    pub stats: DetourStats,
+    /// ρ at 90° about each map axis (NaN: unreachable).
+    pub map_90: Vec<f32>,
+    /// ρ at 180° about each map axis (NaN: unreachable).
+    pub map_180: Vec<f32>,
+}
+
+/// Detour costs of one swept setup on `backend`.
+pub fn detours_for(
+    plan: &SweepPlan,
+    backend: &Backend,
+    result: &SetupResult,
+    config: &DetourConfig,
+) -> Result<DetourOutcome, GpuError> {
+    let axes = plan.reachable_axes(result, config.axis_nside);
+    let field = match DetourProblem::setup(So3Grid::new(config.grid_deg), &axes, config.cost) {
+        DetourSetup::Nothing => None,
+        DetourSetup::SingleAxis(field) => Some(field),
+        DetourSetup::Relax(problem) => Some(backend.solve_detours(&problem, config.max_sweeps)?),
+    };
+    let pixels = crate::sweep::healpix::pixel_count(config.map_nside) as usize;
+    let (stats, map_90, map_180) = match &field {
+        Some(field) => (
+            detour_stats(field, config.targets, plan.seed),
+            detour_map(field, config.map_nside, 90.0),
+            detour_map(field, config.map_nside, 180.0),
+        ),
+        None => (
+            DetourStats::nothing_reachable(),
+            vec![f32::NAN; pixels],
+            vec![f32::NAN; pixels],
+        ),
+    };
+    Ok(DetourOutcome {
+        axes,
+        field,
+        stats,
+        map_90,
+        map_180,
     })
 }

@@ -238,15 +238,41 @@ fn npy_shape(bytes: &[u8]) -> (usize, usize) {
     (dims[0], dims[1])
 }
 
+const SMALL_SWEEP: &str = r#"
+name = "small-sweep"
+description = "two rings, three tilts"
+[object]
+shape = "sphere"
+radius_mm = 30.0
+[[rings]]
+label = "thumb"
+direction = [1.0, 0.0, 0.2]
+finger_axis = [0.0, 0.0, 1.0]
+[[rings]]
+label = "index"
+direction = [-1.0, 0.0, 0.2]
+finger_axis = [0.0, 0.0, 1.0]
+[sweep]
+speed_samples = 2048
+tilt_deg = { from = 15.0, to = 75.0, steps = 3 }
+[detour]
+grid_deg = 30.0
+targets = 64
+"#;
+
 #[test]
-fn sweep_writes_summary_coverage_and_manifest() {
+fn sweep_writes_summary_coverage_detours_and_manifest() {
     let out = temp_dir("sweep");
+    std::fs::create_dir_all(&out).unwrap();
+    let preset = out.join("small-sweep.toml");
+    std::fs::write(&preset, SMALL_SWEEP).unwrap();
+    let results = out.join("results");
     for backend in ["cpu", "auto"] {
         let output = ringsweep(&[
             "sweep",
-            "two-rings-tilt-sweep",
+            preset.to_str().unwrap(),
             "--out",
-            out.to_str().unwrap(),
+            results.to_str().unwrap(),
             "--backend",
             backend,
         ]);
@@ -256,11 +282,16 @@ fn sweep_writes_summary_coverage_and_manifest() {
             log.contains("progress") && log.contains("solves/s"),
             "{log}"
         );
+        let table = stdout(&output);
+        assert!(
+            table.contains("detour") && table.contains("unreachable"),
+            "{table}"
+        );
         let summary: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+            serde_json::from_str(&std::fs::read_to_string(results.join("summary.json")).unwrap())
                 .unwrap();
         let setups = summary["setups"].as_array().unwrap();
-        assert_eq!(setups.len(), 19);
+        assert_eq!(setups.len(), 3);
         for key in [
             "tilt_deg",
             "directions",
@@ -272,25 +303,53 @@ fn sweep_writes_summary_coverage_and_manifest() {
             "axis_speed_max_rad_s",
             "axis_speed_mean_rad_s",
             "stall_fraction",
+            "detour_mean",
+            "detour_median",
+            "detour_p95",
+            "detour_max",
+            "direct_fraction",
+            "unreachable_fraction",
         ] {
             assert!(setups[0].get(key).is_some(), "summary.json has no {key}");
         }
-        assert_eq!(setups[3]["tilt_deg"], serde_json::json!([15.0, 15.0]));
-        let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
-        assert_eq!(csv.lines().count(), 20);
-        assert!(csv.lines().next().unwrap().contains("coverage_5deg"));
-        let (rows, columns) = npy_shape(&std::fs::read(out.join("coverage.npy")).unwrap());
-        assert_eq!((rows, columns), (19, 12 * 32 * 32));
+        assert_eq!(setups[1]["tilt_deg"], serde_json::json!([45.0, 45.0]));
+        assert_eq!(
+            setups[1]["unreachable_fraction"], 0.0,
+            "two non-parallel axes reach everything"
+        );
+        let csv = std::fs::read_to_string(results.join("summary.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 4);
+        assert!(csv.lines().next().unwrap().contains("coverage_5deg,"));
+        assert!(csv.lines().next().unwrap().contains("detour_mean"));
+        let (rows, columns) = npy_shape(&std::fs::read(results.join("coverage.npy")).unwrap());
+        assert_eq!((rows, columns), (3, 12 * 32 * 32));
+        for map in ["detour_90.npy", "detour_180.npy"] {
+            assert_eq!(
+                npy_shape(&std::fs::read(results.join(map)).unwrap()),
+                (3, 12 * 8 * 8)
+            );
+        }
         let manifest: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap())
+            serde_json::from_str(&std::fs::read_to_string(results.join("manifest.json")).unwrap())
                 .unwrap();
-        assert_eq!(manifest["solves"], 19 * 4096);
+        assert_eq!(manifest["solves"], 3 * 2048);
         assert!(manifest["adapter"].as_str().unwrap().len() > 3);
-        let leftovers: Vec<_> = std::fs::read_dir(&out)
+        let mut files: Vec<String> = std::fs::read_dir(&results)
             .unwrap()
-            .map(|e| e.unwrap().file_name())
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
             .collect();
-        assert_eq!(leftovers.len(), 4, "{leftovers:?}");
+        files.sort();
+        assert_eq!(
+            files,
+            [
+                "coverage.npy",
+                "detour_180.npy",
+                "detour_90.npy",
+                "manifest.json",
+                "summary.csv",
+                "summary.json"
+            ]
+        );
     }
     std::fs::remove_dir_all(&out).unwrap();
 }
@@ -369,4 +428,82 @@ fn without_an_adapter_auto_warns_once_and_gpu_fails_with_the_reason() {
     assert!(warnings[0].contains("CPU twin"), "{log}");
     assert!(out.join("manifest.json").exists());
     std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn a_plan_replayed_through_solve_lands_on_its_target() {
+    let target = [0.3, -0.5, 0.8];
+    let angle_deg: f64 = 120.0;
+    let output = ringsweep(&[
+        "plan",
+        "three-rings-sphere",
+        "--target",
+        "0.3,-0.5,0.8,120",
+        "--json",
+        "--backend",
+        "cpu",
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let plan: serde_json::Value = serde_json::from_str(&stdout(&output)).unwrap();
+    for key in [
+        "segments",
+        "total_time_s",
+        "detour_factor",
+        "final_error_deg",
+    ] {
+        assert!(plan.get(key).is_some(), "plan has no {key}");
+    }
+    let grid_deg = plan["grid_deg"].as_f64().unwrap();
+    assert!(plan["final_error_deg"].as_f64().unwrap() < grid_deg);
+    assert!(plan["detour_factor"].as_f64().unwrap() >= 0.9);
+    // Replay: solve each segment's speeds, turn by ω · duration, compose.
+    let mut rotation = glam::DQuat::IDENTITY;
+    let segments = plan["segments"].as_array().unwrap();
+    assert!(!segments.is_empty());
+    for segment in segments {
+        let speeds: Vec<String> = segment["speeds_mm_s"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s.as_f64().unwrap().to_string())
+            .collect();
+        let duration = segment["duration_s"].as_f64().unwrap();
+        let solved = solve_json("three-rings-sphere", &speeds.join(","), &[]);
+        let omega = glam::DVec3::from_array(vec3(&solved["omega_rad_s"]));
+        rotation = glam::DQuat::from_scaled_axis(omega * duration) * rotation;
+    }
+    let wanted = glam::DQuat::from_axis_angle(
+        glam::DVec3::from_array(target).normalize(),
+        angle_deg.to_radians(),
+    );
+    let error = (rotation * wanted.inverse()).normalize();
+    let error_deg = (2.0 * error.w.abs().min(1.0).acos()).to_degrees();
+    assert!(
+        error_deg < grid_deg,
+        "replay misses by {error_deg} deg (grid {grid_deg})"
+    );
+}
+
+#[test]
+fn an_unreachable_plan_or_a_bad_target_is_a_clear_error() {
+    for (target, expected) in [
+        ("1,2,3", "4 numbers"),
+        ("0,0,0,90", "zero vector"),
+        ("1,0,x,90", "`x`"),
+    ] {
+        let output = ringsweep(&[
+            "plan",
+            "three-rings-sphere",
+            "--target",
+            target,
+            "--backend",
+            "cpu",
+        ]);
+        assert!(!output.status.success());
+        let message = stderr(&output);
+        assert!(
+            message.contains(expected) && message.trim_end().lines().count() == 1,
+            "{message}"
+        );
+    }
 }

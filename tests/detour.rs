@@ -1,7 +1,7 @@
 //! Known answers of the detour value iteration (MODEL.md §5).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use glam::{DQuat, DVec3, Vec3};
+use glam::{DQuat, DVec3};
 use ringsweep::sweep::detour::*;
 use ringsweep::sweep::healpix::pixel_centres;
 
@@ -78,5 +78,113 @@ fn one_axis_leaves_everything_off_it_unreachable() {
     assert!(rho(&field, rotation(DVec3::new(1.0, 1.0, 0.0), 120.0)).is_none());
     let on_axis = rho(&field, rotation(DVec3::X, 120.0)).unwrap();
     assert!((on_axis - 1.0).abs() < 0.1, "{on_axis}");
-    let _ = Vec3::ZERO;
 }
+
+mod from_presets {
+    use ringsweep::engine::{Backend, BackendChoice, DetourOutcome, detours_for, run_sweep};
+    use ringsweep::model::EquilibriumModel;
+    use ringsweep::preset::Preset;
+    use ringsweep::sweep::plan::SweepPlan;
+    use std::sync::atomic::AtomicBool;
+
+    pub fn outcome(name: &str, backend: &Backend) -> (Preset, DetourOutcome) {
+        let preset = Preset::bundled(name).unwrap();
+        let plan = SweepPlan::new(&preset, EquilibriumModel::Dissipation).unwrap();
+        let mut result = None;
+        run_sweep(
+            &plan,
+            backend,
+            &AtomicBool::new(false),
+            &mut |_, _| {},
+            &mut |r| {
+                result = Some(r);
+                Ok(())
+            },
+        )
+        .unwrap();
+        let outcome = detours_for(&plan, backend, &result.unwrap(), &preset.detour).unwrap();
+        (preset, outcome)
+    }
+
+    pub fn cpu() -> Backend {
+        Backend::open(BackendChoice::Cpu).unwrap().0
+    }
+}
+
+#[test]
+fn two_rings_need_longer_detours_than_three_and_reach_everything() {
+    let cpu = from_presets::cpu();
+    let (_, two) = from_presets::outcome("two-rings-sphere", &cpu);
+    let (_, three) = from_presets::outcome("three-rings-sphere", &cpu);
+    eprintln!("two rings {:?}\nthree rings {:?}", two.stats, three.stats);
+    assert_eq!(
+        two.stats.unreachable_fraction, 0.0,
+        "two non-parallel axes reach all of SO(3)"
+    );
+    assert_eq!(three.stats.unreachable_fraction, 0.0);
+    assert!(two.stats.detour_mean.unwrap() > three.stats.detour_mean.unwrap());
+    assert!(three.stats.detour_mean.unwrap() >= 1.0 - 0.1);
+    assert_eq!(two.map_90.len(), 768);
+    assert!(two.map_90.iter().all(|r| r.is_finite() && *r > 0.5));
+}
+
+#[test]
+fn a_plan_lands_within_the_grid_resolution() {
+    let cpu = from_presets::cpu();
+    let (preset, outcome) = from_presets::outcome("three-rings-sphere", &cpu);
+    let field = outcome.field.as_ref().unwrap();
+    let mut rng = ringsweep::rng::SplitMix64::new(8);
+    for _ in 0..12 {
+        let target = DQuat::from_axis_angle(rng.unit_vector(), rng.range(10.0, 180.0).to_radians());
+        let segments = extract_plan(field, &outcome.axes, preset.detour.cost, target).unwrap();
+        // Integrate the f64 model through the segments.
+        let settings = ringsweep::model::SolverSettings::default();
+        let reached = segments.iter().fold(DQuat::IDENTITY, |r, s| {
+            let omega = ringsweep::model::equilibrium::solve_dissipation(
+                &preset.layout.samples(&s.speeds_mm_s),
+                &settings,
+            )
+            .omega_rad_s;
+            DQuat::from_scaled_axis(omega * s.duration_s) * r
+        });
+        let error_deg = (reached * target.inverse()).to_axis_angle().1.to_degrees();
+        let error_deg = error_deg.min(360.0 - error_deg);
+        assert!(
+            error_deg < preset.detour.grid_deg,
+            "final error {error_deg} deg"
+        );
+    }
+}
+
+#[test]
+fn gpu_and_cpu_value_iteration_agree() {
+    let gpu = match Backend::open(BackendChoice::Gpu) {
+        Ok((b, _)) => b,
+        Err(e) if std::env::var("RINGSWEEP_ALLOW_NO_GPU").as_deref() == Ok("1") => {
+            eprintln!("!!!! SKIPPING GPU TEST: no adapter ({e}) and RINGSWEEP_ALLOW_NO_GPU=1 !!!!");
+            return;
+        }
+        Err(e) => panic!("no GPU adapter: {e}"),
+    };
+    let (_, on_cpu) = from_presets::outcome("three-rings-sphere", &from_presets::cpu());
+    let (_, on_gpu) = from_presets::outcome("three-rings-sphere", &gpu);
+    let (c, g) = (on_cpu.field.unwrap(), on_gpu.field.unwrap());
+    assert_eq!(c.values.len(), g.values.len());
+    let largest = c.values.iter().cloned().fold(0.0f32, f32::max);
+    let worst = c
+        .values
+        .iter()
+        .zip(&g.values)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f32, f32::max);
+    eprintln!(
+        "CPU {} sweeps, GPU {} sweeps; worst |dD| {worst} of max D {largest}",
+        c.sweeps, g.sweeps
+    );
+    // Same f32 scheme; sin/cos/atan2 differ in the last bits: values agree to 1e-3 of D.
+    assert!(worst <= 1e-3 * largest, "worst {worst}");
+    assert!(g.converged && c.converged);
+    assert!((on_gpu.stats.detour_mean.unwrap() - on_cpu.stats.detour_mean.unwrap()).abs() < 1e-3);
+}
+
+use ringsweep::engine::{Backend, BackendChoice};

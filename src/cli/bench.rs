@@ -12,6 +12,8 @@ use ringsweep::engine::{Backend, BackendChoice};
 use ringsweep::model::{ContactModel, Layout};
 use ringsweep::preset::Preset;
 use ringsweep::sweep::coverage::BatchInput;
+use ringsweep::sweep::detour::{DetourCost, DetourProblem, DetourSetup, ReachableAxis, So3Grid};
+use ringsweep::sweep::healpix::pixel_centres;
 use ringsweep::sweep::healpix::pixel_count;
 use ringsweep::sweep::kernel_types::{
     DISSIPATION_MAX_ITERATIONS, GpuParams, LINE_SEARCH_HALVINGS, MODEL_DISSIPATION, STEP_TOLERANCE,
@@ -36,6 +38,52 @@ pub struct BenchArgs {
     /// Backend for the GPU rows: auto skips them with a warning when no adapter opens.
     #[arg(long, default_value = "auto", value_parser = ["auto", "gpu"])]
     backend: String,
+}
+
+/// One value-iteration measurement.
+#[derive(Debug, Serialize)]
+struct DetourBench {
+    backend: &'static str,
+    cells: usize,
+    axes: usize,
+    sweeps: u32,
+    seconds: f64,
+    relaxations_per_s: f64,
+    adapter: String,
+}
+
+/// Value iteration on the standard problem: every HEALPix nside-4 axis at 0.5 rad/s on a
+/// 15° grid, run to convergence.
+fn bench_detours(backend: &Backend, threads: usize) -> anyhow::Result<DetourBench> {
+    let axes: Vec<ReachableAxis> = pixel_centres(4)
+        .into_iter()
+        .map(|axis| ReachableAxis {
+            axis,
+            speed_rad_s: 0.5,
+            speeds_mm_s: Vec::new(),
+        })
+        .collect();
+    let DetourSetup::Relax(problem) =
+        DetourProblem::setup(So3Grid::new(15.0), &axes, DetourCost::Time)
+    else {
+        anyhow::bail!("the standard detour problem does not need value iteration");
+    };
+    let started = Instant::now();
+    let field = backend.solve_detours(&problem, 400)?;
+    let seconds = started.elapsed().as_secs_f64();
+    let cells = problem.grid.cell_count();
+    Ok(DetourBench {
+        backend: backend.name(),
+        cells,
+        axes: axes.len(),
+        sweeps: field.sweeps,
+        seconds,
+        relaxations_per_s: (cells * axes.len()) as f64 * f64::from(field.sweeps) / seconds,
+        adapter: match backend {
+            Backend::Gpu { .. } => backend.adapter(),
+            Backend::Cpu { .. } => format!("CPU twin, {threads} thread(s)"),
+        },
+    })
 }
 
 /// One measurement.
@@ -124,7 +172,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             contact,
             ..preset.layout.clone()
         };
-        if let Backend::Gpu { ctx, kernels } = &backend {
+        if let Backend::Gpu { ctx, kernels, .. } = &backend {
             let input = input_for(&layout, args.gpu_solves);
             let seconds = kernels.time_solve(ctx, &input)?;
             results.push(BenchResult {
@@ -159,10 +207,17 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             }
         }
     }
+    let mut detours = Vec::new();
+    if matches!(backend, Backend::Gpu { .. }) {
+        detours.push(bench_detours(&backend, threads)?);
+    }
+    detours.push(bench_detours(&Backend::Cpu { threads }, threads)?);
     if args.json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&serde_json::json!({ "results": results }))?
+            serde_json::to_string_pretty(
+                &serde_json::json!({ "results": results, "value_iteration": detours })
+            )?
         );
     } else {
         println!(
@@ -181,6 +236,26 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
                 r.seconds,
                 compact(r.solves_per_s),
                 r.adapter
+            );
+        }
+        println!();
+        println!(
+            "value iteration (cell-axis relaxations; grid 15 deg, HEALPix nside-4 axes, to convergence)"
+        );
+        println!(
+            "{:<8} {:>8} {:>6} {:>7} {:>9} {:>14}  adapter",
+            "backend", "cells", "axes", "sweeps", "seconds", "relaxations/s"
+        );
+        for d in &detours {
+            println!(
+                "{:<8} {:>8} {:>6} {:>7} {:>9.3} {:>14}  {}",
+                d.backend,
+                d.cells,
+                d.axes,
+                d.sweeps,
+                d.seconds,
+                compact(d.relaxations_per_s),
+                d.adapter
             );
         }
     }

@@ -1,6 +1,7 @@
 //! Subcommands. Each returns `anyhow::Result`; `main` prints the error chain on one line.
 
 mod bench;
+mod plan;
 mod progress;
 mod solve;
 mod sweep;
@@ -25,6 +26,8 @@ enum Command {
     Sweep(sweep::SweepArgs),
     /// Equilibrium solves per second: GPU kernel and CPU twin on the same work.
     Bench(bench::BenchArgs),
+    /// The best plan found to turn the object about a hand-frame axis, with belt commands.
+    Plan(plan::PlanArgs),
 }
 
 /// Runs the parsed command.
@@ -33,6 +36,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Solve(args) => solve::run(&args),
         Command::Sweep(args) => sweep::run(&args),
         Command::Bench(args) => bench::run(&args),
+        Command::Plan(args) => plan::run(&args),
         Command::Presets => {
             list_presets();
             Ok(())

@@ -7,11 +7,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, bail};
 use clap::Args;
 
-use ringsweep::engine::{Backend, BackendChoice, SweepStatus, run_sweep};
+use ringsweep::engine::{Backend, BackendChoice, SweepStatus, detours_for, run_sweep};
 use ringsweep::model::EquilibriumModel;
 use ringsweep::preset::Preset;
 use ringsweep::sweep::healpix::pixel_spacing_deg;
-use ringsweep::sweep::output::SweepWriter;
+use ringsweep::sweep::output::{DetourRow, SweepWriter};
 use ringsweep::sweep::plan::SweepPlan;
 
 use super::progress::{Progress, compact};
@@ -90,7 +90,28 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         backend.adapter()
     );
     let cancel = cancel_flag()?;
-    let mut writer = SweepWriter::create(&out, &preset.labels, plan.pixel_count() as usize)?;
+    let detour = preset.detour;
+    if detour.enabled {
+        eprintln!(
+            "detours: SO(3) grid {} deg, axes coarsened to HEALPix nside {}, {} random targets, {} cost ([detour] enabled = false skips them)",
+            detour.grid_deg,
+            detour.axis_nside,
+            detour.targets,
+            match detour.cost {
+                ringsweep::preset::DetourCost::Time => "time",
+                ringsweep::preset::DetourCost::Angle => "angle",
+            }
+        );
+    }
+    let map_pixels = detour
+        .enabled
+        .then(|| ringsweep::sweep::healpix::pixel_count(detour.map_nside) as usize);
+    let mut writer = SweepWriter::create(
+        &out,
+        &preset.labels,
+        plan.pixel_count() as usize,
+        map_pixels,
+    )?;
     let mut progress = Progress::new("solves");
     let mut shown = Vec::new();
     let status = run_sweep(
@@ -99,10 +120,24 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         &cancel,
         &mut |done, total| progress.update(done, total),
         &mut |result| {
+            let outcome = if detour.enabled {
+                Some(detours_for(&plan, &backend, &result, &detour).map_err(|e| e.to_string())?)
+            } else {
+                None
+            };
             if shown.len() < 12 {
-                shown.push((result.setup.tilt_deg.clone(), result.metrics));
+                shown.push((
+                    result.setup.tilt_deg.clone(),
+                    result.metrics,
+                    outcome.as_ref().map(|o| o.stats),
+                ));
             }
-            writer.push(&result).map_err(|e| e.to_string())
+            let row = outcome.as_ref().map(|o| DetourRow {
+                stats: &o.stats,
+                map_90: &o.map_90,
+                map_180: &o.map_180,
+            });
+            writer.push(&result, row).map_err(|e| e.to_string())
         },
     );
     progress.finish();
@@ -145,6 +180,14 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         "targets": plan.targets.len(),
         "stall_rel": plan.coverage.stall_rel,
         "batch_setups": plan.batch_setups,
+        "detour": detour.enabled.then(|| serde_json::json!({
+            "grid_deg": detour.grid_deg,
+            "axis_nside": detour.axis_nside,
+            "targets": detour.targets,
+            "max_sweeps": detour.max_sweeps,
+            "map_nside": detour.map_nside,
+            "detour_npy": "detour_90.npy and detour_180.npy: float32, setups x map pixels (nested HEALPix at map_nside), the detour factor of a 90 / 180 degree turn about each pixel's axis; NaN where unreachable",
+        })),
         "wall_time_s": seconds,
         "solves_per_s": plan.total_solves() as f64 / seconds.max(1e-9),
         "coverage_npy": {
@@ -158,8 +201,8 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         "done in {seconds:.2} s ({} solves/s)",
         compact(plan.total_solves() as f64 / seconds.max(1e-9))
     );
-    println!(
-        "{:<24} {:>8} {:>8} {:>8} {:>9} {:>7} {:>10} {:>10} {:>7}",
+    let mut header = format!(
+        "{:<20} {:>8} {:>8} {:>9} {:>8} {:>7} {:>9} {:>10} {:>6}",
         "tilt_deg",
         "cov_2deg",
         "cov_5deg",
@@ -170,10 +213,21 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         "speed_mean",
         "stall"
     );
-    for (tilts, m) in &shown {
+    if detour.enabled {
+        header += &format!(
+            " {:>8} {:>8} {:>8} {:>7} {:>11}",
+            "detour", "median", "p95", "direct", "unreachable"
+        );
+    }
+    println!("{header}");
+    let opt = |x: Option<f64>| {
+        x.map(|v| format!("{v:.3}"))
+            .unwrap_or_else(|| "-".to_owned())
+    };
+    for (tilts, m, stats) in &shown {
         let tilts: Vec<String> = tilts.iter().map(|t| format!("{t:.1}")).collect();
-        println!(
-            "{:<24} {:>8.4} {:>8.4} {:>8.4} {:>9} {:>7.4} {:>10.4} {:>10.4} {:>7.4}",
+        let mut line = format!(
+            "{:<20} {:>8.4} {:>8.4} {:>9.4} {:>8} {:>7.4} {:>9.4} {:>10.4} {:>6.4}",
             tilts.join("/"),
             m.coverage_2deg,
             m.coverage_5deg,
@@ -186,6 +240,17 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
             m.axis_speed_mean_rad_s,
             m.stall_fraction
         );
+        if let Some(s) = stats {
+            line += &format!(
+                " {:>8} {:>8} {:>8} {:>7.3} {:>11.3}",
+                opt(s.detour_mean),
+                opt(s.detour_median),
+                opt(s.detour_p95),
+                s.direct_fraction,
+                s.unreachable_fraction
+            );
+        }
+        println!("{line}");
     }
     if plan.setup_count() > shown.len() as u64 {
         println!(

@@ -2,6 +2,7 @@
 //! Only this module (and the renderer) touches wgpu.
 
 pub mod context;
+pub mod detour;
 pub mod shaders;
 pub mod sweep;
 

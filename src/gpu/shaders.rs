@@ -2,6 +2,7 @@
 //! `shaders/common.wgsl`, then the kernel. The naga test validates these same strings.
 
 use crate::sweep::coverage::wgsl_coverage_constants;
+use crate::sweep::detour::DETOUR_WORKGROUP_SIZE;
 use crate::sweep::kernel_types::wgsl_constants;
 
 /// Code shared by every kernel.
@@ -14,6 +15,7 @@ pub const KERNELS: &[(&str, &str)] = &[
     ("targets", include_str!("../../shaders/targets.wgsl")),
     ("pairs", include_str!("../../shaders/pairs.wgsl")),
     ("metrics", include_str!("../../shaders/metrics.wgsl")),
+    ("detour", include_str!("../../shaders/detour.wgsl")),
 ];
 
 /// The full source of kernel `name` for setups of `sample_count` contact samples (the
@@ -22,7 +24,7 @@ pub const KERNELS: &[(&str, &str)] = &[
 pub fn assemble(name: &str, sample_count: u32) -> Option<String> {
     KERNELS.iter().find(|(n, _)| *n == name).map(|(_, kernel)| {
         format!(
-            "{}{}const SAMPLE_COUNT: u32 = {}u;\n{COMMON}\n{kernel}",
+            "{}{}const SAMPLE_COUNT: u32 = {}u;\nconst DETOUR_WORKGROUP_SIZE: u32 = {DETOUR_WORKGROUP_SIZE}u;\n{COMMON}\n{kernel}",
             wgsl_constants(),
             wgsl_coverage_constants(),
             sample_count.max(1)

@@ -13,7 +13,9 @@ use crate::model::{ContactModel, EquilibriumModel, Layout, RingSpec, Shape};
 use reader::TableReader;
 
 pub use bundled::{BUNDLED, bundled_text};
-pub use sweep_tables::{CoverageConfig, DirectionVariation, SweepConfig, TiltRange, TiltSweep};
+pub use sweep_tables::{
+    CoverageConfig, DetourConfig, DetourCost, DirectionVariation, SweepConfig, TiltRange, TiltSweep,
+};
 
 /// Defaults of optional keys (documented in the README's preset reference).
 pub mod defaults {
@@ -107,6 +109,8 @@ pub struct Preset {
     pub sweep: SweepConfig,
     /// Coverage binning (`[coverage]`).
     pub coverage: CoverageConfig,
+    /// Detour costs (`[detour]`).
+    pub detour: DetourConfig,
     /// The TOML text it was loaded from.
     pub text: String,
 }
@@ -169,6 +173,7 @@ impl Preset {
             "rings",
             "sweep",
             "coverage",
+            "detour",
         ])?;
         let name = top
             .string("name")?
@@ -207,6 +212,7 @@ impl Preset {
         }
         let sweep = sweep_tables::read_sweep(top.sub_table("sweep")?, &labels)?;
         let coverage = sweep_tables::read_coverage(top.sub_table("coverage")?)?;
+        let detour = sweep_tables::read_detour(top.sub_table("detour")?, coverage.nside)?;
         let layout = Layout::new(shape, rings, contact).map_err(|e| {
             let ring = TableReader {
                 origin,
@@ -232,6 +238,7 @@ impl Preset {
             layout,
             sweep,
             coverage,
+            detour,
             text: text.to_owned(),
         })
     }

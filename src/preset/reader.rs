@@ -125,6 +125,18 @@ impl<'a> TableReader<'a> {
         }
     }
 
+    /// An optional boolean.
+    pub fn boolean(&self, key: &str) -> Result<Option<bool>, PresetError> {
+        match self.value(key) {
+            None => Ok(None),
+            Some(Value::Boolean(b)) => Ok(Some(*b)),
+            Some(other) => Err(self.error(
+                key,
+                format!("expected true or false, found {}", other.type_str()),
+            )),
+        }
+    }
+
     /// An optional finite number (integers are accepted).
     pub fn number(&self, key: &str) -> Result<Option<f64>, PresetError> {
         match self.value(key) {

@@ -19,6 +19,127 @@ pub mod defaults {
     pub const STALL_REL: f64 = 1e-3;
 }
 
+/// Defaults of the `[detour]` keys.
+pub mod detour_defaults {
+    /// `[detour] grid_deg`: SO(3) grid step.
+    pub const GRID_DEG: f64 = 15.0;
+    /// `[detour] axis_nside`: HEALPix nside the reachable axes are coarsened to.
+    pub const AXIS_NSIDE: u32 = 4;
+    /// `[detour] targets`: random target rotations for the statistics.
+    pub const TARGETS: u32 = 256;
+    /// `[detour] max_sweeps`.
+    pub const MAX_SWEEPS: u32 = 400;
+    /// `[detour] map_nside`: HEALPix nside of the detour maps.
+    pub const MAP_NSIDE: u32 = 8;
+}
+
+/// What a plan's time counts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DetourCost {
+    /// Seconds, every axis at its speed from the coverage map.
+    Time,
+    /// Radians turned, every axis at unit speed.
+    Angle,
+}
+
+/// The `[detour]` table (MODEL.md §5).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DetourConfig {
+    /// Whether `ringsweep sweep` computes detours.
+    pub enabled: bool,
+    /// SO(3) grid step (degrees).
+    pub grid_deg: f64,
+    /// Reachable axes are coarsened to this HEALPix nside (≤ the coverage nside).
+    pub axis_nside: u32,
+    /// Random target rotations for the statistics.
+    pub targets: u32,
+    /// Time or angle.
+    pub cost: DetourCost,
+    /// Most value-iteration sweeps.
+    pub max_sweeps: u32,
+    /// HEALPix nside of the 90° and 180° detour maps.
+    pub map_nside: u32,
+}
+
+impl Default for DetourConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            grid_deg: detour_defaults::GRID_DEG,
+            axis_nside: detour_defaults::AXIS_NSIDE,
+            targets: detour_defaults::TARGETS,
+            cost: DetourCost::Time,
+            max_sweeps: detour_defaults::MAX_SWEEPS,
+            map_nside: detour_defaults::MAP_NSIDE,
+        }
+    }
+}
+
+/// Reads `[detour]` (absent: defaults); `coverage_nside` bounds `axis_nside`.
+pub fn read_detour(
+    detour: Option<TableReader>,
+    coverage_nside: u32,
+) -> Result<DetourConfig, PresetError> {
+    let mut config = DetourConfig::default();
+    let Some(detour) = detour else {
+        return Ok(config);
+    };
+    detour.deny_unknown(&[
+        "enabled",
+        "grid_deg",
+        "axis_nside",
+        "targets",
+        "cost",
+        "max_sweeps",
+        "map_nside",
+    ])?;
+    if let Some(enabled) = detour.boolean("enabled")? {
+        config.enabled = enabled;
+    }
+    if let Some(grid) = detour.positive("grid_deg")? {
+        if !(2.0..=45.0).contains(&grid) {
+            return Err(detour.error(
+                "grid_deg",
+                format!("must be in 2..=45 degrees, found {grid}"),
+            ));
+        }
+        config.grid_deg = grid;
+    }
+    for (key, slot, max) in [
+        (
+            "axis_nside",
+            &mut config.axis_nside,
+            i64::from(coverage_nside),
+        ),
+        ("map_nside", &mut config.map_nside, 64),
+    ] {
+        if let Some(n) = detour.integer_in(key, 1..=max)? {
+            if !(n as u32).is_power_of_two() {
+                return Err(detour.error(key, format!("must be a power of two, found {n}")));
+            }
+            *slot = n as u32;
+        }
+    }
+    if let Some(targets) = detour.integer_in("targets", 1..=1_000_000)? {
+        config.targets = targets as u32;
+    }
+    if let Some(sweeps) = detour.integer_in("max_sweeps", 1..=100_000)? {
+        config.max_sweeps = sweeps as u32;
+    }
+    config.cost = match detour.string("cost")?.as_deref() {
+        None | Some("time") => DetourCost::Time,
+        Some("angle") => DetourCost::Angle,
+        Some(other) => {
+            return Err(detour.error(
+                "cost",
+                format!("unknown cost `{other}`; expected time or angle"),
+            ));
+        }
+    };
+    Ok(config)
+}
+
 /// Most setups one sweep may enumerate.
 pub const MAX_SETUPS: u64 = 1 << 24;
 /// Most speed samples per setup.

@@ -37,15 +37,7 @@ pub const DETOUR_WORKGROUP_SIZE: u32 = 64;
 /// ρ below this counts as a direct rotation.
 pub const DIRECT_DETOUR: f64 = 1.05;
 
-/// What a plan's time counts.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum DetourCost {
-    /// Seconds, every axis at its speed from the coverage map.
-    Time,
-    /// Radians turned, every axis at unit speed.
-    Angle,
-}
+pub use crate::preset::DetourCost;
 
 /// One reachable axis with the speed the coverage map gives it and the command for it.
 #[derive(Clone, Debug, PartialEq)]
@@ -414,6 +406,22 @@ pub struct DetourStats {
     pub detour_final_change: f64,
 }
 
+impl DetourStats {
+    /// The statistics when no axis is reachable: every target unreachable.
+    pub fn nothing_reachable() -> Self {
+        Self {
+            detour_mean: None,
+            detour_median: None,
+            detour_p95: None,
+            detour_max: None,
+            direct_fraction: 0.0,
+            unreachable_fraction: 1.0,
+            detour_sweeps: 0,
+            detour_final_change: 0.0,
+        }
+    }
+}
+
 /// Statistics of `field` over `targets` random rotations drawn from `seed`.
 pub fn detour_stats(field: &DetourField, targets: u32, seed: u64) -> DetourStats {
     let mut rng = SplitMix64::new(seed ^ 0x5DEE_CE66_D1CE_4E5B);
@@ -473,6 +481,8 @@ pub struct PlanSegment {
 
 /// Most backtracking steps of a plan (a plan longer than this is a failure of the field).
 pub const MAX_PLAN_STEPS: usize = 4096;
+/// Turns smaller than this (degrees) are left out of a plan.
+pub const MIN_SEGMENT_DEG: f64 = 0.01;
 /// Greedy direct steps inside the terminal ball.
 pub const TERMINAL_STEPS: usize = 4;
 
@@ -536,10 +546,14 @@ pub fn extract_plan(
         found.push((index, angle));
         rotation = previous;
     }
-    // Execution order, merging repeated axes.
+    // Execution order, merging repeated axes and dropping turns too small to matter.
     let mut segments: Vec<PlanSegment> = Vec::new();
     let mut last: Option<usize> = None;
-    for (index, angle) in found.into_iter().rev() {
+    for (index, angle) in found
+        .into_iter()
+        .rev()
+        .filter(|(_, a)| a.to_degrees() >= MIN_SEGMENT_DEG)
+    {
         let a = &axes[index];
         let duration = angle / a.speed_rad_s;
         match (last, segments.last_mut()) {

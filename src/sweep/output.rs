@@ -112,8 +112,20 @@ pub struct SweepWriter {
     json: BufWriter<File>,
     csv: BufWriter<File>,
     coverage: NpyWriter,
+    /// Detour maps at 90° and 180°, when detours are computed.
+    detour_maps: Option<[NpyWriter; 2]>,
     labels: Vec<String>,
     rows: u64,
+}
+
+/// A setup's detour numbers for the summary and the maps.
+pub struct DetourRow<'a> {
+    /// Statistics.
+    pub stats: &'a super::detour::DetourStats,
+    /// ρ at 90° per map pixel.
+    pub map_90: &'a [f32],
+    /// ρ at 180° per map pixel.
+    pub map_180: &'a [f32],
 }
 
 fn fmt_f64(x: f64) -> String {
@@ -126,7 +138,12 @@ fn fmt_f64(x: f64) -> String {
 
 impl SweepWriter {
     /// Prepares `out_dir` (created if missing) and a staging folder inside it.
-    pub fn create(out_dir: &Path, labels: &[String], pixels: usize) -> Result<Self, OutputError> {
+    pub fn create(
+        out_dir: &Path,
+        labels: &[String],
+        pixels: usize,
+        detour_map_pixels: Option<usize>,
+    ) -> Result<Self, OutputError> {
         fs::create_dir_all(out_dir).map_err(io_error("cannot create folder", out_dir))?;
         let staging = out_dir.join(format!(".ringsweep-partial-{}", std::process::id()));
         if staging.exists() {
@@ -153,23 +170,38 @@ impl SweepWriter {
             }
         }
         header.extend(METRIC_COLUMNS.iter().map(|s| s.to_string()));
+        if detour_map_pixels.is_some() {
+            header.extend(DETOUR_COLUMNS.iter().map(|s| s.to_string()));
+        }
         let csv_path = staging.join("summary.csv");
         writeln!(csv, "{}", header.join(",")).map_err(io_error("cannot write", &csv_path))?;
+        let detour_maps = match detour_map_pixels {
+            Some(n) => Some([
+                NpyWriter::create(&staging.join("detour_90.npy"), n)?,
+                NpyWriter::create(&staging.join("detour_180.npy"), n)?,
+            ]),
+            None => None,
+        };
         Ok(Self {
             out_dir: out_dir.to_owned(),
             staging,
             json,
             csv,
             coverage,
+            detour_maps,
             labels: labels.to_vec(),
             rows: 0,
         })
     }
 
-    /// Appends one setup's results.
-    pub fn push(&mut self, result: &SetupResult) -> Result<(), OutputError> {
+    /// Appends one setup's results (with its detours when the sweep computes them).
+    pub fn push(
+        &mut self,
+        result: &SetupResult,
+        detour: Option<DetourRow>,
+    ) -> Result<(), OutputError> {
         let m = &result.metrics;
-        let object = serde_json::json!({
+        let mut object = serde_json::json!({
             "setup": result.setup.index,
             "tilt_deg": result.setup.tilt_deg,
             "directions": result.setup.directions.iter().map(|d| d.to_array()).collect::<Vec<_>>(),
@@ -186,6 +218,11 @@ impl SweepWriter {
             "max_iterations": m.max_iterations,
             "reached_pixels": m.reached_pixels,
         });
+        if let (Some(d), Some(map)) = (&detour, object.as_object_mut())
+            && let Ok(serde_json::Value::Object(stats)) = serde_json::to_value(d.stats)
+        {
+            map.extend(stats);
+        }
         let json_path = self.staging.join("summary.json");
         let separator = if self.rows == 0 { "\n  " } else { ",\n  " };
         write!(self.json, "{separator}{object}").map_err(io_error("cannot write", &json_path))?;
@@ -207,6 +244,24 @@ impl SweepWriter {
             m.max_iterations.to_string(),
             m.reached_pixels.to_string(),
         ]);
+        if let Some(d) = &detour {
+            let opt = |x: Option<f64>| x.map(fmt_f64).unwrap_or_default();
+            let s = d.stats;
+            row.extend([
+                opt(s.detour_mean),
+                opt(s.detour_median),
+                opt(s.detour_p95),
+                opt(s.detour_max),
+                fmt_f64(s.direct_fraction),
+                fmt_f64(s.unreachable_fraction),
+                s.detour_sweeps.to_string(),
+                fmt_f64(s.detour_final_change),
+            ]);
+            if let Some([m90, m180]) = &mut self.detour_maps {
+                m90.push_row(d.map_90)?;
+                m180.push_row(d.map_180)?;
+            }
+        }
         let csv_path = self.staging.join("summary.csv");
         writeln!(self.csv, "{}", row.join(",")).map_err(io_error("cannot write", &csv_path))?;
         self.coverage.push_row(&result.map_speed_rad_s)?;
@@ -226,6 +281,11 @@ impl SweepWriter {
             .flush()
             .map_err(io_error("cannot write", &csv_path))?;
         self.coverage.finish()?;
+        let has_detours = self.detour_maps.is_some();
+        if let Some([m90, m180]) = self.detour_maps.take() {
+            m90.finish()?;
+            m180.finish()?;
+        }
         let manifest_path = self.staging.join("manifest.json");
         let text = serde_json::to_string_pretty(manifest).unwrap_or_default();
         fs::write(&manifest_path, text + "\n").map_err(io_error("cannot write", &manifest_path))?;
@@ -235,7 +295,8 @@ impl SweepWriter {
             fs::remove_file(&old_manifest).map_err(io_error("cannot remove", &old_manifest))?;
         }
         let mut written = Vec::new();
-        for name in SWEEP_FILES {
+        let detour_files: &[&str] = if has_detours { &DETOUR_FILES } else { &[] };
+        for name in detour_files.iter().chain(SWEEP_FILES.iter()) {
             let to = self.out_dir.join(name);
             fs::rename(self.staging.join(name), &to)
                 .map_err(io_error("cannot move into place", &to))?;
@@ -253,6 +314,21 @@ impl SweepWriter {
         let _ = fs::remove_dir_all(staging);
     }
 }
+
+/// Files added when detours are computed (moved before the others).
+pub const DETOUR_FILES: [&str; 2] = ["detour_90.npy", "detour_180.npy"];
+
+/// Detour columns of summary.csv, after the metric columns, when detours are computed.
+pub const DETOUR_COLUMNS: [&str; 8] = [
+    "detour_mean",
+    "detour_median",
+    "detour_p95",
+    "detour_max",
+    "direct_fraction",
+    "unreachable_fraction",
+    "detour_sweeps",
+    "detour_final_change",
+];
 
 /// Metric columns of summary.csv (after setup, tilts and directions).
 pub const METRIC_COLUMNS: [&str; 11] = [

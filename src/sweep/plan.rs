@@ -6,11 +6,13 @@ use crate::preset::Preset;
 use crate::preset::sweep_tables::CoverageConfig;
 
 use super::coverage::{BatchInput, BatchOutput, SetupMetrics, batch_setups, target_grid};
+use super::detour::ReachableAxis;
 use super::healpix::pixel_count;
 use super::kernel_types::{
     GpuParams, MAX_RINGS, MAX_SAMPLES_PER_SETUP, MODEL_DISSIPATION, MODEL_PAPER, gpu_setup_data,
 };
 use super::setup::{Setup, SetupError, SetupSpace};
+use super::solve::{evaluate, speed_vector};
 
 /// A preset that cannot be swept.
 #[derive(Debug, thiserror::Error)]
@@ -63,6 +65,51 @@ pub struct SetupResult {
 }
 
 impl SweepPlan {
+    /// The reachable axes of a setup's coverage map, coarsened to HEALPix `axis_nside`:
+    /// per coarse pixel the fastest winner of its fine pixels, with the exact axis and
+    /// belt speeds of that winning sample (regenerated and re-solved, as the kernel did).
+    pub fn reachable_axes(&self, result: &SetupResult, axis_nside: u32) -> Vec<ReachableAxis> {
+        let fine = self.coverage.nside;
+        let shift = 2 * (fine.trailing_zeros() - axis_nside.min(fine).trailing_zeros());
+        let mut best: std::collections::BTreeMap<u32, (f32, u32)> = Default::default();
+        for (pixel, (&speed, &winner)) in result
+            .map_speed_rad_s
+            .iter()
+            .zip(&result.map_winner)
+            .enumerate()
+        {
+            if speed > 0.0 && winner > 0 {
+                let coarse = (pixel as u32) >> shift;
+                let entry = best.entry(coarse).or_insert((0.0, 0));
+                if speed > entry.0 {
+                    *entry = (speed, winner);
+                }
+            }
+        }
+        let (setup, samples, max_speeds) = gpu_setup_data(
+            &result.setup.layout,
+            result.setup.index as u32,
+            self.coverage.stall_rel,
+        );
+        let params = self.params(1);
+        best.values()
+            .map(|&(_, winner)| {
+                let sample = (winner - 1) / 2;
+                let sign = if (winner - 1) % 2 == 1 { -1.0 } else { 1.0 };
+                let (eval, _) = evaluate(&params, &setup, &samples, &max_speeds, sample);
+                let speeds = speed_vector(&params, &setup, &max_speeds, sample);
+                ReachableAxis {
+                    axis: glam::Vec3::from_array(eval.axis).as_dvec3() * sign,
+                    speed_rad_s: f64::from(eval.speed_rad_s),
+                    speeds_mm_s: speeds[..setup.ring_count as usize]
+                        .iter()
+                        .map(|s| f64::from(*s) * sign)
+                        .collect(),
+                }
+            })
+            .collect()
+    }
+
     /// Plans the sweep of `preset` with `model`.
     pub fn new(preset: &Preset, model: EquilibriumModel) -> Result<Self, PlanError> {
         let space = SetupSpace::new(preset)?;

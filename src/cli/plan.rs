@@ -1,0 +1,187 @@
+//! `ringsweep plan`: the best plan found to turn the object about a hand-frame axis, checked
+//! by integrating the f64 model forward through its segments.
+
+use std::sync::atomic::AtomicBool;
+
+use anyhow::{Context, bail};
+use clap::Args;
+use glam::{DQuat, DVec3};
+use serde::Serialize;
+
+use ringsweep::engine::{Backend, BackendChoice, detours_for, run_sweep};
+use ringsweep::model::equilibrium::{SolverSettings, solve_dissipation};
+use ringsweep::preset::{DirectionVariation, Preset, TiltSweep, fmt_vec};
+use ringsweep::sweep::detour::{PlanSegment, extract_plan};
+use ringsweep::sweep::plan::SweepPlan;
+
+/// Arguments of `ringsweep plan`.
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    /// Preset file, or the name of a bundled preset (its own tilts and directions are used).
+    preset: String,
+    /// Target rotation X,Y,Z,ANGLE_DEG: ANGLE_DEG about the hand-frame axis (X, Y, Z).
+    #[arg(long, allow_hyphen_values = true)]
+    target: String,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+    /// Backend for the sweep and the value iteration.
+    #[arg(long, default_value = "auto", value_parser = ["auto", "gpu", "cpu"])]
+    backend: String,
+}
+
+#[derive(Debug, Serialize)]
+struct PlanReport {
+    preset: String,
+    target_axis: [f64; 3],
+    target_angle_deg: f64,
+    segments: Vec<PlanSegment>,
+    total_time_s: f64,
+    direct_time_s: f64,
+    detour_factor: f64,
+    final_error_deg: f64,
+    grid_deg: f64,
+    value_iteration_sweeps: u32,
+    backend: String,
+}
+
+fn parse_target(text: &str) -> anyhow::Result<(DVec3, f64)> {
+    let values = text
+        .split(',')
+        .map(|item| match item.trim().parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            _ => bail!("--target: `{}` is not a finite number", item.trim()),
+        })
+        .collect::<anyhow::Result<Vec<f64>>>()?;
+    let [x, y, z, angle] = values[..] else {
+        bail!(
+            "--target takes X,Y,Z,ANGLE_DEG (4 numbers), got {}",
+            values.len()
+        );
+    };
+    let axis = DVec3::new(x, y, z);
+    if axis.length() < 1e-9 {
+        bail!("--target: the axis ({x}, {y}, {z}) is the zero vector");
+    }
+    Ok((axis.normalize(), angle))
+}
+
+/// Integrates the model through `segments` from the identity: each segment turns the
+/// object about the hand-frame ω that `solve` gives for its speeds.
+pub fn replay(preset: &Preset, segments: &[PlanSegment]) -> DQuat {
+    let settings = SolverSettings::default();
+    segments.iter().fold(DQuat::IDENTITY, |rotation, segment| {
+        let omega =
+            solve_dissipation(&preset.layout.samples(&segment.speeds_mm_s), &settings).omega_rad_s;
+        (DQuat::from_scaled_axis(omega * segment.duration_s) * rotation).normalize()
+    })
+}
+
+/// Runs `ringsweep plan`.
+pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
+    let (axis, angle_deg) = parse_target(&args.target)?;
+    let mut preset = Preset::resolve(&args.preset)?;
+    // The preset's own setup: no tilt or contact variation.
+    preset.sweep.tilt = TiltSweep::Fixed;
+    preset.sweep.directions = vec![DirectionVariation::Nominal; preset.layout.rings.len()];
+    let model = preset.equilibrium;
+    let plan =
+        SweepPlan::new(&preset, model).with_context(|| format!("preset {}", preset.origin))?;
+    let choice = BackendChoice::from_name(&args.backend).context("--backend")?;
+    let (backend, warning) = Backend::open(choice).context("--backend gpu")?;
+    if let Some(warning) = warning {
+        eprintln!("{warning}");
+    }
+    let mut result = None;
+    run_sweep(
+        &plan,
+        &backend,
+        &AtomicBool::new(false),
+        &mut |_, _| {},
+        &mut |r| {
+            result = Some(r);
+            Ok(())
+        },
+    )?;
+    let result = result.context("the sweep returned no setup")?;
+    let config = preset.detour;
+    let outcome = detours_for(&plan, &backend, &result, &config)?;
+    let target = DQuat::from_axis_angle(axis, angle_deg.to_radians());
+    let Some(field) = &outcome.field else {
+        bail!(
+            "no rotation is reachable with preset {}: every speed sample stalls",
+            preset.name
+        );
+    };
+    let Some(segments) = extract_plan(field, &outcome.axes, config.cost, target) else {
+        bail!(
+            "turning {angle_deg} deg about {} is unreachable with preset {} ({} reachable axis directions)",
+            fmt_vec(axis),
+            preset.name,
+            outcome.axes.len()
+        );
+    };
+    let fastest = outcome
+        .axes
+        .iter()
+        .map(|a| a.speed_rad_s)
+        .fold(0.0, f64::max);
+    let total_time_s: f64 = segments.iter().map(|s| s.duration_s).sum();
+    let direct_time_s = angle_deg.to_radians().abs() / fastest;
+    let reached = replay(&preset, &segments);
+    let error = reached * target.inverse();
+    let report = PlanReport {
+        preset: preset.name.clone(),
+        target_axis: axis.to_array(),
+        target_angle_deg: angle_deg,
+        total_time_s,
+        direct_time_s,
+        detour_factor: if direct_time_s > 0.0 {
+            total_time_s / direct_time_s
+        } else {
+            1.0
+        },
+        final_error_deg: (2.0 * error.w.abs().clamp(0.0, 1.0).acos()).to_degrees(),
+        grid_deg: config.grid_deg,
+        value_iteration_sweeps: field.sweeps,
+        backend: backend.name().to_owned(),
+        segments,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    println!(
+        "plan for {} deg about {} with preset {} ({} segments)",
+        angle_deg,
+        fmt_vec(axis),
+        report.preset,
+        report.segments.len()
+    );
+    println!(
+        "{:>3}  {:<32} {:<24} {:>10} {:>10}",
+        "#", "speeds_mm_s", "axis", "angle_deg", "duration_s"
+    );
+    for (i, s) in report.segments.iter().enumerate() {
+        let speeds: Vec<String> = s.speeds_mm_s.iter().map(|v| format!("{v:.3}")).collect();
+        println!(
+            "{:>3}  {:<32} {:<24} {:>10.2} {:>10.3}",
+            i + 1,
+            speeds.join(","),
+            fmt_vec(DVec3::from_array(s.axis)),
+            s.angle_deg,
+            s.duration_s
+        );
+    }
+    println!("total_time_s     {:.3}", report.total_time_s);
+    println!(
+        "direct_time_s    {:.3} (the angle at the fastest reachable speed)",
+        report.direct_time_s
+    );
+    println!("detour_factor    {:.3}", report.detour_factor);
+    println!(
+        "final_error_deg  {:.3} (integrating the model through the segments; grid {} deg)",
+        report.final_error_deg, report.grid_deg
+    );
+    Ok(())
+}

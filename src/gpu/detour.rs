@@ -1,0 +1,161 @@
+//! The GPU backend of the detour value iteration: values ping-pong between two buffers,
+//! one dispatch per Jacobi sweep; only the per-sweep largest change is read back until the
+//! field has converged.
+
+use wgpu::util::DeviceExt;
+
+use super::context::{GpuContext, GpuError};
+use super::shaders::assemble;
+use super::sweep::read_back;
+use crate::sweep::detour::{
+    CONVERGENCE_STEP_FRACTION, DETOUR_WORKGROUP_SIZE, DetourField, DetourProblem,
+};
+
+/// Sweeps submitted between two convergence checks.
+const SWEEPS_PER_CHECK: u32 = 8;
+
+/// The compiled detour kernel.
+pub struct DetourKernel {
+    pipeline: wgpu::ComputePipeline,
+}
+
+impl DetourKernel {
+    /// Compiles the kernel.
+    pub fn new(ctx: &GpuContext) -> Result<Self, GpuError> {
+        let source = assemble("detour", 1).ok_or_else(|| GpuError::Pipeline {
+            kernel: "detour".to_owned(),
+            message: "no such kernel".to_owned(),
+        })?;
+        Ok(Self {
+            pipeline: ctx.compute_pipeline("detour", &source)?,
+        })
+    }
+
+    /// Runs value iteration to convergence (or `max_sweeps`) and reads the field back.
+    pub fn solve(
+        &self,
+        ctx: &GpuContext,
+        problem: &DetourProblem,
+        max_sweeps: u32,
+    ) -> Result<DetourField, GpuError> {
+        let cells = problem.grid.cell_count() as u64;
+        let initial = problem.initial_values();
+        let device = &ctx.device;
+        let usage = wgpu::BufferUsages::STORAGE
+            | wgpu::BufferUsages::COPY_SRC
+            | wgpu::BufferUsages::COPY_DST;
+        let values = [
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("detour values a"),
+                contents: bytemuck::cast_slice(&initial),
+                usage,
+            }),
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("detour values b"),
+                contents: bytemuck::cast_slice(&initial),
+                usage,
+            }),
+        ];
+        let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("detour params"),
+            contents: bytemuck::bytes_of(&problem.params()),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let axes = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("detour axes"),
+            contents: bytemuck::cast_slice(&problem.axes),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        // One change word per sweep of a check window.
+        let changes: Vec<wgpu::Buffer> = (0..SWEEPS_PER_CHECK)
+            .map(|_| {
+                device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("detour change"),
+                    size: 4,
+                    usage,
+                    mapped_at_creation: false,
+                })
+            })
+            .collect();
+        let layout = self.pipeline.get_bind_group_layout(0);
+        let group = |from: usize, slot: usize| {
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: None,
+                layout: &layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: params.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: axes.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: values[from].as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: values[1 - from].as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 4,
+                        resource: changes[slot].as_entire_binding(),
+                    },
+                ],
+            })
+        };
+        let groups: Vec<[wgpu::BindGroup; 2]> = (0..SWEEPS_PER_CHECK as usize)
+            .map(|slot| [group(0, slot), group(1, slot)])
+            .collect();
+        let workgroups = cells.div_ceil(u64::from(DETOUR_WORKGROUP_SIZE)) as u32;
+        let tolerance =
+            CONVERGENCE_STEP_FRACTION * problem.grid.spacing_rad * problem.best_cost_per_rad;
+        let mut sweeps = 0u32;
+        let mut current = 0usize;
+        let mut final_change = 0.0f32;
+        let mut converged = false;
+        while sweeps < max_sweeps && !converged {
+            let window = SWEEPS_PER_CHECK.min(max_sweeps - sweeps);
+            for change in &changes {
+                ctx.queue.write_buffer(change, 0, &[0u8; 4]);
+            }
+            let mut encoder = device.create_command_encoder(&Default::default());
+            for slot_groups in groups.iter().take(window as usize) {
+                let mut pass = encoder.begin_compute_pass(&Default::default());
+                pass.set_pipeline(&self.pipeline);
+                pass.set_bind_group(0, &slot_groups[current], &[]);
+                pass.dispatch_workgroups(workgroups, 1, 1);
+                drop(pass);
+                current = 1 - current;
+            }
+            ctx.queue.submit([encoder.finish()]);
+            let words = read_back(
+                ctx,
+                &changes.iter().take(window as usize).collect::<Vec<_>>(),
+            )?;
+            sweeps += window;
+            final_change = words
+                .last()
+                .and_then(|w| w.first())
+                .map_or(f32::INFINITY, |w| f32::from_bits(*w));
+            converged = final_change <= tolerance;
+        }
+        let values = read_back(ctx, &[&values[current]])?
+            .pop()
+            .unwrap_or_default()
+            .into_iter()
+            .map(f32::from_bits)
+            .collect();
+        Ok(DetourField {
+            grid: problem.grid,
+            values,
+            best_cost_per_rad: problem.best_cost_per_rad,
+            sweeps,
+            final_change,
+            converged,
+            single_axis: None,
+        })
+    }
+}
