@@ -2,6 +2,7 @@
 //! presets, sweeps of ring tilts, contact points and belt speed ratios, and their results.
 
 pub mod engine;
+pub mod figure;
 pub mod gpu;
 pub mod hash;
 pub mod model;

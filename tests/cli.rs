@@ -345,10 +345,23 @@ fn sweep_writes_summary_coverage_detours_and_manifest() {
                 "coverage.npy",
                 "detour_180.npy",
                 "detour_90.npy",
+                "detour_setup_0.png",
+                "detour_setup_1.png",
+                "detour_setup_2.png",
                 "manifest.json",
                 "summary.csv",
                 "summary.json"
             ]
+        );
+        let figure = image::open(results.join("detour_setup_1.png"))
+            .unwrap()
+            .to_rgb8();
+        assert_eq!(figure.dimensions(), (1600, 760));
+        let colours: std::collections::HashSet<[u8; 3]> = figure.pixels().map(|p| p.0).collect();
+        assert!(
+            colours.len() > 20,
+            "the figure is nearly blank: {} colours",
+            colours.len()
         );
     }
     std::fs::remove_dir_all(&out).unwrap();

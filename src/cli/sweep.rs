@@ -136,6 +136,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
                 stats: &o.stats,
                 map_90: &o.map_90,
                 map_180: &o.map_180,
+                map_nside: detour.map_nside,
             });
             writer.push(&result, row).map_err(|e| e.to_string())
         },

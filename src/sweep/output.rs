@@ -126,7 +126,12 @@ pub struct DetourRow<'a> {
     pub map_90: &'a [f32],
     /// ρ at 180° per map pixel.
     pub map_180: &'a [f32],
+    /// HEALPix nside of the maps.
+    pub map_nside: u32,
 }
+
+/// Detour figures are drawn for this many setups (the first ones).
+pub const DETOUR_FIGURES: usize = 8;
 
 fn fmt_f64(x: f64) -> String {
     if x.is_finite() {
@@ -261,6 +266,28 @@ impl SweepWriter {
                 m90.push_row(d.map_90)?;
                 m180.push_row(d.map_180)?;
             }
+            if self.rows < DETOUR_FIGURES as u64 {
+                let title = format!(
+                    "DETOUR FACTOR, SETUP {} (TILT {} DEG)",
+                    result.setup.index,
+                    result
+                        .setup
+                        .tilt_deg
+                        .iter()
+                        .map(|t| format!("{t:.0}"))
+                        .collect::<Vec<_>>()
+                        .join("/")
+                );
+                let figure = crate::figure::detour_figure(&title, d.map_90, d.map_180, d.map_nside);
+                let path = self
+                    .staging
+                    .join(format!("detour_setup_{}.png", result.setup.index));
+                figure.save(&path).map_err(|e| OutputError {
+                    action: "cannot write",
+                    path: path.display().to_string(),
+                    source: std::io::Error::other(e.to_string()),
+                })?;
+            }
         }
         let csv_path = self.staging.join("summary.csv");
         writeln!(self.csv, "{}", row.join(",")).map_err(io_error("cannot write", &csv_path))?;
@@ -281,7 +308,6 @@ impl SweepWriter {
             .flush()
             .map_err(io_error("cannot write", &csv_path))?;
         self.coverage.finish()?;
-        let has_detours = self.detour_maps.is_some();
         if let Some([m90, m180]) = self.detour_maps.take() {
             m90.finish()?;
             m180.finish()?;
@@ -294,11 +320,18 @@ impl SweepWriter {
         if old_manifest.exists() {
             fs::remove_file(&old_manifest).map_err(io_error("cannot remove", &old_manifest))?;
         }
+        // Everything but the manifest first, then the manifest that vouches for them.
+        let mut names: Vec<String> = fs::read_dir(&self.staging)
+            .map_err(io_error("cannot list", &self.staging))?
+            .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+            .filter(|n| n != "manifest.json")
+            .collect();
+        names.sort();
+        names.push("manifest.json".to_owned());
         let mut written = Vec::new();
-        let detour_files: &[&str] = if has_detours { &DETOUR_FILES } else { &[] };
-        for name in detour_files.iter().chain(SWEEP_FILES.iter()) {
-            let to = self.out_dir.join(name);
-            fs::rename(self.staging.join(name), &to)
+        for name in names {
+            let to = self.out_dir.join(&name);
+            fs::rename(self.staging.join(&name), &to)
                 .map_err(io_error("cannot move into place", &to))?;
             written.push(to);
         }
@@ -314,9 +347,6 @@ impl SweepWriter {
         let _ = fs::remove_dir_all(staging);
     }
 }
-
-/// Files added when detours are computed (moved before the others).
-pub const DETOUR_FILES: [&str; 2] = ["detour_90.npy", "detour_180.npy"];
 
 /// Detour columns of summary.csv, after the metric columns, when detours are computed.
 pub const DETOUR_COLUMNS: [&str; 8] = [
