@@ -189,7 +189,7 @@ pub fn draw_mollweide(
         ("+Z", 0.0, 90.0),
         ("-Z", 0.0, -90.0),
     ] {
-        let (px, py) = to_px(lon.to_radians(), (lat as f64).to_radians());
+        let (px, py) = to_px(lon.to_radians(), lat.to_radians());
         canvas.fill(px - 3, py - 3, 7, 7, INK);
         let (dx, dy) = if lat > 0.0 {
             (0, 8)
