@@ -81,7 +81,7 @@ fn one_axis_leaves_everything_off_it_unreachable() {
 }
 
 mod from_presets {
-    use ringsweep::engine::{Backend, BackendChoice, DetourOutcome, detours_for, run_sweep};
+    use ringsweep::engine::{Backend, DetourOutcome, detours_for, run_sweep};
     use ringsweep::model::EquilibriumModel;
     use ringsweep::preset::Preset;
     use ringsweep::sweep::plan::SweepPlan;
@@ -107,7 +107,7 @@ mod from_presets {
     }
 
     pub fn cpu() -> Backend {
-        Backend::open(BackendChoice::Cpu).unwrap().0
+        super::common::cpu_backend()
     }
 }
 
@@ -158,13 +158,8 @@ fn a_plan_lands_within_the_grid_resolution() {
 
 #[test]
 fn gpu_and_cpu_value_iteration_agree() {
-    let gpu = match Backend::open(BackendChoice::Gpu) {
-        Ok((b, _)) => b,
-        Err(e) if std::env::var("RINGSWEEP_ALLOW_NO_GPU").as_deref() == Ok("1") => {
-            eprintln!("!!!! SKIPPING GPU TEST: no adapter ({e}) and RINGSWEEP_ALLOW_NO_GPU=1 !!!!");
-            return;
-        }
-        Err(e) => panic!("no GPU adapter: {e}"),
+    let Some(gpu) = common::gpu_backend() else {
+        return;
     };
     let (_, on_cpu) = from_presets::outcome("three-rings-sphere", &from_presets::cpu());
     let (_, on_gpu) = from_presets::outcome("three-rings-sphere", &gpu);
@@ -187,4 +182,4 @@ fn gpu_and_cpu_value_iteration_agree() {
     assert!((on_gpu.stats.detour_mean.unwrap() - on_cpu.stats.detour_mean.unwrap()).abs() < 1e-3);
 }
 
-use ringsweep::engine::{Backend, BackendChoice};
+mod common;

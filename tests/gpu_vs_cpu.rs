@@ -13,25 +13,12 @@ use ringsweep::sweep::coverage::BatchInput;
 use ringsweep::sweep::kernel_types::{GpuParams, MODEL_DISSIPATION, MODEL_PAPER, gpu_setup_data};
 use ringsweep::sweep::solve::{evaluate, speed_vector};
 
+mod common;
+
 fn gpu() -> Option<(GpuContext, SweepKernels)> {
-    match GpuContext::new() {
-        Ok(ctx) => {
-            eprintln!("GPU tests run on: {}", ctx.describe());
-            let kernels = SweepKernels::new(&ctx).expect("kernels build");
-            Some((ctx, kernels))
-        }
-        Err(error) => {
-            if std::env::var("RINGSWEEP_ALLOW_NO_GPU").as_deref() == Ok("1") {
-                eprintln!(
-                    "!!!! SKIPPING GPU TEST: no adapter ({error}) and RINGSWEEP_ALLOW_NO_GPU=1 !!!!"
-                );
-                None
-            } else {
-                panic!(
-                    "no GPU adapter: {error} (install mesa-vulkan-drivers, or set RINGSWEEP_ALLOW_NO_GPU=1 to skip loudly)"
-                );
-            }
-        }
+    match common::gpu_backend()? {
+        ringsweep::engine::Backend::Gpu { ctx, kernels, .. } => Some((ctx, kernels)),
+        ringsweep::engine::Backend::Cpu { .. } => unreachable!("asked for the GPU"),
     }
 }
 

@@ -4,39 +4,17 @@
 
 use std::sync::atomic::AtomicBool;
 
+mod common;
+use common::{cpu_backend, gpu_backend};
+
 use glam::Vec3;
-use ringsweep::engine::{Backend, BackendChoice, SweepStatus, run_sweep};
+use ringsweep::engine::{Backend, SweepStatus, run_sweep};
 use ringsweep::model::EquilibriumModel;
 use ringsweep::preset::Preset;
 use ringsweep::sweep::healpix::vec_to_pixel_nest;
 use ringsweep::sweep::kernel_types::gpu_setup_data;
 use ringsweep::sweep::plan::{SetupResult, SweepPlan};
 use ringsweep::sweep::solve::evaluate;
-
-fn gpu_backend() -> Option<Backend> {
-    match Backend::open(BackendChoice::Gpu) {
-        Ok((backend, _)) => {
-            eprintln!("GPU sweep tests run on: {}", backend.adapter());
-            Some(backend)
-        }
-        Err(error) => {
-            if std::env::var("RINGSWEEP_ALLOW_NO_GPU").as_deref() == Ok("1") {
-                eprintln!(
-                    "!!!! SKIPPING GPU TEST: no adapter ({error}) and RINGSWEEP_ALLOW_NO_GPU=1 !!!!"
-                );
-                None
-            } else {
-                panic!(
-                    "no GPU adapter: {error} (install mesa-vulkan-drivers, or set RINGSWEEP_ALLOW_NO_GPU=1 to skip loudly)"
-                );
-            }
-        }
-    }
-}
-
-fn cpu_backend() -> Backend {
-    Backend::open(BackendChoice::Cpu).unwrap().0
-}
 
 fn sweep(preset: &Preset, model: EquilibriumModel, backend: &Backend) -> Vec<SetupResult> {
     let plan = SweepPlan::new(preset, model).unwrap();

@@ -64,6 +64,61 @@ fn zeroed(ctx: &GpuContext, label: &str, words: u64) -> wgpu::Buffer {
     })
 }
 
+/// The buffers the solve kernel reads and writes for one batch.
+struct SolveBuffers {
+    setups: wgpu::Buffer,
+    samples: wgpu::Buffer,
+    max_speeds: wgpu::Buffer,
+    evals: wgpu::Buffer,
+    map_bits: wgpu::Buffer,
+    stats: wgpu::Buffer,
+}
+
+impl SolveBuffers {
+    /// Uploads `input` and allocates zeroed outputs, the evaluation buffer for `eval_slots`.
+    fn new(ctx: &GpuContext, input: &BatchInput, eval_slots: u64) -> Self {
+        let setups = input.setups.len() as u64;
+        Self {
+            setups: storage(ctx, "setups", bytemuck::cast_slice(&input.setups)),
+            samples: storage(ctx, "samples", bytemuck::cast_slice(&input.samples)),
+            max_speeds: storage(
+                ctx,
+                "max_speeds",
+                bytemuck::cast_slice(&input.max_speeds_mm_s),
+            ),
+            evals: zeroed(ctx, "evals", eval_slots * 4),
+            map_bits: zeroed(
+                ctx,
+                "map_bits",
+                setups * u64::from(input.params.pixel_count),
+            ),
+            stats: zeroed(ctx, "stats", setups * u64::from(STATS_PER_SETUP)),
+        }
+    }
+
+    /// The solve kernel's bind group with parameters `params`.
+    fn bind(
+        &self,
+        ctx: &GpuContext,
+        solve: &wgpu::ComputePipeline,
+        params: &wgpu::Buffer,
+    ) -> wgpu::BindGroup {
+        bind(
+            ctx,
+            solve,
+            &[
+                params,
+                &self.setups,
+                &self.samples,
+                &self.max_speeds,
+                &self.evals,
+                &self.map_bits,
+                &self.stats,
+            ],
+        )
+    }
+}
+
 fn bind(
     ctx: &GpuContext,
     pipeline: &wgpu::ComputePipeline,
@@ -179,24 +234,7 @@ impl SweepKernels {
         let p = with_stride(input.params);
         let total = input.setups.len() as u64 * u64::from(p.setup_stride);
         let chunk = u64::from(self.chunk_evals).min(total.max(1));
-        let setups_buf = storage(ctx, "setups", bytemuck::cast_slice(&input.setups));
-        let samples_buf = storage(ctx, "samples", bytemuck::cast_slice(&input.samples));
-        let speeds_buf = storage(
-            ctx,
-            "max_speeds",
-            bytemuck::cast_slice(&input.max_speeds_mm_s),
-        );
-        let evals_buf = zeroed(ctx, "evals", chunk * 4);
-        let map_bits = zeroed(
-            ctx,
-            "map_bits",
-            input.setups.len() as u64 * u64::from(p.pixel_count),
-        );
-        let stats = zeroed(
-            ctx,
-            "stats",
-            input.setups.len() as u64 * u64::from(STATS_PER_SETUP),
-        );
+        let buffers = SolveBuffers::new(ctx, input, chunk);
         let solve = self.batch_solve_pipeline(ctx, input)?;
         // One uniform per chunk, so that all chunks go in one submission.
         let chunks: Vec<GpuParams> = (0..total.div_ceil(chunk))
@@ -216,19 +254,7 @@ impl SweepKernels {
                         contents: bytemuck::bytes_of(params),
                         usage: wgpu::BufferUsages::UNIFORM,
                     });
-                let group = bind(
-                    ctx,
-                    &solve,
-                    &[
-                        &params_buf,
-                        &setups_buf,
-                        &samples_buf,
-                        &speeds_buf,
-                        &evals_buf,
-                        &map_bits,
-                        &stats,
-                    ],
-                );
+                let group = buffers.bind(ctx, &solve, &params_buf);
                 (group, params.eval_count.div_ceil(WORKGROUP_SIZE))
             })
             .collect();
@@ -281,38 +307,9 @@ impl SweepKernels {
                 contents: bytemuck::bytes_of(&params),
                 usage: wgpu::BufferUsages::UNIFORM,
             });
-        let setups_buf = storage(ctx, "setups", bytemuck::cast_slice(&input.setups));
-        let samples_buf = storage(ctx, "samples", bytemuck::cast_slice(&input.samples));
-        let speeds_buf = storage(
-            ctx,
-            "max_speeds",
-            bytemuck::cast_slice(&input.max_speeds_mm_s),
-        );
-        let evals_buf = zeroed(ctx, "evals", count * 4);
-        let map_bits = zeroed(
-            ctx,
-            "map_bits",
-            input.setups.len() as u64 * u64::from(p.pixel_count),
-        );
-        let stats = zeroed(
-            ctx,
-            "stats",
-            input.setups.len() as u64 * u64::from(STATS_PER_SETUP),
-        );
+        let buffers = SolveBuffers::new(ctx, input, count);
         let solve = self.batch_solve_pipeline(ctx, input)?;
-        let solve_bind = bind(
-            ctx,
-            &solve,
-            &[
-                &params_buf,
-                &setups_buf,
-                &samples_buf,
-                &speeds_buf,
-                &evals_buf,
-                &map_bits,
-                &stats,
-            ],
-        );
+        let solve_bind = buffers.bind(ctx, &solve, &params_buf);
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
@@ -321,7 +318,7 @@ impl SweepKernels {
             pass.dispatch_workgroups(count.div_ceil(u64::from(WORKGROUP_SIZE)) as u32, 1, 1);
         }
         ctx.queue.submit([encoder.finish()]);
-        let words = read_back(ctx, &[&evals_buf])?;
+        let words = read_back(ctx, &[&buffers.evals])?;
         Ok(bytemuck::cast_slice(&words[0]).to_vec())
     }
 
@@ -382,18 +379,10 @@ impl SweepKernels {
         }
         let chunk = u64::from(self.chunk_evals).min(total_evals.max(1));
 
-        let setups_buf = storage(ctx, "setups", bytemuck::cast_slice(&input.setups));
-        let samples_buf = storage(ctx, "samples", bytemuck::cast_slice(&input.samples));
-        let speeds_buf = storage(
-            ctx,
-            "max_speeds",
-            bytemuck::cast_slice(&input.max_speeds_mm_s),
-        );
+        let buffers = SolveBuffers::new(ctx, input, chunk);
+        let (evals_buf, map_bits, stats) = (&buffers.evals, &buffers.map_bits, &buffers.stats);
         let targets_buf = storage(ctx, "targets", bytemuck::cast_slice(&input.targets));
-        let evals_buf = zeroed(ctx, "evals", chunk * 4);
-        let map_bits = zeroed(ctx, "map_bits", map_words);
         let map_winner = zeroed(ctx, "map_winner", map_words);
-        let stats = zeroed(ctx, "stats", setups * u64::from(STATS_PER_SETUP));
         let target_best = zeroed(ctx, "target_best", target_words);
         let metrics = zeroed(ctx, "metrics", setups * u64::from(METRIC_WORDS));
         let params_buf = ctx.device.create_buffer(&wgpu::BufferDescriptor {
@@ -404,34 +393,22 @@ impl SweepKernels {
         });
 
         let solve = self.batch_solve_pipeline(ctx, input)?;
-        let solve_bind = bind(
-            ctx,
-            &solve,
-            &[
-                &params_buf,
-                &setups_buf,
-                &samples_buf,
-                &speeds_buf,
-                &evals_buf,
-                &map_bits,
-                &stats,
-            ],
-        );
+        let solve_bind = buffers.bind(ctx, &solve, &params_buf);
         let select_bind = bind(
             ctx,
             &self.select,
-            &[&params_buf, &evals_buf, &map_bits, &map_winner],
+            &[&params_buf, evals_buf, map_bits, &map_winner],
         );
         let targets_bind = bind(
             ctx,
             &self.targets,
-            &[&params_buf, &evals_buf, &targets_buf, &target_best],
+            &[&params_buf, evals_buf, &targets_buf, &target_best],
         );
-        let pairs_bind = bind(ctx, &self.pairs, &[&params_buf, &evals_buf, &stats]);
+        let pairs_bind = bind(ctx, &self.pairs, &[&params_buf, evals_buf, stats]);
         let metrics_bind = bind(
             ctx,
             &self.metrics,
-            &[&params_buf, &target_best, &map_bits, &metrics],
+            &[&params_buf, &target_best, map_bits, &metrics],
         );
 
         let n = u64::from(p.setup_stride);
@@ -502,7 +479,7 @@ impl SweepKernels {
             pass.dispatch_workgroups(setups as u32, 1, 1);
         }
         ctx.queue.submit([encoder.finish()]);
-        let mut words = read_back(ctx, &[&map_bits, &map_winner, &stats, &metrics])?.into_iter();
+        let mut words = read_back(ctx, &[map_bits, &map_winner, stats, &metrics])?.into_iter();
         let mut next = || words.next().unwrap_or_default();
         let map_speed_bits = next();
         let map_winner = next();
