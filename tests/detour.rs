@@ -183,3 +183,29 @@ fn gpu_and_cpu_value_iteration_agree() {
 }
 
 mod common;
+
+#[test]
+fn the_angle_only_variant_ignores_speeds() {
+    // Every axis available, at very different speeds: time-based ρ is large for the slow
+    // axes, angle-only ρ stays near 1 everywhere.
+    let directions = pixel_centres(2);
+    let mixed: Vec<ReachableAxis> = directions
+        .iter()
+        .enumerate()
+        .map(|(i, d)| ReachableAxis {
+            axis: *d,
+            speed_rad_s: if i % 2 == 0 { 1.0 } else { 0.1 },
+            speeds_mm_s: vec![1.0],
+        })
+        .collect();
+    let grid = So3Grid::new(15.0);
+    let solve = |cost| match DetourProblem::setup(grid, &mixed, cost) {
+        DetourSetup::Relax(problem) => solve_detours_cpu(&problem, 400),
+        _ => panic!("48 axes need value iteration"),
+    };
+    let angle = detour_stats(&solve(DetourCost::Angle), 128, 3);
+    let time = detour_stats(&solve(DetourCost::Time), 128, 3);
+    eprintln!("angle {:?}\ntime {:?}", angle.detour_mean, time.detour_mean);
+    assert!((angle.detour_mean.unwrap() - 1.0).abs() < 0.2);
+    assert!(time.detour_mean.unwrap() > angle.detour_mean.unwrap());
+}
