@@ -8,13 +8,6 @@ use std::path::{Path, PathBuf};
 
 use super::plan::SetupResult;
 
-/// Files a sweep writes, in the order they are moved into place (manifest last).
-pub const SWEEP_FILES: [&str; 4] = [
-    "summary.json",
-    "summary.csv",
-    "coverage.npy",
-    "manifest.json",
-];
 
 /// Writing output failed.
 #[derive(Debug, thiserror::Error)]
