@@ -8,7 +8,6 @@ use std::path::{Path, PathBuf};
 
 use super::plan::SetupResult;
 
-
 /// Writing output failed.
 #[derive(Debug, thiserror::Error)]
 #[error("{action} {path}: {source}")]
