@@ -5,7 +5,9 @@ use clap::Args;
 use glam::DVec3;
 use serde::Serialize;
 
+use ringsweep::model::Motion;
 use ringsweep::model::equilibrium::{self, Equilibrium, EquilibriumModel, SolverSettings};
+use ringsweep::model::twist::solve_twist;
 use ringsweep::preset::{Preset, fmt_vec};
 
 /// Arguments of `ringsweep solve`.
@@ -47,7 +49,14 @@ struct SolveReport {
     contact: String,
     speeds_mm_s: Vec<f64>,
     omega_rad_s: [f64; 3],
-    /// Unit rotation axis, `null` when the object does not turn.
+    /// `rotation` or `twist`.
+    motion: &'static str,
+    /// Translation velocity (mm/s, hand frame); zero in rotation mode.
+    velocity_mm_s: [f64; 3],
+    /// |net friction force along the free directions| / Σ μN (twist mode; 0 otherwise).
+    residual_force_rel: f64,
+    /// Unit rotation axis, `null` when the object does not turn (|ω| below 1e-9 of
+    /// max belt speed / max contact radius).
     axis: Option<[f64; 3]>,
     speed_rad_s: f64,
     iterations: u32,
@@ -96,8 +105,10 @@ fn arr(v: DVec3) -> [f64; 3] {
     v.to_array()
 }
 
-fn angle_deg(a: DVec3, b: DVec3) -> Option<f64> {
-    if a.length() == 0.0 || b.length() == 0.0 {
+/// The angle between two angular velocities, `None` when either is negligible (below
+/// `negligible` rad/s: no rotation to compare).
+fn angle_deg(a: DVec3, b: DVec3, negligible: f64) -> Option<f64> {
+    if a.length() <= negligible || b.length() <= negligible {
         return None;
     }
     Some(a.angle_between(b).to_degrees())
@@ -106,9 +117,28 @@ fn angle_deg(a: DVec3, b: DVec3) -> Option<f64> {
 fn report(preset: &Preset, speeds: &[f64], model: EquilibriumModel) -> SolveReport {
     let settings = SolverSettings::default();
     let samples = preset.layout.samples(speeds);
-    let answer: Equilibrium = equilibrium::solve(model, &samples, &settings);
+    let mut answer: Equilibrium = equilibrium::solve(model, &samples, &settings);
+    let mut velocity = DVec3::ZERO;
+    let mut residual_force_rel = 0.0;
+    if let Motion::Twist(free) = &preset.motion {
+        // The twist replaces the rotation-only answer (run_solve refuses paper + twist).
+        let twist = solve_twist(&samples, free, &settings);
+        answer.omega_rad_s = twist.omega_rad_s;
+        answer.iterations = twist.iterations;
+        answer.converged = twist.converged;
+        answer.residual_torque_rel = twist.residual_torque_rel;
+        answer.slip_mm_s = twist.slip_mm_s;
+        velocity = twist.velocity_mm_s;
+        residual_force_rel = twist.residual_force_rel;
+    }
     let paper = equilibrium::solve_paper(&samples, &settings);
     let max_speed = speeds.iter().fold(0.0_f64, |m, s| m.max(s.abs()));
+    let max_radius = samples
+        .iter()
+        .map(|s| s.point_mm.length())
+        .fold(0.0, f64::max);
+    // Rotation this slow is rounding, not motion: 1e-9 of the natural scale.
+    let negligible = 1e-9 * max_speed / max_radius.max(1e-300);
     let sticking_limit = settings.sticking_slip_rel * max_speed;
     let rings = preset
         .layout
@@ -149,7 +179,13 @@ fn report(preset: &Preset, speeds: &[f64], model: EquilibriumModel) -> SolveRepo
         },
         speeds_mm_s: speeds.to_vec(),
         omega_rad_s: arr(answer.omega_rad_s),
-        axis: (speed > 0.0).then(|| arr(answer.omega_rad_s / speed)),
+        motion: match preset.motion {
+            Motion::Rotation => "rotation",
+            Motion::Twist(_) => "twist",
+        },
+        velocity_mm_s: arr(velocity),
+        residual_force_rel,
+        axis: (speed > negligible).then(|| arr(answer.omega_rad_s / speed)),
         speed_rad_s: speed,
         iterations: answer.iterations,
         converged: answer.converged,
@@ -157,7 +193,7 @@ fn report(preset: &Preset, speeds: &[f64], model: EquilibriumModel) -> SolveRepo
         underdetermined: answer.underdetermined,
         rings,
         omega_paper_rad_s: arr(paper.omega_rad_s),
-        angle_to_paper_deg: angle_deg(answer.omega_rad_s, paper.omega_rad_s),
+        angle_to_paper_deg: angle_deg(answer.omega_rad_s, paper.omega_rad_s, negligible),
     }
 }
 
@@ -171,6 +207,16 @@ fn print_text(r: &SolveReport) {
     );
     println!("speeds_mm_s   {:?}", r.speeds_mm_s);
     println!("omega_rad_s   {}   (hand frame)", v(r.omega_rad_s));
+    if r.motion == "twist" {
+        println!(
+            "velocity_mm_s {}   (hand frame, along the free directions)",
+            v(r.velocity_mm_s)
+        );
+        println!(
+            "residual      {:.3e} (relative net force along the free directions)",
+            r.residual_force_rel
+        );
+    }
     match r.axis {
         Some(axis) => println!("axis          {}", v(axis)),
         None => println!("axis          none (the object does not turn)"),
@@ -231,6 +277,12 @@ pub fn run(args: &SolveArgs) -> anyhow::Result<()> {
             .with_context(|| format!("--model: unknown model `{name}`"))?,
         None => preset.equilibrium,
     };
+    if model == EquilibriumModel::Paper && matches!(preset.motion, Motion::Twist(_)) {
+        bail!(
+            "--model paper: the paper's averaging model has no twist mode; preset {} sets [model] motion = \"twist\"",
+            preset.name
+        );
+    }
     let report = report(&preset, &speeds, model);
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);

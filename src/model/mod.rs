@@ -6,8 +6,10 @@ pub mod layout;
 pub mod linalg;
 pub mod ring;
 pub mod shape;
+pub mod twist;
 
 pub use equilibrium::{Equilibrium, EquilibriumModel, SolverSettings};
 pub use layout::{ContactSample, Layout, LayoutError};
 pub use ring::{ContactModel, RingGeometry, RingSpec};
 pub use shape::{Shape, SurfaceHit};
+pub use twist::{Motion, TwistEquilibrium};

@@ -23,6 +23,10 @@ pub const BUNDLED: &[(&str, &str)] = &[
     ),
     ("tube-power", include_str!("../../presets/tube-power.toml")),
     (
+        "tube-translate",
+        include_str!("../../presets/tube-translate.toml"),
+    ),
+    (
         "two-rings-sphere",
         include_str!("../../presets/two-rings-sphere.toml"),
     ),

@@ -9,7 +9,7 @@ use std::path::Path;
 
 use glam::DVec3;
 
-use crate::model::{ContactModel, EquilibriumModel, Layout, RingSpec, Shape};
+use crate::model::{ContactModel, EquilibriumModel, Layout, Motion, RingSpec, Shape};
 use reader::TableReader;
 
 pub use bundled::{BUNDLED, bundled_text};
@@ -101,6 +101,8 @@ pub struct Preset {
     pub origin: String,
     /// Equilibrium model to solve (`[model] equilibrium`).
     pub equilibrium: EquilibriumModel,
+    /// Rotation only, or twist with free translation directions (`[model] motion`).
+    pub motion: Motion,
     /// Ring labels, same order as `layout.rings`.
     pub labels: Vec<String>,
     /// Object, rings and contact model with computed geometry.
@@ -184,12 +186,13 @@ impl Preset {
         let object = top.required("object", object, "an [object] table")?;
         let shape = read_shape(&object)?;
 
-        let (equilibrium, contact, default_friction) = match top.sub_table("model")? {
+        let (equilibrium, contact, default_friction, motion) = match top.sub_table("model")? {
             Some(model) => read_model(&model)?,
             None => (
                 EquilibriumModel::Dissipation,
                 ContactModel::Point,
                 defaults::FRICTION,
+                Motion::Rotation,
             ),
         };
 
@@ -234,6 +237,7 @@ impl Preset {
             description,
             origin: origin.to_owned(),
             equilibrium,
+            motion,
             labels,
             layout,
             sweep,
@@ -349,8 +353,80 @@ fn read_shape(object: &TableReader) -> Result<Shape, PresetError> {
     })
 }
 
-fn read_model(model: &TableReader) -> Result<(EquilibriumModel, ContactModel, f64), PresetError> {
-    model.deny_unknown(&["equilibrium", "contact", "patch_samples", "friction"])?;
+fn read_motion(model: &TableReader) -> Result<Motion, PresetError> {
+    let list = match model.table.get("free_translation") {
+        None => None,
+        Some(toml::Value::Array(items)) => Some(items),
+        Some(other) => {
+            return Err(model.error(
+                "free_translation",
+                format!(
+                    "expected an array of [x, y, z] directions, found {}",
+                    other.type_str()
+                ),
+            ));
+        }
+    };
+    match (model.string("motion")?.as_deref(), list) {
+        (None | Some("rotation"), None) => Ok(Motion::Rotation),
+        (None | Some("rotation"), Some(_)) => Err(model.error(
+            "free_translation",
+            "only used with motion = \"twist\"; set motion = \"twist\" or remove it",
+        )),
+        (Some("twist"), None) => Err(model.error(
+            "free_translation",
+            "missing; motion = \"twist\" needs the directions the object may slide along, e.g. [[0.0, 0.0, 1.0]]",
+        )),
+        (Some("twist"), Some(items)) => {
+            if items.is_empty() || items.len() > 3 {
+                return Err(model.error(
+                    "free_translation",
+                    format!("expected 1 to 3 directions, found {}", items.len()),
+                ));
+            }
+            let mut directions = Vec::new();
+            for (i, item) in items.iter().enumerate() {
+                let key = format!("free_translation[{i}]");
+                let mut probe = toml::Table::new();
+                probe.insert(key.clone(), item.clone());
+                let reader = TableReader {
+                    origin: model.origin,
+                    prefix: model.prefix.clone(),
+                    table: &probe,
+                };
+                let v = reader.vec3(&key)?.unwrap_or(DVec3::ZERO);
+                if v.length() < 1e-9 {
+                    return Err(reader.error(&key, format!("must not be the zero vector, found {}", fmt_vec(v))));
+                }
+                directions.push(v);
+            }
+            let basis = crate::model::twist::orthonormal_basis(&directions);
+            if basis.len() < directions.len() {
+                return Err(model.error(
+                    "free_translation",
+                    "the directions are linearly dependent; give independent ones",
+                ));
+            }
+            Ok(Motion::Twist(basis))
+        }
+        (Some(other), _) => Err(model.error(
+            "motion",
+            format!("unknown motion `{other}`; expected rotation or twist"),
+        )),
+    }
+}
+
+fn read_model(
+    model: &TableReader,
+) -> Result<(EquilibriumModel, ContactModel, f64, Motion), PresetError> {
+    model.deny_unknown(&[
+        "equilibrium",
+        "contact",
+        "patch_samples",
+        "friction",
+        "motion",
+        "free_translation",
+    ])?;
     let equilibrium = match model.string("equilibrium")? {
         None => EquilibriumModel::Dissipation,
         Some(name) => EquilibriumModel::from_name(&name).ok_or_else(|| {
@@ -373,7 +449,7 @@ fn read_model(model: &TableReader) -> Result<(EquilibriumModel, ContactModel, f6
         }
     };
     let friction = model.positive("friction")?.unwrap_or(defaults::FRICTION);
-    Ok((equilibrium, contact, friction))
+    Ok((equilibrium, contact, friction, read_motion(model)?))
 }
 
 fn read_ring(

@@ -20,6 +20,14 @@ pub enum PlanError {
     /// Bad setup space.
     #[error(transparent)]
     Setup(#[from] SetupError),
+    /// Twist-mode presets cannot be swept yet.
+    #[error(
+        "preset {preset} sets [model] motion = \"twist\"; sweeps solve rotation only for now (use `ringsweep solve` for twists)"
+    )]
+    Twist {
+        /// Preset name.
+        preset: String,
+    },
     /// Too many rings or samples for the kernels.
     #[error("{what} is {value}; the sweep kernels support at most {max}")]
     Limit {
@@ -112,6 +120,11 @@ impl SweepPlan {
 
     /// Plans the sweep of `preset` with `model`.
     pub fn new(preset: &Preset, model: EquilibriumModel) -> Result<Self, PlanError> {
+        if matches!(preset.motion, crate::model::Motion::Twist(_)) {
+            return Err(PlanError::Twist {
+                preset: preset.name.clone(),
+            });
+        }
         let space = SetupSpace::new(preset)?;
         let rings = space.ring_count();
         if rings > MAX_RINGS {
