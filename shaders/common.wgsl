@@ -42,7 +42,8 @@ struct Params {
     pixel_count: u32,
     target_count: u32,
     setup_stride: u32,
-    _pad1: u32,
+    free_count: u32,
+    free_dirs: array<vec4<f32>, 3>,
 }
 
 struct Eval {

@@ -5,7 +5,8 @@
 //
 // SAMPLE_COUNT (contact samples per setup, the same for every setup of a sweep) is a
 // constant generated at assembly, so the per-sample loops have a fixed trip count and
-// the samples live in private arrays that the compiler can keep in registers.
+// the samples live in private arrays that the compiler can keep in registers. TWIST
+// (also generated) compiles the twist-mode solve in; rotation sweeps go without it.
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> setups: array<Setup>;
@@ -14,6 +15,8 @@
 @group(0) @binding(4) var<storage, read_write> evals: array<Eval>;
 @group(0) @binding(5) var<storage, read_write> map_bits: array<atomic<u32>>;
 @group(0) @binding(6) var<storage, read_write> stats: array<atomic<u32>>;
+// Twist mode: per setup × pixel, the largest |v| (f32 bits) with v̂ in the pixel.
+@group(0) @binding(7) var<storage, read_write> translation_bits: array<atomic<u32>>;
 
 // This invocation's contact samples: point q, normal n, belt velocity u = s û (its own
 // speeds), weight c, G = BᵀB (diagonal, off-diagonal), and the paper's r and ω_i.
@@ -259,6 +262,241 @@ fn solve_paper(setup: Setup, max_speed: f32) -> Outcome {
     return out;
 }
 
+// --- Twist mode (twin: sweep::solve::solve_twist) ----------------------------------
+
+// Column a of J = ∂σ/∂(ω, β) at sample j.
+fn twist_column(j: u32, a: u32) -> vec3<f32> {
+    let p = q[j];
+    var column: vec3<f32>;
+    if (a == 0u) {
+        column = vec3<f32>(0.0, p.z, -p.y);
+    } else if (a == 1u) {
+        column = vec3<f32>(-p.z, 0.0, p.x);
+    } else if (a == 2u) {
+        column = vec3<f32>(p.y, -p.x, 0.0);
+    } else {
+        column = -params.free_dirs[a - 3u].xyz;
+    }
+    return column - n[j] * dot(column, n[j]);
+}
+
+fn twist_velocity(x: ptr<function, array<f32, 6>>) -> vec3<f32> {
+    var v = vec3<f32>(0.0);
+    for (var k = 0u; k < params.free_count; k = k + 1u) {
+        v = v + params.free_dirs[k].xyz * (*x)[3u + k];
+    }
+    return v;
+}
+
+fn twist_slip(j: u32, omega: vec3<f32>, v: vec3<f32>) -> vec3<f32> {
+    let relative = (u[j] - v) - cross(omega, q[j]);
+    return relative - n[j] * dot(relative, n[j]);
+}
+
+fn twist_power(x: ptr<function, array<f32, 6>>, eps: f32) -> f32 {
+    let omega = vec3<f32>((*x)[0], (*x)[1], (*x)[2]);
+    let v = twist_velocity(x);
+    var total = 0.0;
+    for (var j = 0u; j < SAMPLE_COUNT; j = j + 1u) {
+        let sigma = twist_slip(j, omega, v);
+        total = total + c[j] * sqrt(dot(sigma, sigma) + eps * eps);
+    }
+    return total;
+}
+
+// h x = r for symmetric positive definite h (dim×dim, row stride 6), by Cholesky; zero if
+// h is not positive definite.
+fn cholesky_solve(h: ptr<function, array<f32, 36>>, r: ptr<function, array<f32, 6>>, dim: u32) -> array<f32, 6> {
+    var l: array<f32, 36>;
+    var x: array<f32, 6>;
+    for (var i = 0u; i < dim; i = i + 1u) {
+        for (var j = 0u; j <= i; j = j + 1u) {
+            var sum = (*h)[i * 6u + j];
+            for (var k = 0u; k < j; k = k + 1u) {
+                sum = sum - l[i * 6u + k] * l[j * 6u + k];
+            }
+            if (i == j) {
+                if (sum <= 0.0) {
+                    return array<f32, 6>(0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+                }
+                l[i * 6u + i] = sqrt(sum);
+            } else {
+                l[i * 6u + j] = sum / l[j * 6u + j];
+            }
+        }
+    }
+    var y: array<f32, 6>;
+    for (var i = 0u; i < dim; i = i + 1u) {
+        var sum = (*r)[i];
+        for (var k = 0u; k < i; k = k + 1u) {
+            sum = sum - l[i * 6u + k] * y[k];
+        }
+        y[i] = sum / l[i * 6u + i];
+    }
+    for (var back = 0u; back < dim; back = back + 1u) {
+        let i = dim - 1u - back;
+        var sum = y[i];
+        for (var k = i + 1u; k < dim; k = k + 1u) {
+            sum = sum - l[k * 6u + i] * x[k];
+        }
+        x[i] = sum / l[i * 6u + i];
+    }
+    return x;
+}
+
+// |d| with translations measured against the largest lever (rad/s).
+fn twist_scaled(d: ptr<function, array<f32, 6>>, dim: u32, radius: f32) -> f32 {
+    var total = 0.0;
+    for (var i = 0u; i < dim; i = i + 1u) {
+        var value = (*d)[i];
+        if (i >= 3u) {
+            value = value / radius;
+        }
+        total = total + value * value;
+    }
+    return sqrt(total);
+}
+
+struct TwistOutcome {
+    omega: vec3<f32>,
+    velocity: vec3<f32>,
+    iterations: u32,
+    converged: bool,
+}
+
+fn solve_twist(setup: Setup, max_speed: f32) -> TwistOutcome {
+    var out = TwistOutcome(vec3<f32>(0.0), vec3<f32>(0.0), 0u, false);
+    if (max_speed == 0.0) {
+        out.converged = true;
+        return out;
+    }
+    let dim = 3u + params.free_count;
+    var force_scale = 0.0;
+    for (var j = 0u; j < SAMPLE_COUNT; j = j + 1u) {
+        force_scale = force_scale + c[j];
+    }
+    let final_eps = SMOOTHING_REL * max_speed;
+    var eps = CONTINUATION_START_REL * max_speed;
+    let floor_rad_s = OMEGA_FLOOR_REL * max_speed / setup.max_radius_mm;
+    let start = paper_first_iterate();
+    var x = array<f32, 6>(start.x, start.y, start.z, 0.0, 0.0, 0.0);
+    var power = twist_power(&x, eps);
+    var iterations = 0u;
+    var converged = false;
+    loop {
+        if (iterations >= DISSIPATION_MAX_ITERATIONS) {
+            break;
+        }
+        iterations = iterations + 1u;
+        let omega = vec3<f32>(x[0], x[1], x[2]);
+        let v = twist_velocity(&x);
+        var h: array<f32, 36>;
+        var g: array<f32, 6>;
+        var trace = 0.0;
+        for (var j = 0u; j < SAMPLE_COUNT; j = j + 1u) {
+            let sigma = twist_slip(j, omega, v);
+            let s2 = dot(sigma, sigma) + eps * eps;
+            let k = c[j] / sqrt(s2);
+            var columns: array<vec3<f32>, 6>;
+            var jts: array<f32, 6>;
+            for (var a = 0u; a < dim; a = a + 1u) {
+                columns[a] = twist_column(j, a);
+                jts[a] = dot(columns[a], sigma);
+                g[a] = g[a] + k * jts[a];
+                trace = trace + k * dot(columns[a], columns[a]);
+            }
+            for (var a = 0u; a < dim; a = a + 1u) {
+                for (var b = 0u; b < dim; b = b + 1u) {
+                    h[a * 6u + b] = h[a * 6u + b] + k * (dot(columns[a], columns[b]) - jts[a] * jts[b] / s2);
+                }
+            }
+        }
+        let torque = sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
+        var force_sq = 0.0;
+        for (var i = 3u; i < dim; i = i + 1u) {
+            force_sq = force_sq + g[i] * g[i];
+        }
+        let last_stage = eps <= final_eps;
+        if (last_stage && torque <= RESIDUAL_TOLERANCE * setup.lever_n_mm && sqrt(force_sq) <= RESIDUAL_TOLERANCE * force_scale) {
+            converged = true;
+            break;
+        }
+        for (var i = 0u; i < dim; i = i + 1u) {
+            h[i * 6u + i] = h[i * 6u + i] + REGULARISATION * trace;
+        }
+        var neg_g: array<f32, 6>;
+        for (var i = 0u; i < 6u; i = i + 1u) {
+            neg_g[i] = -g[i];
+        }
+        var direction = cholesky_solve(&h, &neg_g, dim);
+        var slope = 0.0;
+        for (var i = 0u; i < dim; i = i + 1u) {
+            slope = slope + g[i] * direction[i];
+        }
+        var step = 1.0;
+        var accepted = false;
+        for (var halving = 0u; halving < LINE_SEARCH_HALVINGS; halving = halving + 1u) {
+            var trial = x;
+            for (var i = 0u; i < dim; i = i + 1u) {
+                trial[i] = trial[i] + direction[i] * step;
+            }
+            let trial_power = twist_power(&trial, eps);
+            if (trial_power <= power + LINE_SEARCH_ARMIJO * step * slope) {
+                power = trial_power;
+                accepted = true;
+                break;
+            }
+            step = step * 0.5;
+        }
+        var stage_done = true;
+        if (accepted) {
+            var delta: array<f32, 6>;
+            for (var i = 0u; i < dim; i = i + 1u) {
+                delta[i] = direction[i] * step;
+                x[i] = x[i] + delta[i];
+            }
+            var tolerance = CONTINUATION_STAGE_TOLERANCE;
+            if (last_stage) {
+                tolerance = STEP_TOLERANCE;
+            }
+            stage_done = twist_scaled(&delta, dim, setup.max_radius_mm) <= tolerance * max(twist_scaled(&x, dim, setup.max_radius_mm), floor_rad_s);
+        }
+        if (stage_done) {
+            if (last_stage) {
+                converged = true;
+                break;
+            }
+            eps = max(final_eps, eps * CONTINUATION_FACTOR);
+            power = twist_power(&x, eps);
+        }
+    }
+    out.omega = vec3<f32>(x[0], x[1], x[2]);
+    out.velocity = twist_velocity(&x);
+    out.iterations = iterations;
+    out.converged = converged;
+    return out;
+}
+
+// Twist mode: bins ±v̂ by |v| and counts pure translations (|ω| max|q| at most
+// PURE_TRANSLATION_REL |v|, |v| above the floor); twin: sweep::coverage::record_translation.
+fn record_translation(setup_local: u32, setup: Setup, omega: vec3<f32>, velocity: vec3<f32>) {
+    let speed = length(velocity);
+    let floor_mm_s = setup.stall_rad_s * setup.max_radius_mm;
+    if (speed < floor_mm_s || speed == 0.0) {
+        return;
+    }
+    let bits = bitcast<u32>(speed);
+    let direction = velocity / speed;
+    let base = setup_local * params.pixel_count;
+    atomicMax(&translation_bits[base + healpix_pixel(params.nside, direction)], bits);
+    atomicMax(&translation_bits[base + healpix_pixel(params.nside, -direction)], bits);
+    if (length(omega) * setup.max_radius_mm <= PURE_TRANSLATION_REL * speed) {
+        let stat = setup_local * STATS_PER_SETUP;
+        atomicAdd(&stats[stat + 4u], 1u);
+        atomicMax(&stats[stat + 5u], bits);
+    }
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let local = gid.x;
@@ -277,6 +515,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
     var outcome: Outcome;
     if (params.model == MODEL_PAPER) {
         outcome = solve_paper(setup, max_speed);
+    } else if (TWIST) {
+        let twist = solve_twist(setup, max_speed);
+        outcome = Outcome(twist.omega, twist.iterations, twist.converged);
+        record_translation(setup_local, setup, twist.omega, twist.velocity);
     } else {
         outcome = solve_dissipation(setup, max_speed);
     }

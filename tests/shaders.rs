@@ -2,7 +2,7 @@
 //! assembles it at run time, and every .wgsl file is part of some kernel.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use ringsweep::gpu::shaders::{KERNELS, assemble};
+use ringsweep::gpu::shaders::{KERNELS, Specialisation, assemble};
 use ringsweep::sweep::kernel_types::MAX_SAMPLES_PER_SETUP;
 
 #[test]
@@ -26,9 +26,24 @@ fn every_shader_validates_as_assembled() {
             KERNELS.iter().any(|(name, _)| name == file),
             "shaders/{file}.wgsl is not in gpu::shaders::KERNELS"
         );
-        // The solve kernel is specialised on the samples per setup: check the extremes.
-        for sample_count in [1, 3, 15, MAX_SAMPLES_PER_SETUP as u32] {
-            let source = assemble(file, sample_count).unwrap();
+        // The solve kernel is specialised on the samples per setup and on twist mode:
+        // check the extremes of both.
+        for (sample_count, twist) in [
+            (1, false),
+            (3, false),
+            (3, true),
+            (15, true),
+            (MAX_SAMPLES_PER_SETUP as u32, false),
+            (MAX_SAMPLES_PER_SETUP as u32, true),
+        ] {
+            let source = assemble(
+                file,
+                Specialisation {
+                    sample_count,
+                    twist,
+                },
+            )
+            .unwrap();
             let module = naga::front::wgsl::parse_str(&source)
                 .unwrap_or_else(|e| panic!("{file}: {}", e.emit_to_string(&source)));
             naga::valid::Validator::new(

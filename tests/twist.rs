@@ -261,7 +261,7 @@ finger_axis = [0.0, 0.0, 1.0]
 }
 
 #[test]
-fn solve_reports_the_translation_and_sweeps_refuse_twists_clearly() {
+fn solve_reports_the_translation_and_paper_sweeps_refuse_twists_clearly() {
     let run = |args: &[&str]| {
         std::process::Command::new(env!("CARGO_BIN_EXE_ringsweep"))
             .args(args)
@@ -289,14 +289,118 @@ fn solve_reports_the_translation_and_sweeps_refuse_twists_clearly() {
     let text = String::from_utf8(run(&["solve", "tube-translate", "--speeds", "10,10,10"]).stdout)
         .unwrap();
     assert!(text.contains("velocity_mm_s"), "{text}");
+    let out = std::env::temp_dir().join(format!("ringsweep-twist-paper-{}", std::process::id()));
     let sweep = run(&[
         "sweep",
         "tube-translate",
         "--backend",
         "cpu",
+        "--model",
+        "paper",
         "--out",
-        "/nonexistent/never-written",
+        out.to_str().unwrap(),
     ]);
     assert!(!sweep.status.success());
+    assert!(!out.join("manifest.json").exists());
     assert!(String::from_utf8_lossy(&sweep.stderr).contains("twist"));
+}
+
+mod common;
+
+fn twist_sweep(
+    preset: &Preset,
+    backend: &ringsweep::engine::Backend,
+) -> ringsweep::sweep::plan::SetupResult {
+    let plan = ringsweep::sweep::plan::SweepPlan::new(
+        preset,
+        ringsweep::model::EquilibriumModel::Dissipation,
+    )
+    .unwrap();
+    let mut result = None;
+    ringsweep::engine::run_sweep(
+        &plan,
+        backend,
+        &std::sync::atomic::AtomicBool::new(false),
+        &mut |_, _| {},
+        &mut |r| {
+            result = Some(r);
+            Ok(())
+        },
+    )
+    .unwrap();
+    result.unwrap()
+}
+
+#[test]
+fn the_f32_twist_twin_matches_the_f64_reference() {
+    // Within 0.1° in axis and 0.5 % in speed and velocity for 99 % of evaluations.
+    let preset = Preset::bundled("tube-translate").unwrap();
+    let plan = ringsweep::sweep::plan::SweepPlan::new(
+        &preset,
+        ringsweep::model::EquilibriumModel::Dissipation,
+    )
+    .unwrap();
+    let params = plan.params(1);
+    let (setup, samples, max_speeds) =
+        ringsweep::sweep::kernel_types::gpu_setup_data(&preset.layout, 0, 1e-3);
+    let ringsweep::model::Motion::Twist(free) = &preset.motion else {
+        panic!()
+    };
+    let mut loose = 0;
+    let total = 1000;
+    for sample in 0..total {
+        let speeds = ringsweep::sweep::solve::speed_vector(&params, &setup, &max_speeds, sample);
+        let speeds64: Vec<f64> = speeds[..3].iter().map(|s| f64::from(*s)).collect();
+        let reference = solve(&preset.layout, &speeds64, free);
+        let (_, twin) =
+            ringsweep::sweep::solve::evaluate(&params, &setup, &samples, &max_speeds, sample);
+        let dv = (twin.velocity_mm_s.as_dvec3() - reference.velocity_mm_s).length();
+        let dw = (twin.omega_rad_s.as_dvec3() - reference.omega_rad_s).length();
+        let scale_w = reference.omega_rad_s.length().max(1e-3);
+        let scale_v = reference.velocity_mm_s.length().max(1e-2);
+        if dw > 5e-3 * scale_w || dv > 5e-3 * scale_v {
+            loose += 1;
+        }
+    }
+    assert!(
+        loose * 100 <= total,
+        "{loose} of {total} evaluations beyond 0.5 %"
+    );
+}
+
+#[test]
+fn a_tube_sweep_finds_pure_translations_along_its_axis_on_both_backends() {
+    let preset = Preset::bundled("tube-translate").unwrap();
+    let cpu = twist_sweep(&preset, &common::cpu_backend());
+    let t = cpu.metrics.translation.unwrap();
+    eprintln!("{t:?}");
+    assert!(t.pure_translation_fraction > 0.0);
+    assert!(
+        (t.pure_translation_speed_max_mm_s - 10.0).abs() < 0.5,
+        "{t:?}"
+    );
+    // Only ±z is free: the translation map has just the polar pixels.
+    let map = cpu.translation_speed_mm_s.as_ref().unwrap();
+    let centres = ringsweep::sweep::healpix::pixel_centres(preset.coverage.nside);
+    for (centre, speed) in centres.iter().zip(map) {
+        if *speed > 0.0 {
+            assert!(centre.z.abs() > 0.99, "translation toward {centre}");
+        }
+    }
+    let Some(gpu_backend) = common::gpu_backend() else {
+        return;
+    };
+    let gpu = twist_sweep(&preset, &gpu_backend);
+    let g = gpu.metrics.translation.unwrap();
+    // Same f32 steps on both: counts within 2 samples, speeds within 0.1 %.
+    assert!(
+        (g.pure_translation_fraction - t.pure_translation_fraction).abs() <= 2.0 / 4096.0,
+        "{g:?} vs {t:?}"
+    );
+    assert!(
+        (g.translation_speed_max_mm_s - t.translation_speed_max_mm_s).abs()
+            <= 1e-3 * t.translation_speed_max_mm_s
+    );
+    assert_eq!(g.translation_pixels, t.translation_pixels);
+    assert!((gpu.metrics.coverage_10deg - cpu.metrics.coverage_10deg).abs() < 0.01);
 }

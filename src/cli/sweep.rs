@@ -106,11 +106,13 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     let map_pixels = detour
         .enabled
         .then(|| ringsweep::sweep::healpix::pixel_count(detour.map_nside) as usize);
+    let twist = !plan.free_directions.is_empty();
     let mut writer = SweepWriter::create(
         &out,
         &preset.labels,
         plan.pixel_count() as usize,
         map_pixels,
+        twist,
     )?;
     let mut progress = Progress::new("solves");
     let mut shown = Vec::new();

@@ -75,6 +75,17 @@ pub fn inverse_mollweide(x: f64, y: f64) -> Option<DVec3> {
     ))
 }
 
+/// Pixel position of direction `d` on a Mollweide map drawn into the box (x, y, w, h).
+pub fn project_to_box(d: DVec3, x: i64, y: i64, w: i64, h: i64) -> (i64, i64) {
+    let sqrt2 = std::f64::consts::SQRT_2;
+    let d = d.normalize();
+    let (mx, my) = mollweide(d.y.atan2(d.x), d.z.clamp(-1.0, 1.0).asin());
+    (
+        x + ((mx + 2.0 * sqrt2) / (4.0 * sqrt2) * w as f64) as i64,
+        y + ((sqrt2 - my) / (2.0 * sqrt2) * h as f64) as i64,
+    )
+}
+
 /// A white canvas with text.
 pub struct Canvas {
     /// The pixels.
@@ -265,6 +276,65 @@ pub fn detour_figure(title: &str, map_90: &[f32], map_180: &[f32], nside: u32) -
     );
     canvas.fill(300, 690, 28, 28, NO_VALUE);
     canvas.text("UNREACHABLE", 340, 694, TEXT_SCALE);
+    canvas
+}
+
+/// The translation figure of one twist-mode setup: the fastest translation per direction
+/// (mm/s), directions never reached in grey.
+pub fn translation_figure(title: &str, speeds_mm_s: &[f32], nside: u32) -> Canvas {
+    let (width, height) = (1600, 760);
+    let mut canvas = Canvas::new(width, height);
+    let values: Vec<f32> = speeds_mm_s
+        .iter()
+        .map(|v| if *v > 0.0 { *v } else { f32::NAN })
+        .collect();
+    let hi = values
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold(0.0f32, f32::max);
+    let hi = f64::from(hi.max(1e-6));
+    canvas.text_centred(title, i64::from(width) / 2, 20, TEXT_SCALE);
+    canvas.text_centred(
+        "FASTEST TRANSLATION IN EACH DIRECTION",
+        i64::from(width) / 2,
+        70,
+        TEXT_SCALE,
+    );
+    draw_mollweide(&mut canvas, &values, nside, 0.0, hi, 320, 110, 960, 480);
+    // Few directions may be reachable (one free axis: ±v̂ only): mark each reached pixel.
+    let centres = crate::sweep::healpix::pixel_centres(nside);
+    for (centre, value) in centres.iter().zip(&values) {
+        if value.is_finite() {
+            let (px, py) = project_to_box(*centre, 320, 110, 960, 480);
+            let colour = viridis(f64::from(*value) / hi);
+            for dy in -9i64..=9 {
+                for dx in -9i64..=9 {
+                    let r2 = dx * dx + dy * dy;
+                    if r2 <= 81 {
+                        canvas.put(px + dx, py + dy, if r2 >= 64 { INK } else { colour });
+                    }
+                }
+            }
+        }
+    }
+    canvas.text_centred(
+        "EQUAL-AREA MOLLWEIDE MAP OF TRANSLATION DIRECTIONS (HAND FRAME), GRATICULE EVERY 30°",
+        i64::from(width) / 2,
+        600,
+        2,
+    );
+    draw_colour_bar(
+        &mut canvas,
+        0.0,
+        hi,
+        "TRANSLATION SPEED (MM/S)",
+        300,
+        630,
+        1000,
+    );
+    canvas.fill(40, 700, 28, 28, NO_VALUE);
+    canvas.text("NOT REACHED", 80, 704, TEXT_SCALE);
     canvas
 }
 

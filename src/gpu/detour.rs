@@ -5,7 +5,7 @@
 use wgpu::util::DeviceExt;
 
 use super::context::{GpuContext, GpuError};
-use super::shaders::assemble;
+use super::shaders::{Specialisation, assemble};
 use super::sweep::read_back;
 use crate::sweep::detour::{
     CONVERGENCE_STEP_FRACTION, DETOUR_WORKGROUP_SIZE, DetourField, DetourProblem,
@@ -22,10 +22,11 @@ pub struct DetourKernel {
 impl DetourKernel {
     /// Compiles the kernel.
     pub fn new(ctx: &GpuContext) -> Result<Self, GpuError> {
-        let source = assemble("detour", 1).ok_or_else(|| GpuError::Pipeline {
-            kernel: "detour".to_owned(),
-            message: "no such kernel".to_owned(),
-        })?;
+        let source =
+            assemble("detour", Specialisation::NONE).ok_or_else(|| GpuError::Pipeline {
+                kernel: "detour".to_owned(),
+                message: "no such kernel".to_owned(),
+            })?;
         Ok(Self {
             pipeline: ctx.compute_pipeline("detour", &source)?,
         })

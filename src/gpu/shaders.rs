@@ -18,16 +18,34 @@ pub const KERNELS: &[(&str, &str)] = &[
     ("detour", include_str!("../../shaders/detour.wgsl")),
 ];
 
-/// The full source of kernel `name` for setups of `sample_count` contact samples (the
-/// solve kernel is specialised on it; the others ignore it), or `None` if there is no
-/// such kernel.
-pub fn assemble(name: &str, sample_count: u32) -> Option<String> {
+/// What the solve kernel is specialised on (the other kernels ignore it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Specialisation {
+    /// Contact samples per setup (fixed-trip loops over private arrays).
+    pub sample_count: u32,
+    /// Twist mode: compile the (ω, v) solve; rotation-only kernels leave it out, so it
+    /// costs them no registers.
+    pub twist: bool,
+}
+
+impl Specialisation {
+    /// For kernels that do not depend on it.
+    pub const NONE: Self = Self {
+        sample_count: 1,
+        twist: false,
+    };
+}
+
+/// The full source of kernel `name` specialised on `spec`, or `None` if there is no such
+/// kernel.
+pub fn assemble(name: &str, spec: Specialisation) -> Option<String> {
     KERNELS.iter().find(|(n, _)| *n == name).map(|(_, kernel)| {
         format!(
-            "{}{}const SAMPLE_COUNT: u32 = {}u;\nconst DETOUR_WORKGROUP_SIZE: u32 = {DETOUR_WORKGROUP_SIZE}u;\n{COMMON}\n{kernel}",
+            "{}{}const SAMPLE_COUNT: u32 = {}u;\nconst TWIST: bool = {};\nconst DETOUR_WORKGROUP_SIZE: u32 = {DETOUR_WORKGROUP_SIZE}u;\n{COMMON}\n{kernel}",
             wgsl_constants(),
             wgsl_coverage_constants(),
-            sample_count.max(1)
+            spec.sample_count.max(1),
+            spec.twist
         )
     })
 }

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use wgpu::util::DeviceExt;
 
 use super::context::{GpuContext, GpuError};
-use super::shaders::assemble;
+use super::shaders::{Specialisation, assemble};
 use crate::sweep::coverage::{BatchInput, BatchOutput, EVALS_PER_CHUNK};
 /// Targets per invocation of targets.wgsl (keep in sync with TARGETS_PER_INVOCATION there).
 const TARGETS_PER_INVOCATION: u32 = 8;
@@ -20,7 +20,7 @@ use crate::sweep::kernel_types::{
 
 /// The five compiled kernels (solve once per samples-per-setup count, on demand).
 pub struct SweepKernels {
-    solve: std::sync::Mutex<std::collections::HashMap<u32, wgpu::ComputePipeline>>,
+    solve: std::sync::Mutex<std::collections::HashMap<Specialisation, wgpu::ComputePipeline>>,
     select: wgpu::ComputePipeline,
     targets: wgpu::ComputePipeline,
     pairs: wgpu::ComputePipeline,
@@ -72,6 +72,8 @@ struct SolveBuffers {
     evals: wgpu::Buffer,
     map_bits: wgpu::Buffer,
     stats: wgpu::Buffer,
+    /// Twist mode's translation map (one word in rotation mode: always bound).
+    translation: wgpu::Buffer,
 }
 
 impl SolveBuffers {
@@ -93,6 +95,15 @@ impl SolveBuffers {
                 setups * u64::from(input.params.pixel_count),
             ),
             stats: zeroed(ctx, "stats", setups * u64::from(STATS_PER_SETUP)),
+            translation: zeroed(
+                ctx,
+                "translation",
+                if input.params.free_count > 0 {
+                    setups * u64::from(input.params.pixel_count)
+                } else {
+                    1
+                },
+            ),
         }
     }
 
@@ -114,6 +125,7 @@ impl SolveBuffers {
                 &self.evals,
                 &self.map_bits,
                 &self.stats,
+                &self.translation,
             ],
         )
     }
@@ -190,25 +202,25 @@ pub fn read_back(ctx: &GpuContext, buffers: &[&wgpu::Buffer]) -> Result<Vec<Vec<
 }
 
 impl SweepKernels {
-    /// The solve pipeline for setups of `sample_count` contact samples.
+    /// The solve pipeline specialised on `spec`.
     fn solve_pipeline(
         &self,
         ctx: &GpuContext,
-        sample_count: u32,
+        spec: Specialisation,
     ) -> Result<wgpu::ComputePipeline, GpuError> {
         let mut cache = self.solve.lock().map_err(|_| GpuError::Pipeline {
             kernel: "solve".to_owned(),
             message: "pipeline cache poisoned".to_owned(),
         })?;
-        if let Some(pipeline) = cache.get(&sample_count) {
+        if let Some(pipeline) = cache.get(&spec) {
             return Ok(pipeline.clone());
         }
-        let source = assemble("solve", sample_count).ok_or_else(|| GpuError::Pipeline {
+        let source = assemble("solve", spec).ok_or_else(|| GpuError::Pipeline {
             kernel: "solve".to_owned(),
             message: "no such kernel".to_owned(),
         })?;
         let pipeline = ctx.compute_pipeline("solve", &source)?;
-        cache.insert(sample_count, pipeline.clone());
+        cache.insert(spec, pipeline.clone());
         Ok(pipeline)
     }
 
@@ -225,7 +237,13 @@ impl SweepKernels {
                     .to_owned(),
             });
         }
-        self.solve_pipeline(ctx, count)
+        self.solve_pipeline(
+            ctx,
+            Specialisation {
+                sample_count: count,
+                twist: input.params.free_count > 0,
+            },
+        )
     }
 
     /// Times the solve kernel (with its coverage binning) over every evaluation of the
@@ -325,10 +343,11 @@ impl SweepKernels {
     /// Compiles the kernels for `ctx`.
     pub fn new(ctx: &GpuContext) -> Result<Self, GpuError> {
         let build = |name: &str| {
-            let source = assemble(name, 1).ok_or_else(|| GpuError::Pipeline {
-                kernel: name.to_owned(),
-                message: "no such kernel".to_owned(),
-            })?;
+            let source =
+                assemble(name, Specialisation::NONE).ok_or_else(|| GpuError::Pipeline {
+                    kernel: name.to_owned(),
+                    message: "no such kernel".to_owned(),
+                })?;
             ctx.compute_pipeline(name, &source)
         };
         let by_dispatch =
@@ -486,11 +505,19 @@ impl SweepKernels {
         let stats = next();
         let metric_words = next();
         let metrics: Vec<GpuMetrics> = bytemuck::cast_slice(&metric_words).to_vec();
+        let translation_bits = if p.free_count > 0 {
+            read_back(ctx, &[&buffers.translation])?
+                .pop()
+                .unwrap_or_default()
+        } else {
+            Vec::new()
+        };
         Ok(BatchRun::Done(BatchOutput {
             map_speed_bits,
             map_winner,
             stats,
             metrics,
+            translation_bits,
         }))
     }
 }

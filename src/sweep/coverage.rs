@@ -54,8 +54,12 @@ pub struct BatchOutput {
     pub map_speed_bits: Vec<u32>,
     /// Per setup × pixel: 1 + 2·sample + (1 if the axis is −ω of that sample), 0: none.
     pub map_winner: Vec<u32>,
-    /// Per setup: [stalls, unconverged, max iterations, orthogonality bits].
+    /// Per setup: [stalls, unconverged, max iterations, orthogonality bits, pure
+    /// translations, fastest pure translation bits].
     pub stats: Vec<u32>,
+    /// Twist mode, per setup × pixel: bits of the largest |v| (mm/s) with v̂ in the pixel;
+    /// empty in rotation mode.
+    pub translation_bits: Vec<u32>,
     /// Per setup reduction of targets and pixels.
     pub metrics: Vec<GpuMetrics>,
 }
@@ -170,7 +174,35 @@ pub fn metrics(best_cos: &[f32], map_bits: &[u32]) -> GpuMetrics {
 }
 
 /// One setup's share of a [`BatchOutput`]: map bits, winners, stats, metrics.
-type SetupOutput = (Vec<u32>, Vec<u32>, [u32; 4], GpuMetrics);
+type SetupOutput = (Vec<u32>, Vec<u32>, [u32; 6], GpuMetrics, Vec<u32>);
+
+/// Twin of `record_translation` in solve.wgsl: bins ±v̂ by |v| into the translation map
+/// and counts pure translations (|ω| max|q| ≤ PURE_TRANSLATION_REL |v|, |v| at least the
+/// floor stall_rel · max belt speed).
+pub fn record_translation(
+    setup: &GpuSetup,
+    omega_rad_s: Vec3,
+    velocity_mm_s: Vec3,
+    nside: u32,
+    map: &mut [u32],
+    stats: &mut [u32; 6],
+) {
+    let speed = velocity_mm_s.length();
+    let floor = setup.stall_rad_s * setup.max_radius_mm;
+    if speed < floor || speed == 0.0 {
+        return;
+    }
+    let bits = speed.to_bits();
+    let direction = velocity_mm_s / speed;
+    for d in [direction, -direction] {
+        let pixel = vec_to_pixel_nest(nside, d) as usize;
+        map[pixel] = map[pixel].max(bits);
+    }
+    if omega_rad_s.length() * setup.max_radius_mm <= PURE_TRANSLATION_REL * speed {
+        stats[4] += 1;
+        stats[5] = stats[5].max(bits);
+    }
+}
 
 /// The CPU twin of a whole batch: solve, select, targets, pairs and metrics per setup,
 /// chunked exactly like the GPU (rayon over setups and samples).
@@ -188,7 +220,13 @@ pub fn run_batch_cpu(input: &BatchInput) -> BatchOutput {
             let mut bits = vec![0u32; pixels];
             let mut winner = vec![0u32; pixels];
             let mut best_cos = vec![0.0f32; input.targets.len()];
-            let mut stats = [0u32; 4];
+            let mut stats = [0u32; 6];
+            let twist = input.params.free_count > 0;
+            let mut translation = if twist {
+                vec![0u32; pixels]
+            } else {
+                Vec::new()
+            };
             let mut orthogonality = 0.0f32;
             let mut offset = 0;
             while offset < n {
@@ -202,6 +240,17 @@ pub fn run_batch_cpu(input: &BatchInput) -> BatchOutput {
                     stats[0] += u32::from(eval.speed_rad_s == 0.0);
                     stats[1] += u32::from(!outcome.converged);
                     stats[2] = stats[2].max(outcome.iterations);
+                    if twist {
+                        let nside = input.params.nside;
+                        record_translation(
+                            setup,
+                            outcome.omega_rad_s,
+                            outcome.velocity_mm_s,
+                            nside,
+                            &mut translation,
+                            &mut stats,
+                        );
+                    }
                 }
                 select(input.params.nside, &evals, offset, &mut bits, &mut winner);
                 targets(&evals, &input.targets, &mut best_cos);
@@ -210,15 +259,16 @@ pub fn run_batch_cpu(input: &BatchInput) -> BatchOutput {
             }
             stats[3] = orthogonality.to_bits();
             let m = metrics(&best_cos, &bits);
-            (bits, winner, stats, m)
+            (bits, winner, stats, m, translation)
         })
         .collect();
     let mut out = BatchOutput::default();
-    for (bits, winner, stats, m) in per_setup {
+    for (bits, winner, stats, m, translation) in per_setup {
         out.map_speed_bits.extend(bits);
         out.map_winner.extend(winner);
         out.stats.extend(stats);
         out.metrics.push(m);
+        out.translation_bits.extend(translation);
     }
     out
 }
@@ -250,6 +300,22 @@ pub struct SetupMetrics {
     pub max_iterations: u32,
     /// Coverage-map pixels reached.
     pub reached_pixels: u32,
+    /// Twist mode: translation results (`None` in rotation mode).
+    pub translation: Option<TranslationMetrics>,
+}
+
+/// Twist-mode results of a setup (MODEL.md §6).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct TranslationMetrics {
+    /// Share of speed samples that translate without turning (|ω| max|q| ≤ 5 % of |v|,
+    /// |v| at least stall_rel · max belt speed).
+    pub pure_translation_fraction: f64,
+    /// Fastest pure translation (mm/s), 0 if none.
+    pub pure_translation_speed_max_mm_s: f64,
+    /// Fastest translation of any sample (mm/s).
+    pub translation_speed_max_mm_s: f64,
+    /// Translation-direction pixels reached (of the coverage grid).
+    pub translation_pixels: u32,
 }
 
 impl SetupMetrics {
@@ -279,6 +345,7 @@ impl SetupMetrics {
             unconverged_fraction: f64::from(stats[1]) / n,
             max_iterations: stats[2],
             reached_pixels: m.reached_pixels,
+            translation: None,
         }
     }
 }

@@ -42,13 +42,16 @@ pub const CONTINUATION_STAGE_TOLERANCE: f32 = 3e-2;
 pub const LINE_SEARCH_ARMIJO: f32 = 1e-4;
 /// Relative rounding of an f32 power sum, below which net torques are compared instead.
 pub const POWER_ROUNDING_REL: f32 = 1e-6;
+/// Twist mode: a solve is a pure translation when |ω| · max|q| ≤ PURE_TRANSLATION_REL · |v|
+/// (the rotation moves the surface at most 5 % as fast as the translation).
+pub const PURE_TRANSLATION_REL: f32 = 0.05;
 /// Equilibrium model codes in [`GpuParams::model`].
 pub const MODEL_DISSIPATION: u32 = 0;
 /// See [`MODEL_DISSIPATION`].
 pub const MODEL_PAPER: u32 = 1;
 /// Per-setup counters in the stats buffer: stalls, unconverged, max iterations,
-/// orthogonality (f32 bits).
-pub const STATS_PER_SETUP: u32 = 4;
+/// orthogonality (f32 bits), pure translations, fastest pure translation (f32 bits).
+pub const STATS_PER_SETUP: u32 = 6;
 /// Words per setup in the metrics buffer (see [`GpuMetrics`]).
 pub const METRIC_WORDS: u32 = 8;
 /// Orthogonality partners: each reached axis is paired with the reached axes of the
@@ -79,6 +82,7 @@ pub fn wgsl_constants() -> String {
          const LINE_SEARCH_ARMIJO: f32 = {LINE_SEARCH_ARMIJO:e};\n\
          const POWER_ROUNDING_REL: f32 = {POWER_ROUNDING_REL:e};\n\
          const MODEL_DISSIPATION: u32 = {MODEL_DISSIPATION}u;\n\
+         const PURE_TRANSLATION_REL: f32 = {PURE_TRANSLATION_REL:e};\n\
          const MODEL_PAPER: u32 = {MODEL_PAPER}u;\n\
          const STATS_PER_SETUP: u32 = {STATS_PER_SETUP}u;\n\
          const METRIC_WORDS: u32 = {METRIC_WORDS}u;\n\
@@ -143,7 +147,7 @@ pub struct GpuSetup {
 }
 const _: () = assert!(std::mem::size_of::<GpuSetup>() == 32);
 
-/// Per-dispatch parameters (uniform, 48 bytes).
+/// Per-dispatch parameters (uniform, 96 bytes).
 /// Keep in sync with `struct Params` in shaders/common.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -172,10 +176,12 @@ pub struct GpuParams {
     /// WORKGROUP_SIZE, so that every workgroup works on one setup (a uniform setup lets
     /// the device load its samples once per workgroup). Slots past the last sample idle.
     pub setup_stride: u32,
-    /// Padding.
-    pub _pad1: u32,
+    /// Twist mode: number of free translation directions (0: rotation only).
+    pub free_count: u32,
+    /// Orthonormal free translation directions (xyz, w unused), the first `free_count`.
+    pub free_dirs: [[f32; 4]; 3],
 }
-const _: () = assert!(std::mem::size_of::<GpuParams>() == 48);
+const _: () = assert!(std::mem::size_of::<GpuParams>() == 96);
 
 /// One evaluation's outcome in the chunk buffer (16 bytes): the unit axis and |ω|, or
 /// all zero for a stall. Keep in sync with `struct Eval` in shaders/common.wgsl.

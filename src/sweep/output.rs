@@ -106,8 +106,12 @@ pub struct SweepWriter {
     coverage: NpyWriter,
     /// Detour maps at 90° and 180°, when detours are computed.
     detour_maps: Option<[NpyWriter; 2]>,
+    /// Twist mode: the translation map.
+    translation: Option<NpyWriter>,
     labels: Vec<String>,
     rows: u64,
+    /// HEALPix nside of the coverage and translation maps.
+    nside: u32,
 }
 
 /// A setup's detour numbers for the summary and the maps.
@@ -140,6 +144,7 @@ impl SweepWriter {
         labels: &[String],
         pixels: usize,
         detour_map_pixels: Option<usize>,
+        twist: bool,
     ) -> Result<Self, OutputError> {
         fs::create_dir_all(out_dir).map_err(io_error("cannot create folder", out_dir))?;
         let staging = out_dir.join(format!(".ringsweep-partial-{}", std::process::id()));
@@ -170,6 +175,9 @@ impl SweepWriter {
         if detour_map_pixels.is_some() {
             header.extend(DETOUR_COLUMNS.iter().map(|s| s.to_string()));
         }
+        if twist {
+            header.extend(TRANSLATION_COLUMNS.iter().map(|s| s.to_string()));
+        }
         let csv_path = staging.join("summary.csv");
         writeln!(csv, "{}", header.join(",")).map_err(io_error("cannot write", &csv_path))?;
         let detour_maps = match detour_map_pixels {
@@ -179,6 +187,11 @@ impl SweepWriter {
             ]),
             None => None,
         };
+        let translation = if twist {
+            Some(NpyWriter::create(&staging.join("translation.npy"), pixels)?)
+        } else {
+            None
+        };
         Ok(Self {
             out_dir: out_dir.to_owned(),
             staging,
@@ -186,8 +199,10 @@ impl SweepWriter {
             csv,
             coverage,
             detour_maps,
+            translation,
             labels: labels.to_vec(),
             rows: 0,
+            nside: ((pixels / 12) as f64).sqrt().round() as u32,
         })
     }
 
@@ -219,6 +234,11 @@ impl SweepWriter {
             && let Ok(serde_json::Value::Object(stats)) = serde_json::to_value(d.stats)
         {
             map.extend(stats);
+        }
+        if let (Some(t), Some(map)) = (&m.translation, object.as_object_mut())
+            && let Ok(serde_json::Value::Object(fields)) = serde_json::to_value(t)
+        {
+            map.extend(fields);
         }
         let json_path = self.staging.join("summary.json");
         let separator = if self.rows == 0 { "\n  " } else { ",\n  " };
@@ -281,6 +301,31 @@ impl SweepWriter {
                 })?;
             }
         }
+        if let Some(t) = &m.translation {
+            row.extend([
+                fmt_f64(t.pure_translation_fraction),
+                fmt_f64(t.pure_translation_speed_max_mm_s),
+                fmt_f64(t.translation_speed_max_mm_s),
+                t.translation_pixels.to_string(),
+            ]);
+        }
+        if let (Some(writer), Some(speeds)) =
+            (&mut self.translation, &result.translation_speed_mm_s)
+        {
+            writer.push_row(speeds)?;
+            if self.rows < DETOUR_FIGURES as u64 {
+                let title = format!("TRANSLATION, SETUP {}", result.setup.index);
+                let figure = crate::figure::translation_figure(&title, speeds, self.nside);
+                let path = self
+                    .staging
+                    .join(format!("translation_setup_{}.png", result.setup.index));
+                figure.save(&path).map_err(|e| OutputError {
+                    action: "cannot write",
+                    path: path.display().to_string(),
+                    source: std::io::Error::other(e.to_string()),
+                })?;
+            }
+        }
         let csv_path = self.staging.join("summary.csv");
         writeln!(self.csv, "{}", row.join(",")).map_err(io_error("cannot write", &csv_path))?;
         self.coverage.push_row(&result.map_speed_rad_s)?;
@@ -303,6 +348,9 @@ impl SweepWriter {
         if let Some([m90, m180]) = self.detour_maps.take() {
             m90.finish()?;
             m180.finish()?;
+        }
+        if let Some(translation) = self.translation.take() {
+            translation.finish()?;
         }
         let manifest_path = self.staging.join("manifest.json");
         let text = serde_json::to_string_pretty(manifest).unwrap_or_default();
@@ -339,6 +387,14 @@ impl SweepWriter {
         let _ = fs::remove_dir_all(staging);
     }
 }
+
+/// Twist-mode columns of summary.csv, after the detour columns.
+pub const TRANSLATION_COLUMNS: [&str; 4] = [
+    "pure_translation_fraction",
+    "pure_translation_speed_max_mm_s",
+    "translation_speed_max_mm_s",
+    "translation_pixels",
+];
 
 /// Detour columns of summary.csv, after the metric columns, when detours are computed.
 pub const DETOUR_COLUMNS: [&str; 8] = [

@@ -5,11 +5,14 @@ use crate::model::EquilibriumModel;
 use crate::preset::Preset;
 use crate::preset::sweep_tables::CoverageConfig;
 
-use super::coverage::{BatchInput, BatchOutput, SetupMetrics, batch_setups, target_grid};
+use super::coverage::{
+    BatchInput, BatchOutput, SetupMetrics, TranslationMetrics, batch_setups, target_grid,
+};
 use super::detour::ReachableAxis;
 use super::healpix::pixel_count;
 use super::kernel_types::{
-    GpuParams, MAX_RINGS, MAX_SAMPLES_PER_SETUP, MODEL_DISSIPATION, MODEL_PAPER, gpu_setup_data,
+    GpuParams, MAX_RINGS, MAX_SAMPLES_PER_SETUP, MODEL_DISSIPATION, MODEL_PAPER, STATS_PER_SETUP,
+    gpu_setup_data,
 };
 use super::setup::{Setup, SetupError, SetupSpace};
 use super::solve::{evaluate, speed_vector};
@@ -20,9 +23,9 @@ pub enum PlanError {
     /// Bad setup space.
     #[error(transparent)]
     Setup(#[from] SetupError),
-    /// Twist-mode presets cannot be swept yet.
+    /// The paper model has no twist mode.
     #[error(
-        "preset {preset} sets [model] motion = \"twist\"; sweeps solve rotation only for now (use `ringsweep solve` for twists)"
+        "preset {preset} sets [model] motion = \"twist\", which the paper's averaging model does not have; sweep it with the dissipation model"
     )]
     Twist {
         /// Preset name.
@@ -57,6 +60,8 @@ pub struct SweepPlan {
     pub targets: Vec<[f32; 4]>,
     /// Setups per batch.
     pub batch_setups: u32,
+    /// Twist mode: orthonormal free translation directions (empty: rotation only).
+    pub free_directions: Vec<glam::DVec3>,
 }
 
 /// One setup's results.
@@ -70,6 +75,8 @@ pub struct SetupResult {
     pub map_speed_rad_s: Vec<f32>,
     /// Winner per pixel: 1 + 2·sample + (1 for −ω), 0 where not reached.
     pub map_winner: Vec<u32>,
+    /// Twist mode: largest |v| (mm/s) per pixel of translation direction, 0 where none.
+    pub translation_speed_mm_s: Option<Vec<f32>>,
 }
 
 impl SweepPlan {
@@ -120,11 +127,15 @@ impl SweepPlan {
 
     /// Plans the sweep of `preset` with `model`.
     pub fn new(preset: &Preset, model: EquilibriumModel) -> Result<Self, PlanError> {
-        if matches!(preset.motion, crate::model::Motion::Twist(_)) {
-            return Err(PlanError::Twist {
-                preset: preset.name.clone(),
-            });
-        }
+        let free_directions = match &preset.motion {
+            crate::model::Motion::Rotation => Vec::new(),
+            crate::model::Motion::Twist(_) if model == EquilibriumModel::Paper => {
+                return Err(PlanError::Twist {
+                    preset: preset.name.clone(),
+                });
+            }
+            crate::model::Motion::Twist(basis) => basis.clone(),
+        };
         let space = SetupSpace::new(preset)?;
         let rings = space.ring_count();
         if rings > MAX_RINGS {
@@ -157,6 +168,7 @@ impl SweepPlan {
             coverage,
             targets,
             batch_setups: batch,
+            free_directions,
         })
     }
 
@@ -177,7 +189,14 @@ impl SweepPlan {
 
     /// Parameters common to every chunk.
     pub fn params(&self, batch_setups: u32) -> GpuParams {
+        let mut free_dirs = [[0.0f32; 4]; 3];
+        for (slot, d) in free_dirs.iter_mut().zip(&self.free_directions) {
+            let v = d.as_vec3();
+            *slot = [v.x, v.y, v.z, 0.0];
+        }
         GpuParams {
+            free_count: self.free_directions.len().min(3) as u32,
+            free_dirs,
             seed_lo: self.seed as u32,
             seed_hi: (self.seed >> 32) as u32,
             samples_per_setup: self.samples_per_setup,
@@ -225,13 +244,34 @@ impl SweepPlan {
             .enumerate()
             .map(|(i, setup)| {
                 let bits = &output.map_speed_bits[i * pixels..(i + 1) * pixels];
+                let words = STATS_PER_SETUP as usize;
+                let stats = &output.stats[i * words..(i + 1) * words];
+                let mut metrics = SetupMetrics::from_reduction(
+                    &output.metrics[i],
+                    stats,
+                    self.samples_per_setup,
+                    self.targets.len() as u32,
+                );
+                let translation: Option<Vec<f32>> = (!self.free_directions.is_empty()).then(|| {
+                    output.translation_bits[i * pixels..(i + 1) * pixels]
+                        .iter()
+                        .map(|b| f32::from_bits(*b))
+                        .collect()
+                });
+                if let Some(map) = &translation {
+                    metrics.translation = Some(TranslationMetrics {
+                        pure_translation_fraction: f64::from(stats[4])
+                            / f64::from(self.samples_per_setup.max(1)),
+                        pure_translation_speed_max_mm_s: f64::from(f32::from_bits(stats[5])),
+                        translation_speed_max_mm_s: f64::from(
+                            map.iter().cloned().fold(0.0, f32::max),
+                        ),
+                        translation_pixels: map.iter().filter(|v| **v > 0.0).count() as u32,
+                    });
+                }
                 SetupResult {
-                    metrics: SetupMetrics::from_reduction(
-                        &output.metrics[i],
-                        &output.stats[i * 4..i * 4 + 4],
-                        self.samples_per_setup,
-                        self.targets.len() as u32,
-                    ),
+                    metrics,
+                    translation_speed_mm_s: translation,
                     map_speed_rad_s: bits.iter().map(|b| f32::from_bits(*b)).collect(),
                     map_winner: output.map_winner[i * pixels..(i + 1) * pixels].to_vec(),
                     setup,

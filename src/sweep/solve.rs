@@ -60,6 +60,8 @@ pub struct SolveOutcome {
     pub iterations: u32,
     /// Whether a stopping criterion was met before the cap.
     pub converged: bool,
+    /// Translation velocity v (mm/s; twist mode, zero otherwise).
+    pub velocity_mm_s: Vec3,
 }
 
 fn v3(a: [f32; 3]) -> Vec3 {
@@ -231,6 +233,7 @@ pub fn solve_dissipation(
         omega_rad_s: omega,
         iterations,
         converged,
+        velocity_mm_s: Vec3::ZERO,
     }
 }
 
@@ -285,7 +288,217 @@ pub fn solve_paper(
         omega_rad_s: omega,
         iterations,
         converged,
+        velocity_mm_s: Vec3::ZERO,
     }
+}
+
+/// Most twist unknowns: ω and three translations.
+const TWIST_UNKNOWNS: usize = 6;
+
+/// Solves the symmetric positive definite n×n system `h` x = `r` by Cholesky (zero if not
+/// positive definite); as `cholesky_solve` in solve.wgsl.
+fn cholesky_solve(h: &[f32; 36], r: &[f32; 6], n: usize) -> [f32; 6] {
+    let mut l = [0.0f32; 36];
+    for i in 0..n {
+        for j in 0..=i {
+            let mut sum = h[i * 6 + j];
+            for k in 0..j {
+                sum -= l[i * 6 + k] * l[j * 6 + k];
+            }
+            if i == j {
+                if sum <= 0.0 {
+                    return [0.0; 6];
+                }
+                l[i * 6 + i] = sum.sqrt();
+            } else {
+                l[i * 6 + j] = sum / l[j * 6 + j];
+            }
+        }
+    }
+    let mut y = [0.0f32; 6];
+    for i in 0..n {
+        let mut sum = r[i];
+        for k in 0..i {
+            sum -= l[i * 6 + k] * y[k];
+        }
+        y[i] = sum / l[i * 6 + i];
+    }
+    let mut x = [0.0f32; 6];
+    for i in (0..n).rev() {
+        let mut sum = y[i];
+        for k in i + 1..n {
+            sum -= l[k * 6 + i] * x[k];
+        }
+        x[i] = sum / l[i * 6 + i];
+    }
+    x
+}
+
+/// Columns of J = ∂σ/∂(ω, β): P(q × e_j) for ω, −P t_k for the free directions.
+fn twist_columns(s: &GpuSample, free: &[Vec3]) -> [Vec3; TWIST_UNKNOWNS] {
+    let n = v3(s.normal);
+    let q = v3(s.point_mm);
+    let project = |c: Vec3| c - n * c.dot(n);
+    let mut columns = [Vec3::ZERO; TWIST_UNKNOWNS];
+    columns[0] = project(Vec3::new(0.0, q.z, -q.y));
+    columns[1] = project(Vec3::new(-q.z, 0.0, q.x));
+    columns[2] = project(Vec3::new(q.y, -q.x, 0.0));
+    for (k, t) in free.iter().enumerate() {
+        columns[3 + k] = -project(*t);
+    }
+    columns
+}
+
+fn twist_velocity(x: &[f32; 6], free: &[Vec3]) -> Vec3 {
+    free.iter().enumerate().map(|(k, t)| *t * x[3 + k]).sum()
+}
+
+fn twist_power(
+    samples: &[GpuSample],
+    speeds: &[f32; MAX_RINGS],
+    free: &[Vec3],
+    x: &[f32; 6],
+    eps: f32,
+) -> f32 {
+    let omega = Vec3::new(x[0], x[1], x[2]);
+    let v = twist_velocity(x, free);
+    let mut total = 0.0;
+    for s in samples {
+        let sigma = slip(s, belt_velocity(s, speeds) - v, omega);
+        total += s.weight_n * (sigma.length_squared() + eps * eps).sqrt();
+    }
+    total
+}
+
+/// Minimum-dissipation twist in f32, as `solve_twist` in solve.wgsl (the f64 reference:
+/// `model::twist::solve_twist`): Newton with continuation in ε over ω and β.
+pub fn solve_twist(
+    samples: &[GpuSample],
+    setup: &GpuSetup,
+    speeds: &[f32; MAX_RINGS],
+    free: &[Vec3],
+) -> SolveOutcome {
+    let max_speed = max_belt_speed(samples, speeds);
+    if max_speed == 0.0 {
+        return SolveOutcome {
+            converged: true,
+            ..Default::default()
+        };
+    }
+    let n = 3 + free.len();
+    let force_scale: f32 = samples.iter().map(|s| s.weight_n).sum();
+    let final_eps = SMOOTHING_REL * max_speed;
+    let mut eps = CONTINUATION_START_REL * max_speed;
+    let floor = OMEGA_FLOOR_REL * max_speed / setup.max_radius_mm;
+    let start = paper_first_iterate(samples, speeds);
+    let mut x = [start.x, start.y, start.z, 0.0, 0.0, 0.0];
+    let mut power = twist_power(samples, speeds, free, &x, eps);
+    let scaled = |d: &[f32; 6]| -> f32 {
+        (0..n)
+            .map(|i| {
+                if i < 3 {
+                    d[i] * d[i]
+                } else {
+                    (d[i] / setup.max_radius_mm).powi(2)
+                }
+            })
+            .sum::<f32>()
+            .sqrt()
+    };
+    let mut iterations = 0;
+    let mut converged = false;
+    while iterations < DISSIPATION_MAX_ITERATIONS {
+        iterations += 1;
+        let omega = Vec3::new(x[0], x[1], x[2]);
+        let v = twist_velocity(&x, free);
+        let mut h = [0.0f32; 36];
+        let mut g = [0.0f32; 6];
+        let mut trace = 0.0;
+        for s in samples {
+            let sigma = slip(s, belt_velocity(s, speeds) - v, omega);
+            let s2 = sigma.length_squared() + eps * eps;
+            let k = s.weight_n / s2.sqrt();
+            let columns = twist_columns(s, free);
+            let mut jts = [0.0f32; 6];
+            for a in 0..n {
+                jts[a] = columns[a].dot(sigma);
+                g[a] += k * jts[a];
+                trace += k * columns[a].length_squared();
+            }
+            for a in 0..n {
+                for b in 0..n {
+                    h[a * 6 + b] += k * (columns[a].dot(columns[b]) - jts[a] * jts[b] / s2);
+                }
+            }
+        }
+        let torque = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+        let force = (3..n).map(|i| g[i] * g[i]).sum::<f32>().sqrt();
+        let last_stage = eps <= final_eps;
+        if last_stage
+            && torque <= RESIDUAL_TOLERANCE * setup.lever_n_mm
+            && force <= RESIDUAL_TOLERANCE * force_scale
+        {
+            converged = true;
+            break;
+        }
+        for i in 0..n {
+            h[i * 6 + i] += REGULARISATION * trace;
+        }
+        let neg_g = g.map(|v| -v);
+        let direction = cholesky_solve(&h, &neg_g, n);
+        let slope: f32 = (0..n).map(|i| g[i] * direction[i]).sum();
+        let mut step = 1.0;
+        let mut accepted = false;
+        for _ in 0..LINE_SEARCH_HALVINGS {
+            let mut trial = x;
+            for i in 0..n {
+                trial[i] += direction[i] * step;
+            }
+            let trial_power = twist_power(samples, speeds, free, &trial, eps);
+            if trial_power <= power + LINE_SEARCH_ARMIJO * step * slope {
+                power = trial_power;
+                accepted = true;
+                break;
+            }
+            step *= 0.5;
+        }
+        let mut stage_done = true;
+        if accepted {
+            let mut delta = [0.0f32; 6];
+            for i in 0..n {
+                delta[i] = direction[i] * step;
+                x[i] += delta[i];
+            }
+            let tolerance = if last_stage {
+                STEP_TOLERANCE
+            } else {
+                CONTINUATION_STAGE_TOLERANCE
+            };
+            stage_done = scaled(&delta) <= tolerance * scaled(&x).max(floor);
+        }
+        if stage_done {
+            if last_stage {
+                converged = true;
+                break;
+            }
+            eps = final_eps.max(eps * CONTINUATION_FACTOR);
+            power = twist_power(samples, speeds, free, &x, eps);
+        }
+    }
+    SolveOutcome {
+        omega_rad_s: Vec3::new(x[0], x[1], x[2]),
+        iterations,
+        converged,
+        velocity_mm_s: twist_velocity(&x, free),
+    }
+}
+
+/// The free translation directions of `params` (empty in rotation mode).
+pub fn free_directions(params: &GpuParams) -> Vec<Vec3> {
+    params.free_dirs[..params.free_count.min(3) as usize]
+        .iter()
+        .map(|d| Vec3::new(d[0], d[1], d[2]))
+        .collect()
 }
 
 /// One evaluation: speeds of `sample`, the solve, and its record (a stall is all zero).
@@ -299,6 +512,8 @@ pub fn evaluate(
     let speeds = speed_vector(params, setup, max_speeds_mm_s, sample);
     let outcome = if params.model == MODEL_PAPER {
         solve_paper(samples, setup, &speeds)
+    } else if params.free_count > 0 {
+        solve_twist(samples, setup, &speeds, &free_directions(params))
     } else {
         solve_dissipation(samples, setup, &speeds)
     };
