@@ -7,7 +7,7 @@ use glam::DVec3;
 use ringsweep::gpu::GpuContext;
 use ringsweep::gpu::sweep::SweepKernels;
 use ringsweep::model::equilibrium::{self, EquilibriumModel, SolverSettings};
-use ringsweep::model::{ContactModel, Layout, RingSpec, Shape};
+use ringsweep::model::{ContactModel, Layout, RingSpec};
 use ringsweep::rng::SplitMix64;
 use ringsweep::sweep::coverage::BatchInput;
 use ringsweep::sweep::kernel_types::{GpuParams, MODEL_DISSIPATION, MODEL_PAPER, gpu_setup_data};
@@ -23,29 +23,7 @@ fn gpu() -> Option<(GpuContext, SweepKernels)> {
 }
 
 fn random_layout(rng: &mut SplitMix64) -> Layout {
-    let shape = match rng.below(4) {
-        0 => Shape::Sphere {
-            radius_mm: rng.range(10.0, 50.0),
-        },
-        1 => Shape::Box {
-            half_extents_mm: DVec3::new(
-                rng.range(10.0, 40.0),
-                rng.range(10.0, 40.0),
-                rng.range(10.0, 40.0),
-            ),
-        },
-        2 => Shape::Cylinder {
-            radius_mm: rng.range(10.0, 30.0),
-            half_length_mm: rng.range(20.0, 80.0),
-        },
-        _ => Shape::Ellipsoid {
-            half_extents_mm: DVec3::new(
-                rng.range(10.0, 40.0),
-                rng.range(10.0, 40.0),
-                rng.range(10.0, 40.0),
-            ),
-        },
-    };
+    let shape = common::random_shape(rng);
     let contact = if rng.below(2) == 0 {
         ContactModel::Point
     } else {

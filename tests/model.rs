@@ -8,19 +8,10 @@ use ringsweep::model::equilibrium::{
 use ringsweep::model::{ContactModel, Layout, RingSpec, Shape};
 use ringsweep::rng::SplitMix64;
 
-const MODELS: [EquilibriumModel; 2] = [EquilibriumModel::Dissipation, EquilibriumModel::Paper];
+mod common;
+use common::{random_shape, ring};
 
-fn ring(direction: DVec3, finger_axis: DVec3, tilt_deg: f64) -> RingSpec {
-    RingSpec {
-        direction,
-        finger_axis,
-        tilt_deg,
-        normal_force_n: 1.0,
-        friction: 0.8,
-        belt_width_mm: 18.0,
-        max_speed_mm_s: 10.0,
-    }
-}
+const MODELS: [EquilibriumModel; 2] = [EquilibriumModel::Dissipation, EquilibriumModel::Paper];
 
 fn sphere() -> Shape {
     Shape::Sphere { radius_mm: 30.0 }
@@ -52,32 +43,6 @@ fn random_layout(rng: &mut SplitMix64, shape: Shape, contact: ContactModel) -> L
         if let Ok(layout) = Layout::new(shape, rings, contact) {
             return layout;
         }
-    }
-}
-
-fn random_shape(rng: &mut SplitMix64) -> Shape {
-    match rng.below(4) {
-        0 => Shape::Sphere {
-            radius_mm: rng.range(10.0, 50.0),
-        },
-        1 => Shape::Box {
-            half_extents_mm: DVec3::new(
-                rng.range(10.0, 40.0),
-                rng.range(10.0, 40.0),
-                rng.range(10.0, 40.0),
-            ),
-        },
-        2 => Shape::Cylinder {
-            radius_mm: rng.range(10.0, 30.0),
-            half_length_mm: rng.range(20.0, 80.0),
-        },
-        _ => Shape::Ellipsoid {
-            half_extents_mm: DVec3::new(
-                rng.range(10.0, 40.0),
-                rng.range(10.0, 40.0),
-                rng.range(10.0, 40.0),
-            ),
-        },
     }
 }
 

@@ -9,22 +9,12 @@ use ringsweep::model::{ContactModel, ContactSample, Layout, RingSpec, Shape};
 use ringsweep::preset::Preset;
 use ringsweep::rng::SplitMix64;
 
+use common::ring;
+
 fn tube() -> Shape {
     Shape::Cylinder {
         radius_mm: 15.0,
         half_length_mm: 80.0,
-    }
-}
-
-fn ring(direction: DVec3, finger_axis: DVec3, tilt_deg: f64) -> RingSpec {
-    RingSpec {
-        direction,
-        finger_axis,
-        tilt_deg,
-        normal_force_n: 1.0,
-        friction: 0.8,
-        belt_width_mm: 18.0,
-        max_speed_mm_s: 10.0,
     }
 }
 
