@@ -193,6 +193,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         })),
         "wall_time_s": seconds,
         "solves_per_s": plan.total_solves() as f64 / seconds.max(1e-9),
+        "solves_per_s_includes_detours": detour.enabled,
         "coverage_npy": {
             "shape": [plan.setup_count(), plan.pixel_count()],
             "dtype": "float32",
@@ -201,8 +202,13 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     });
     let files = writer.finish(&manifest)?;
     eprintln!(
-        "done in {seconds:.2} s ({} solves/s)",
-        compact(plan.total_solves() as f64 / seconds.max(1e-9))
+        "done in {seconds:.2} s ({} solves/s{})",
+        compact(plan.total_solves() as f64 / seconds.max(1e-9)),
+        if detour.enabled {
+            ", detour value iteration included"
+        } else {
+            ""
+        }
     );
     let mut header = format!(
         "{:<20} {:>8} {:>8} {:>9} {:>8} {:>7} {:>9} {:>10} {:>6}",
