@@ -32,7 +32,8 @@ pub struct SweepArgs {
     model: Option<String>,
 }
 
-/// A Ctrl-C flag shared with the handler (installed once per process).
+/// A Ctrl-C (and SIGTERM / SIGHUP) flag shared with the handler (installed once per
+/// process).
 pub fn cancel_flag() -> anyhow::Result<Arc<AtomicBool>> {
     let flag = Arc::new(AtomicBool::new(false));
     let handler_flag = flag.clone();
@@ -41,7 +42,7 @@ pub fn cancel_flag() -> anyhow::Result<Arc<AtomicBool>> {
             // A second Ctrl-C: stop now (the staging folder is the only leftover).
             std::process::exit(130);
         }
-        eprintln!("\ninterrupt: stopping after the current chunk (Ctrl-C again to quit now)");
+        eprintln!("\ninterrupt: stopping after the current chunk (interrupt again to quit now)");
     })
     .context("cannot install the Ctrl-C handler")?;
     Ok(flag)

@@ -97,6 +97,24 @@ impl NpyWriter {
     }
 }
 
+/// Removes staging folders left by sweeps that were killed outright (SIGKILL, power loss)
+/// and whose process no longer runs (Linux: no /proc/<pid>); elsewhere leaves them.
+fn remove_abandoned_staging(out_dir: &Path) {
+    let Ok(entries) = fs::read_dir(out_dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let Some(pid) = name.strip_prefix(".ringsweep-partial-") else {
+            continue;
+        };
+        let proc = Path::new("/proc");
+        if proc.is_dir() && !proc.join(pid).exists() {
+            let _ = fs::remove_dir_all(entry.path());
+        }
+    }
+}
+
 /// Streams a sweep's summary and coverage into a staging folder.
 pub struct SweepWriter {
     out_dir: PathBuf,
@@ -147,6 +165,7 @@ impl SweepWriter {
         twist: bool,
     ) -> Result<Self, OutputError> {
         fs::create_dir_all(out_dir).map_err(io_error("cannot create folder", out_dir))?;
+        remove_abandoned_staging(out_dir);
         let staging = out_dir.join(format!(".ringsweep-partial-{}", std::process::id()));
         if staging.exists() {
             fs::remove_dir_all(&staging).map_err(io_error("cannot clear", &staging))?;
