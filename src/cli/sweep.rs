@@ -160,7 +160,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         SweepStatus::Cancelled => {
             writer.abandon();
             bail!(
-                "cancelled by Ctrl-C; nothing was written to {}",
+                "cancelled by an interrupt (Ctrl-C, SIGTERM or SIGHUP); nothing was written to {}",
                 out.display()
             );
         }
