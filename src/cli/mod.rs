@@ -4,6 +4,7 @@ mod bench;
 mod plan;
 mod progress;
 mod solve;
+mod study;
 mod sweep;
 
 use clap::{Parser, Subcommand};
@@ -28,6 +29,8 @@ enum Command {
     Bench(bench::BenchArgs),
     /// The best plan found to turn the object about a hand-frame axis, with belt commands.
     Plan(plan::PlanArgs),
+    /// The design study: metrics and detours against tilt for 2, 3 and 4 rings.
+    Study(study::StudyArgs),
 }
 
 /// Runs the parsed command.
@@ -37,6 +40,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Sweep(args) => sweep::run(&args),
         Command::Bench(args) => bench::run(&args),
         Command::Plan(args) => plan::run(&args),
+        Command::Study(args) => study::run(&args),
         Command::Presets => {
             list_presets();
             Ok(())

@@ -338,6 +338,134 @@ pub fn translation_figure(title: &str, speeds_mm_s: &[f32], nside: u32) -> Canva
     canvas
 }
 
+/// One line of a plot: legend label, colour, (x, y) points (NaN y: gap).
+pub struct Series {
+    /// Legend label.
+    pub label: String,
+    /// Line colour.
+    pub colour: Rgb<u8>,
+    /// Points in x order.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// Distinct line colours (colour-blind friendly: Okabe–Ito).
+pub const SERIES_COLOURS: [Rgb<u8>; 4] = [
+    Rgb([0, 114, 178]),
+    Rgb([213, 94, 0]),
+    Rgb([0, 158, 115]),
+    Rgb([204, 121, 167]),
+];
+
+fn line(
+    canvas: &mut Canvas,
+    (x0, y0): (i64, i64),
+    (x1, y1): (i64, i64),
+    colour: Rgb<u8>,
+    width: i64,
+) {
+    let steps = (x1 - x0).abs().max((y1 - y0).abs()).max(1);
+    for k in 0..=steps {
+        let x = x0 + (x1 - x0) * k / steps;
+        let y = y0 + (y1 - y0) * k / steps;
+        canvas.fill(x - width / 2, y - width / 2, width, width, colour);
+    }
+}
+
+/// A line plot in the box (x, y, w, h): frame, ticks with values, axis labels, legend.
+#[allow(clippy::too_many_arguments)]
+pub fn line_plot(
+    canvas: &mut Canvas,
+    x: i64,
+    y: i64,
+    w: i64,
+    h: i64,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    x_range: (f64, f64),
+    series: &[Series],
+) {
+    let finite = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .filter(|v| v.is_finite());
+    let (mut lo, mut hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
+    if !lo.is_finite() {
+        (lo, hi) = (0.0, 1.0);
+    }
+    if hi - lo < 1e-9 {
+        hi = lo + 1.0;
+    }
+    let pad = 0.05 * (hi - lo);
+    let (lo, hi) = (lo - pad, hi + pad);
+    let (left, top, right, bottom) = (x + 120, y + 50, x + w - 20, y + h - 90);
+    let to_px = |px: f64, py: f64| {
+        (
+            left + ((px - x_range.0) / (x_range.1 - x_range.0) * (right - left) as f64) as i64,
+            bottom - ((py - lo) / (hi - lo) * (bottom - top) as f64) as i64,
+        )
+    };
+    canvas.text_centred(title, (left + right) / 2, y + 10, TEXT_SCALE);
+    // Frame and ticks.
+    line(canvas, (left, top), (left, bottom), INK, 2);
+    line(canvas, (left, bottom), (right, bottom), INK, 2);
+    // x ticks every 15 when the range is a multiple of 15 (tilts), else quarters.
+    let span = x_range.1 - x_range.0;
+    let x_ticks = if (span / 15.0).fract() == 0.0 && span >= 30.0 {
+        (span / 15.0) as i32
+    } else {
+        4
+    };
+    for k in 0..=x_ticks {
+        let xv = x_range.0 + f64::from(k) / f64::from(x_ticks) * span;
+        let (px, _) = to_px(xv, lo);
+        line(canvas, (px, bottom), (px, bottom + 8), INK, 2);
+        canvas.text_centred(&format!("{xv:.0}"), px, bottom + 14, 2);
+    }
+    for k in 0..=4 {
+        let t = f64::from(k) / 4.0;
+        let yv = lo + t * (hi - lo);
+        let (_, py) = to_px(x_range.0, yv);
+        line(canvas, (left - 8, py), (left, py), INK, 2);
+        let label = if (hi - lo) < 0.5 {
+            format!("{yv:.3}")
+        } else {
+            format!("{yv:.2}")
+        };
+        let lw = i64::from(font::text_width(&label, 2));
+        canvas.text(&label, left - 14 - lw, py - 7, 2);
+    }
+    canvas.text_centred(x_label, (left + right) / 2, bottom + 44, TEXT_SCALE);
+    canvas.text(y_label, x + 10, y + 10, 2);
+    for s in series {
+        let mut previous: Option<(i64, i64)> = None;
+        for &(px, py) in &s.points {
+            if !py.is_finite() {
+                previous = None;
+                continue;
+            }
+            let p = to_px(px, py);
+            if let Some(q) = previous {
+                line(canvas, q, p, s.colour, 3);
+            }
+            canvas.fill(p.0 - 4, p.1 - 4, 9, 9, s.colour);
+            previous = Some(p);
+        }
+    }
+}
+
+/// Draws a legend row of `series` at (x, y).
+pub fn legend(canvas: &mut Canvas, x: i64, y: i64, series: &[Series]) {
+    let mut cx = x;
+    for s in series {
+        canvas.fill(cx, y + 4, 40, 8, s.colour);
+        canvas.text(&s.label, cx + 50, y, TEXT_SCALE);
+        cx += 60 + i64::from(font::text_width(&s.label, TEXT_SCALE)) + 40;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

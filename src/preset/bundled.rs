@@ -14,6 +14,18 @@ pub const BUNDLED: &[(&str, &str)] = &[
     ("stress-1e7", include_str!("../../presets/stress-1e7.toml")),
     ("stress-1e8", include_str!("../../presets/stress-1e8.toml")),
     (
+        "study-2-rings",
+        include_str!("../../presets/study-2-rings.toml"),
+    ),
+    (
+        "study-3-rings",
+        include_str!("../../presets/study-3-rings.toml"),
+    ),
+    (
+        "study-4-rings",
+        include_str!("../../presets/study-4-rings.toml"),
+    ),
+    (
         "three-rings-sphere",
         include_str!("../../presets/three-rings-sphere.toml"),
     ),

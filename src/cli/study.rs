@@ -1,0 +1,392 @@
+//! `ringsweep study`: the design study — coverage, gaps, orthogonality and detours against
+//! ring tilt for 2, 3 and 4 rings on a sphere — as a table, a figure and the paper's
+//! claims checked as numbers.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use clap::Args;
+
+use ringsweep::engine::{Backend, BackendChoice, detours_for, run_sweep};
+use ringsweep::figure::{Canvas, SERIES_COLOURS, Series, legend, line_plot};
+use ringsweep::preset::Preset;
+use ringsweep::sweep::plan::SweepPlan;
+
+use super::progress::Progress;
+
+/// Arguments of `ringsweep study`.
+#[derive(Debug, Args)]
+pub struct StudyArgs {
+    /// Output folder (default: ringsweep-out/study).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Backend: gpu, cpu, or auto.
+    #[arg(long, default_value = "auto", value_parser = ["auto", "gpu", "cpu"])]
+    backend: String,
+}
+
+/// The bundled presets of the study, by ring count.
+const STUDY_PRESETS: [(usize, &str); 3] = [
+    (2, "study-2-rings"),
+    (3, "study-3-rings"),
+    (4, "study-4-rings"),
+];
+
+/// One row of the study.
+#[derive(Clone, Debug)]
+struct Row {
+    rings: usize,
+    tilt_deg: f64,
+    coverage_5deg: f64,
+    max_gap_deg: Option<f64>,
+    orthogonality: f64,
+    detour_mean: Option<f64>,
+    unreachable_fraction: f64,
+}
+
+fn opt(x: Option<f64>, digits: usize) -> String {
+    x.map(|v| format!("{v:.digits$}"))
+        .unwrap_or_else(|| "-".to_owned())
+}
+
+fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    let temporary = path.with_extension("partial");
+    std::fs::write(&temporary, bytes)
+        .with_context(|| format!("cannot write {}", temporary.display()))?;
+    std::fs::rename(&temporary, path)
+        .with_context(|| format!("cannot move {} into place", path.display()))
+}
+
+fn row_at(rows: &[Row], rings: usize, tilt: f64) -> Option<&Row> {
+    rows.iter()
+        .find(|r| r.rings == rings && (r.tilt_deg - tilt).abs() < 1e-9)
+}
+
+/// The paper's claims (Sec. III-B, IV-A) against the rows, as sentences with numbers.
+fn claims(rows: &[Row]) -> Vec<String> {
+    let mut out = Vec::new();
+    let two: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r.rings == 2 && r.tilt_deg > 0.0 && r.tilt_deg < 90.0)
+        .collect();
+    let complete = two.iter().all(|r| r.unreachable_fraction == 0.0);
+    let means: Vec<f64> = two.iter().filter_map(|r| r.detour_mean).collect();
+    let lowest = means.iter().cloned().fold(f64::INFINITY, f64::min);
+    out.push(format!(
+        "(a) Two rings are complete but non-holonomic: at every tilt strictly between 0 and 90 deg, {} of random target orientations are unreachable ({}), and the mean detour factor is never below {lowest:.2} (a detour is always needed on average).",
+        if complete { "none" } else { "some" },
+        if complete { "agrees with the paper" } else { "DISAGREES with the paper" }
+    ));
+    if let (Some(r2), Some(r3), Some(r4)) = (
+        row_at(rows, 2, 30.0),
+        row_at(rows, 3, 30.0),
+        row_at(rows, 4, 30.0),
+    ) {
+        let (m2, m3, m4) = (r2.detour_mean, r3.detour_mean, r4.detour_mean);
+        let fewer = matches!((m2, m3, m4), (Some(a), Some(b), Some(c)) if a > b && b >= c);
+        out.push(format!(
+            "(b) More rings mean fewer detours: at 30 deg the mean detour factor is {} with 2 rings, {} with 3 and {} with 4 ({}).",
+            opt(m2, 2),
+            opt(m3, 2),
+            opt(m4, 2),
+            if fewer { "agrees" } else { "not strictly decreasing: partly disagrees" }
+        ));
+    }
+    // With both fingers along z and opposed contacts, the belt directions are
+    // (−cos α, sin α) and (cos α, sin α) in (y, z): orthogonal at α = 45°.
+    if let Some(r45) = row_at(rows, 2, 45.0) {
+        let by_detour = |a: &&&Row, b: &&&Row| {
+            a.detour_mean
+                .partial_cmp(&b.detour_mean)
+                .unwrap_or(std::cmp::Ordering::Equal)
+        };
+        let best = two
+            .iter()
+            .filter(|r| r.detour_mean.is_some())
+            .min_by(by_detour);
+        let worst = two
+            .iter()
+            .filter(|r| r.detour_mean.is_some())
+            .max_by(by_detour);
+        let best_cov = two
+            .iter()
+            .max_by(|a, b| a.coverage_5deg.total_cmp(&b.coverage_5deg));
+        let verdict = match (r45.detour_mean, best.and_then(|r| r.detour_mean)) {
+            (Some(at45), Some(lowest)) if at45 <= 1.05 * lowest => format!(
+                "partly agrees: 45 deg is within {:.0} % of the lowest mean detour, but the curve is nearly flat up to 60 deg, so orthogonality buys little here",
+                (at45 / lowest - 1.0) * 100.0
+            ),
+            _ => "disagrees: detours are clearly shorter away from orthogonal belts in this layout"
+                .to_owned(),
+        };
+        out.push(format!(
+            "(c) For two opposed rings the belts are orthogonal at 45 deg tilt. There the mean detour factor is {} and coverage_5deg {:.3}; over 5-85 deg the mean detour ranges from {} ({} deg) to {} ({} deg), and coverage_5deg peaks at {} ({} deg); {verdict}.",
+            opt(r45.detour_mean, 2),
+            r45.coverage_5deg,
+            opt(best.and_then(|r| r.detour_mean), 2),
+            best.map_or("-".to_owned(), |r| format!("{:.0}", r.tilt_deg)),
+            opt(worst.and_then(|r| r.detour_mean), 2),
+            worst.map_or("-".to_owned(), |r| format!("{:.0}", r.tilt_deg)),
+            best_cov.map_or("-".to_owned(), |r| format!("{:.3}", r.coverage_5deg)),
+            best_cov.map_or("-".to_owned(), |r| format!("{:.0}", r.tilt_deg)),
+        ));
+    }
+    for rings in [2, 3, 4] {
+        let family: Vec<&Row> = rows
+            .iter()
+            .filter(|r| {
+                r.rings == rings && r.detour_mean.is_some() && r.unreachable_fraction == 0.0
+            })
+            .collect();
+        if let (Some(at30), Some(best)) = (
+            row_at(rows, rings, 30.0),
+            family.iter().min_by(|a, b| {
+                a.detour_mean
+                    .partial_cmp(&b.detour_mean)
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            }),
+        ) {
+            out.push(format!(
+                "(d) {rings} rings: the paper's 30 deg gives mean detour {} and coverage_5deg {:.3}; the best tilt for detours is {:.0} deg (mean {}).",
+                opt(at30.detour_mean, 2),
+                at30.coverage_5deg,
+                best.tilt_deg,
+                opt(best.detour_mean, 2)
+            ));
+        }
+    }
+    out
+}
+
+/// A metric of a study row (`None`: not plotted).
+type Metric = Box<dyn Fn(&Row) -> Option<f64>>;
+
+fn figure(rows: &[Row]) -> Canvas {
+    let mut canvas = Canvas::new(1600, 1240);
+    canvas.text_centred(
+        "DESIGN STUDY: RINGS AROUND A 30 MM SPHERE, TILT SWEPT 0-90°",
+        800,
+        16,
+        3,
+    );
+    let series = |metric: &dyn Fn(&Row) -> Option<f64>| -> Vec<Series> {
+        [2usize, 3, 4]
+            .iter()
+            .enumerate()
+            .map(|(i, &rings)| Series {
+                label: format!("{rings} RINGS"),
+                colour: SERIES_COLOURS[i],
+                points: rows
+                    .iter()
+                    .filter(|r| r.rings == rings)
+                    .map(|r| (r.tilt_deg, metric(r).unwrap_or(f64::NAN)))
+                    .collect(),
+            })
+            .collect()
+    };
+    let panels: [(&str, &str, Metric); 4] = [
+        (
+            "COVERAGE WITHIN 5°",
+            "AREA FRACTION",
+            Box::new(|r: &Row| Some(r.coverage_5deg)),
+        ),
+        (
+            "LARGEST GAP",
+            "MAX GAP (DEG)",
+            Box::new(|r: &Row| r.max_gap_deg),
+        ),
+        (
+            "ORTHOGONALITY",
+            "MAX SIN(ANGLE)",
+            Box::new(|r: &Row| Some(r.orthogonality)),
+        ),
+        (
+            "MEAN DETOUR FACTOR",
+            "DETOUR FACTOR",
+            Box::new(|r: &Row| r.detour_mean),
+        ),
+    ];
+    for (i, (title, y_label, metric)) in panels.iter().enumerate() {
+        let (px, py) = (20 + (i as i64 % 2) * 790, 70 + (i as i64 / 2) * 560);
+        let lines = series(metric.as_ref());
+        line_plot(
+            &mut canvas,
+            px,
+            py,
+            770,
+            540,
+            title,
+            "RING TILT (DEG)",
+            y_label,
+            (0.0, 90.0),
+            &lines,
+        );
+    }
+    legend(
+        &mut canvas,
+        420,
+        1200,
+        &series(&|r: &Row| Some(r.coverage_5deg)),
+    );
+    canvas
+}
+
+/// Runs `ringsweep study`.
+pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("ringsweep-out").join("study"));
+    std::fs::create_dir_all(&out)
+        .with_context(|| format!("cannot create folder {}", out.display()))?;
+    let choice = BackendChoice::from_name(&args.backend).context("--backend")?;
+    let (backend, warning) = Backend::open(choice).context("--backend gpu")?;
+    if let Some(warning) = warning {
+        eprintln!("{warning}");
+    }
+    let cancel = super::sweep::cancel_flag()?;
+    let mut rows = Vec::new();
+    for (rings, name) in STUDY_PRESETS {
+        let preset = Preset::bundled(name)?;
+        let plan = SweepPlan::new(&preset, preset.equilibrium)?;
+        eprintln!(
+            "study: {name} ({} tilts x {} speed samples, detours on {}) ",
+            plan.setup_count(),
+            plan.samples_per_setup,
+            backend.name()
+        );
+        let mut progress = Progress::new("solves");
+        let status = run_sweep(
+            &plan,
+            &backend,
+            &cancel,
+            &mut |d, t| progress.update(d, t),
+            &mut |result| {
+                let detours = detours_for(&plan, &backend, &result, &preset.detour)
+                    .map_err(|e| e.to_string())?;
+                let m = result.metrics;
+                rows.push(Row {
+                    rings,
+                    tilt_deg: result.setup.tilt_deg[0],
+                    coverage_5deg: m.coverage_5deg,
+                    max_gap_deg: m.max_gap_deg,
+                    orthogonality: m.orthogonality,
+                    detour_mean: detours.stats.detour_mean,
+                    unreachable_fraction: detours.stats.unreachable_fraction,
+                });
+                Ok(())
+            },
+        )?;
+        progress.finish();
+        if matches!(status, ringsweep::engine::SweepStatus::Cancelled) {
+            anyhow::bail!(
+                "cancelled by an interrupt; nothing was written to {}",
+                out.display()
+            );
+        }
+    }
+    let mut csv = String::from(
+        "rings,tilt_deg,coverage_5deg,max_gap_deg,orthogonality,detour_mean,unreachable_fraction\n",
+    );
+    let mut md = String::from(
+        "| rings | tilt (deg) | coverage_5deg | max_gap_deg | orthogonality | detour_mean | unreachable |\n|---|---|---|---|---|---|---|\n",
+    );
+    for r in &rows {
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{}",
+            r.rings,
+            r.tilt_deg,
+            r.coverage_5deg,
+            r.max_gap_deg.map(|v| v.to_string()).unwrap_or_default(),
+            r.orthogonality,
+            r.detour_mean.map(|v| v.to_string()).unwrap_or_default(),
+            r.unreachable_fraction
+        );
+        let _ = writeln!(
+            md,
+            "| {} | {:.0} | {:.3} | {} | {:.3} | {} | {:.3} |",
+            r.rings,
+            r.tilt_deg,
+            r.coverage_5deg,
+            opt(r.max_gap_deg, 1),
+            r.orthogonality,
+            opt(r.detour_mean, 2),
+            r.unreachable_fraction
+        );
+    }
+    let statements = claims(&rows);
+    md.push_str("\n## The paper's claims as numbers\n\n");
+    for s in &statements {
+        let _ = writeln!(md, "- {s}");
+    }
+    write_atomically(&out.join("study.csv"), csv.as_bytes())?;
+    write_atomically(&out.join("study.md"), md.as_bytes())?;
+    let png = out.join("study.png");
+    let temporary = out.join("study.partial.png");
+    figure(&rows)
+        .save(&temporary)
+        .with_context(|| format!("cannot write {}", temporary.display()))?;
+    std::fs::rename(&temporary, &png)
+        .with_context(|| format!("cannot move {} into place", png.display()))?;
+    for s in &statements {
+        println!("{s}");
+    }
+    for name in ["study.csv", "study.md", "study.png"] {
+        println!("wrote {}", out.join(name).display());
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rows() -> Vec<Row> {
+        let mut rows = Vec::new();
+        for rings in [2, 3, 4] {
+            for k in 0..19 {
+                let tilt = f64::from(k) * 5.0;
+                rows.push(Row {
+                    rings,
+                    tilt_deg: tilt,
+                    coverage_5deg: 0.1 * rings as f64 + tilt / 900.0,
+                    max_gap_deg: Some(90.0 / rings as f64),
+                    orthogonality: 1.0,
+                    detour_mean: Some(1.0 + 3.0 / rings as f64 + (tilt - 45.0).abs() / 450.0),
+                    unreachable_fraction: 0.0,
+                });
+            }
+        }
+        rows
+    }
+
+    #[test]
+    fn claims_state_each_check_with_its_numbers() {
+        let statements = claims(&rows());
+        assert_eq!(statements.len(), 6, "{statements:#?}");
+        assert!(
+            statements[0].starts_with("(a)")
+                && statements[0].contains("none")
+                && statements[0].contains("agrees")
+        );
+        assert!(statements[1].contains("2.53 with 2 rings") && statements[1].contains("agrees"));
+        assert!(statements[2].starts_with("(c)") && statements[2].contains("45 deg"));
+        assert!(
+            statements[3].starts_with("(d) 2 rings")
+                && statements[3].contains("best tilt for detours is 45 deg")
+        );
+    }
+
+    #[test]
+    fn the_figure_is_drawn_at_paper_size() {
+        let canvas = figure(&rows());
+        assert_eq!(canvas.image.dimensions(), (1600, 1240));
+        let colours: std::collections::HashSet<[u8; 3]> =
+            canvas.image.pixels().map(|p| p.0).collect();
+        for c in &SERIES_COLOURS[..3] {
+            assert!(colours.contains(&c.0), "series colour {c:?} missing");
+        }
+    }
+}
