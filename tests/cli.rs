@@ -520,3 +520,43 @@ fn an_unreachable_plan_or_a_bad_target_is_a_clear_error() {
         );
     }
 }
+
+#[test]
+fn compare_writes_both_tables_and_the_figure_and_reuses_its_cache() {
+    let out = temp_dir("compare");
+    let args = [
+        "compare",
+        "presets/two-rings-sphere.toml",
+        "presets/three-rings-sphere.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+    ];
+    let first = ringsweep(&args);
+    assert!(first.status.success(), "{}", stderr(&first));
+    let csv = std::fs::read_to_string(out.join("compare.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 3);
+    assert!(lines[0].starts_with("preset,rings,coverage_2deg") && lines[0].contains("detour_mean"));
+    assert!(
+        lines[1].starts_with("two-rings-sphere,2,")
+            && lines[2].starts_with("three-rings-sphere,3,")
+    );
+    let md = std::fs::read_to_string(out.join("compare.md")).unwrap();
+    assert!(md.contains("| two-rings-sphere | 2 |") && md.contains("| three-rings-sphere | 3 |"));
+    let figure = image::open(out.join("compare.png")).unwrap().to_rgb8();
+    assert_eq!(figure.width(), 1600);
+    let second = ringsweep(&args);
+    assert!(second.status.success());
+    assert!(
+        stderr(&second).contains("from cache"),
+        "{}",
+        stderr(&second)
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("compare.csv")).unwrap(),
+        csv
+    );
+    std::fs::remove_dir_all(&out).unwrap();
+}

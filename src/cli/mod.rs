@@ -1,6 +1,7 @@
 //! Subcommands. Each returns `anyhow::Result`; `main` prints the error chain on one line.
 
 mod bench;
+mod compare;
 mod plan;
 mod progress;
 mod solve;
@@ -31,6 +32,8 @@ enum Command {
     Plan(plan::PlanArgs),
     /// The design study: metrics and detours against tilt for 2, 3 and 4 rings.
     Study(study::StudyArgs),
+    /// Presets side by side: a metrics table and a figure of their coverage maps.
+    Compare(compare::CompareArgs),
 }
 
 /// Runs the parsed command.
@@ -41,6 +44,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bench(args) => bench::run(&args),
         Command::Plan(args) => plan::run(&args),
         Command::Study(args) => study::run(&args),
+        Command::Compare(args) => compare::run(&args),
         Command::Presets => {
             list_presets();
             Ok(())
