@@ -48,7 +48,8 @@ fn solve_json_has_the_documented_keys_and_balances_torque_on_every_bundled_prese
     for name in names {
         let preset = ringsweep::preset::Preset::bundled(name).unwrap();
         let speeds: Vec<String> = (0..preset.layout.rings.len())
-            .map(|i| ["10", "-6", "3", "-8"][i % 4].to_owned())
+            // Not alternating in sign: four rings at ±x, ±y with +,−,+,− cancel exactly.
+            .map(|i| ["10", "-6", "3", "8"][i % 4].to_owned())
             .collect();
         let report = solve_json(name, &speeds.join(","), &[]);
         for key in [

@@ -55,8 +55,8 @@ struct SolveReport {
     velocity_mm_s: [f64; 3],
     /// |net friction force along the free directions| / Σ μN (twist mode; 0 otherwise).
     residual_force_rel: f64,
-    /// Unit rotation axis, `null` when the object does not turn (|ω| below 1e-9 of
-    /// max belt speed / max contact radius).
+    /// Unit rotation axis, `null` when the object does not turn (|ω| below the stall
+    /// floor `[coverage] stall_rel` · max belt speed / max contact radius, as in sweeps).
     axis: Option<[f64; 3]>,
     speed_rad_s: f64,
     iterations: u32,
@@ -137,8 +137,8 @@ fn report(preset: &Preset, speeds: &[f64], model: EquilibriumModel) -> SolveRepo
         .iter()
         .map(|s| s.point_mm.length())
         .fold(0.0, f64::max);
-    // Rotation this slow is rounding, not motion: 1e-9 of the natural scale.
-    let negligible = 1e-9 * max_speed / max_radius.max(1e-300);
+    // Below the sweeps' stall floor the object does not turn: no axis to report.
+    let negligible = preset.coverage.stall_rel * max_speed / max_radius.max(1e-300);
     let sticking_limit = settings.sticking_slip_rel * max_speed;
     let rings = preset
         .layout
