@@ -561,3 +561,25 @@ fn compare_writes_both_tables_and_the_figure_and_reuses_its_cache() {
     );
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+#[test]
+fn models_maps_the_gap_between_the_two_equilibria() {
+    let out = temp_dir("models");
+    let output = ringsweep(&[
+        "models",
+        "three-rings-sphere",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = stdout(&output);
+    assert!(
+        text.contains("mean") && text.contains("3072 speed directions"),
+        "{text}"
+    );
+    let figure = image::open(out.join("models.png")).unwrap().to_rgb8();
+    assert_eq!(figure.dimensions(), (1600, 800));
+    let two = ringsweep(&["models", "two-rings-sphere", "--out", out.to_str().unwrap()]);
+    assert!(!two.status.success() && stderr(&two).contains("needs exactly 3"));
+    std::fs::remove_dir_all(&out).unwrap();
+}

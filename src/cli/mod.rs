@@ -2,6 +2,7 @@
 
 mod bench;
 mod compare;
+mod models;
 mod plan;
 mod progress;
 mod solve;
@@ -34,6 +35,8 @@ enum Command {
     Study(study::StudyArgs),
     /// Presets side by side: a metrics table and a figure of their coverage maps.
     Compare(compare::CompareArgs),
+    /// The angle between the dissipation and paper answers over all speed directions.
+    Models(models::ModelsArgs),
 }
 
 /// Runs the parsed command.
@@ -45,6 +48,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Plan(args) => plan::run(&args),
         Command::Study(args) => study::run(&args),
         Command::Compare(args) => compare::run(&args),
+        Command::Models(args) => models::run(&args),
         Command::Presets => {
             list_presets();
             Ok(())

@@ -39,6 +39,10 @@ pub const BUNDLED: &[(&str, &str)] = &[
         include_str!("../../presets/tube-translate.toml"),
     ),
     (
+        "two-rings-orthogonal",
+        include_str!("../../presets/two-rings-orthogonal.toml"),
+    ),
+    (
         "two-rings-sphere",
         include_str!("../../presets/two-rings-sphere.toml"),
     ),
@@ -46,6 +50,7 @@ pub const BUNDLED: &[(&str, &str)] = &[
         "two-rings-tilt-sweep",
         include_str!("../../presets/two-rings-tilt-sweep.toml"),
     ),
+    ("wedge-pie", include_str!("../../presets/wedge-pie.toml")),
 ];
 
 /// The text of the bundled preset `name`.
