@@ -7,7 +7,7 @@ use std::time::Instant;
 use crate::gpu::detour::DetourKernel;
 use crate::gpu::sweep::{BatchRun, SweepKernels};
 use crate::gpu::{GpuContext, GpuError};
-use crate::preset::DetourConfig;
+use crate::preset::{DetourConfig, DirectionVariation, Preset, TiltSweep};
 use crate::sweep::coverage::run_batch_cpu;
 use crate::sweep::detour::{
     DetourField, DetourProblem, DetourSetup, DetourStats, ReachableAxis, So3Grid, detour_map,
@@ -240,4 +240,31 @@ pub fn detours_for(
         map_90,
         map_180,
     })
+}
+
+/// The preset's own setup (its tilts and directions, no `[sweep]` variation) swept on
+/// `backend`, with its detours: what `plan` and `compare` work from.
+pub fn own_setup(
+    preset: &Preset,
+    backend: &Backend,
+) -> Result<(SweepPlan, SetupResult, DetourOutcome), EngineError> {
+    let mut own = preset.clone();
+    own.sweep.tilt = TiltSweep::Fixed;
+    own.sweep.directions = vec![DirectionVariation::Nominal; own.layout.rings.len()];
+    let plan = SweepPlan::new(&own, own.equilibrium)?;
+    let mut result = None;
+    run_sweep(
+        &plan,
+        backend,
+        &AtomicBool::new(false),
+        &mut |_, _| {},
+        &mut |r| {
+            result = Some(r);
+            Ok(())
+        },
+    )?;
+    let result =
+        result.ok_or_else(|| EngineError::Sink("the sweep returned no setup".to_owned()))?;
+    let detours = detours_for(&plan, backend, &result, &own.detour)?;
+    Ok((plan, result, detours))
 }

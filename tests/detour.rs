@@ -81,28 +81,12 @@ fn one_axis_leaves_everything_off_it_unreachable() {
 }
 
 mod from_presets {
-    use ringsweep::engine::{Backend, DetourOutcome, detours_for, run_sweep};
-    use ringsweep::model::EquilibriumModel;
+    use ringsweep::engine::{Backend, DetourOutcome, own_setup};
     use ringsweep::preset::Preset;
-    use ringsweep::sweep::plan::SweepPlan;
-    use std::sync::atomic::AtomicBool;
 
     pub fn outcome(name: &str, backend: &Backend) -> (Preset, DetourOutcome) {
         let preset = Preset::bundled(name).unwrap();
-        let plan = SweepPlan::new(&preset, EquilibriumModel::Dissipation).unwrap();
-        let mut result = None;
-        run_sweep(
-            &plan,
-            backend,
-            &AtomicBool::new(false),
-            &mut |_, _| {},
-            &mut |r| {
-                result = Some(r);
-                Ok(())
-            },
-        )
-        .unwrap();
-        let outcome = detours_for(&plan, backend, &result.unwrap(), &preset.detour).unwrap();
+        let (_, _, outcome) = own_setup(&preset, backend).unwrap();
         (preset, outcome)
     }
 

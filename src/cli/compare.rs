@@ -3,17 +3,16 @@
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context, bail};
 use clap::Args;
 use image::Rgb;
 use serde::{Deserialize, Serialize};
 
-use ringsweep::engine::{Backend, BackendChoice, detours_for, run_sweep};
+use ringsweep::engine::{Backend, BackendChoice, own_setup};
 use ringsweep::figure::{Canvas, TEXT_SCALE, draw_colour_bar, draw_mollweide};
-use ringsweep::preset::{DirectionVariation, Preset, TiltSweep};
-use ringsweep::sweep::plan::SweepPlan;
+use ringsweep::preset::Preset;
+use ringsweep::sweep::output::write_atomically;
 
 /// Arguments of `ringsweep compare`.
 #[derive(Debug, Args)]
@@ -66,26 +65,10 @@ fn stem(name: &str) -> String {
 
 fn evaluate(preset: &Preset, backend: &Backend) -> anyhow::Result<Cached> {
     // The preset's own setup: compare layouts, not their sweeps.
-    let mut own = preset.clone();
-    own.sweep.tilt = TiltSweep::Fixed;
-    own.sweep.directions = vec![DirectionVariation::Nominal; own.layout.rings.len()];
-    let plan = SweepPlan::new(&own, own.equilibrium)?;
-    let mut result = None;
-    run_sweep(
-        &plan,
-        backend,
-        &AtomicBool::new(false),
-        &mut |_, _| {},
-        &mut |r| {
-            result = Some(r);
-            Ok(())
-        },
-    )?;
-    let result = result.context("the sweep returned no setup")?;
-    let detours = detours_for(&plan, backend, &result, &own.detour)?;
+    let (plan, result, detours) = own_setup(preset, backend)?;
     Ok(Cached {
-        name: own.name.clone(),
-        rings: own.layout.rings.len(),
+        name: preset.name.clone(),
+        rings: preset.layout.rings.len(),
         metrics: serde_json::to_value(result.metrics)?,
         detour: serde_json::to_value(detours.stats)?,
         nside: plan.coverage.nside,
@@ -251,11 +234,7 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
                     backend.name()
                 );
                 let c = evaluate(&preset, &backend)?;
-                let temporary = path.with_extension("partial");
-                std::fs::write(&temporary, serde_json::to_vec(&c)?)
-                    .with_context(|| format!("cannot write {}", temporary.display()))?;
-                std::fs::rename(&temporary, &path)
-                    .with_context(|| format!("cannot write {}", path.display()))?;
+                write_atomically(&path, &serde_json::to_vec(&c)?)?;
                 c
             }
         };
@@ -287,20 +266,12 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
         let _ = writeln!(csv, "{label},{},{}", c.rings, raw.join(","));
         let _ = writeln!(md, "| {label} | {} | {} |", c.rings, values.join(" | "));
     }
-    for (file, text) in [("compare.csv", &csv), ("compare.md", &md)] {
-        let path = args.out.join(file);
-        let temporary = path.with_extension("partial");
-        std::fs::write(&temporary, text)
-            .with_context(|| format!("cannot write {}", temporary.display()))?;
-        std::fs::rename(&temporary, &path)
-            .with_context(|| format!("cannot write {}", path.display()))?;
-    }
-    let png = args.out.join("compare.png");
-    let temporary = args.out.join("compare.partial.png");
-    figure(&results)
-        .save(&temporary)
-        .with_context(|| format!("cannot write {}", temporary.display()))?;
-    std::fs::rename(&temporary, &png).with_context(|| format!("cannot write {}", png.display()))?;
+    write_atomically(&args.out.join("compare.csv"), csv.as_bytes())?;
+    write_atomically(&args.out.join("compare.md"), md.as_bytes())?;
+    write_atomically(
+        &args.out.join("compare.png"),
+        &figure(&results).png_bytes()?,
+    )?;
     print!("{md}");
     for file in ["compare.csv", "compare.md", "compare.png"] {
         println!("wrote {}", args.out.join(file).display());

@@ -10,6 +10,7 @@ use ringsweep::figure::{Canvas, TEXT_SCALE, draw_colour_bar, draw_mollweide};
 use ringsweep::model::equilibrium::{SolverSettings, solve_dissipation, solve_paper};
 use ringsweep::preset::Preset;
 use ringsweep::sweep::healpix::pixel_centres;
+use ringsweep::sweep::output::write_atomically;
 
 /// Arguments of `ringsweep models`.
 #[derive(Debug, Args)]
@@ -130,11 +131,7 @@ pub fn run(args: &ModelsArgs) -> anyhow::Result<()> {
         2,
     );
     let png = out.join("models.png");
-    let temporary = out.join("models.partial.png");
-    canvas
-        .save(&temporary)
-        .with_context(|| format!("cannot write {}", temporary.display()))?;
-    std::fs::rename(&temporary, &png).with_context(|| format!("cannot write {}", png.display()))?;
+    write_atomically(&png, &canvas.png_bytes()?)?;
     println!(
         "angle between dissipation and paper answers over {} speed directions: mean {mean:.2} deg, median {median:.2}, p95 {p95:.2}, max {max:.2}",
         sorted.len()

@@ -1,18 +1,15 @@
 //! `ringsweep plan`: the best plan found to turn the object about a hand-frame axis, checked
 //! by integrating the f64 model forward through its segments.
 
-use std::sync::atomic::AtomicBool;
-
 use anyhow::{Context, bail};
 use clap::Args;
 use glam::{DQuat, DVec3};
 use serde::Serialize;
 
-use ringsweep::engine::{Backend, BackendChoice, detours_for, run_sweep};
+use ringsweep::engine::{Backend, BackendChoice, own_setup};
 use ringsweep::model::equilibrium::{SolverSettings, solve_dissipation};
-use ringsweep::preset::{DirectionVariation, Preset, TiltSweep, fmt_vec};
+use ringsweep::preset::{Preset, fmt_vec};
 use ringsweep::sweep::detour::{PlanSegment, extract_plan};
-use ringsweep::sweep::plan::SweepPlan;
 
 /// Arguments of `ringsweep plan`.
 #[derive(Debug, Args)]
@@ -80,32 +77,16 @@ pub fn replay(preset: &Preset, segments: &[PlanSegment]) -> DQuat {
 /// Runs `ringsweep plan`.
 pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     let (axis, angle_deg) = parse_target(&args.target)?;
-    let mut preset = Preset::resolve(&args.preset)?;
-    // The preset's own setup: no tilt or contact variation.
-    preset.sweep.tilt = TiltSweep::Fixed;
-    preset.sweep.directions = vec![DirectionVariation::Nominal; preset.layout.rings.len()];
-    let model = preset.equilibrium;
-    let plan =
-        SweepPlan::new(&preset, model).with_context(|| format!("preset {}", preset.origin))?;
+    let preset = Preset::resolve(&args.preset)?;
     let choice = BackendChoice::from_name(&args.backend).context("--backend")?;
     let (backend, warning) = Backend::open(choice).context("--backend gpu")?;
     if let Some(warning) = warning {
         eprintln!("{warning}");
     }
-    let mut result = None;
-    run_sweep(
-        &plan,
-        &backend,
-        &AtomicBool::new(false),
-        &mut |_, _| {},
-        &mut |r| {
-            result = Some(r);
-            Ok(())
-        },
-    )?;
-    let result = result.context("the sweep returned no setup")?;
+    // The preset's own setup: no tilt or contact variation.
+    let (_, _, outcome) =
+        own_setup(&preset, &backend).with_context(|| format!("preset {}", preset.origin))?;
     let config = preset.detour;
-    let outcome = detours_for(&plan, &backend, &result, &config)?;
     let target = DQuat::from_axis_angle(axis, angle_deg.to_radians());
     let Some(field) = &outcome.field else {
         bail!(

@@ -3,7 +3,7 @@
 //! claims checked as numbers.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
@@ -11,6 +11,7 @@ use clap::Args;
 use ringsweep::engine::{Backend, BackendChoice, detours_for, run_sweep};
 use ringsweep::figure::{Canvas, SERIES_COLOURS, Series, legend, line_plot};
 use ringsweep::preset::Preset;
+use ringsweep::sweep::output::write_atomically;
 use ringsweep::sweep::plan::SweepPlan;
 
 use super::progress::Progress;
@@ -48,14 +49,6 @@ struct Row {
 fn opt(x: Option<f64>, digits: usize) -> String {
     x.map(|v| format!("{v:.digits$}"))
         .unwrap_or_else(|| "-".to_owned())
-}
-
-fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let temporary = path.with_extension("partial");
-    std::fs::write(&temporary, bytes)
-        .with_context(|| format!("cannot write {}", temporary.display()))?;
-    std::fs::rename(&temporary, path)
-        .with_context(|| format!("cannot move {} into place", path.display()))
 }
 
 fn row_at(rows: &[Row], rings: usize, tilt: f64) -> Option<&Row> {
@@ -323,13 +316,7 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
     }
     write_atomically(&out.join("study.csv"), csv.as_bytes())?;
     write_atomically(&out.join("study.md"), md.as_bytes())?;
-    let png = out.join("study.png");
-    let temporary = out.join("study.partial.png");
-    figure(&rows)
-        .save(&temporary)
-        .with_context(|| format!("cannot write {}", temporary.display()))?;
-    std::fs::rename(&temporary, &png)
-        .with_context(|| format!("cannot move {} into place", png.display()))?;
+    write_atomically(&out.join("study.png"), &figure(&rows).png_bytes()?)?;
     for s in &statements {
         println!("{s}");
     }

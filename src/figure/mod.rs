@@ -135,6 +135,13 @@ impl Canvas {
     pub fn save(&self, path: &Path) -> Result<(), image::ImageError> {
         self.image.save_with_format(path, image::ImageFormat::Png)
     }
+
+    /// The canvas encoded as PNG.
+    pub fn png_bytes(&self) -> Result<Vec<u8>, image::ImageError> {
+        let mut bytes = std::io::Cursor::new(Vec::new());
+        self.image.write_to(&mut bytes, image::ImageFormat::Png)?;
+        Ok(bytes.into_inner())
+    }
 }
 
 /// Label scale: 7 px glyphs × 3 = 21 px text.

@@ -97,6 +97,14 @@ impl NpyWriter {
     }
 }
 
+/// Writes `bytes` to `path` through a temporary name, so a failure never leaves a
+/// half-written file under the final name.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    let temporary = path.with_extension("partial");
+    fs::write(&temporary, bytes).map_err(io_error("cannot write", &temporary))?;
+    fs::rename(&temporary, path).map_err(io_error("cannot move into place", path))
+}
+
 /// Removes staging folders left by sweeps that were killed outright (SIGKILL, power loss)
 /// and whose process no longer runs (Linux: no /proc/<pid>); elsewhere leaves them.
 fn remove_abandoned_staging(out_dir: &Path) {
