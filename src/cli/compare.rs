@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use ringsweep::engine::{Backend, BackendChoice, own_setup};
 use ringsweep::figure::{Canvas, TEXT_SCALE, draw_colour_bar, draw_mollweide};
 use ringsweep::preset::Preset;
-use ringsweep::sweep::output::write_atomically;
+use ringsweep::sweep::output::{METRIC_COLUMNS, write_atomically};
 
 /// Arguments of `ringsweep compare`.
 #[derive(Debug, Args)]
@@ -39,16 +39,8 @@ struct Cached {
     coverage_rad_s: Vec<f32>,
 }
 
-const METRIC_KEYS: [&str; 8] = [
-    "coverage_2deg",
-    "coverage_5deg",
-    "coverage_10deg",
-    "max_gap_deg",
-    "orthogonality",
-    "axis_speed_max_rad_s",
-    "axis_speed_mean_rad_s",
-    "stall_fraction",
-];
+/// The coverage metrics of the table: the sweep summary's first eight columns.
+const METRIC_KEYS: &[&str] = METRIC_COLUMNS.split_at(8).0;
 const DETOUR_KEYS: [&str; 4] = [
     "detour_mean",
     "detour_median",

@@ -1,6 +1,5 @@
-//! CPU twin of `shaders/solve.wgsl` (and of the solver in `shaders/common.wgsl`): the f32
-//! equilibrium solve of one (setup, speed sample) evaluation, step for step as the
-//! shader does it. The f64 reference in `model::equilibrium` is what both are checked
+//! CPU twin of `shaders/solve.wgsl`: the f32 equilibrium solve of one (setup, speed
+//! sample) evaluation, step for step as the shader does it. The f64 reference in `model::equilibrium` is what both are checked
 //! against; this twin is what the GPU is checked against and the fallback without one.
 
 use glam::Vec3;
@@ -237,7 +236,7 @@ pub fn solve_dissipation(
     }
 }
 
-/// The paper's fixed point, as `solve_paper` in common.wgsl.
+/// The paper's fixed point, as `solve_paper` in solve.wgsl.
 pub fn solve_paper(
     samples: &[GpuSample],
     setup: &GpuSetup,
