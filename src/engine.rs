@@ -242,15 +242,21 @@ pub fn detours_for(
     })
 }
 
+/// `preset` with its `[sweep]` variation removed: one setup, its own tilts and directions.
+pub fn own_setup_preset(preset: &Preset) -> Preset {
+    let mut own = preset.clone();
+    own.sweep.tilt = TiltSweep::Fixed;
+    own.sweep.directions = vec![DirectionVariation::Nominal; own.layout.rings.len()];
+    own
+}
+
 /// The preset's own setup (its tilts and directions, no `[sweep]` variation) swept on
 /// `backend`, with its detours: what `plan` and `compare` work from.
 pub fn own_setup(
     preset: &Preset,
     backend: &Backend,
 ) -> Result<(SweepPlan, SetupResult, DetourOutcome), EngineError> {
-    let mut own = preset.clone();
-    own.sweep.tilt = TiltSweep::Fixed;
-    own.sweep.directions = vec![DirectionVariation::Nominal; own.layout.rings.len()];
+    let own = own_setup_preset(preset);
     let plan = SweepPlan::new(&own, own.equilibrium)?;
     let mut result = None;
     run_sweep(

@@ -9,3 +9,4 @@ pub mod model;
 pub mod preset;
 pub mod rng;
 pub mod sweep;
+pub mod ui;

@@ -2,9 +2,11 @@
 
 mod bench;
 mod compare;
+pub mod gui;
 mod models;
 mod plan;
 mod progress;
+mod render;
 mod solve;
 mod study;
 mod sweep;
@@ -12,11 +14,14 @@ mod sweep;
 use clap::{Parser, Subcommand};
 
 /// Motion model, sweeps and figures for Roller Rings active-surface hands.
+///
+/// With no command: the explorer window on a bundled preset when a display exists,
+/// otherwise that preset's sweep and figures written to ./ringsweep-out/.
 #[derive(Debug, Parser)]
 #[command(name = "ringsweep", version, about)]
 pub struct Cli {
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -37,11 +42,20 @@ enum Command {
     Compare(compare::CompareArgs),
     /// The angle between the dissipation and paper answers over all speed directions.
     Models(models::ModelsArgs),
+    /// The interactive explorer in a desktop window.
+    Gui(gui::GuiArgs),
+    /// An explorer view drawn offscreen to PNG (no window or display needed).
+    Render(render::RenderArgs),
 }
 
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {
+    let Some(command) = cli.command else {
+        return gui::run_default();
+    };
+    match command {
+        Command::Gui(args) => gui::run(&args),
+        Command::Render(args) => render::run(&args),
         Command::Solve(args) => solve::run(&args),
         Command::Sweep(args) => sweep::run(&args),
         Command::Bench(args) => bench::run(&args),

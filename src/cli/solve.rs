@@ -69,7 +69,7 @@ struct SolveReport {
     angle_to_paper_deg: Option<f64>,
 }
 
-fn parse_speeds(text: &str, preset: &Preset) -> anyhow::Result<Vec<f64>> {
+pub fn parse_speeds(text: &str, preset: &Preset) -> anyhow::Result<Vec<f64>> {
     let speeds = text
         .split(',')
         .map(|item| {

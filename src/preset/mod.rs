@@ -4,6 +4,7 @@
 mod bundled;
 pub mod reader;
 pub mod sweep_tables;
+pub mod writer;
 
 use std::path::Path;
 

@@ -1,0 +1,122 @@
+//! `ringsweep render`: an explorer view drawn offscreen through egui-wgpu with the app's own
+//! drawing code (no window, no display), written as PNG.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, bail};
+use clap::Args;
+
+use ringsweep::preset::Preset;
+use ringsweep::ui::headless::{HeadlessRenderer, figure_pixels_per_point, render_explorer, render_view, write_png};
+use ringsweep::ui::jobs::SharedBackend;
+use ringsweep::ui::state::SweepState;
+use ringsweep::ui::{Explorer, View};
+
+/// Arguments of `ringsweep render`.
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// Preset file, or the name of a bundled preset.
+    preset: String,
+    /// Which view.
+    #[arg(long, default_value = "dashboard", value_parser = View::ALL.map(View::name))]
+    view: String,
+    /// Output PNG file.
+    #[arg(long)]
+    out: PathBuf,
+    /// Image size in pixels, WIDTHxHEIGHT.
+    #[arg(long, default_value = "1600x1000")]
+    size: String,
+    /// Only the view, filling the image (a figure); default: the whole explorer window.
+    #[arg(long)]
+    figure: bool,
+    /// More presets for the compare view, comma separated (the first preset comes first).
+    #[arg(long, value_delimiter = ',')]
+    compare: Vec<String>,
+    /// Belt speeds (mm/s), one per ring, comma separated; default: the explorer's own.
+    #[arg(long)]
+    speeds: Option<String>,
+    /// Do not sweep (views that need results say so).
+    #[arg(long)]
+    no_sweep: bool,
+}
+
+/// Parses WIDTHxHEIGHT.
+pub fn parse_size(text: &str) -> anyhow::Result<[u32; 2]> {
+    let (w, h) = text
+        .split_once(['x', 'X'])
+        .with_context(|| format!("`{text}` is not WIDTHxHEIGHT, e.g. 1600x1000"))?;
+    let parse = |s: &str, what: &str| -> anyhow::Result<u32> {
+        let v: u32 = s
+            .trim()
+            .parse()
+            .with_context(|| format!("{what} `{s}` in `{text}` is not a whole number of pixels"))?;
+        if !(64..=8192).contains(&v) {
+            bail!("{what} {v} in `{text}` is outside 64..=8192 pixels");
+        }
+        Ok(v)
+    };
+    Ok([parse(w, "width")?, parse(h, "height")?])
+}
+
+/// Puts an explorer into the state a run asked for: the view, belt speeds, the comparison
+/// panes (for two or more presets) and the sweep, started in the background.
+pub fn prepare_explorer(
+    explorer: &mut Explorer,
+    ctx: &egui::Context,
+    presets: &[Preset],
+    view: View,
+    sweep: bool,
+    speeds: Option<&str>,
+) -> anyhow::Result<()> {
+    explorer.view = view;
+    if let Some(text) = speeds {
+        explorer.state.speeds_mm_s = super::solve::parse_speeds(text, &explorer.state.preset).context("--speeds")?;
+        explorer.state.resolve();
+    }
+    if presets.len() > 1 || view == View::Compare {
+        for preset in presets {
+            explorer.add_compare(preset.clone(), ctx);
+        }
+    }
+    if sweep && view != View::Compare {
+        explorer.start_sweep(ctx);
+    }
+    Ok(())
+}
+
+/// Runs `ringsweep render`.
+pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
+    let view = View::from_name(&args.view).context("--view")?;
+    let size = parse_size(&args.size).context("--size")?;
+    if args.out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase) != Some("png".to_owned()) {
+        bail!("--out {}: the file name must end in .png", args.out.display());
+    }
+    let mut presets = vec![Preset::resolve(&args.preset)?];
+    for name in &args.compare {
+        presets.push(Preset::resolve(name)?);
+    }
+    let ctx = egui::Context::default();
+    let mut explorer = Explorer::new(presets[0].clone(), SharedBackend::default());
+    prepare_explorer(&mut explorer, &ctx, &presets, view, !args.no_sweep, args.speeds.as_deref())?;
+    explorer.wait_for_jobs();
+    if let SweepState::Failed(error) = &explorer.state.sweep_state {
+        bail!("the sweep of {} failed: {error}", explorer.state.preset.name);
+    }
+    let mut renderer = HeadlessRenderer::new().map_err(anyhow::Error::msg)?;
+    let image = if args.figure {
+        render_view(&mut renderer, &mut explorer.state, view, size, figure_pixels_per_point(size[0]))
+    } else {
+        render_explorer(&mut renderer, &mut explorer, size, 1.0)
+    }
+    .map_err(anyhow::Error::msg)?;
+    write_png(&image, &args.out).map_err(anyhow::Error::msg)?;
+    println!(
+        "wrote {} ({} x {} px, view {}, {})",
+        args.out.display(),
+        size[0],
+        size[1],
+        view.name(),
+        renderer.adapter()
+    );
+    Ok(())
+}

@@ -1,0 +1,86 @@
+//! Writing a preset back to TOML after edits in the explorer: the original text's tables
+//! are kept (sweep, coverage, detour, model) and the object and rings are replaced by the
+//! edited values. The result is loaded back and checked before anything is written.
+
+use std::path::Path;
+
+use glam::DVec3;
+use toml::{Table, Value};
+
+use super::Preset;
+use crate::model::Shape;
+
+fn vec3(v: DVec3) -> Value {
+    Value::Array(v.to_array().iter().map(|&x| Value::Float(x)).collect())
+}
+
+fn object_table(shape: &Shape) -> Table {
+    let mut t = Table::new();
+    t.insert("shape".into(), Value::String(shape.kind_name().into()));
+    match *shape {
+        Shape::Sphere { radius_mm } => {
+            t.insert("radius_mm".into(), Value::Float(radius_mm));
+        }
+        Shape::Box { half_extents_mm } | Shape::Ellipsoid { half_extents_mm } => {
+            t.insert("half_extents_mm".into(), vec3(half_extents_mm));
+        }
+        Shape::Cylinder {
+            radius_mm,
+            half_length_mm,
+        } => {
+            t.insert("radius_mm".into(), Value::Float(radius_mm));
+            t.insert("half_length_mm".into(), Value::Float(half_length_mm));
+        }
+    }
+    t
+}
+
+/// The preset as TOML text, with its current object and rings.
+pub fn to_toml(preset: &Preset) -> Result<String, String> {
+    let mut table: Table = toml::from_str(&preset.text)
+        .map_err(|e| format!("{}: the preset's own text does not parse: {e}", preset.origin))?;
+    table.insert("name".into(), Value::String(preset.name.clone()));
+    table.insert("object".into(), Value::Table(object_table(&preset.layout.shape)));
+    let rings: Vec<Value> = preset
+        .layout
+        .rings
+        .iter()
+        .zip(&preset.labels)
+        .map(|(ring, label)| {
+            let mut t = Table::new();
+            t.insert("label".into(), Value::String(label.clone()));
+            t.insert("direction".into(), vec3(ring.direction));
+            t.insert("finger_axis".into(), vec3(ring.finger_axis));
+            t.insert("tilt_deg".into(), Value::Float(ring.tilt_deg));
+            t.insert("normal_force_n".into(), Value::Float(ring.normal_force_n));
+            t.insert("friction".into(), Value::Float(ring.friction));
+            t.insert("belt_width_mm".into(), Value::Float(ring.belt_width_mm));
+            t.insert("max_speed_mm_s".into(), Value::Float(ring.max_speed_mm_s));
+            Value::Table(t)
+        })
+        .collect();
+    table.insert("rings".into(), Value::Array(rings));
+    let body = toml::to_string(&table).map_err(|e| format!("cannot write TOML: {e}"))?;
+    Ok(format!(
+        "# Saved by ringsweep from {} (comments of the original are not kept).\n{body}",
+        preset.origin
+    ))
+}
+
+/// Writes the preset to `path` after checking that the text loads back to the same
+/// object and rings.
+pub fn save(preset: &Preset, path: &Path) -> Result<(), String> {
+    if path.as_os_str().is_empty() {
+        return Err("no file name given to save the preset to".to_owned());
+    }
+    let text = to_toml(preset)?;
+    let reloaded = Preset::from_toml_str(&text, &path.display().to_string(), &preset.name)
+        .map_err(|e| format!("the saved preset would not load: {e}"))?;
+    if reloaded.layout != preset.layout || reloaded.labels != preset.labels {
+        return Err(format!(
+            "{}: the written preset does not reproduce the layout; nothing written",
+            path.display()
+        ));
+    }
+    crate::sweep::output::write_atomically(path, text.as_bytes()).map_err(|e| e.to_string())
+}

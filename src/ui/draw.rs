@@ -1,0 +1,278 @@
+//! Drawing helpers shared by the views: colours, arrows, colour bars and axis ticks.
+
+use egui::epaint::{Mesh, Vertex, WHITE_UV};
+use egui::{Align2, Color32, FontId, Painter, Pos2, Rect, Shape, Stroke, Vec2};
+
+use crate::figure;
+
+/// Ink for text and frames.
+pub const INK: Color32 = Color32::from_rgb(25, 25, 25);
+/// Colour of axes with no value (not reached).
+pub const NO_VALUE: Color32 = Color32::from_rgb(
+    figure::NO_VALUE.0[0],
+    figure::NO_VALUE.0[1],
+    figure::NO_VALUE.0[2],
+);
+/// Ring colours, in ring order (cycled).
+pub const RING_COLOURS: [Color32; 6] = [
+    Color32::from_rgb(31, 119, 180),
+    Color32::from_rgb(255, 127, 14),
+    Color32::from_rgb(44, 160, 44),
+    Color32::from_rgb(148, 103, 189),
+    Color32::from_rgb(140, 86, 75),
+    Color32::from_rgb(227, 119, 194),
+];
+/// The angular velocity arrow.
+pub const OMEGA: Color32 = Color32::from_rgb(214, 39, 40);
+/// The translation velocity arrow.
+pub const VELOCITY: Color32 = Color32::from_rgb(23, 190, 207);
+/// Axis colours x, y, z.
+pub const AXIS_COLOURS: [Color32; 3] = [
+    Color32::from_rgb(200, 40, 40),
+    Color32::from_rgb(30, 150, 30),
+    Color32::from_rgb(40, 70, 210),
+];
+
+/// Text size of labels inside views (points); at 1 pixel per point and 1600 px wide this
+/// is 14 px, above the 10 px a printed figure needs.
+pub const LABEL_PT: f32 = 14.0;
+/// Text size of view titles (points).
+pub const TITLE_PT: f32 = 17.0;
+
+/// The colour of ring `index`.
+pub fn ring_colour(index: usize) -> Color32 {
+    RING_COLOURS[index % RING_COLOURS.len()]
+}
+
+/// Viridis at t ∈ [0, 1], the colour map of every figure.
+pub fn viridis(t: f64) -> Color32 {
+    let c = figure::viridis(t);
+    Color32::from_rgb(c.0[0], c.0[1], c.0[2])
+}
+
+/// `colour` darkened by `shade` ∈ [0, 1].
+pub fn shaded(colour: Color32, shade: f32) -> Color32 {
+    let s = |c: u8| (f32::from(c) * shade).round().clamp(0.0, 255.0) as u8;
+    Color32::from_rgba_unmultiplied(s(colour.r()), s(colour.g()), s(colour.b()), colour.a())
+}
+
+/// A font of `size` points.
+pub fn font(size: f32) -> FontId {
+    FontId::proportional(size)
+}
+
+/// Pushes the triangle (a, b, c) with one colour onto `mesh`.
+pub fn triangle(mesh: &mut Mesh, [a, b, c]: [Pos2; 3], colour: Color32) {
+    let base = mesh.vertices.len() as u32;
+    for pos in [a, b, c] {
+        mesh.vertices.push(Vertex {
+            pos,
+            uv: WHITE_UV,
+            color: colour,
+        });
+    }
+    mesh.indices.extend([base, base + 1, base + 2]);
+}
+
+/// An arrow from `from` to `to` with a filled head.
+pub fn arrow(painter: &Painter, from: Pos2, to: Pos2, width: f32, colour: Color32) {
+    let along = to - from;
+    let length = along.length();
+    if length < 1.0 {
+        painter.circle_filled(from, width * 1.5, colour);
+        return;
+    }
+    let dir = along / length;
+    let head = (4.0 * width + 6.0).min(0.5 * length);
+    let base = to - dir * head;
+    painter.line_segment([from, base], Stroke::new(width, colour));
+    let side = Vec2::new(-dir.y, dir.x) * head * 0.45;
+    painter.add(Shape::convex_polygon(
+        vec![to, base + side, base - side],
+        colour,
+        Stroke::NONE,
+    ));
+}
+
+/// Labels placed so that none overlaps another: each new label tries several spots
+/// around its anchor point and takes the first free one.
+#[derive(Default)]
+pub struct Labels {
+    placed: Vec<Rect>,
+}
+
+impl Labels {
+    /// Draws `text` at a fixed spot (like [`halo_text`]) and keeps its box free.
+    pub fn fixed(&mut self, painter: &Painter, pos: Pos2, anchor: Align2, text: &str, size: f32, colour: Color32) {
+        self.placed.push(halo_text(painter, pos, anchor, text, size, colour));
+    }
+
+    /// Draws `text` next to `at` (`gap` points away) in the first of eight directions
+    /// where it overlaps no earlier label; the first direction if none is free.
+    pub fn near(&mut self, painter: &Painter, at: Pos2, gap: f32, text: &str, size: f32, colour: Color32) {
+        let size_pt = painter.layout_no_wrap(text.to_owned(), font(size), colour).size();
+        let d = gap;
+        let candidates = [
+            (Align2::LEFT_BOTTOM, Vec2::new(d, -d)),
+            (Align2::RIGHT_BOTTOM, Vec2::new(-d, -d)),
+            (Align2::LEFT_TOP, Vec2::new(d, d)),
+            (Align2::RIGHT_TOP, Vec2::new(-d, d)),
+            (Align2::CENTER_BOTTOM, Vec2::new(0.0, -1.5 * d)),
+            (Align2::CENTER_TOP, Vec2::new(0.0, 1.5 * d)),
+            (Align2::LEFT_CENTER, Vec2::new(1.5 * d, 0.0)),
+            (Align2::RIGHT_CENTER, Vec2::new(-1.5 * d, 0.0)),
+        ];
+        let free = |rect: &Rect| !self.placed.iter().any(|p| p.intersects(*rect));
+        let (anchor, offset) = candidates
+            .iter()
+            .copied()
+            .find(|(anchor, offset)| free(&anchor.anchor_size(at + *offset, size_pt)))
+            .unwrap_or(candidates[0]);
+        self.placed.push(halo_text(painter, at + offset, anchor, text, size, colour));
+    }
+}
+
+/// Text with a white halo so that it stays legible over coloured maps; returns its box.
+pub fn halo_text(painter: &Painter, pos: Pos2, anchor: Align2, text: &str, size: f32, colour: Color32) -> Rect {
+    let halo = Color32::from_rgba_unmultiplied(255, 255, 255, 200);
+    for offset in [
+        Vec2::new(1.0, 0.0),
+        Vec2::new(-1.0, 0.0),
+        Vec2::new(0.0, 1.0),
+        Vec2::new(0.0, -1.0),
+    ] {
+        painter.text(pos + offset, anchor, text, font(size), halo);
+    }
+    painter.text(pos, anchor, text, font(size), colour)
+}
+
+/// Smallest text size (points) that [`fitted_text`] shrinks to: 11 px at 1 pixel per
+/// point, above the 10 px a printed figure needs.
+pub const MIN_TEXT_PT: f32 = 11.0;
+
+/// Text that fits `max_width`: shrunk down to [`MIN_TEXT_PT`], then shortened with "…",
+/// so that neighbouring labels never overlap.
+pub fn fitted_text(
+    painter: &Painter,
+    pos: Pos2,
+    anchor: Align2,
+    text: &str,
+    size: f32,
+    max_width: f32,
+    colour: Color32,
+) {
+    let mut size = size;
+    let mut text = text.to_owned();
+    loop {
+        let galley = painter.layout_no_wrap(text.clone(), font(size), colour);
+        let too_wide = galley.size().x > max_width;
+        if !too_wide || (size <= MIN_TEXT_PT && text.chars().count() <= 2) {
+            let rect = anchor.anchor_size(pos, galley.size());
+            painter.galley(rect.min, galley, colour);
+            return;
+        }
+        if size > MIN_TEXT_PT {
+            size = (size - 1.0).max(MIN_TEXT_PT);
+        } else {
+            let mut chars: Vec<char> = text.trim_end_matches('…').chars().collect();
+            chars.pop();
+            text = chars.into_iter().collect::<String>() + "…";
+        }
+    }
+}
+
+/// About `target` round tick values covering [lo, hi].
+pub fn nice_ticks(lo: f64, hi: f64, target: usize) -> Vec<f64> {
+    let span = hi - lo;
+    if !(span.is_finite() && span > 0.0) {
+        return vec![lo];
+    }
+    let raw = span / target.max(1) as f64;
+    let magnitude = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 2.5, 5.0, 10.0]
+        .iter()
+        .map(|m| m * magnitude)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * magnitude);
+    let first = (lo / step).ceil() as i64;
+    let last = (hi / step + 1e-9).floor() as i64;
+    (first..=last).map(|k| k as f64 * step).collect()
+}
+
+/// A tick label with as many decimals as the tick spacing needs.
+pub fn tick_label(value: f64, step: f64) -> String {
+    let decimals = if step >= 1.0 {
+        0
+    } else {
+        (-step.log10()).ceil().clamp(0.0, 6.0) as usize
+    };
+    let text = format!("{value:.decimals$}");
+    if text.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
+        "0".to_owned()
+    } else {
+        text
+    }
+}
+
+/// A horizontal viridis colour bar for [lo, hi] in `rect` (the gradient takes the top
+/// third; ticks and `label`, which should carry the unit, sit below it).
+pub fn colour_bar(painter: &Painter, rect: Rect, lo: f64, hi: f64, label: &str) {
+    let bar = Rect::from_min_size(rect.min, Vec2::new(rect.width(), 16.0));
+    let mut mesh = Mesh::default();
+    let steps = 64;
+    for i in 0..steps {
+        let x0 = bar.left() + bar.width() * i as f32 / steps as f32;
+        let x1 = bar.left() + bar.width() * (i + 1) as f32 / steps as f32;
+        let colour = viridis((f64::from(i) + 0.5) / f64::from(steps));
+        mesh.add_colored_rect(
+            Rect::from_min_max(Pos2::new(x0, bar.top()), Pos2::new(x1 + 0.5, bar.bottom())),
+            colour,
+        );
+    }
+    painter.add(Shape::mesh(mesh));
+    painter.rect_stroke(bar, 0.0, Stroke::new(1.0, INK), egui::StrokeKind::Outside);
+    let ticks = nice_ticks(lo, hi, 5);
+    let step = if ticks.len() > 1 { ticks[1] - ticks[0] } else { hi - lo };
+    let span = (hi - lo).max(1e-12);
+    for value in ticks {
+        let x = bar.left() + (((value - lo) / span) as f32) * bar.width();
+        painter.line_segment(
+            [Pos2::new(x, bar.bottom()), Pos2::new(x, bar.bottom() + 5.0)],
+            Stroke::new(1.0, INK),
+        );
+        painter.text(
+            Pos2::new(x, bar.bottom() + 6.0),
+            Align2::CENTER_TOP,
+            tick_label(value, step),
+            font(LABEL_PT),
+            INK,
+        );
+    }
+    fitted_text(
+        painter,
+        Pos2::new(bar.center().x, bar.bottom() + 8.0 + LABEL_PT + 4.0),
+        Align2::CENTER_TOP,
+        label,
+        LABEL_PT,
+        bar.width() * 1.6,
+        INK,
+    );
+}
+
+/// Height a [`colour_bar`] needs (points).
+pub const COLOUR_BAR_HEIGHT: f32 = 16.0 + 8.0 + 2.0 * LABEL_PT + 12.0;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_are_round_and_cover_the_range() {
+        assert_eq!(nice_ticks(0.0, 90.0, 6), vec![0.0, 20.0, 40.0, 60.0, 80.0]);
+        let t = nice_ticks(0.0, 1.23, 5);
+        assert_eq!(t.first(), Some(&0.0));
+        assert!(t.windows(2).all(|w| ((w[1] - w[0]) - 0.25).abs() < 1e-12), "{t:?}");
+        assert_eq!(tick_label(0.25, 0.25), "0.25");
+        assert_eq!(tick_label(40.0, 20.0), "40");
+    }
+}

@@ -1,0 +1,240 @@
+//! Drawing the explorer without a window: egui frames run on a plain `egui::Context`, the
+//! output is painted by egui-wgpu into an offscreen texture and read back (lavapipe is
+//! fine). `ringsweep render`, figure export and the snapshot tests all go through here.
+
+use std::path::Path;
+
+use egui::{Pos2, RawInput, Rect, Vec2, ViewportId, ViewportInfo};
+use image::RgbaImage;
+
+use super::state::ViewState;
+use super::{Explorer, View, apply_style, draw_view};
+use crate::gpu::GpuContext;
+
+/// The colour format rendered to; egui's colours are already gamma-encoded, so a
+/// non-sRGB target stores them as they are (eframe picks the same kind of surface).
+pub const TARGET_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+
+/// Frames run before the one that is painted: egui sizes panels and text in the first
+/// passes and settles by the third.
+pub const SETTLE_FRAMES: usize = 3;
+
+/// An egui-wgpu renderer on its own device.
+pub struct HeadlessRenderer {
+    gpu: GpuContext,
+    renderer: egui_wgpu::Renderer,
+}
+
+impl HeadlessRenderer {
+    /// Opens a device (the same adapter choice as the sweeps) and an egui renderer on it.
+    pub fn new() -> Result<Self, String> {
+        let gpu = GpuContext::new().map_err(|e| format!("cannot open a GPU adapter for rendering: {e}"))?;
+        let renderer = egui_wgpu::Renderer::new(&gpu.device, TARGET_FORMAT, egui_wgpu::RendererOptions::PREDICTABLE);
+        Ok(Self { gpu, renderer })
+    }
+
+    /// The adapter, for reports.
+    pub fn adapter(&self) -> String {
+        self.gpu.describe()
+    }
+
+    /// Applies the texture uploads of one frame (call for every frame, in order).
+    pub fn set_textures(&mut self, delta: &egui::TexturesDelta) {
+        for (id, images) in &delta.set {
+            for image in images {
+                self.renderer
+                    .update_texture(&self.gpu.device, &self.gpu.queue, *id, image);
+            }
+        }
+    }
+
+    /// Frees the textures a frame released (after painting it).
+    pub fn free_textures(&mut self, delta: &egui::TexturesDelta) {
+        for id in &delta.free {
+            self.renderer.free_texture(id);
+        }
+    }
+
+    /// Paints `output` of `ctx` at `size_px` and reads the pixels back.
+    pub fn paint(&mut self, ctx: &egui::Context, output: &egui::FullOutput, size_px: [u32; 2]) -> Result<RgbaImage, String> {
+        let device = &self.gpu.device;
+        let queue = &self.gpu.queue;
+        let ppp = output.pixels_per_point;
+        let screen = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: size_px,
+            pixels_per_point: ppp,
+        };
+        let primitives = ctx.tessellate(output.shapes.clone(), ppp);
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("ringsweep-headless"),
+            size: wgpu::Extent3d {
+                width: size_px[0],
+                height: size_px[1],
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: TARGET_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&Default::default());
+        let mut encoder = device.create_command_encoder(&Default::default());
+        let user_buffers = self
+            .renderer
+            .update_buffers(device, queue, &mut encoder, &primitives, &screen);
+        {
+            let mut pass = encoder
+                .begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("ringsweep-headless"),
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                        view: &view,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color::WHITE),
+                            store: wgpu::StoreOp::Store,
+                        },
+                        depth_slice: None,
+                    })],
+                    ..Default::default()
+                })
+                .forget_lifetime();
+            self.renderer.render(&mut pass, &primitives, &screen);
+        }
+        // Rows of a texture-to-buffer copy are padded to 256 bytes.
+        let unpadded = size_px[0] * 4;
+        let padded = unpadded.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("ringsweep-headless-readback"),
+            size: u64::from(padded) * u64::from(size_px[1]),
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        encoder.copy_texture_to_buffer(
+            texture.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buffer,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(padded),
+                    rows_per_image: None,
+                },
+            },
+            texture.size(),
+        );
+        queue.submit(user_buffers.into_iter().chain([encoder.finish()]));
+        let slice = buffer.slice(..);
+        let (sender, receiver) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |result| {
+            let _ = sender.send(result);
+        });
+        device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| format!("rendering failed: {e}"))?;
+        receiver
+            .recv()
+            .map_err(|e| format!("rendering failed: {e}"))?
+            .map_err(|e| format!("cannot read the rendered image back: {e}"))?;
+        let data = slice
+            .get_mapped_range()
+            .map_err(|e| format!("cannot read the rendered image back: {e}"))?;
+        let mut pixels = Vec::with_capacity((unpadded * size_px[1]) as usize);
+        for row in data.chunks_exact(padded as usize) {
+            pixels.extend_from_slice(&row[..unpadded as usize]);
+        }
+        RgbaImage::from_raw(size_px[0], size_px[1], pixels).ok_or_else(|| "the rendered image has the wrong size".to_owned())
+    }
+}
+
+/// The input of a headless frame: a screen of `size_px` pixels at `pixels_per_point`.
+pub fn raw_input(size_px: [u32; 2], pixels_per_point: f32, frame: usize) -> RawInput {
+    let size_pt = Vec2::new(size_px[0] as f32, size_px[1] as f32) / pixels_per_point;
+    let mut input = RawInput {
+        screen_rect: Some(Rect::from_min_size(Pos2::ZERO, size_pt)),
+        time: Some(frame as f64 / 60.0),
+        predicted_dt: 1.0 / 60.0,
+        ..Default::default()
+    };
+    input.viewports.insert(
+        ViewportId::ROOT,
+        ViewportInfo {
+            native_pixels_per_point: Some(pixels_per_point),
+            ..Default::default()
+        },
+    );
+    input
+}
+
+/// Runs [`SETTLE_FRAMES`] frames of `draw` and paints the last one.
+pub fn render_frames(
+    renderer: &mut HeadlessRenderer,
+    size_px: [u32; 2],
+    pixels_per_point: f32,
+    mut draw: impl FnMut(&mut egui::Ui),
+) -> Result<RgbaImage, String> {
+    if size_px[0] == 0 || size_px[1] == 0 || size_px[0] > 8192 || size_px[1] > 8192 {
+        return Err(format!("image size {}x{} is outside 1..=8192 pixels per side", size_px[0], size_px[1]));
+    }
+    let ctx = egui::Context::default();
+    apply_style(&ctx);
+    let mut image = None;
+    for frame in 0..SETTLE_FRAMES {
+        let output = ctx.run_ui(raw_input(size_px, pixels_per_point, frame), &mut draw);
+        renderer.set_textures(&output.textures_delta);
+        if frame + 1 == SETTLE_FRAMES {
+            image = Some(renderer.paint(&ctx, &output, size_px)?);
+        }
+        renderer.free_textures(&output.textures_delta);
+    }
+    image.ok_or_else(|| "no frame was rendered".to_owned())
+}
+
+/// The whole explorer window as the desktop shows it.
+pub fn render_explorer(
+    renderer: &mut HeadlessRenderer,
+    explorer: &mut Explorer,
+    size_px: [u32; 2],
+    pixels_per_point: f32,
+) -> Result<RgbaImage, String> {
+    render_frames(renderer, size_px, pixels_per_point, |ui| explorer.ui(ui))
+}
+
+/// One view alone, filling the image (a figure).
+pub fn render_view(
+    renderer: &mut HeadlessRenderer,
+    state: &mut ViewState,
+    view: View,
+    size_px: [u32; 2],
+    pixels_per_point: f32,
+) -> Result<RgbaImage, String> {
+    render_frames(renderer, size_px, pixels_per_point, |ui| {
+        let rect = ui.max_rect();
+        let _ = draw_view(ui, rect, state, view);
+    })
+}
+
+/// Pixels per point for a figure `width_px` wide: 1 up to 1600 px, then growing with the
+/// width so that text keeps its share of the figure.
+pub fn figure_pixels_per_point(width_px: u32) -> f32 {
+    (width_px as f32 / 1600.0).max(1.0)
+}
+
+/// Renders `view` of `state` and writes it as PNG to `path` (atomically).
+pub fn render_view_png(state: &mut ViewState, view: View, size_px: [u32; 2], path: &Path) -> Result<(), String> {
+    let mut renderer = HeadlessRenderer::new()?;
+    let image = render_view(&mut renderer, state, view, size_px, figure_pixels_per_point(size_px[0]))?;
+    write_png(&image, path)
+}
+
+/// Encodes `image` as PNG and writes it atomically (no half-written file on failure).
+pub fn write_png(image: &RgbaImage, path: &Path) -> Result<(), String> {
+    let mut bytes = Vec::new();
+    image
+        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .map_err(|e| format!("cannot encode {}: {e}", path.display()))?;
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).map_err(|e| format!("cannot create folder {}: {e}", parent.display()))?;
+    }
+    crate::sweep::output::write_atomically(path, &bytes).map_err(|e| e.to_string())
+}

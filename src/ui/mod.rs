@@ -1,0 +1,819 @@
+//! The explorer: egui views of a preset (3D scene, coverage sphere, equal-area map, metric
+//! plots, presets side by side) and the controls around them. The same code draws the
+//! desktop window (`ringsweep gui`), the headless PNGs (`ringsweep render`) and the
+//! snapshot tests.
+
+pub mod camera;
+pub mod controls;
+pub mod coverage;
+pub mod draw;
+pub mod headless;
+pub mod jobs;
+pub mod plots;
+pub mod scene;
+pub mod state;
+
+use std::sync::Arc;
+
+use egui::{Align2, Color32, Rect, Ui, Vec2};
+
+use crate::engine::own_setup_preset;
+use crate::preset::Preset;
+use crate::sweep::plan::{SetupResult, SweepPlan};
+use coverage::{SphereData, map_max, map_view, sphere_view};
+use jobs::{JobEvent, SharedBackend, SweepJob};
+use state::{ComparePane, SweepState, ViewState};
+
+/// The main views.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum View {
+    /// The object, rings and resulting motion in 3D.
+    Scene,
+    /// The axis-coverage sphere.
+    Coverage,
+    /// The equal-area map of the same data.
+    Map,
+    /// Scene, sphere, map and plots together.
+    Dashboard,
+    /// Metrics against tilt.
+    Plots,
+    /// Twist mode: the map of translation directions.
+    Translation,
+    /// Presets side by side.
+    Compare,
+}
+
+impl View {
+    /// Every view, in tab order.
+    pub const ALL: [View; 7] = [
+        View::Dashboard,
+        View::Scene,
+        View::Coverage,
+        View::Map,
+        View::Plots,
+        View::Translation,
+        View::Compare,
+    ];
+
+    /// The name used on the command line (`--view`) and in file names.
+    pub fn name(self) -> &'static str {
+        match self {
+            View::Scene => "scene",
+            View::Coverage => "coverage",
+            View::Map => "map",
+            View::Dashboard => "dashboard",
+            View::Plots => "plots",
+            View::Translation => "translation",
+            View::Compare => "compare",
+        }
+    }
+
+    /// Parses a `--view` name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|v| v.name() == name)
+    }
+
+    fn tab_label(self) -> &'static str {
+        match self {
+            View::Scene => "Scene",
+            View::Coverage => "Coverage sphere",
+            View::Map => "Map",
+            View::Dashboard => "Dashboard",
+            View::Plots => "Tilt plots",
+            View::Translation => "Translation",
+            View::Compare => "Compare",
+        }
+    }
+}
+
+/// Sweeps keep the coverage maps of at most this many setups (about 50 kB each at nside 32);
+/// later setups keep their metrics only.
+pub const MAX_SETUP_MAPS: usize = 2048;
+
+/// A message in the status line.
+#[derive(Clone, Debug)]
+struct Status {
+    text: String,
+    error: bool,
+}
+
+/// The explorer's whole state: what the views draw plus the jobs and text fields around
+/// them.
+pub struct Explorer {
+    /// The view in the central panel.
+    pub view: View,
+    /// What the views draw.
+    pub state: ViewState,
+    /// Whether the side panels are shown (off: the view fills the window).
+    pub show_controls: bool,
+    backend: SharedBackend,
+    job: Option<SweepJob>,
+    compare_jobs: Vec<Option<SweepJob>>,
+    export_job: Option<std::sync::mpsc::Receiver<Result<String, String>>>,
+    results_stale: bool,
+    status: Option<Status>,
+    controls: controls::ControlsState,
+}
+
+impl Explorer {
+    /// The explorer on `preset`, nothing swept yet.
+    pub fn new(preset: Preset, backend: SharedBackend) -> Self {
+        let controls = controls::ControlsState::for_preset(&preset);
+        Self {
+            view: View::Dashboard,
+            state: ViewState::new(preset),
+            show_controls: true,
+            backend,
+            job: None,
+            compare_jobs: Vec::new(),
+            export_job: None,
+            results_stale: false,
+            status: None,
+            controls,
+        }
+    }
+
+    /// Switches to another preset (results and comparison panes are kept apart: the panes
+    /// stay, the sweep results go).
+    pub fn load_preset(&mut self, preset: Preset) {
+        self.cancel_sweep();
+        let compare = std::mem::take(&mut self.state.compare);
+        let orbits = (self.state.scene_orbit, self.state.sphere_orbit);
+        self.controls = controls::ControlsState::for_preset(&preset);
+        self.state = ViewState::new(preset);
+        self.state.compare = compare;
+        (self.state.scene_orbit, self.state.sphere_orbit) = orbits;
+        self.results_stale = false;
+    }
+
+    /// Whether a sweep, comparison or export is still running.
+    pub fn is_busy(&self) -> bool {
+        self.job.is_some() || self.compare_jobs.iter().any(Option::is_some) || self.export_job.is_some()
+    }
+
+    /// Starts a sweep of the current preset (as edited) in the background.
+    pub fn start_sweep(&mut self, ctx: &egui::Context) {
+        self.cancel_sweep();
+        match SweepPlan::new(&self.state.preset, self.state.preset.equilibrium) {
+            Ok(plan) => {
+                self.state.sweep_state = SweepState::Running {
+                    done: 0,
+                    total: plan.total_solves(),
+                };
+                self.state.results = Arc::new(Vec::new());
+                self.state.selected_setup = 0;
+                self.results_stale = false;
+                let ctx = ctx.clone();
+                self.job = Some(SweepJob::start(plan, self.backend.clone(), move || {
+                    ctx.request_repaint()
+                }));
+            }
+            Err(error) => self.set_error(format!("cannot sweep {}: {error}", self.state.preset.name)),
+        }
+    }
+
+    /// Stops the running sweep (the setups already in are kept).
+    pub fn cancel_sweep(&mut self) {
+        if let Some(job) = self.job.take() {
+            job.cancel();
+            self.state.sweep_state = SweepState::Cancelled;
+        }
+    }
+
+    /// Adds a preset to the side-by-side comparison and sweeps its own setup.
+    pub fn add_compare(&mut self, preset: Preset, ctx: &egui::Context) {
+        let own = own_setup_preset(&preset);
+        let pane = ComparePane {
+            preset,
+            result: None,
+            state: SweepState::NotRun,
+        };
+        self.state.compare.push(pane);
+        let job = match SweepPlan::new(&own, own.equilibrium) {
+            Ok(plan) => {
+                let ctx = ctx.clone();
+                self.state.compare.last_mut().map(|p| {
+                    p.state = SweepState::Running {
+                        done: 0,
+                        total: plan.total_solves(),
+                    }
+                });
+                Some(SweepJob::start(plan, self.backend.clone(), move || ctx.request_repaint()))
+            }
+            Err(error) => {
+                if let Some(p) = self.state.compare.last_mut() {
+                    p.state = SweepState::Failed(error.to_string());
+                }
+                None
+            }
+        };
+        self.compare_jobs.push(job);
+    }
+
+    /// Blocks until every background job has ended, applying their results (used by the
+    /// headless renderer and tests; the window polls instead).
+    pub fn wait_for_jobs(&mut self) {
+        while self.is_busy() {
+            self.poll_jobs();
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+    }
+
+    /// Takes in whatever the background jobs sent.
+    pub fn poll_jobs(&mut self) {
+        if let Some(job) = &mut self.job {
+            for event in job.poll() {
+                match event {
+                    JobEvent::Setup(result) => push_result(&mut self.state, *result),
+                    JobEvent::Finished(outcome) => {
+                        self.state.sweep_state = match outcome {
+                            Ok(crate::engine::SweepStatus::Completed { seconds }) => SweepState::Completed {
+                                seconds,
+                                backend: self
+                                    .backend
+                                    .get()
+                                    .map(|b| b.adapter())
+                                    .unwrap_or_default(),
+                            },
+                            Ok(crate::engine::SweepStatus::Cancelled) => SweepState::Cancelled,
+                            Err(error) => SweepState::Failed(error),
+                        };
+                    }
+                }
+            }
+            if job.is_finished() {
+                self.job = None;
+            } else {
+                let (done, total) = job.progress();
+                self.state.sweep_state = SweepState::Running { done, total };
+            }
+        }
+        for (pane, slot) in self.state.compare.iter_mut().zip(&mut self.compare_jobs) {
+            let Some(job) = slot else { continue };
+            for event in job.poll() {
+                match event {
+                    JobEvent::Setup(result) => pane.result = Some(Arc::new(*result)),
+                    JobEvent::Finished(Ok(_)) => {
+                        pane.state = SweepState::Completed {
+                            seconds: 0.0,
+                            backend: String::new(),
+                        }
+                    }
+                    JobEvent::Finished(Err(error)) => pane.state = SweepState::Failed(error),
+                }
+            }
+            if job.is_finished() {
+                *slot = None;
+            }
+        }
+        if let Some(export) = &self.export_job
+            && let Ok(outcome) = export.try_recv()
+        {
+            self.export_job = None;
+            match outcome {
+                Ok(text) => self.set_info(text),
+                Err(text) => self.set_error(text),
+            }
+        }
+    }
+
+    fn set_error(&mut self, text: String) {
+        self.status = Some(Status { text, error: true });
+    }
+
+    fn set_info(&mut self, text: String) {
+        self.status = Some(Status { text, error: false });
+    }
+
+    /// Draws the whole explorer into `ui` (the window's root, or a headless frame).
+    pub fn ui(&mut self, ui: &mut Ui) {
+        self.poll_jobs();
+        apply_style(ui.ctx());
+        if self.show_controls {
+            egui::Panel::top("ringsweep-top").show(ui, |ui| self.top_bar(ui));
+            egui::Panel::bottom("ringsweep-status").show(ui, |ui| self.status_line(ui));
+            egui::Panel::left("ringsweep-controls")
+                .exact_size(330.0)
+                .resizable(false)
+                .show(ui, |ui| {
+                    egui::ScrollArea::vertical().show(ui, |ui| {
+                        let outcome = controls::controls_panel(ui, &mut self.controls, &mut self.state);
+                        self.after_edit(outcome);
+                    });
+                });
+            egui::Panel::right("ringsweep-results")
+                .exact_size(290.0)
+                .resizable(false)
+                .show(ui, |ui| {
+                    egui::ScrollArea::vertical().show(ui, |ui| {
+                        controls::results_panel(ui, &mut self.state, self.results_stale)
+                    });
+                });
+        }
+        egui::CentralPanel::no_frame().show(ui, |ui| {
+            let rect = ui.max_rect();
+            if self.view == View::Compare && self.show_controls {
+                self.compare_bar(ui);
+            }
+            let rect = Rect::from_min_max(Pos2Ext::with_y(rect.min, ui.cursor().top()), rect.max);
+            let moved = draw_view(ui, rect, &mut self.state, self.view);
+            self.after_edit(moved);
+        });
+        if self.is_busy() {
+            ui.ctx().request_repaint_after(std::time::Duration::from_millis(50));
+        }
+    }
+
+    fn after_edit(&mut self, outcome: Result<bool, String>) {
+        match outcome {
+            Ok(true) => {
+                if !self.state.results.is_empty() {
+                    self.results_stale = true;
+                }
+                self.controls.sync_from(&self.state.preset);
+            }
+            Ok(false) => {}
+            Err(error) => self.set_error(error),
+        }
+    }
+
+    fn top_bar(&mut self, ui: &mut Ui) {
+        ui.add_space(4.0);
+        ui.horizontal_wrapped(|ui| {
+            ui.strong("ringsweep");
+            ui.separator();
+            let mut chosen = None;
+            let label = ui.label("preset:");
+            egui::ComboBox::from_id_salt("bundled-preset")
+                .selected_text(self.state.preset.name.clone())
+                .width(200.0)
+                .show_ui(ui, |ui| {
+                    for (name, _) in crate::preset::BUNDLED {
+                        if ui.selectable_label(self.state.preset.name == *name, *name).clicked() {
+                            chosen = Some(*name);
+                        }
+                    }
+                })
+                .response
+                .labelled_by(label.id);
+            if let Some(name) = chosen {
+                match Preset::bundled(name) {
+                    Ok(preset) => self.load_preset(preset),
+                    Err(error) => self.set_error(error.to_string()),
+                }
+            }
+            let label = ui.label("file:");
+            ui.add(egui::TextEdit::singleline(&mut self.controls.path).desired_width(200.0))
+                .labelled_by(label.id);
+            if ui.button("Open").clicked() {
+                match Preset::load(std::path::Path::new(self.controls.path.trim())) {
+                    Ok(preset) => {
+                        let origin = preset.origin.clone();
+                        self.load_preset(preset);
+                        self.set_info(format!("opened {origin}"));
+                    }
+                    Err(error) => self.set_error(error.to_string()),
+                }
+            }
+            if ui.button("Save").clicked() {
+                let path = std::path::PathBuf::from(self.controls.path.trim());
+                match crate::preset::writer::save(&self.state.preset, &path) {
+                    Ok(()) => self.set_info(format!("saved {}", path.display())),
+                    Err(error) => self.set_error(error),
+                }
+            }
+            ui.separator();
+            if ui.button("Export PNG").clicked() {
+                self.export_png();
+            }
+            if ui.button("Export CSV/JSON").clicked() {
+                match export_results(&self.state, std::path::Path::new(&self.controls.export_dir)) {
+                    Ok(text) => self.set_info(text),
+                    Err(text) => self.set_error(text),
+                }
+            }
+        });
+        ui.horizontal_wrapped(|ui| {
+            for view in View::ALL {
+                if view == View::Translation && !matches!(self.state.preset.motion, crate::model::Motion::Twist(_)) {
+                    continue;
+                }
+                ui.selectable_value(&mut self.view, view, view.tab_label());
+            }
+            ui.separator();
+            match &self.state.sweep_state {
+                SweepState::Running { done, total } => {
+                    let fraction = *done as f32 / (*total).max(1) as f32;
+                    ui.add(
+                        egui::ProgressBar::new(fraction)
+                            .desired_width(220.0)
+                            .text(format!("sweeping: {} of {} solves", compact(*done), compact(*total))),
+                    );
+                    if ui.button("Cancel").clicked() {
+                        self.cancel_sweep();
+                    }
+                }
+                _ => {
+                    if ui.button("Run sweep").clicked() {
+                        self.start_sweep(ui.ctx());
+                    }
+                }
+            }
+        });
+        ui.add_space(2.0);
+    }
+
+    fn status_line(&mut self, ui: &mut Ui) {
+        ui.horizontal(|ui| match &self.status {
+            Some(status) if status.error => {
+                ui.colored_label(Color32::from_rgb(180, 20, 20), &status.text);
+            }
+            Some(status) => {
+                ui.label(&status.text);
+            }
+            None => {
+                ui.label(format!(
+                    "{} — {}",
+                    self.state.preset.origin, self.state.preset.description
+                ));
+            }
+        });
+    }
+
+    fn compare_bar(&mut self, ui: &mut Ui) {
+        ui.horizontal(|ui| {
+            ui.add_space(8.0);
+            let label = ui.label("Compare with:");
+            let mut chosen = None;
+            egui::ComboBox::from_id_salt("compare-add")
+                .selected_text("add a bundled preset")
+                .width(200.0)
+                .show_ui(ui, |ui| {
+                    for (name, _) in crate::preset::BUNDLED {
+                        if ui.selectable_label(false, *name).clicked() {
+                            chosen = Some(*name);
+                        }
+                    }
+                })
+                .response
+                .labelled_by(label.id);
+            if let Some(name) = chosen {
+                match Preset::bundled(name) {
+                    Ok(preset) => self.add_compare(preset, ui.ctx()),
+                    Err(error) => self.set_error(error.to_string()),
+                }
+            }
+            if ui.button("Add the current preset").clicked() {
+                let preset = self.state.preset.clone();
+                self.add_compare(preset, ui.ctx());
+            }
+            if !self.state.compare.is_empty() && ui.button("Clear").clicked() {
+                self.state.compare.clear();
+                for job in self.compare_jobs.drain(..).flatten() {
+                    job.cancel();
+                }
+            }
+        });
+    }
+
+    fn export_png(&mut self) {
+        let mut state = self.state.clone();
+        let view = self.view;
+        let dir = std::path::PathBuf::from(&self.controls.export_dir);
+        let path = dir.join(format!("{}-{}.png", state.preset.name, view.name()));
+        let (sender, receiver) = std::sync::mpsc::channel();
+        self.export_job = Some(receiver);
+        self.set_info(format!("exporting {} …", path.display()));
+        std::thread::spawn(move || {
+            let outcome = headless::render_view_png(&mut state, view, [1600, 1000], &path)
+                .map(|()| format!("wrote {} (1600 × 1000 px)", path.display()));
+            let _ = sender.send(outcome);
+        });
+    }
+}
+
+/// Small helper: a point with another y.
+trait Pos2Ext {
+    fn with_y(self, y: f32) -> Self;
+}
+
+impl Pos2Ext for egui::Pos2 {
+    fn with_y(self, y: f32) -> Self {
+        egui::pos2(self.x, y)
+    }
+}
+
+/// Appends a finished setup, dropping its maps beyond [`MAX_SETUP_MAPS`].
+fn push_result(state: &mut ViewState, mut result: SetupResult) {
+    let results = Arc::make_mut(&mut state.results);
+    if results.len() >= MAX_SETUP_MAPS {
+        result.map_speed_rad_s = Vec::new();
+        result.map_winner = Vec::new();
+        result.translation_speed_mm_s = None;
+    }
+    // Show the preset's own setup (its tilts and directions) when the sweep contains it.
+    let own = result.setup.tilt_deg
+        == state.preset.layout.rings.iter().map(|r| r.tilt_deg).collect::<Vec<_>>()
+        && result.setup.directions
+            == state.preset.layout.rings.iter().map(|r| r.direction).collect::<Vec<_>>();
+    if own {
+        state.selected_setup = results.len();
+    }
+    results.push(Arc::new(result));
+}
+
+/// 1234567 → "1.23M".
+fn compact(n: u64) -> String {
+    let n = n as f64;
+    if n >= 1e9 {
+        format!("{:.2}G", n / 1e9)
+    } else if n >= 1e6 {
+        format!("{:.2}M", n / 1e6)
+    } else if n >= 1e3 {
+        format!("{:.1}k", n / 1e3)
+    } else {
+        format!("{n}")
+    }
+}
+
+/// Text sizes for legible figures: nothing below 12 points.
+pub fn apply_style(ctx: &egui::Context) {
+    use egui::{FontFamily, FontId, TextStyle};
+    ctx.global_style_mut(|style| {
+        style.visuals = egui::Visuals::light();
+        style.text_styles = [
+            (TextStyle::Small, FontId::new(12.0, FontFamily::Proportional)),
+            (TextStyle::Body, FontId::new(14.0, FontFamily::Proportional)),
+            (TextStyle::Button, FontId::new(14.0, FontFamily::Proportional)),
+            (TextStyle::Heading, FontId::new(18.0, FontFamily::Proportional)),
+            (TextStyle::Monospace, FontId::new(13.0, FontFamily::Monospace)),
+        ]
+        .into();
+        style.animation_time = 0.0;
+    });
+}
+
+/// The colour range and label of the coverage views.
+const COVERAGE_LABEL: &str = "largest |ω| reached about the axis (rad/s)";
+const TRANSLATION_LABEL: &str = "largest |v| reached along the direction (mm/s)";
+
+/// Draws `view` into `rect`. Returns Ok(true) when the user moved a ring.
+pub fn draw_view(ui: &mut Ui, rect: Rect, state: &mut ViewState, view: View) -> Result<bool, String> {
+    match view {
+        View::Scene => scene::scene_view(ui, rect, state),
+        View::Coverage => {
+            coverage_sphere(ui, rect, state);
+            Ok(false)
+        }
+        View::Map => {
+            coverage_map(ui, rect, state);
+            Ok(false)
+        }
+        View::Plots => {
+            plots_view(ui, rect, state);
+            Ok(false)
+        }
+        View::Translation => {
+            translation_map(ui, rect, state);
+            Ok(false)
+        }
+        View::Compare => {
+            compare_view(ui, rect, state);
+            Ok(false)
+        }
+        View::Dashboard => {
+            let half = rect.width() / 2.0;
+            let mid_y = rect.top() + rect.height() / 2.0;
+            let left = Rect::from_min_max(rect.min, egui::pos2(rect.left() + half, rect.bottom()));
+            let top_right = Rect::from_min_max(egui::pos2(rect.left() + half, rect.top()), egui::pos2(rect.right(), mid_y));
+            let bottom_right = Rect::from_min_max(egui::pos2(rect.left() + half, mid_y), rect.max);
+            let moved = scene::scene_view(ui, left, state);
+            coverage_sphere(ui, top_right.shrink(1.0), state);
+            if plots::has_tilt_axis(&state.results) {
+                plots_view(ui, bottom_right.shrink(1.0), state);
+            } else {
+                coverage_map(ui, bottom_right.shrink(1.0), state);
+            }
+            let painter = ui.painter();
+            let line = egui::Stroke::new(1.0, Color32::from_gray(200));
+            painter.line_segment([top_right.left_top(), bottom_right.left_bottom()], line);
+            painter.line_segment([top_right.left_bottom(), top_right.right_bottom()], line);
+            moved
+        }
+    }
+}
+
+fn placeholder(ui: &mut Ui, rect: Rect, title: &str, text: &str) {
+    let painter = ui.painter_at(rect);
+    painter.rect_filled(rect, 0.0, Color32::WHITE);
+    draw::fitted_text(
+        &painter,
+        rect.left_top() + egui::vec2(10.0, 8.0),
+        Align2::LEFT_TOP,
+        title,
+        draw::TITLE_PT,
+        rect.width() - 20.0,
+        draw::INK,
+    );
+    painter.text(rect.center(), Align2::CENTER_CENTER, text, draw::font(draw::LABEL_PT), Color32::from_gray(90));
+}
+
+fn waiting_text(state: &ViewState) -> String {
+    match &state.sweep_state {
+        SweepState::Running { done, total } => format!(
+            "sweeping … {:.0} % ({} of {} solves)",
+            100.0 * *done as f64 / (*total).max(1) as f64,
+            compact(*done),
+            compact(*total)
+        ),
+        SweepState::Failed(error) => format!("the sweep failed: {error}"),
+        _ => "no sweep results yet: press “Run sweep”".to_owned(),
+    }
+}
+
+fn setup_title(state: &ViewState, what: &str) -> String {
+    match state.selected() {
+        Some(result) if state.results.len() > 1 => format!(
+            "{what} — {}, setup {} (tilt {})",
+            state.preset.name,
+            result.setup.index,
+            controls::tilt_list(&result.setup.tilt_deg)
+        ),
+        _ => format!("{what} — {}", state.preset.name),
+    }
+}
+
+fn omega_marker(state: &ViewState) -> Option<(glam::DVec3, &'static str)> {
+    state.solution.turns().then_some((state.solution.omega_rad_s, "ω now"))
+}
+
+fn coverage_sphere(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
+    let title = setup_title(state, "Axis coverage");
+    let Some(result) = state.selected().filter(|r| !r.map_speed_rad_s.is_empty()) else {
+        placeholder(ui, rect, &title, &waiting_text(state));
+        return;
+    };
+    let result = result.map_speed_rad_s.clone();
+    let data = SphereData {
+        values: &result,
+        nside: state.nside(),
+        lo: 0.0,
+        hi: map_max(&result).max(1e-9),
+        label: COVERAGE_LABEL,
+        marker: omega_marker(state),
+    };
+    let mut orbit = state.sphere_orbit;
+    sphere_view(ui, rect, &mut orbit, &title, &data);
+    state.sphere_orbit = orbit;
+}
+
+fn coverage_map(ui: &mut Ui, rect: Rect, state: &ViewState) {
+    let title = setup_title(state, "Axis coverage, equal-area map");
+    match state.selected().filter(|r| !r.map_speed_rad_s.is_empty()) {
+        Some(result) => {
+            let data = SphereData {
+                values: &result.map_speed_rad_s,
+                nside: state.nside(),
+                lo: 0.0,
+                hi: map_max(&result.map_speed_rad_s).max(1e-9),
+                label: COVERAGE_LABEL,
+                marker: omega_marker(state),
+            };
+            map_view(ui, rect, &title, &data);
+        }
+        None => placeholder(ui, rect, &title, &waiting_text(state)),
+    }
+}
+
+fn translation_map(ui: &mut Ui, rect: Rect, state: &ViewState) {
+    let title = setup_title(state, "Translation directions, equal-area map");
+    let values = state.selected().and_then(|r| r.translation_speed_mm_s.clone());
+    match values {
+        Some(values) if !values.is_empty() => {
+            let marker = state
+                .solution
+                .velocity_mm_s
+                .filter(|v| v.length() > 1e-9)
+                .map(|v| (v, "v now"));
+            let data = SphereData {
+                values: &values,
+                nside: state.nside(),
+                lo: 0.0,
+                hi: map_max(&values).max(1e-9),
+                label: TRANSLATION_LABEL,
+                marker,
+            };
+            map_view(ui, rect, &title, &data);
+        }
+        _ if !matches!(state.preset.motion, crate::model::Motion::Twist(_)) => placeholder(
+            ui,
+            rect,
+            &title,
+            "this preset is in rotation mode: set [model] motion = \"twist\" to see translations",
+        ),
+        _ => placeholder(ui, rect, &title, &waiting_text(state)),
+    }
+}
+
+fn plots_view(ui: &mut Ui, rect: Rect, state: &ViewState) {
+    if plots::has_tilt_axis(&state.results) {
+        let twist = matches!(state.preset.motion, crate::model::Motion::Twist(_));
+        plots::tilt_plots(&ui.painter_at(rect), rect, &state.results, twist);
+    } else if state.results.is_empty() {
+        placeholder(ui, rect, "Metrics against ring tilt", &waiting_text(state));
+    } else {
+        placeholder(
+            ui,
+            rect,
+            "Metrics against ring tilt",
+            "this sweep does not vary the tilt (see [sweep] tilt_deg in the preset)",
+        );
+    }
+}
+
+fn compare_view(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
+    if state.compare.is_empty() {
+        placeholder(
+            ui,
+            rect,
+            "Presets side by side",
+            "add presets above (or start with `ringsweep gui A B …`)",
+        );
+        return;
+    }
+    let hi = state
+        .compare
+        .iter()
+        .filter_map(|p| p.result.as_ref().map(|r| map_max(&r.map_speed_rad_s)))
+        .fold(1e-9, f64::max);
+    let count = state.compare.len();
+    let width = rect.width() / count as f32;
+    let metrics_height = 7.0 * (draw::LABEL_PT + 6.0) + 12.0;
+    let mut orbit = state.sphere_orbit;
+    for (k, pane) in state.compare.iter().enumerate() {
+        let column = Rect::from_min_size(
+            egui::pos2(rect.left() + k as f32 * width, rect.top()),
+            Vec2::new(width, rect.height()),
+        )
+        .shrink(2.0);
+        let sphere_rect = Rect::from_min_max(column.min, egui::pos2(column.right(), column.bottom() - metrics_height));
+        let metrics_rect = Rect::from_min_max(egui::pos2(column.left(), sphere_rect.bottom()), column.max);
+        match &pane.result {
+            Some(result) => {
+                let data = SphereData {
+                    values: &result.map_speed_rad_s,
+                    nside: pane.preset.coverage.nside,
+                    lo: 0.0,
+                    hi,
+                    label: COVERAGE_LABEL,
+                    marker: None,
+                };
+                sphere_view(ui, sphere_rect, &mut orbit, &pane.preset.name, &data);
+                controls::compare_metrics(&ui.painter_at(metrics_rect), metrics_rect, result, state.compare.first().and_then(|p| p.result.as_deref()));
+            }
+            None => {
+                let text = match &pane.state {
+                    SweepState::Failed(error) => format!("failed: {error}"),
+                    _ => "sweeping its own setup …".to_owned(),
+                };
+                placeholder(ui, column, &pane.preset.name, &text);
+            }
+        }
+    }
+    state.sphere_orbit = orbit;
+}
+
+/// Writes the results of the latest sweep as a sweep output folder (summary.csv,
+/// summary.json, coverage.npy, manifest.json) under `dir`.
+pub fn export_results(state: &ViewState, dir: &std::path::Path) -> Result<String, String> {
+    if state.results.is_empty() {
+        return Err("nothing to export: run a sweep first".to_owned());
+    }
+    let out = dir.join(format!("{}-results", state.preset.name));
+    let pixels = crate::sweep::healpix::pixel_count(state.nside()) as usize;
+    let twist = matches!(state.preset.motion, crate::model::Motion::Twist(_));
+    let mut writer = crate::sweep::output::SweepWriter::create(&out, &state.preset.labels, pixels, None, twist)
+        .map_err(|e| e.to_string())?;
+    for result in state.results.iter() {
+        let mut full = (**result).clone();
+        if full.map_speed_rad_s.len() != pixels {
+            full.map_speed_rad_s = vec![0.0; pixels];
+        }
+        if twist && full.translation_speed_mm_s.as_ref().is_none_or(|t| t.len() != pixels) {
+            full.translation_speed_mm_s = Some(vec![0.0; pixels]);
+        }
+        if let Err(error) = writer.push(&full, None) {
+            writer.abandon();
+            return Err(error.to_string());
+        }
+    }
+    let manifest = serde_json::json!({
+        "preset": state.preset.name,
+        "origin": state.preset.origin,
+        "setups": state.results.len(),
+        "complete": matches!(state.sweep_state, SweepState::Completed { .. }),
+        "exported_by": "ringsweep gui",
+    });
+    writer.finish(&manifest).map_err(|e| e.to_string())?;
+    Ok(format!("wrote {} setup(s) to {}", state.results.len(), out.display()))
+}

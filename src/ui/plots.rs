@@ -1,0 +1,188 @@
+//! Metrics against ring tilt for tilt sweeps: one small plot per metric, every setup a
+//! dot, the mean at each tilt joined by a line, axes labelled with units.
+
+use egui::{Align2, Color32, Painter, Pos2, Rect, Shape as EguiShape, Stroke, Vec2};
+
+use super::draw::{self, INK, LABEL_PT, TITLE_PT, nice_ticks, tick_label};
+use crate::sweep::plan::SetupResult;
+
+/// One plotted metric: its title (with unit) and how to read it from a result.
+pub struct Metric {
+    /// Axis title with unit.
+    pub title: &'static str,
+    /// The value of a setup (None: not defined, e.g. max gap with nothing reached).
+    pub value: fn(&SetupResult) -> Option<f64>,
+}
+
+/// The metrics plotted against tilt.
+pub fn tilt_metrics(twist: bool) -> Vec<Metric> {
+    let mut metrics = vec![
+        Metric {
+            title: "coverage within 5° (%)",
+            value: |r| Some(100.0 * r.metrics.coverage_5deg),
+        },
+        Metric {
+            title: "largest gap (°)",
+            value: |r| r.metrics.max_gap_deg,
+        },
+        Metric {
+            title: "orthogonality (sin of widest pair, 1 = 90°)",
+            value: |r| Some(r.metrics.orthogonality),
+        },
+        Metric {
+            title: "fastest rotation (rad/s)",
+            value: |r| Some(r.metrics.axis_speed_max_rad_s),
+        },
+    ];
+    if twist {
+        metrics.push(Metric {
+            title: "pure translation (% of speed directions)",
+            value: |r| {
+                r.metrics
+                    .translation
+                    .map(|t| 100.0 * t.pure_translation_fraction)
+            },
+        });
+    }
+    metrics
+}
+
+/// The tilt a setup is plotted at: the mean of its ring tilts (degrees; tilt sweeps over
+/// all rings give every ring the same tilt).
+pub fn setup_tilt_deg(result: &SetupResult) -> f64 {
+    let tilts = &result.setup.tilt_deg;
+    tilts.iter().sum::<f64>() / tilts.len().max(1) as f64
+}
+
+/// Whether the results span more than one tilt (otherwise there is nothing to plot).
+pub fn has_tilt_axis(results: &[std::sync::Arc<SetupResult>]) -> bool {
+    let mut tilts = results.iter().map(|r| setup_tilt_deg(r));
+    match tilts.next() {
+        Some(first) => tilts.any(|t| (t - first).abs() > 1e-9),
+        None => false,
+    }
+}
+
+/// Draws every metric of `tilt_metrics` in a grid inside `rect`.
+pub fn tilt_plots(painter: &Painter, rect: Rect, results: &[std::sync::Arc<SetupResult>], twist: bool) {
+    painter.rect_filled(rect, 0.0, Color32::WHITE);
+    draw::fitted_text(
+        &painter,
+        rect.left_top() + egui::vec2(10.0, 8.0),
+        Align2::LEFT_TOP,
+        "Metrics against ring tilt",
+        draw::TITLE_PT,
+        rect.width() - 20.0,
+        draw::INK,
+    );
+    let metrics = tilt_metrics(twist);
+    let columns = if rect.width() > 900.0 && metrics.len() > 4 { 3 } else { 2 };
+    let rows = metrics.len().div_ceil(columns);
+    let area = Rect::from_min_max(rect.min + Vec2::new(0.0, TITLE_PT + 16.0), rect.max);
+    let cell = Vec2::new(area.width() / columns as f32, area.height() / rows as f32);
+    for (k, metric) in metrics.iter().enumerate() {
+        let origin = area.min + Vec2::new((k % columns) as f32 * cell.x, (k / columns) as f32 * cell.y);
+        line_plot(painter, Rect::from_min_size(origin, cell).shrink(8.0), metric, results);
+    }
+}
+
+/// One metric against tilt in `rect`.
+fn line_plot(painter: &Painter, rect: Rect, metric: &Metric, results: &[std::sync::Arc<SetupResult>]) {
+    let points: Vec<(f64, f64)> = results
+        .iter()
+        .filter_map(|r| (metric.value)(r).map(|v| (setup_tilt_deg(r), v)))
+        .filter(|(_, v)| v.is_finite())
+        .collect();
+    let plot = Rect::from_min_max(
+        rect.min + Vec2::new(LABEL_PT * 3.6, LABEL_PT + 10.0),
+        rect.max - Vec2::new(10.0, 2.0 * LABEL_PT + 14.0),
+    );
+    draw::fitted_text(
+        painter,
+        Pos2::new(rect.left(), rect.top()),
+        Align2::LEFT_TOP,
+        metric.title,
+        LABEL_PT,
+        rect.width(),
+        INK,
+    );
+    painter.rect_stroke(plot, 0.0, Stroke::new(1.0, INK), egui::StrokeKind::Middle);
+    painter.text(
+        Pos2::new(plot.center().x, rect.bottom()),
+        Align2::CENTER_BOTTOM,
+        "ring tilt α (°)",
+        draw::font(LABEL_PT),
+        INK,
+    );
+    if points.is_empty() {
+        painter.text(plot.center(), Align2::CENTER_CENTER, "no values", draw::font(LABEL_PT), INK);
+        return;
+    }
+    let (x_lo, x_hi) = range(points.iter().map(|p| p.0));
+    let (mut y_lo, mut y_hi) = range(points.iter().map(|p| p.1));
+    if y_hi - y_lo < 1e-9 {
+        y_lo -= 0.5_f64.max(y_lo.abs() * 0.1);
+        y_hi += 0.5_f64.max(y_hi.abs() * 0.1);
+    }
+    let pad = 0.06 * (y_hi - y_lo);
+    let (y_lo, y_hi) = ((y_lo - pad).min(if y_lo >= 0.0 { 0.0 } else { y_lo }), y_hi + pad);
+    let (x_lo, x_hi) = if x_hi - x_lo < 1e-9 { (x_lo - 1.0, x_hi + 1.0) } else { (x_lo, x_hi) };
+    let to_screen = |x: f64, y: f64| {
+        Pos2::new(
+            plot.left() + ((x - x_lo) / (x_hi - x_lo)) as f32 * plot.width(),
+            plot.bottom() - ((y - y_lo) / (y_hi - y_lo)) as f32 * plot.height(),
+        )
+    };
+    let grid = Stroke::new(1.0, Color32::from_gray(225));
+    let x_ticks = nice_ticks(x_lo, x_hi, ((plot.width() / 45.0) as usize).max(2));
+    let x_step = x_ticks.get(1).map(|t| t - x_ticks[0]).unwrap_or(1.0);
+    for x in &x_ticks {
+        let p = to_screen(*x, y_lo);
+        painter.line_segment([Pos2::new(p.x, plot.top()), Pos2::new(p.x, plot.bottom())], grid);
+        painter.text(
+            Pos2::new(p.x, plot.bottom() + 3.0),
+            Align2::CENTER_TOP,
+            tick_label(*x, x_step),
+            draw::font(LABEL_PT),
+            INK,
+        );
+    }
+    let y_ticks = nice_ticks(y_lo, y_hi, ((plot.height() / 45.0) as usize).max(2));
+    let y_step = y_ticks.get(1).map(|t| t - y_ticks[0]).unwrap_or(1.0);
+    for y in &y_ticks {
+        let p = to_screen(x_lo, *y);
+        painter.line_segment([Pos2::new(plot.left(), p.y), Pos2::new(plot.right(), p.y)], grid);
+        painter.text(
+            Pos2::new(plot.left() - 4.0, p.y),
+            Align2::RIGHT_CENTER,
+            tick_label(*y, y_step),
+            draw::font(LABEL_PT),
+            INK,
+        );
+    }
+    // Mean at each distinct tilt, joined.
+    let mut by_tilt: Vec<(f64, f64, usize)> = Vec::new();
+    for &(x, y) in &points {
+        match by_tilt.iter_mut().find(|(t, _, _)| (t - x).abs() < 1e-9) {
+            Some(entry) => {
+                entry.1 += y;
+                entry.2 += 1;
+            }
+            None => by_tilt.push((x, y, 1)),
+        }
+    }
+    by_tilt.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let colour = draw::ring_colour(0);
+    let line: Vec<Pos2> = by_tilt
+        .iter()
+        .map(|&(x, sum, n)| to_screen(x, sum / n as f64))
+        .collect();
+    painter.add(EguiShape::line(line, Stroke::new(2.0, colour)));
+    for &(x, y) in &points {
+        painter.circle_filled(to_screen(x, y), 3.0, colour);
+    }
+}
+
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
+}

@@ -1,0 +1,335 @@
+//! The 3D scene: the object, each ring on its finger at its contact, the belt velocities,
+//! and the resulting ω (and v in twist mode) as arrows. Drag to orbit; drag a contact dot
+//! to move that ring over the object's surface.
+
+use egui::epaint::Mesh;
+use egui::{Align2, Color32, Painter, Pos2, Rect, Sense, Shape as EguiShape, Stroke, Ui};
+use glam::DVec3;
+
+use super::camera::Projection;
+use super::draw::{
+    self, AXIS_COLOURS, INK, LABEL_PT, OMEGA, VELOCITY, arrow, halo_text, ring_colour,
+};
+use super::state::ViewState;
+use crate::model::Shape;
+
+/// Radius of the drawn finger around its axis (mm, for the picture only).
+const FINGER_RADIUS_MM: f64 = 8.0;
+/// Half length of the drawn finger segment (mm).
+const FINGER_HALF_LENGTH_MM: f64 = 22.0;
+/// Pixels within which a press picks a contact dot.
+const PICK_RADIUS_PX: f32 = 14.0;
+/// Surface mesh resolution (longitude × latitude cells).
+const MESH_LON: usize = 72;
+const MESH_LAT: usize = 36;
+
+/// Which contact a drag is moving (kept in egui's memory between frames).
+#[derive(Clone, Copy)]
+struct DraggedContact(Option<usize>);
+
+/// Draws the scene into `rect` and handles orbit and contact drags. Returns true when a
+/// ring was moved (the caller re-sweeps nothing; the live solve is already updated).
+pub fn scene_view(ui: &mut Ui, rect: Rect, state: &mut ViewState) -> Result<bool, String> {
+    let id = egui::Id::unique("ringsweep-scene");
+    let response = ui.interact(rect, id, Sense::click_and_drag());
+    let radius = state.object_radius_mm();
+    let extent = 1.15 * radius + 2.2 * FINGER_RADIUS_MM;
+    let mut moved = Ok(false);
+
+    let projection = Projection::fit(state.scene_orbit, rect.shrink(24.0), extent);
+    let mut dragged = ui
+        .ctx()
+        .data(|d| d.get_temp::<DraggedContact>(id))
+        .unwrap_or(DraggedContact(None));
+    if response.drag_started()
+        && let Some(pointer) = response.interact_pointer_pos()
+    {
+        dragged = DraggedContact(pick_contact(&projection, state, pointer));
+    }
+    if response.dragged() {
+        match (dragged.0, response.interact_pointer_pos()) {
+            (Some(ring), Some(pointer)) => {
+                if let Some(hit) = surface_under(&projection, &state.preset.layout.shape, pointer, extent) {
+                    let mut rings = state.preset.layout.rings.clone();
+                    rings[ring].direction = hit.normalize();
+                    moved = state
+                        .rebuild_layout(state.preset.layout.shape, rings)
+                        .map(|()| true);
+                }
+            }
+            _ => state.scene_orbit.drag(response.drag_delta()),
+        }
+    }
+    if response.drag_stopped() {
+        dragged = DraggedContact(None);
+    }
+    ui.ctx().data_mut(|d| d.insert_temp(id, dragged));
+
+    let projection = Projection::fit(state.scene_orbit, rect.shrink(24.0), extent);
+    let painter = ui.painter_at(rect);
+    painter.rect_filled(rect, 0.0, Color32::from_rgb(246, 246, 244));
+    draw_scene(&painter, &projection, state, dragged.0);
+    draw::fitted_text(
+        &painter,
+        rect.left_top() + egui::vec2(10.0, 8.0),
+        Align2::LEFT_TOP,
+        &format!("{} — rings and resulting motion", state.preset.name),
+        draw::TITLE_PT,
+        rect.width() - 20.0,
+        draw::INK,
+    );
+    painter.text(
+        rect.left_bottom() + egui::vec2(10.0, -8.0),
+        Align2::LEFT_BOTTOM,
+        "drag: orbit · drag a contact dot: move its ring",
+        draw::font(LABEL_PT),
+        Color32::from_gray(90),
+    );
+    axis_triad(&painter, &projection, rect.right_bottom() + egui::vec2(-60.0, -60.0));
+    moved
+}
+
+/// The picture without interaction (also what `render --view scene` draws).
+fn draw_scene(painter: &Painter, projection: &Projection, state: &ViewState, dragged: Option<usize>) {
+    let layout = &state.preset.layout;
+    let max_speed = layout
+        .rings
+        .iter()
+        .map(|r| r.max_speed_mm_s)
+        .fold(0.0, f64::max)
+        .max(1e-9);
+    // Rings on the far side first, then the object, then the near rings on top.
+    let (far, near): (Vec<usize>, Vec<usize>) = (0..layout.rings.len())
+        .partition(|&i| !projection.faces_viewer(layout.geometry[i].normal));
+    let mut ring_labels = Vec::new();
+    for &ring in &far {
+        ring_labels.push(draw_ring(painter, projection, state, ring, max_speed, 0.35, dragged == Some(ring)));
+    }
+    object_mesh(painter, projection, &layout.shape);
+    for &ring in &near {
+        ring_labels.push(draw_ring(painter, projection, state, ring, max_speed, 1.0, dragged == Some(ring)));
+    }
+    let mut labels = draw::Labels::default();
+    motion_arrows(painter, projection, state, &mut labels);
+    for (at, text, colour) in ring_labels {
+        labels.near(painter, at, 4.0, &text, LABEL_PT, colour);
+    }
+}
+
+fn with_alpha(colour: Color32, alpha: f32) -> Color32 {
+    Color32::from_rgba_unmultiplied(
+        colour.r(),
+        colour.g(),
+        colour.b(),
+        (f32::from(colour.a()) * alpha).round() as u8,
+    )
+}
+
+/// The object's surface: directions on a latitude-longitude grid, each cast onto the shape
+/// (exact for every star-shaped object), faces toward the viewer shaded by their normal.
+fn object_mesh(painter: &Painter, projection: &Projection, shape: &Shape) {
+    let direction = |i: usize, j: usize| {
+        let lon = i as f64 / MESH_LON as f64 * std::f64::consts::TAU;
+        let lat = (j as f64 / MESH_LAT as f64 - 0.5) * std::f64::consts::PI;
+        DVec3::new(lat.cos() * lon.cos(), lat.cos() * lon.sin(), lat.sin())
+    };
+    let mut grid = Vec::with_capacity((MESH_LON + 1) * (MESH_LAT + 1));
+    for j in 0..=MESH_LAT {
+        for i in 0..=MESH_LON {
+            grid.push(shape.ray_cast(direction(i, j)));
+        }
+    }
+    let at = |i: usize, j: usize| &grid[j * (MESH_LON + 1) + i];
+    let base = Color32::from_rgb(205, 200, 190);
+    let mut mesh = Mesh::default();
+    for j in 0..MESH_LAT {
+        for i in 0..MESH_LON {
+            let quad = [at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)];
+            for tri in [[0, 1, 2], [0, 2, 3]] {
+                let [a, b, c] = tri.map(|k| quad[k]);
+                let normal = (b.point_mm - a.point_mm).cross(c.point_mm - a.point_mm);
+                if normal.length() < 1e-12 || !projection.faces_viewer(normal) {
+                    continue;
+                }
+                let n = (a.normal + b.normal + c.normal).normalize_or_zero();
+                let colour = draw::shaded(base, projection.shade(n));
+                draw::triangle(
+                    &mut mesh,
+                    [a, b, c].map(|h| projection.screen(h.point_mm)),
+                    colour,
+                );
+            }
+        }
+    }
+    painter.add(EguiShape::mesh(mesh));
+}
+
+/// A ring: its finger (a segment along the finger axis), the ring around it touching the
+/// object at the contact, the belt velocity at the contact, and the contact dot. Returns
+/// where its label goes, the label and its colour.
+fn draw_ring(
+    painter: &Painter,
+    projection: &Projection,
+    state: &ViewState,
+    ring: usize,
+    max_speed_mm_s: f64,
+    alpha: f32,
+    dragged: bool,
+) -> (Pos2, String, Color32) {
+    let geometry = &state.preset.layout.geometry[ring];
+    let spec = &state.preset.layout.rings[ring];
+    let colour = with_alpha(ring_colour(ring), alpha);
+    let finger_axis = spec.finger_axis.normalize();
+    let centre = geometry.contact_mm + geometry.normal * (FINGER_RADIUS_MM + 2.0);
+    let finger = [
+        centre - finger_axis * FINGER_HALF_LENGTH_MM,
+        centre + finger_axis * FINGER_HALF_LENGTH_MM,
+    ];
+    // The finger as a capsule: outline, then body, then rounded ends.
+    let finger_px = (2.0 * FINGER_RADIUS_MM * projection.px_per_unit) as f32;
+    let skin = with_alpha(Color32::from_rgb(228, 196, 168), alpha * 0.6);
+    let outline = with_alpha(Color32::from_rgb(150, 120, 100), alpha * 0.6);
+    let ends = finger.map(|p| projection.screen(p));
+    painter.add(EguiShape::convex_polygon(
+        capsule(ends, finger_px / 2.0),
+        skin,
+        Stroke::new(1.0, outline),
+    ));
+    // The ring: a circle around the finger axis through the contact.
+    let (e1, e2) = finger_axis.any_orthonormal_pair();
+    let ring_radius = FINGER_RADIUS_MM + 2.0;
+    let points: Vec<Pos2> = (0..=48)
+        .map(|k| {
+            let t = f64::from(k) / 48.0 * std::f64::consts::TAU;
+            projection.screen(centre + ring_radius * (t.cos() * e1 + t.sin() * e2))
+        })
+        .collect();
+    painter.add(EguiShape::line(points, Stroke::new(3.0, colour)));
+    // Belt velocity at the contact, scaled so that the largest belt speed is 1.2 finger
+    // diameters long.
+    let speed = state.speeds_mm_s.get(ring).copied().unwrap_or(0.0);
+    let length_mm = speed / max_speed_mm_s * 2.4 * FINGER_RADIUS_MM * 1.5;
+    let p = geometry.contact_mm;
+    let tip = p + geometry.belt_dir * length_mm;
+    arrow(painter, projection.screen(p), projection.screen(tip), 3.0, colour);
+    let dot = projection.screen(p);
+    painter.circle(
+        dot,
+        if dragged { 8.0 } else { 6.0 },
+        colour,
+        Stroke::new(1.5, with_alpha(Color32::WHITE, alpha)),
+    );
+    (
+        projection.screen(finger[1]),
+        format!("{}  {:+.1} mm/s", state.preset.labels[ring], speed),
+        with_alpha(INK, alpha.max(0.6)),
+    )
+}
+
+/// The outline of a capsule of `radius` around the segment `ends` (screen points).
+fn capsule(ends: [Pos2; 2], radius: f32) -> Vec<Pos2> {
+    let along = ends[1] - ends[0];
+    let angle = if along.length() > 1e-3 { along.y.atan2(along.x) } else { 0.0 };
+    let mut points = Vec::with_capacity(50);
+    for (end, start) in [(ends[1], -std::f32::consts::FRAC_PI_2), (ends[0], std::f32::consts::FRAC_PI_2)] {
+        for k in 0..=24 {
+            let t = angle + start + std::f32::consts::PI * k as f32 / 24.0;
+            points.push(end + radius * egui::vec2(t.cos(), t.sin()));
+        }
+    }
+    points
+}
+
+/// ω from the origin (red; its length is fixed, the label gives the magnitude) and, in
+/// twist mode, v (cyan).
+fn motion_arrows(painter: &Painter, projection: &Projection, state: &ViewState, labels: &mut draw::Labels) {
+    let radius = state.object_radius_mm();
+    let origin = projection.screen(DVec3::ZERO);
+    let solution = &state.solution;
+    if solution.turns() {
+        let tip = projection.screen(solution.omega_rad_s.normalize() * radius * 1.55);
+        arrow(painter, origin, tip, 4.0, OMEGA);
+        labels.near(
+            painter,
+            tip,
+            4.0,
+            &format!("ω = {:.3} rad/s", solution.omega_rad_s.length()),
+            LABEL_PT,
+            OMEGA,
+        );
+    } else {
+        painter.circle_filled(origin, 5.0, OMEGA);
+        labels.near(painter, origin, 6.0, "ω ≈ 0 (no rotation)", LABEL_PT, OMEGA);
+    }
+    if let Some(v) = solution.velocity_mm_s
+        && v.length() > 1e-9
+    {
+        let tip = projection.screen(v.normalize() * radius * 1.3);
+        arrow(painter, origin, tip, 4.0, VELOCITY);
+        labels.near(
+            painter,
+            tip,
+            4.0,
+            &format!("v = {:.2} mm/s", v.length()),
+            LABEL_PT,
+            Color32::from_rgb(10, 110, 120),
+        );
+    }
+}
+
+/// Small x, y, z axes at `at`.
+pub fn axis_triad(painter: &Painter, projection: &Projection, at: Pos2) {
+    for (k, (axis, name)) in [(DVec3::X, "x"), (DVec3::Y, "y"), (DVec3::Z, "z")]
+        .into_iter()
+        .enumerate()
+    {
+        let tip = at + (projection.screen(axis) - projection.centre).normalized() * 40.0
+            * ((1.0 - axis.dot(projection.toward_viewer()).powi(2)).sqrt() as f32).max(0.15);
+        arrow(painter, at, tip, 2.0, AXIS_COLOURS[k]);
+        halo_text(painter, tip, Align2::CENTER_CENTER, name, LABEL_PT, AXIS_COLOURS[k]);
+    }
+}
+
+/// The front-facing contact nearest to `pointer`, within the pick radius.
+fn pick_contact(projection: &Projection, state: &ViewState, pointer: Pos2) -> Option<usize> {
+    state
+        .preset
+        .layout
+        .geometry
+        .iter()
+        .enumerate()
+        .filter(|(_, g)| projection.faces_viewer(g.normal))
+        .map(|(i, g)| (i, projection.screen(g.contact_mm).distance(pointer)))
+        .filter(|&(_, d)| d <= PICK_RADIUS_PX)
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(i, _)| i)
+}
+
+/// The first point of the object's surface under `pointer` (mm), if the pointer is over it.
+/// A point is inside when it is nearer the centre than the surface along its own direction
+/// (the objects are star-shaped about the origin).
+pub fn surface_under(projection: &Projection, shape: &Shape, pointer: Pos2, extent: f64) -> Option<DVec3> {
+    let (start, dir) = projection.ray(pointer, extent);
+    let inside = |p: DVec3| p.length() < 1e-9 || p.length() < shape.ray_cast(p).point_mm.length();
+    let steps = 256;
+    let step = 2.0 * extent / f64::from(steps);
+    let mut outside_t = 0.0;
+    for k in 1..=steps {
+        let t = f64::from(k) * step;
+        if inside(start + t * dir) {
+            let mut lo = outside_t;
+            let mut hi = t;
+            for _ in 0..40 {
+                let mid = 0.5 * (lo + hi);
+                if inside(start + mid * dir) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            return Some(start + hi * dir);
+        }
+        outside_t = t;
+    }
+    None
+}

@@ -1,0 +1,217 @@
+//! What the views draw: the preset being explored, the belt speeds and their live solve,
+//! the cameras, and the sweep results that have arrived. Cloneable, so that an export or
+//! the headless renderer draws exactly the state the window shows.
+
+use std::sync::Arc;
+
+use glam::DVec3;
+
+use super::camera::Orbit;
+use crate::model::equilibrium::{self, SolverSettings};
+use crate::model::twist::solve_twist;
+use crate::model::{Layout, Motion, Shape};
+use crate::preset::Preset;
+use crate::sweep::plan::SetupResult;
+
+/// The equilibrium for the current belt speeds (MODEL.md §2, or §6 in twist mode).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LiveSolution {
+    /// Angular velocity ω (rad/s, hand frame).
+    pub omega_rad_s: DVec3,
+    /// Twist mode: translation velocity v (mm/s); `None` in rotation mode.
+    pub velocity_mm_s: Option<DVec3>,
+    /// Relative residual torque at the answer.
+    pub residual_torque_rel: f64,
+    /// Iterations the solver took.
+    pub iterations: u32,
+    /// Whether it met its stopping criterion.
+    pub converged: bool,
+    /// Below this |ω| (rad/s) the object counts as not turning (the sweeps' stall floor).
+    pub stall_rad_s: f64,
+}
+
+impl LiveSolution {
+    /// Solves `preset`'s model for `speeds_mm_s` (one per ring).
+    pub fn solve(preset: &Preset, speeds_mm_s: &[f64]) -> Self {
+        let settings = SolverSettings::default();
+        let samples = preset.layout.samples(speeds_mm_s);
+        let max_speed = speeds_mm_s.iter().fold(0.0_f64, |m, s| m.max(s.abs()));
+        let max_radius = samples
+            .iter()
+            .map(|s| s.point_mm.length())
+            .fold(0.0, f64::max);
+        let stall_rad_s = preset.coverage.stall_rel * max_speed / max_radius.max(1e-300);
+        match &preset.motion {
+            Motion::Rotation => {
+                let e = equilibrium::solve(preset.equilibrium, &samples, &settings);
+                Self {
+                    omega_rad_s: e.omega_rad_s,
+                    velocity_mm_s: None,
+                    residual_torque_rel: e.residual_torque_rel,
+                    iterations: e.iterations,
+                    converged: e.converged,
+                    stall_rad_s,
+                }
+            }
+            Motion::Twist(free) => {
+                let t = solve_twist(&samples, free, &settings);
+                Self {
+                    omega_rad_s: t.omega_rad_s,
+                    velocity_mm_s: Some(t.velocity_mm_s),
+                    residual_torque_rel: t.residual_torque_rel,
+                    iterations: t.iterations,
+                    converged: t.converged,
+                    stall_rad_s,
+                }
+            }
+        }
+    }
+
+    /// Whether the object turns (|ω| above the stall floor).
+    pub fn turns(&self) -> bool {
+        self.omega_rad_s.length() > self.stall_rad_s
+    }
+}
+
+/// How the latest sweep stands.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SweepState {
+    /// No sweep was run for this preset.
+    NotRun,
+    /// Running: solves done of the total.
+    Running {
+        /// Solves done.
+        done: u64,
+        /// Solves in all.
+        total: u64,
+    },
+    /// Every setup is in.
+    Completed {
+        /// Wall time (s).
+        seconds: f64,
+        /// Backend and adapter.
+        backend: String,
+    },
+    /// Cancelled; the setups shown are the ones that finished.
+    Cancelled,
+    /// It failed.
+    Failed(String),
+}
+
+/// One preset of a side-by-side comparison and its own setup's results.
+#[derive(Clone, Debug)]
+pub struct ComparePane {
+    /// The preset.
+    pub preset: Preset,
+    /// Its own setup, once swept.
+    pub result: Option<Arc<SetupResult>>,
+    /// Progress or failure.
+    pub state: SweepState,
+}
+
+/// Everything a view draws.
+#[derive(Clone, Debug)]
+pub struct ViewState {
+    /// The preset being explored, with the user's edits.
+    pub preset: Preset,
+    /// Belt speed of each ring (mm/s).
+    pub speeds_mm_s: Vec<f64>,
+    /// The equilibrium for those speeds.
+    pub solution: LiveSolution,
+    /// Camera of the 3D scene.
+    pub scene_orbit: Orbit,
+    /// Camera of the coverage spheres.
+    pub sphere_orbit: Orbit,
+    /// Results of the latest sweep, in setup order.
+    pub results: Arc<Vec<Arc<SetupResult>>>,
+    /// How that sweep stands.
+    pub sweep_state: SweepState,
+    /// Which result the coverage views show (index into `results`).
+    pub selected_setup: usize,
+    /// Presets shown side by side.
+    pub compare: Vec<ComparePane>,
+}
+
+impl ViewState {
+    /// The state for `preset` with its default belt speeds: ring k at (−1)^k × 60 % of its
+    /// largest speed, then 30 %, 15 %, … so that the first view shows a turning object.
+    pub fn new(preset: Preset) -> Self {
+        let speeds_mm_s = default_speeds(&preset);
+        let solution = LiveSolution::solve(&preset, &speeds_mm_s);
+        Self {
+            preset,
+            speeds_mm_s,
+            solution,
+            scene_orbit: Orbit::default(),
+            sphere_orbit: Orbit::default(),
+            results: Arc::new(Vec::new()),
+            sweep_state: SweepState::NotRun,
+            selected_setup: 0,
+            compare: Vec::new(),
+        }
+    }
+
+    /// Re-solves for the current speeds (after any change of layout or speeds).
+    pub fn resolve(&mut self) {
+        self.solution = LiveSolution::solve(&self.preset, &self.speeds_mm_s);
+    }
+
+    /// Rebuilds the layout from edited ring specs and shape; on a bad ring the layout is
+    /// left as it was and the error says which ring.
+    pub fn rebuild_layout(&mut self, shape: Shape, rings: Vec<crate::model::RingSpec>) -> Result<(), String> {
+        let layout = Layout::new(shape, rings, self.preset.layout.contact).map_err(|e| {
+            format!(
+                "ring `{}`: {}",
+                self.preset.labels.get(e.ring).map(String::as_str).unwrap_or("?"),
+                e.source
+            )
+        })?;
+        self.preset.layout = layout;
+        self.resolve();
+        Ok(())
+    }
+
+    /// The result the coverage views show, if any.
+    pub fn selected(&self) -> Option<&SetupResult> {
+        self.results
+            .get(self.selected_setup.min(self.results.len().saturating_sub(1)))
+            .map(|r| r.as_ref())
+    }
+
+    /// HEALPix nside of the coverage maps.
+    pub fn nside(&self) -> u32 {
+        self.preset.coverage.nside
+    }
+
+    /// Radius of the smallest origin-centred ball holding the object (mm).
+    pub fn object_radius_mm(&self) -> f64 {
+        bounding_radius_mm(&self.preset.layout.shape)
+    }
+}
+
+/// Radius of the smallest origin-centred ball that holds `shape` (mm).
+pub fn bounding_radius_mm(shape: &Shape) -> f64 {
+    match *shape {
+        Shape::Sphere { radius_mm } => radius_mm,
+        Shape::Box { half_extents_mm } => half_extents_mm.length(),
+        Shape::Cylinder {
+            radius_mm,
+            half_length_mm,
+        } => radius_mm.hypot(half_length_mm),
+        Shape::Ellipsoid { half_extents_mm } => half_extents_mm.max_element(),
+    }
+}
+
+/// The explorer's starting speeds (see [`ViewState::new`]).
+pub fn default_speeds(preset: &Preset) -> Vec<f64> {
+    preset
+        .layout
+        .rings
+        .iter()
+        .enumerate()
+        .map(|(k, ring)| {
+            let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+            sign * ring.max_speed_mm_s * 0.6 / f64::from(1u32 << k.min(8))
+        })
+        .collect()
+}

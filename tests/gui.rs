@@ -1,0 +1,286 @@
+//! The explorer's views through egui_kittest: snapshot images of the main views (rendered
+//! by the app's own egui-wgpu headless renderer, lavapipe in CI), text sizes and label
+//! overlaps read from egui's output, and interaction (a slider changes the live ω, a
+//! contact drag moves a ring).
+//!
+//! Snapshots live in tests/snapshots (see kittest.toml for the threshold); regenerate them
+//! with `UPDATE_SNAPSHOTS=1 cargo test --release --test gui`.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use egui::{Rect, TexturesDelta, Vec2};
+use egui_kittest::kittest::Queryable;
+use egui_kittest::{Harness, TestRenderer};
+use ringsweep::preset::Preset;
+use ringsweep::ui::headless::HeadlessRenderer;
+use ringsweep::ui::jobs::SharedBackend;
+use ringsweep::ui::state::SweepState;
+use ringsweep::ui::{Explorer, View, draw_view};
+
+/// kittest's renderer interface over the app's own headless egui-wgpu renderer.
+struct AppRenderer(HeadlessRenderer);
+
+impl TestRenderer for AppRenderer {
+    fn handle_delta(&mut self, delta: &mut TexturesDelta) {
+        self.0.set_textures(delta);
+        self.0.free_textures(delta);
+        delta.clear();
+    }
+
+    fn render(&mut self, ctx: &egui::Context, output: &egui::FullOutput) -> Result<image::RgbaImage, String> {
+        let size = ctx.content_rect().size() * ctx.pixels_per_point();
+        self.0.paint(ctx, output, [size.x.round() as u32, size.y.round() as u32])
+    }
+}
+
+fn renderer() -> AppRenderer {
+    AppRenderer(HeadlessRenderer::new().expect("the headless renderer needs a wgpu adapter (lavapipe in CI)"))
+}
+
+fn backend() -> SharedBackend {
+    match common::gpu_backend() {
+        Some(backend) => SharedBackend::from_backend(std::sync::Arc::new(backend)),
+        None => SharedBackend::from_backend(std::sync::Arc::new(common::cpu_backend())),
+    }
+}
+
+/// An explorer on `preset` with its sweep (and comparison panes) finished, and the sweep's
+/// wall time fixed so that snapshots do not depend on the machine's speed.
+fn explorer(preset: &str, view: View, compare: &[&str]) -> Explorer {
+    let ctx = egui::Context::default();
+    let mut explorer = Explorer::new(Preset::bundled(preset).unwrap(), backend());
+    explorer.view = view;
+    if compare.is_empty() {
+        explorer.start_sweep(&ctx);
+    } else {
+        for name in compare {
+            explorer.add_compare(Preset::bundled(name).unwrap(), &ctx);
+        }
+    }
+    explorer.wait_for_jobs();
+    if matches!(explorer.state.sweep_state, SweepState::Completed { .. }) {
+        explorer.state.sweep_state = SweepState::Completed {
+            seconds: 0.0,
+            backend: "snapshot test".to_owned(),
+        };
+    }
+    explorer
+}
+
+fn harness(explorer: Explorer, size: Vec2) -> Harness<'static, Explorer> {
+    Harness::builder()
+        .with_size(size)
+        .with_pixels_per_point(1.0)
+        .renderer(renderer())
+        .build_ui_state(|ui, explorer: &mut Explorer| explorer.ui(ui), explorer)
+}
+
+/// The whole window (controls included) for the dashboard snapshot.
+const SNAPSHOT_SIZE: Vec2 = Vec2::new(1100.0, 700.0);
+/// One view alone for the other snapshots (the side panels hidden).
+const VIEW_SNAPSHOT_SIZE: Vec2 = Vec2::new(720.0, 450.0);
+
+fn snapshot(name: &str, preset: &str, view: View, compare: &[&str]) {
+    let mut explorer = explorer(preset, view, compare);
+    explorer.show_controls = false;
+    let mut harness = harness(explorer, VIEW_SNAPSHOT_SIZE);
+    harness.run();
+    harness.snapshot(name);
+}
+
+#[test]
+fn snapshot_dashboard_window() {
+    let mut harness = harness(explorer("three-rings-tilt-sweep", View::Dashboard, &[]), SNAPSHOT_SIZE);
+    harness.run();
+    harness.snapshot("dashboard");
+}
+
+#[test]
+fn snapshot_scene() {
+    snapshot("scene", "three-rings-sphere", View::Scene, &[]);
+}
+
+#[test]
+fn snapshot_coverage_sphere() {
+    snapshot("coverage", "three-rings-sphere", View::Coverage, &[]);
+}
+
+#[test]
+fn snapshot_map() {
+    snapshot("map", "three-rings-sphere", View::Map, &[]);
+}
+
+#[test]
+fn snapshot_tilt_plots() {
+    snapshot("plots", "three-rings-tilt-sweep", View::Plots, &[]);
+}
+
+#[test]
+fn snapshot_translation() {
+    snapshot("translation", "tube-translate", View::Translation, &[]);
+}
+
+#[test]
+fn snapshot_compare() {
+    snapshot("compare", "two-rings-sphere", View::Compare, &["two-rings-sphere", "three-rings-sphere"]);
+}
+
+/// Every text shape of a frame: (text, font size in pixels, screen box).
+fn texts(output: &egui::FullOutput) -> Vec<(String, f32, Rect)> {
+    fn walk(shape: &egui::Shape, ppp: f32, out: &mut Vec<(String, f32, Rect)>) {
+        match shape {
+            egui::Shape::Text(text) => {
+                let size = text
+                    .galley
+                    .job
+                    .sections
+                    .iter()
+                    .map(|s| s.format.font_id.size)
+                    .fold(f32::INFINITY, f32::min);
+                if !text.galley.job.text.trim().is_empty() {
+                    out.push((text.galley.job.text.clone(), size * ppp, text.visual_bounding_rect()));
+                }
+            }
+            egui::Shape::Vec(shapes) => shapes.iter().for_each(|s| walk(s, ppp, out)),
+            _ => {}
+        }
+    }
+    let mut out = Vec::new();
+    for clipped in &output.shapes {
+        walk(&clipped.shape, output.pixels_per_point, &mut out);
+    }
+    out
+}
+
+fn frame_output(size_px: [u32; 2], ppp: f32, mut draw: impl FnMut(&mut egui::Ui)) -> egui::FullOutput {
+    let ctx = egui::Context::default();
+    ringsweep::ui::apply_style(&ctx);
+    let mut output = None;
+    for frame in 0..3 {
+        output = Some(ctx.run_ui(ringsweep::ui::headless::raw_input(size_px, ppp, frame), &mut draw));
+    }
+    output.unwrap()
+}
+
+#[test]
+fn text_is_at_least_ten_pixels_high_at_1600_px_wide_in_every_view() {
+    let mut explorer = explorer("three-rings-tilt-sweep", View::Dashboard, &[]);
+    for view in [View::Dashboard, View::Scene, View::Coverage, View::Map, View::Plots] {
+        explorer.view = view;
+        let output = frame_output([1600, 1000], 1.0, |ui| explorer.ui(ui));
+        let texts = texts(&output);
+        assert!(texts.len() > 20, "{view:?}: only {} texts", texts.len());
+        let (text, px, _) = texts.iter().min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+        assert!(*px >= 10.0, "{view:?}: `{text}` is {px} px high");
+    }
+}
+
+#[test]
+fn labels_inside_the_views_do_not_overlap() {
+    let mut explorers = [
+        ("three-rings-tilt-sweep", View::Dashboard),
+        ("three-rings-sphere", View::Coverage),
+        ("three-rings-sphere", View::Map),
+        ("three-rings-sphere", View::Scene),
+        ("tube-translate", View::Translation),
+        ("three-rings-tilt-sweep", View::Plots),
+    ]
+    .map(|(preset, view)| (explorer(preset, view, &[]), view))
+    .into_iter()
+    .chain([(
+        explorer("two-rings-sphere", View::Compare, &["two-rings-sphere", "three-rings-sphere", "cube-precision"]),
+        View::Compare,
+    )])
+    .collect::<Vec<_>>();
+    for (explorer, view) in &mut explorers {
+        for size in [[1600u32, 1000u32], [900, 600]] {
+            let output = frame_output(size, 1.0, |ui| {
+                let rect = ui.max_rect();
+                let _ = draw_view(ui, rect, &mut explorer.state, *view);
+            });
+            let texts = texts(&output);
+            for (i, (a, _, ra)) in texts.iter().enumerate() {
+                for (b, _, rb) in &texts[i + 1..] {
+                    // A label's halo repeats the same text one pixel off; that is one label.
+                    if a == b {
+                        continue;
+                    }
+                    let overlap = ra.intersect(*rb);
+                    let area = overlap.width().max(0.0) * overlap.height().max(0.0);
+                    assert!(
+                        area < 4.0,
+                        "{view:?} at {size:?}: `{a}` {ra:?} overlaps `{b}` {rb:?}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_speed_slider_changes_the_live_omega() {
+    let mut harness = harness(explorer("three-rings-sphere", View::Scene, &[]), SNAPSHOT_SIZE);
+    harness.run();
+    let before = harness.state().state.solution.omega_rad_s;
+    let slider = harness.get_all_by_role(egui::accesskit::Role::Slider).next().expect("a speed slider");
+    slider.focus();
+    harness.run();
+    harness.key_press(egui::Key::ArrowRight);
+    harness.run();
+    let after = harness.state().state.solution.omega_rad_s;
+    let speeds = &harness.state().state.speeds_mm_s;
+    assert!((after - before).length() > 1e-6, "ω did not change: {before} → {after} (speeds {speeds:?})");
+    // The live answer is the model's answer for the new speeds.
+    let direct = ringsweep::ui::state::LiveSolution::solve(&harness.state().state.preset, speeds);
+    assert!((direct.omega_rad_s - after).length() < 1e-12);
+}
+
+#[test]
+fn dragging_a_contact_dot_moves_its_ring_over_the_surface() {
+    let mut explorer = explorer("three-rings-sphere", View::Scene, &[]);
+    explorer.show_controls = false;
+    let mut harness = harness(explorer, SNAPSHOT_SIZE);
+    harness.run();
+    // Where the first front-facing contact is on screen (the same projection the view uses).
+    let state = &harness.state().state;
+    let rect = Rect::from_min_size(egui::Pos2::ZERO, SNAPSHOT_SIZE);
+    let radius = state.object_radius_mm();
+    let extent = 1.15 * radius + 2.2 * 8.0;
+    let projection = ringsweep::ui::camera::Projection::fit(state.scene_orbit, rect.shrink(24.0), extent);
+    let (ring, geometry) = state
+        .preset
+        .layout
+        .geometry
+        .iter()
+        .enumerate()
+        .find(|(_, g)| projection.faces_viewer(g.normal))
+        .expect("a contact facing the viewer");
+    let before = geometry.contact_mm;
+    let start = projection.screen(before);
+    let end = projection.screen(DVec3Ext::toward(before, projection.toward_viewer()));
+    harness.drag_at(start);
+    harness.run();
+    for k in 1..=10 {
+        harness.hover_at(start + (end - start) * (k as f32 / 10.0));
+        harness.run();
+    }
+    harness.drop_at(end);
+    harness.run();
+    let after = harness.state().state.preset.layout.geometry[ring].contact_mm;
+    assert!((after - before).length() > 2.0, "the contact did not move: {before} → {after}");
+    // Still on the sphere, and the live solve was redone for the new layout.
+    assert!((after.length() - radius).abs() < 1e-6, "{after} is off the surface");
+    let s = &harness.state().state;
+    let direct = ringsweep::ui::state::LiveSolution::solve(&s.preset, &s.speeds_mm_s);
+    assert!((direct.omega_rad_s - s.solution.omega_rad_s).length() < 1e-12);
+}
+
+/// Helper: a point moved a little toward the viewer's side of the sphere (the front pole).
+struct DVec3Ext;
+
+impl DVec3Ext {
+    fn toward(p: glam::DVec3, toward_viewer: glam::DVec3) -> glam::DVec3 {
+        (p.normalize() + 0.5 * toward_viewer).normalize() * p.length()
+    }
+}

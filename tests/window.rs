@@ -1,0 +1,189 @@
+//! The real desktop window: `ringsweep gui` under Xvfb on wgpu (lavapipe here), a
+//! screenshot with `xwd -root`, and the same state drawn by `ringsweep render`: the two
+//! must agree within a tolerance (same drawing code, same renderer).
+//!
+//! Needs Xvfb and xwd (Debian: xvfb, x11-apps; `.ci/run` installs them). Without them the
+//! test fails and says so, unless RINGSWEEP_ALLOW_NO_XVFB=1 is set, in which case it
+//! prints a loud SKIPPED line.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+const WIDTH: u32 = 1280;
+const HEIGHT: u32 = 800;
+/// The screen is larger than the window so that X's initial pointer (the screen centre)
+/// is outside it and nothing is hovered.
+const SCREEN: &str = "2800x1800x24";
+
+struct Killed(Child);
+
+impl Drop for Killed {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn have(program: &str) -> bool {
+    Command::new("sh")
+        .args(["-c", &format!("command -v {program}")])
+        .stdout(Stdio::null())
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false)
+}
+
+fn out_dir() -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("window-test");
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn xdg_runtime_dir() -> PathBuf {
+    let dir = std::env::temp_dir().join("ringsweep-xdg-test");
+    std::fs::create_dir_all(&dir).unwrap();
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)).unwrap();
+    }
+    dir
+}
+
+/// Starts Xvfb on a free display and returns it with its number.
+fn start_xvfb() -> (Killed, String) {
+    for number in (90 + std::process::id() % 300)..(400 + std::process::id() % 300) {
+        if Path::new(&format!("/tmp/.X11-unix/X{number}")).exists()
+            || Path::new(&format!("/tmp/.X{number}-lock")).exists()
+        {
+            continue;
+        }
+        let display = format!(":{number}");
+        let child = Command::new("Xvfb")
+            .args([&display, "-screen", "0", SCREEN, "-nolisten", "tcp"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("cannot start Xvfb");
+        let mut server = Killed(child);
+        let started = Instant::now();
+        while started.elapsed() < Duration::from_secs(10) {
+            if Path::new(&format!("/tmp/.X11-unix/X{number}")).exists() {
+                return (server, display);
+            }
+            if let Ok(Some(_)) = server.0.try_wait() {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+    panic!("could not start Xvfb on any display");
+}
+
+/// An RGB image from an `xwd -root` dump (ZPixmap, 24/32 bits per pixel, either byte
+/// order), cropped to `width` × `height` from the top left.
+fn read_xwd(bytes: &[u8], width: u32, height: u32) -> image::RgbImage {
+    let word = |i: usize| u32::from_be_bytes(bytes[4 * i..4 * i + 4].try_into().unwrap());
+    let (header_size, format, screen_w, screen_h) = (word(0), word(2), word(4), word(5));
+    let (byte_order, bits_per_pixel, bytes_per_line, ncolors) = (word(7), word(11), word(12), word(19));
+    assert_eq!(format, 2, "xwd: expected a ZPixmap dump");
+    assert!(bits_per_pixel == 32 || bits_per_pixel == 24, "xwd: {bits_per_pixel} bits per pixel");
+    assert!(width <= screen_w && height <= screen_h);
+    let (red_mask, green_mask, blue_mask) = (word(14), word(15), word(16));
+    let data = &bytes[(header_size + 12 * ncolors) as usize..];
+    let step = (bits_per_pixel / 8) as usize;
+    let channel = |pixel: u32, mask: u32| ((pixel & mask) >> mask.trailing_zeros()) as u8;
+    image::RgbImage::from_fn(width, height, |x, y| {
+        let at = y as usize * bytes_per_line as usize + x as usize * step;
+        let raw = &data[at..at + step];
+        let mut b = [0u8; 4];
+        b[..step].copy_from_slice(raw);
+        let pixel = if byte_order == 0 { u32::from_le_bytes(b) } else { u32::from_be_bytes(b) >> (8 * (4 - step)) };
+        image::Rgb([channel(pixel, red_mask), channel(pixel, green_mask), channel(pixel, blue_mask)])
+    })
+}
+
+/// Share of pixels whose largest channel difference exceeds `tolerance`.
+fn differing_fraction(a: &image::RgbImage, b: &image::RgbImage, tolerance: u8) -> f64 {
+    let differing = a
+        .pixels()
+        .zip(b.pixels())
+        .filter(|(p, q)| p.0.iter().zip(q.0.iter()).any(|(x, y)| x.abs_diff(*y) > tolerance))
+        .count();
+    differing as f64 / f64::from(a.width() * a.height())
+}
+
+fn distinct_colours(image: &image::RgbImage) -> usize {
+    let mut colours: Vec<[u8; 3]> = image.pixels().map(|p| p.0).collect();
+    colours.sort_unstable();
+    colours.dedup();
+    colours.len()
+}
+
+#[test]
+fn the_window_opens_draws_frames_and_matches_render() {
+    if !(have("Xvfb") && have("xwd")) {
+        if std::env::var_os("RINGSWEEP_ALLOW_NO_XVFB").is_some() {
+            eprintln!("\n*** SKIPPED the_window_opens_draws_frames_and_matches_render: no Xvfb/xwd (RINGSWEEP_ALLOW_NO_XVFB=1) ***\n");
+            return;
+        }
+        panic!("Xvfb and xwd are needed (apt-get install xvfb x11-apps); set RINGSWEEP_ALLOW_NO_XVFB=1 to skip loudly");
+    }
+    let dir = out_dir();
+    let ready = dir.join("ready");
+    let _ = std::fs::remove_file(&ready);
+    let (_xvfb, display) = start_xvfb();
+    let size = format!("{WIDTH}x{HEIGHT}");
+    let window = Command::new(env!("CARGO_BIN_EXE_ringsweep"))
+        .args(["gui", "three-rings-tilt-sweep", "--size", &size, "--ready-file"])
+        .arg(&ready)
+        .env("DISPLAY", &display)
+        .env("XDG_RUNTIME_DIR", xdg_runtime_dir())
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(dir.join("gui.log")).unwrap())
+        .spawn()
+        .expect("cannot start ringsweep gui");
+    let mut window = Killed(window);
+    let started = Instant::now();
+    while !ready.exists() {
+        if let Ok(Some(status)) = window.0.try_wait() {
+            let log = std::fs::read_to_string(dir.join("gui.log")).unwrap_or_default();
+            panic!("ringsweep gui exited ({status}) before it drew its frames:\n{log}");
+        }
+        assert!(started.elapsed() < Duration::from_secs(180), "the window did not report ready in 180 s");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let dump = Command::new("xwd")
+        .args(["-root", "-silent", "-display", &display])
+        .output()
+        .expect("cannot run xwd");
+    assert!(dump.status.success(), "xwd failed: {}", String::from_utf8_lossy(&dump.stderr));
+    drop(window);
+    let shown = read_xwd(&dump.stdout, WIDTH, HEIGHT);
+    shown.save(dir.join("window.png")).unwrap();
+    assert!(distinct_colours(&shown) > 500, "the window screenshot is (nearly) blank");
+
+    let rendered_path = dir.join("render.png");
+    let render = Command::new(env!("CARGO_BIN_EXE_ringsweep"))
+        .args(["render", "three-rings-tilt-sweep", "--view", "dashboard", "--size", &size, "--out"])
+        .arg(&rendered_path)
+        .env("XDG_RUNTIME_DIR", xdg_runtime_dir())
+        .env_remove("DISPLAY")
+        .output()
+        .unwrap();
+    assert!(render.status.success(), "render failed: {}", String::from_utf8_lossy(&render.stderr));
+    let rendered = image::open(&rendered_path).unwrap().to_rgb8();
+    assert_eq!(rendered.dimensions(), (WIDTH, HEIGHT));
+    // The only expected differences: the sweep's wall time in the results panel, and
+    // anti-aliasing at the edges of shapes.
+    let fraction = differing_fraction(&shown, &rendered, 24);
+    eprintln!(
+        "window vs render: {:.3} % of pixels differ by more than 24/255 ({} and {})",
+        100.0 * fraction,
+        dir.join("window.png").display(),
+        rendered_path.display()
+    );
+    assert!(fraction < 0.005, "window and render differ in {:.2} % of pixels", 100.0 * fraction);
+}
