@@ -9,6 +9,8 @@
 
 mod common;
 
+use std::path::Path;
+
 use egui::{Rect, TexturesDelta, Vec2};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::{Harness, TestRenderer};
@@ -28,14 +30,22 @@ impl TestRenderer for AppRenderer {
         delta.clear();
     }
 
-    fn render(&mut self, ctx: &egui::Context, output: &egui::FullOutput) -> Result<image::RgbaImage, String> {
+    fn render(
+        &mut self,
+        ctx: &egui::Context,
+        output: &egui::FullOutput,
+    ) -> Result<image::RgbaImage, String> {
         let size = ctx.content_rect().size() * ctx.pixels_per_point();
-        self.0.paint(ctx, output, [size.x.round() as u32, size.y.round() as u32])
+        self.0
+            .paint(ctx, output, [size.x.round() as u32, size.y.round() as u32])
     }
 }
 
 fn renderer() -> AppRenderer {
-    AppRenderer(HeadlessRenderer::new().expect("the headless renderer needs a wgpu adapter (lavapipe in CI)"))
+    AppRenderer(
+        HeadlessRenderer::new()
+            .expect("the headless renderer needs a wgpu adapter (lavapipe in CI)"),
+    )
 }
 
 fn backend() -> SharedBackend {
@@ -91,7 +101,10 @@ fn snapshot(name: &str, preset: &str, view: View, compare: &[&str]) {
 
 #[test]
 fn snapshot_dashboard_window() {
-    let mut harness = harness(explorer("three-rings-tilt-sweep", View::Dashboard, &[]), SNAPSHOT_SIZE);
+    let mut harness = harness(
+        explorer("three-rings-tilt-sweep", View::Dashboard, &[]),
+        SNAPSHOT_SIZE,
+    );
     harness.run();
     harness.snapshot("dashboard");
 }
@@ -123,7 +136,12 @@ fn snapshot_translation() {
 
 #[test]
 fn snapshot_compare() {
-    snapshot("compare", "two-rings-sphere", View::Compare, &["two-rings-sphere", "three-rings-sphere"]);
+    snapshot(
+        "compare",
+        "two-rings-sphere",
+        View::Compare,
+        &["two-rings-sphere", "three-rings-sphere"],
+    );
 }
 
 /// Every text shape of a frame: (text, font size in pixels, screen box).
@@ -139,7 +157,11 @@ fn texts(output: &egui::FullOutput) -> Vec<(String, f32, Rect)> {
                     .map(|s| s.format.font_id.size)
                     .fold(f32::INFINITY, f32::min);
                 if !text.galley.job.text.trim().is_empty() {
-                    out.push((text.galley.job.text.clone(), size * ppp, text.visual_bounding_rect()));
+                    out.push((
+                        text.galley.job.text.clone(),
+                        size * ppp,
+                        text.visual_bounding_rect(),
+                    ));
                 }
             }
             egui::Shape::Vec(shapes) => shapes.iter().for_each(|s| walk(s, ppp, out)),
@@ -153,12 +175,19 @@ fn texts(output: &egui::FullOutput) -> Vec<(String, f32, Rect)> {
     out
 }
 
-fn frame_output(size_px: [u32; 2], ppp: f32, mut draw: impl FnMut(&mut egui::Ui)) -> egui::FullOutput {
+fn frame_output(
+    size_px: [u32; 2],
+    ppp: f32,
+    mut draw: impl FnMut(&mut egui::Ui),
+) -> egui::FullOutput {
     let ctx = egui::Context::default();
     ringsweep::ui::apply_style(&ctx);
     let mut output = None;
     for frame in 0..3 {
-        output = Some(ctx.run_ui(ringsweep::ui::headless::raw_input(size_px, ppp, frame), &mut draw));
+        output = Some(ctx.run_ui(
+            ringsweep::ui::headless::raw_input(size_px, ppp, frame),
+            &mut draw,
+        ));
     }
     output.unwrap()
 }
@@ -166,7 +195,13 @@ fn frame_output(size_px: [u32; 2], ppp: f32, mut draw: impl FnMut(&mut egui::Ui)
 #[test]
 fn text_is_at_least_ten_pixels_high_at_1600_px_wide_in_every_view() {
     let mut explorer = explorer("three-rings-tilt-sweep", View::Dashboard, &[]);
-    for view in [View::Dashboard, View::Scene, View::Coverage, View::Map, View::Plots] {
+    for view in [
+        View::Dashboard,
+        View::Scene,
+        View::Coverage,
+        View::Map,
+        View::Plots,
+    ] {
         explorer.view = view;
         let output = frame_output([1600, 1000], 1.0, |ui| explorer.ui(ui));
         let texts = texts(&output);
@@ -189,7 +224,11 @@ fn labels_inside_the_views_do_not_overlap() {
     .map(|(preset, view)| (explorer(preset, view, &[]), view))
     .into_iter()
     .chain([(
-        explorer("two-rings-sphere", View::Compare, &["two-rings-sphere", "three-rings-sphere", "cube-precision"]),
+        explorer(
+            "two-rings-sphere",
+            View::Compare,
+            &["two-rings-sphere", "three-rings-sphere", "cube-precision"],
+        ),
         View::Compare,
     )])
     .collect::<Vec<_>>();
@@ -220,17 +259,26 @@ fn labels_inside_the_views_do_not_overlap() {
 
 #[test]
 fn a_speed_slider_changes_the_live_omega() {
-    let mut harness = harness(explorer("three-rings-sphere", View::Scene, &[]), SNAPSHOT_SIZE);
+    let mut harness = harness(
+        explorer("three-rings-sphere", View::Scene, &[]),
+        SNAPSHOT_SIZE,
+    );
     harness.run();
     let before = harness.state().state.solution.omega_rad_s;
-    let slider = harness.get_all_by_role(egui::accesskit::Role::Slider).next().expect("a speed slider");
+    let slider = harness
+        .get_all_by_role(egui::accesskit::Role::Slider)
+        .next()
+        .expect("a speed slider");
     slider.focus();
     harness.run();
     harness.key_press(egui::Key::ArrowRight);
     harness.run();
     let after = harness.state().state.solution.omega_rad_s;
     let speeds = &harness.state().state.speeds_mm_s;
-    assert!((after - before).length() > 1e-6, "ω did not change: {before} → {after} (speeds {speeds:?})");
+    assert!(
+        (after - before).length() > 1e-6,
+        "ω did not change: {before} → {after} (speeds {speeds:?})"
+    );
     // The live answer is the model's answer for the new speeds.
     let direct = ringsweep::ui::state::LiveSolution::solve(&harness.state().state.preset, speeds);
     assert!((direct.omega_rad_s - after).length() < 1e-12);
@@ -247,7 +295,8 @@ fn dragging_a_contact_dot_moves_its_ring_over_the_surface() {
     let rect = Rect::from_min_size(egui::Pos2::ZERO, SNAPSHOT_SIZE);
     let radius = state.object_radius_mm();
     let extent = 1.15 * radius + 2.2 * 8.0;
-    let projection = ringsweep::ui::camera::Projection::fit(state.scene_orbit, rect.shrink(24.0), extent);
+    let projection =
+        ringsweep::ui::camera::Projection::fit(state.scene_orbit, rect.shrink(24.0), extent);
     let (ring, geometry) = state
         .preset
         .layout
@@ -268,9 +317,15 @@ fn dragging_a_contact_dot_moves_its_ring_over_the_surface() {
     harness.drop_at(end);
     harness.run();
     let after = harness.state().state.preset.layout.geometry[ring].contact_mm;
-    assert!((after - before).length() > 2.0, "the contact did not move: {before} → {after}");
+    assert!(
+        (after - before).length() > 2.0,
+        "the contact did not move: {before} → {after}"
+    );
     // Still on the sphere, and the live solve was redone for the new layout.
-    assert!((after.length() - radius).abs() < 1e-6, "{after} is off the surface");
+    assert!(
+        (after.length() - radius).abs() < 1e-6,
+        "{after} is off the surface"
+    );
     let s = &harness.state().state;
     let direct = ringsweep::ui::state::LiveSolution::solve(&s.preset, &s.speeds_mm_s);
     assert!((direct.omega_rad_s - s.solution.omega_rad_s).length() < 1e-12);
@@ -283,4 +338,102 @@ impl DVec3Ext {
     fn toward(p: glam::DVec3, toward_viewer: glam::DVec3) -> glam::DVec3 {
         (p.normalize() + 0.5 * toward_viewer).normalize() * p.length()
     }
+}
+
+#[test]
+fn presets_save_and_load_back_unchanged_and_with_edits() {
+    let dir = std::env::temp_dir().join(format!("ringsweep-save-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, _) in ringsweep::preset::BUNDLED {
+        let preset = Preset::bundled(name).unwrap();
+        let path = dir.join(format!("{name}.toml"));
+        ringsweep::preset::writer::save(&preset, &path).unwrap();
+        let back = Preset::load(&path).unwrap();
+        assert_eq!(back.layout, preset.layout, "{name}");
+        assert_eq!(back.labels, preset.labels, "{name}");
+        assert_eq!(back.sweep, preset.sweep, "{name}");
+        assert_eq!(back.coverage, preset.coverage, "{name}");
+        assert_eq!(back.detour, preset.detour, "{name}");
+        assert_eq!(back.motion, preset.motion, "{name}");
+        assert_eq!(back.equilibrium, preset.equilibrium, "{name}");
+    }
+    // An edit made in the explorer (shape and a ring's tilt) is what gets saved.
+    let mut state =
+        ringsweep::ui::state::ViewState::new(Preset::bundled("three-rings-sphere").unwrap());
+    let mut rings = state.preset.layout.rings.clone();
+    rings[1].tilt_deg = 55.0;
+    state
+        .rebuild_layout(
+            ringsweep::model::Shape::Ellipsoid {
+                half_extents_mm: glam::DVec3::new(40.0, 30.0, 25.0),
+            },
+            rings,
+        )
+        .unwrap();
+    let path = dir.join("edited.toml");
+    ringsweep::preset::writer::save(&state.preset, &path).unwrap();
+    let back = Preset::load(&path).unwrap();
+    assert_eq!(back.layout, state.preset.layout);
+    assert_eq!(back.layout.rings[1].tilt_deg, 55.0);
+    // Nothing is written where there is no file name.
+    assert!(ringsweep::preset::writer::save(&state.preset, Path::new("")).is_err());
+}
+
+#[test]
+fn a_ring_edit_that_breaks_the_geometry_is_refused_with_the_ring_named() {
+    let mut state =
+        ringsweep::ui::state::ViewState::new(Preset::bundled("three-rings-sphere").unwrap());
+    let before = state.preset.layout.clone();
+    let mut rings = before.rings.clone();
+    rings[0].finger_axis = rings[0].direction;
+    let error = state.rebuild_layout(before.shape, rings).unwrap_err();
+    assert!(
+        error.contains("thumb") && error.contains("parallel"),
+        "{error}"
+    );
+    assert_eq!(
+        state.preset.layout, before,
+        "the layout must stay as it was"
+    );
+}
+
+#[test]
+fn export_writes_the_sweep_results_as_csv_and_json() {
+    let explorer = explorer("three-rings-tilt-sweep", View::Dashboard, &[]);
+    let dir = std::env::temp_dir().join(format!("ringsweep-export-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let message = ringsweep::ui::export_results(&explorer.state, &dir).unwrap();
+    let out = dir.join("three-rings-tilt-sweep-results");
+    assert!(message.contains("19 setup(s)"), "{message}");
+    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 20);
+    assert!(csv.lines().next().unwrap().contains("coverage_5deg"));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(json["setups"].as_array().unwrap().len(), 19);
+    // The exported numbers are the ones the panel shows.
+    let first = &explorer.state.results[0].metrics;
+    assert_eq!(
+        json["setups"][0]["coverage_5deg"].as_f64().unwrap(),
+        first.coverage_5deg
+    );
+    // With nothing swept there is nothing to export, and nothing is written.
+    let empty = Explorer::new(Preset::bundled("three-rings-sphere").unwrap(), backend());
+    assert!(ringsweep::ui::export_results(&empty.state, &dir.join("none")).is_err());
+    assert!(!dir.join("none").exists());
+}
+
+#[test]
+fn export_png_of_a_view_is_the_figure_at_paper_size() {
+    let mut explorer = explorer("three-rings-sphere", View::Coverage, &[]);
+    let path = std::env::temp_dir().join(format!("ringsweep-export-{}.png", std::process::id()));
+    ringsweep::ui::headless::render_view_png(
+        &mut explorer.state,
+        View::Coverage,
+        [1600, 1000],
+        &path,
+    )
+    .unwrap();
+    let image = image::open(&path).unwrap();
+    assert_eq!((image.width(), image.height()), (1600, 1000));
 }

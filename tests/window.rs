@@ -11,11 +11,12 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-const WIDTH: u32 = 1280;
-const HEIGHT: u32 = 800;
+/// The size `ringsweep` (no arguments) opens its window at.
+const WIDTH: u32 = 1600;
+const HEIGHT: u32 = 1000;
 /// The screen is larger than the window so that X's initial pointer (the screen centre)
 /// is outside it and nothing is hovered.
-const SCREEN: &str = "2800x1800x24";
+const SCREEN: &str = "3400x2200x24";
 
 struct Killed(Child);
 
@@ -87,9 +88,13 @@ fn start_xvfb() -> (Killed, String) {
 fn read_xwd(bytes: &[u8], width: u32, height: u32) -> image::RgbImage {
     let word = |i: usize| u32::from_be_bytes(bytes[4 * i..4 * i + 4].try_into().unwrap());
     let (header_size, format, screen_w, screen_h) = (word(0), word(2), word(4), word(5));
-    let (byte_order, bits_per_pixel, bytes_per_line, ncolors) = (word(7), word(11), word(12), word(19));
+    let (byte_order, bits_per_pixel, bytes_per_line, ncolors) =
+        (word(7), word(11), word(12), word(19));
     assert_eq!(format, 2, "xwd: expected a ZPixmap dump");
-    assert!(bits_per_pixel == 32 || bits_per_pixel == 24, "xwd: {bits_per_pixel} bits per pixel");
+    assert!(
+        bits_per_pixel == 32 || bits_per_pixel == 24,
+        "xwd: {bits_per_pixel} bits per pixel"
+    );
     assert!(width <= screen_w && height <= screen_h);
     let (red_mask, green_mask, blue_mask) = (word(14), word(15), word(16));
     let data = &bytes[(header_size + 12 * ncolors) as usize..];
@@ -100,8 +105,16 @@ fn read_xwd(bytes: &[u8], width: u32, height: u32) -> image::RgbImage {
         let raw = &data[at..at + step];
         let mut b = [0u8; 4];
         b[..step].copy_from_slice(raw);
-        let pixel = if byte_order == 0 { u32::from_le_bytes(b) } else { u32::from_be_bytes(b) >> (8 * (4 - step)) };
-        image::Rgb([channel(pixel, red_mask), channel(pixel, green_mask), channel(pixel, blue_mask)])
+        let pixel = if byte_order == 0 {
+            u32::from_le_bytes(b)
+        } else {
+            u32::from_be_bytes(b) >> (8 * (4 - step))
+        };
+        image::Rgb([
+            channel(pixel, red_mask),
+            channel(pixel, green_mask),
+            channel(pixel, blue_mask),
+        ])
     })
 }
 
@@ -110,7 +123,11 @@ fn differing_fraction(a: &image::RgbImage, b: &image::RgbImage, tolerance: u8) -
     let differing = a
         .pixels()
         .zip(b.pixels())
-        .filter(|(p, q)| p.0.iter().zip(q.0.iter()).any(|(x, y)| x.abs_diff(*y) > tolerance))
+        .filter(|(p, q)| {
+            p.0.iter()
+                .zip(q.0.iter())
+                .any(|(x, y)| x.abs_diff(*y) > tolerance)
+        })
         .count();
     differing as f64 / f64::from(a.width() * a.height())
 }
@@ -123,22 +140,26 @@ fn distinct_colours(image: &image::RgbImage) -> usize {
 }
 
 #[test]
-fn the_window_opens_draws_frames_and_matches_render() {
+fn ringsweep_without_arguments_opens_the_window_which_matches_render() {
     if !(have("Xvfb") && have("xwd")) {
         if std::env::var_os("RINGSWEEP_ALLOW_NO_XVFB").is_some() {
-            eprintln!("\n*** SKIPPED the_window_opens_draws_frames_and_matches_render: no Xvfb/xwd (RINGSWEEP_ALLOW_NO_XVFB=1) ***\n");
+            eprintln!(
+                "\n*** SKIPPED ringsweep_without_arguments_opens_the_window_which_matches_render: no Xvfb/xwd (RINGSWEEP_ALLOW_NO_XVFB=1) ***\n"
+            );
             return;
         }
-        panic!("Xvfb and xwd are needed (apt-get install xvfb x11-apps); set RINGSWEEP_ALLOW_NO_XVFB=1 to skip loudly");
+        panic!(
+            "Xvfb and xwd are needed (apt-get install xvfb x11-apps); set RINGSWEEP_ALLOW_NO_XVFB=1 to skip loudly"
+        );
     }
     let dir = out_dir();
     let ready = dir.join("ready");
     let _ = std::fs::remove_file(&ready);
     let (_xvfb, display) = start_xvfb();
     let size = format!("{WIDTH}x{HEIGHT}");
+    // Exactly the README's run command: no arguments, a display present.
     let window = Command::new(env!("CARGO_BIN_EXE_ringsweep"))
-        .args(["gui", "three-rings-tilt-sweep", "--size", &size, "--ready-file"])
-        .arg(&ready)
+        .env("RINGSWEEP_READY_FILE", &ready)
         .env("DISPLAY", &display)
         .env("XDG_RUNTIME_DIR", xdg_runtime_dir())
         .stdout(Stdio::null())
@@ -152,28 +173,50 @@ fn the_window_opens_draws_frames_and_matches_render() {
             let log = std::fs::read_to_string(dir.join("gui.log")).unwrap_or_default();
             panic!("ringsweep gui exited ({status}) before it drew its frames:\n{log}");
         }
-        assert!(started.elapsed() < Duration::from_secs(180), "the window did not report ready in 180 s");
+        assert!(
+            started.elapsed() < Duration::from_secs(180),
+            "the window did not report ready in 180 s"
+        );
         std::thread::sleep(Duration::from_millis(100));
     }
     let dump = Command::new("xwd")
         .args(["-root", "-silent", "-display", &display])
         .output()
         .expect("cannot run xwd");
-    assert!(dump.status.success(), "xwd failed: {}", String::from_utf8_lossy(&dump.stderr));
+    assert!(
+        dump.status.success(),
+        "xwd failed: {}",
+        String::from_utf8_lossy(&dump.stderr)
+    );
     drop(window);
     let shown = read_xwd(&dump.stdout, WIDTH, HEIGHT);
     shown.save(dir.join("window.png")).unwrap();
-    assert!(distinct_colours(&shown) > 500, "the window screenshot is (nearly) blank");
+    assert!(
+        distinct_colours(&shown) > 500,
+        "the window screenshot is (nearly) blank"
+    );
 
     let rendered_path = dir.join("render.png");
     let render = Command::new(env!("CARGO_BIN_EXE_ringsweep"))
-        .args(["render", "three-rings-tilt-sweep", "--view", "dashboard", "--size", &size, "--out"])
+        .args([
+            "render",
+            "three-rings-tilt-sweep",
+            "--view",
+            "dashboard",
+            "--size",
+            &size,
+            "--out",
+        ])
         .arg(&rendered_path)
         .env("XDG_RUNTIME_DIR", xdg_runtime_dir())
         .env_remove("DISPLAY")
         .output()
         .unwrap();
-    assert!(render.status.success(), "render failed: {}", String::from_utf8_lossy(&render.stderr));
+    assert!(
+        render.status.success(),
+        "render failed: {}",
+        String::from_utf8_lossy(&render.stderr)
+    );
     let rendered = image::open(&rendered_path).unwrap().to_rgb8();
     assert_eq!(rendered.dimensions(), (WIDTH, HEIGHT));
     // The only expected differences: the sweep's wall time in the results panel, and
@@ -185,5 +228,9 @@ fn the_window_opens_draws_frames_and_matches_render() {
         dir.join("window.png").display(),
         rendered_path.display()
     );
-    assert!(fraction < 0.005, "window and render differ in {:.2} % of pixels", 100.0 * fraction);
+    assert!(
+        fraction < 0.005,
+        "window and render differ in {:.2} % of pixels",
+        100.0 * fraction
+    );
 }

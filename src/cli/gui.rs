@@ -34,10 +34,17 @@ pub struct GuiArgs {
     /// Belt speeds (mm/s), one per ring, comma separated; default: the explorer's own.
     #[arg(long)]
     speeds: Option<String>,
-    /// Written once the window has shown its finished state for a few frames (used by
-    /// tests and screenshot scripts to know when to take a picture).
-    #[arg(long, hide = true)]
-    ready_file: Option<PathBuf>,
+}
+
+/// Environment variable naming a file that the window writes once it has shown its
+/// finished state (sweep done) for a few frames: tests and screenshot scripts wait for it
+/// before they take a picture. Works for `ringsweep gui` and for plain `ringsweep`.
+pub const READY_FILE_ENV: &str = "RINGSWEEP_READY_FILE";
+
+fn ready_file() -> Option<PathBuf> {
+    std::env::var_os(READY_FILE_ENV)
+        .filter(|p| !p.is_empty())
+        .map(PathBuf::from)
 }
 
 /// Frames the window draws with nothing pending before it reports ready.
@@ -83,7 +90,14 @@ pub fn run(args: &GuiArgs) -> anyhow::Result<()> {
         .iter()
         .map(|n| Preset::resolve(n))
         .collect::<Result<Vec<_>, _>>()?;
-    open_window(presets, view, size, !args.no_sweep, args.speeds.as_deref(), args.ready_file.clone())
+    open_window(
+        presets,
+        view,
+        size,
+        !args.no_sweep,
+        args.speeds.as_deref(),
+        ready_file(),
+    )
 }
 
 fn open_window(
@@ -110,8 +124,15 @@ fn open_window(
         options,
         Box::new(move |cc| {
             let mut explorer = Explorer::new(presets[0].clone(), SharedBackend::default());
-            prepare_explorer(&mut explorer, &cc.egui_ctx, &presets, view, sweep, speeds.as_deref())
-                .map_err(|e| -> Box<dyn std::error::Error + Send + Sync> { e.into() })?;
+            prepare_explorer(
+                &mut explorer,
+                &cc.egui_ctx,
+                &presets,
+                view,
+                sweep,
+                speeds.as_deref(),
+            )
+            .map_err(|e| -> Box<dyn std::error::Error + Send + Sync> { e.into() })?;
             Ok(Box::new(App {
                 explorer,
                 ready_file,
@@ -131,7 +152,14 @@ pub fn display_available() -> bool {
 pub fn run_default() -> anyhow::Result<()> {
     if display_available() {
         let preset = Preset::bundled(DEFAULT_PRESET)?;
-        match open_window(vec![preset], View::Dashboard, [1600, 1000], true, None, None) {
+        match open_window(
+            vec![preset],
+            View::Dashboard,
+            [1600, 1000],
+            true,
+            None,
+            ready_file(),
+        ) {
             Ok(()) => return Ok(()),
             Err(error) => eprintln!("{error:#}\nno window: writing figures instead"),
         }
@@ -145,21 +173,45 @@ pub fn run_default() -> anyhow::Result<()> {
 fn headless_default() -> anyhow::Result<()> {
     let preset = Preset::bundled(DEFAULT_PRESET)?;
     let out = PathBuf::from("ringsweep-out");
-    eprintln!("sweeping {} (its [sweep] table; about half a minute on a CPU adapter) …", preset.name);
+    eprintln!(
+        "sweeping {} (its [sweep] table; about half a minute on a CPU adapter) …",
+        preset.name
+    );
     let ctx = egui::Context::default();
     let mut explorer = Explorer::new(preset.clone(), SharedBackend::default());
-    prepare_explorer(&mut explorer, &ctx, std::slice::from_ref(&preset), View::Dashboard, true, None)?;
+    prepare_explorer(
+        &mut explorer,
+        &ctx,
+        std::slice::from_ref(&preset),
+        View::Dashboard,
+        true,
+        None,
+    )?;
     explorer.wait_for_jobs();
     if let ringsweep::ui::state::SweepState::Failed(error) = &explorer.state.sweep_state {
         bail!("the sweep of {} failed: {error}", preset.name);
     }
-    let results = ringsweep::ui::export_results(&explorer.state, &out).map_err(anyhow::Error::msg)?;
-    let mut renderer = ringsweep::ui::headless::HeadlessRenderer::new().map_err(anyhow::Error::msg)?;
+    let results =
+        ringsweep::ui::export_results(&explorer.state, &out).map_err(anyhow::Error::msg)?;
+    let mut renderer =
+        ringsweep::ui::headless::HeadlessRenderer::new().map_err(anyhow::Error::msg)?;
     let mut written = Vec::new();
-    for view in [View::Dashboard, View::Scene, View::Coverage, View::Map, View::Plots] {
+    for view in [
+        View::Dashboard,
+        View::Scene,
+        View::Coverage,
+        View::Map,
+        View::Plots,
+    ] {
         let path = out.join(format!("{}-{}.png", preset.name, view.name()));
-        let image = ringsweep::ui::headless::render_view(&mut renderer, &mut explorer.state, view, [1600, 1000], 1.0)
-            .map_err(anyhow::Error::msg)?;
+        let image = ringsweep::ui::headless::render_view(
+            &mut renderer,
+            &mut explorer.state,
+            view,
+            [1600, 1000],
+            1.0,
+        )
+        .map_err(anyhow::Error::msg)?;
         ringsweep::ui::headless::write_png(&image, &path).map_err(anyhow::Error::msg)?;
         written.push(path);
     }
@@ -168,6 +220,8 @@ fn headless_default() -> anyhow::Result<()> {
     for path in written {
         println!("  {}", path.display());
     }
-    println!("open the explorer on a desktop with `ringsweep gui` (or run `ringsweep` where a display exists)");
+    println!(
+        "open the explorer on a desktop with `ringsweep gui` (or run `ringsweep` where a display exists)"
+    );
     Ok(())
 }

@@ -7,7 +7,9 @@ use anyhow::{Context, bail};
 use clap::Args;
 
 use ringsweep::preset::Preset;
-use ringsweep::ui::headless::{HeadlessRenderer, figure_pixels_per_point, render_explorer, render_view, write_png};
+use ringsweep::ui::headless::{
+    HeadlessRenderer, figure_pixels_per_point, render_explorer, render_view, write_png,
+};
 use ringsweep::ui::jobs::SharedBackend;
 use ringsweep::ui::state::SweepState;
 use ringsweep::ui::{Explorer, View};
@@ -70,7 +72,8 @@ pub fn prepare_explorer(
 ) -> anyhow::Result<()> {
     explorer.view = view;
     if let Some(text) = speeds {
-        explorer.state.speeds_mm_s = super::solve::parse_speeds(text, &explorer.state.preset).context("--speeds")?;
+        explorer.state.speeds_mm_s =
+            super::solve::parse_speeds(text, &explorer.state.preset).context("--speeds")?;
         explorer.state.resolve();
     }
     if presets.len() > 1 || view == View::Compare {
@@ -88,8 +91,17 @@ pub fn prepare_explorer(
 pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     let view = View::from_name(&args.view).context("--view")?;
     let size = parse_size(&args.size).context("--size")?;
-    if args.out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase) != Some("png".to_owned()) {
-        bail!("--out {}: the file name must end in .png", args.out.display());
+    if args
+        .out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        != Some("png".to_owned())
+    {
+        bail!(
+            "--out {}: the file name must end in .png",
+            args.out.display()
+        );
     }
     let mut presets = vec![Preset::resolve(&args.preset)?];
     for name in &args.compare {
@@ -97,14 +109,30 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     }
     let ctx = egui::Context::default();
     let mut explorer = Explorer::new(presets[0].clone(), SharedBackend::default());
-    prepare_explorer(&mut explorer, &ctx, &presets, view, !args.no_sweep, args.speeds.as_deref())?;
+    prepare_explorer(
+        &mut explorer,
+        &ctx,
+        &presets,
+        view,
+        !args.no_sweep,
+        args.speeds.as_deref(),
+    )?;
     explorer.wait_for_jobs();
     if let SweepState::Failed(error) = &explorer.state.sweep_state {
-        bail!("the sweep of {} failed: {error}", explorer.state.preset.name);
+        bail!(
+            "the sweep of {} failed: {error}",
+            explorer.state.preset.name
+        );
     }
     let mut renderer = HeadlessRenderer::new().map_err(anyhow::Error::msg)?;
     let image = if args.figure {
-        render_view(&mut renderer, &mut explorer.state, view, size, figure_pixels_per_point(size[0]))
+        render_view(
+            &mut renderer,
+            &mut explorer.state,
+            view,
+            size,
+            figure_pixels_per_point(size[0]),
+        )
     } else {
         render_explorer(&mut renderer, &mut explorer, size, 1.0)
     }

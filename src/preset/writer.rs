@@ -37,10 +37,17 @@ fn object_table(shape: &Shape) -> Table {
 
 /// The preset as TOML text, with its current object and rings.
 pub fn to_toml(preset: &Preset) -> Result<String, String> {
-    let mut table: Table = toml::from_str(&preset.text)
-        .map_err(|e| format!("{}: the preset's own text does not parse: {e}", preset.origin))?;
+    let mut table: Table = toml::from_str(&preset.text).map_err(|e| {
+        format!(
+            "{}: the preset's own text does not parse: {e}",
+            preset.origin
+        )
+    })?;
     table.insert("name".into(), Value::String(preset.name.clone()));
-    table.insert("object".into(), Value::Table(object_table(&preset.layout.shape)));
+    table.insert(
+        "object".into(),
+        Value::Table(object_table(&preset.layout.shape)),
+    );
     let rings: Vec<Value> = preset
         .layout
         .rings

@@ -53,7 +53,11 @@ fn vec3_editor(ui: &mut Ui, id: &str, v: &mut DVec3, speed: f64) -> bool {
 }
 
 /// Object, rings and speeds. Returns Ok(true) when the layout changed.
-pub fn controls_panel(ui: &mut Ui, _fields: &mut ControlsState, state: &mut ViewState) -> Result<bool, String> {
+pub fn controls_panel(
+    ui: &mut Ui,
+    _fields: &mut ControlsState,
+    state: &mut ViewState,
+) -> Result<bool, String> {
     let mut shape = state.preset.layout.shape;
     let mut rings = state.preset.layout.rings.clone();
     let mut layout_changed = false;
@@ -72,14 +76,24 @@ pub fn controls_panel(ui: &mut Ui, _fields: &mut ControlsState, state: &mut View
         let r = radius.max(1.0);
         shape = match kind {
             "sphere" => Shape::Sphere { radius_mm: r },
-            "box" => Shape::Box { half_extents_mm: DVec3::splat(r) },
-            "cylinder" => Shape::Cylinder { radius_mm: r, half_length_mm: 2.0 * r },
-            _ => Shape::Ellipsoid { half_extents_mm: DVec3::new(1.4 * r, r, 0.8 * r) },
+            "box" => Shape::Box {
+                half_extents_mm: DVec3::splat(r),
+            },
+            "cylinder" => Shape::Cylinder {
+                radius_mm: r,
+                half_length_mm: 2.0 * r,
+            },
+            _ => Shape::Ellipsoid {
+                half_extents_mm: DVec3::new(1.4 * r, r, 0.8 * r),
+            },
         };
         layout_changed = true;
     }
     fn size_drag(v: &mut f64) -> DragValue<'_> {
-        DragValue::new(v).speed(0.5).range(1.0..=500.0).suffix(" mm")
+        DragValue::new(v)
+            .speed(0.5)
+            .range(1.0..=500.0)
+            .suffix(" mm")
     }
     match &mut shape {
         Shape::Sphere { radius_mm } => {
@@ -96,14 +110,20 @@ pub fn controls_panel(ui: &mut Ui, _fields: &mut ControlsState, state: &mut View
                 layout_changed = true;
             }
         }
-        Shape::Cylinder { radius_mm, half_length_mm } => {
+        Shape::Cylinder {
+            radius_mm,
+            half_length_mm,
+        } => {
             ui.horizontal(|ui| {
                 let label = ui.label("radius");
                 layout_changed |= ui.add(size_drag(radius_mm)).labelled_by(label.id).changed();
             });
             ui.horizontal(|ui| {
                 let label = ui.label("half length (z)");
-                layout_changed |= ui.add(size_drag(half_length_mm)).labelled_by(label.id).changed();
+                layout_changed |= ui
+                    .add(size_drag(half_length_mm))
+                    .labelled_by(label.id)
+                    .changed();
             });
         }
     }
@@ -116,7 +136,12 @@ pub fn controls_panel(ui: &mut Ui, _fields: &mut ControlsState, state: &mut View
         let speed = &mut state.speeds_mm_s[k];
         let label = egui::RichText::new(&state.preset.labels[k]).color(draw::ring_colour(k));
         speeds_changed |= ui
-            .add(Slider::new(speed, -max..=max).suffix(" mm/s").max_decimals(2).text(label))
+            .add(
+                Slider::new(speed, -max..=max)
+                    .suffix(" mm/s")
+                    .max_decimals(2)
+                    .text(label),
+            )
             .changed();
     }
     if ui.button("Reset speeds").clicked() {
@@ -141,16 +166,28 @@ pub fn controls_panel(ui: &mut Ui, _fields: &mut ControlsState, state: &mut View
                 ui.label("finger axis");
                 layout_changed |= vec3_editor(ui, "finger", &mut ring.finger_axis, 0.01);
                 layout_changed |= ui
-                    .add(Slider::new(&mut ring.tilt_deg, -90.0..=90.0).text("tilt α").suffix("°"))
+                    .add(
+                        Slider::new(&mut ring.tilt_deg, -90.0..=90.0)
+                            .text("tilt α")
+                            .suffix("°"),
+                    )
                     .changed();
                 layout_changed |= ui
-                    .add(Slider::new(&mut ring.normal_force_n, 0.05..=20.0).text("normal force").suffix(" N"))
+                    .add(
+                        Slider::new(&mut ring.normal_force_n, 0.05..=20.0)
+                            .text("normal force")
+                            .suffix(" N"),
+                    )
                     .changed();
                 layout_changed |= ui
                     .add(Slider::new(&mut ring.friction, 0.05..=2.0).text("friction μ"))
                     .changed();
                 layout_changed |= ui
-                    .add(Slider::new(&mut ring.max_speed_mm_s, 0.5..=100.0).text("max speed").suffix(" mm/s"))
+                    .add(
+                        Slider::new(&mut ring.max_speed_mm_s, 0.5..=100.0)
+                            .text("max speed")
+                            .suffix(" mm/s"),
+                    )
                     .changed();
             });
     }
@@ -175,59 +212,93 @@ pub fn controls_panel(ui: &mut Ui, _fields: &mut ControlsState, state: &mut View
 fn live_solution(ui: &mut Ui, state: &ViewState) {
     let s = &state.solution;
     let w = s.omega_rad_s;
-    egui::Grid::new("live-solution").num_columns(2).show(ui, |ui| {
-        ui.label("ω (rad/s)");
-        ui.monospace(format!("[{:+.4}, {:+.4}, {:+.4}]", w.x, w.y, w.z));
-        ui.end_row();
-        ui.label("|ω|");
-        ui.monospace(format!("{:.4} rad/s", w.length()));
-        ui.end_row();
-        if s.turns() {
-            let a = w.normalize();
-            ui.label("axis");
-            ui.monospace(format!("[{:+.3}, {:+.3}, {:+.3}]", a.x, a.y, a.z));
+    egui::Grid::new("live-solution")
+        .num_columns(2)
+        .show(ui, |ui| {
+            ui.label("ω (rad/s)");
+            ui.monospace(format!("[{:+.4}, {:+.4}, {:+.4}]", w.x, w.y, w.z));
             ui.end_row();
-        }
-        if let Some(v) = s.velocity_mm_s {
-            ui.label("v (mm/s)");
-            ui.monospace(format!("[{:+.3}, {:+.3}, {:+.3}]", v.x, v.y, v.z));
+            ui.label("|ω|");
+            ui.monospace(format!("{:.4} rad/s", w.length()));
             ui.end_row();
-        }
-        ui.label("residual torque");
-        ui.monospace(format!("{:.1e} (relative)", s.residual_torque_rel));
-        ui.end_row();
-        ui.label("solver");
-        ui.monospace(format!(
-            "{} iterations{}",
-            s.iterations,
-            if s.converged { "" } else { ", NOT converged" }
-        ));
-        ui.end_row();
-    });
+            if s.turns() {
+                let a = w.normalize();
+                ui.label("axis");
+                ui.monospace(format!("[{:+.3}, {:+.3}, {:+.3}]", a.x, a.y, a.z));
+                ui.end_row();
+            }
+            if let Some(v) = s.velocity_mm_s {
+                ui.label("v (mm/s)");
+                ui.monospace(format!("[{:+.3}, {:+.3}, {:+.3}]", v.x, v.y, v.z));
+                ui.end_row();
+            }
+            ui.label("residual torque");
+            ui.monospace(format!("{:.1e} (relative)", s.residual_torque_rel));
+            ui.end_row();
+            ui.label("solver");
+            ui.monospace(format!(
+                "{} iterations{}",
+                s.iterations,
+                if s.converged { "" } else { ", NOT converged" }
+            ));
+            ui.end_row();
+        });
     ui.label(format!("model: {}", state.preset.equilibrium.name()));
 }
 
 fn metric_rows(result: &SetupResult) -> Vec<(&'static str, String)> {
     let m = &result.metrics;
     let mut rows = vec![
-        ("coverage within 2°", format!("{:.1} %", 100.0 * m.coverage_2deg)),
-        ("coverage within 5°", format!("{:.1} %", 100.0 * m.coverage_5deg)),
-        ("coverage within 10°", format!("{:.1} %", 100.0 * m.coverage_10deg)),
+        (
+            "coverage within 2°",
+            format!("{:.1} %", 100.0 * m.coverage_2deg),
+        ),
+        (
+            "coverage within 5°",
+            format!("{:.1} %", 100.0 * m.coverage_5deg),
+        ),
+        (
+            "coverage within 10°",
+            format!("{:.1} %", 100.0 * m.coverage_10deg),
+        ),
         (
             "largest gap",
-            m.max_gap_deg.map(|g| format!("{g:.1}°")).unwrap_or_else(|| "—".to_owned()),
+            m.max_gap_deg
+                .map(|g| format!("{g:.1}°"))
+                .unwrap_or_else(|| "—".to_owned()),
         ),
         ("orthogonality", format!("{:.3}", m.orthogonality)),
-        ("fastest rotation", format!("{:.3} rad/s", m.axis_speed_max_rad_s)),
-        ("mean fastest rotation", format!("{:.3} rad/s", m.axis_speed_mean_rad_s)),
-        ("stalled speed samples", format!("{:.2} %", 100.0 * m.stall_fraction)),
-        ("unconverged solves", format!("{:.3} %", 100.0 * m.unconverged_fraction)),
+        (
+            "fastest rotation",
+            format!("{:.3} rad/s", m.axis_speed_max_rad_s),
+        ),
+        (
+            "mean fastest rotation",
+            format!("{:.3} rad/s", m.axis_speed_mean_rad_s),
+        ),
+        (
+            "stalled speed samples",
+            format!("{:.2} %", 100.0 * m.stall_fraction),
+        ),
+        (
+            "unconverged solves",
+            format!("{:.3} %", 100.0 * m.unconverged_fraction),
+        ),
     ];
     if let Some(t) = &m.translation {
         rows.extend([
-            ("pure translation", format!("{:.1} % of samples", 100.0 * t.pure_translation_fraction)),
-            ("fastest pure translation", format!("{:.2} mm/s", t.pure_translation_speed_max_mm_s)),
-            ("fastest translation", format!("{:.2} mm/s", t.translation_speed_max_mm_s)),
+            (
+                "pure translation",
+                format!("{:.1} % of samples", 100.0 * t.pure_translation_fraction),
+            ),
+            (
+                "fastest pure translation",
+                format!("{:.2} mm/s", t.pure_translation_speed_max_mm_s),
+            ),
+            (
+                "fastest translation",
+                format!("{:.2} mm/s", t.translation_speed_max_mm_s),
+            ),
         ]);
     }
     rows
@@ -244,7 +315,10 @@ pub fn results_panel(ui: &mut Ui, state: &mut ViewState, stale: bool) {
             ui.label(format!("running: {done} of {total} solves"));
         }
         SweepState::Completed { seconds, backend } => {
-            ui.label(format!("{} setup(s) in {seconds:.1} s", state.results.len()));
+            ui.label(format!(
+                "{} setup(s) in {seconds:.1} s",
+                state.results.len()
+            ));
             ui.small(backend.as_str());
         }
         SweepState::Cancelled => {
@@ -264,35 +338,62 @@ pub fn results_panel(ui: &mut Ui, state: &mut ViewState, stale: bool) {
         let last = state.results.len() - 1;
         ui.add(Slider::new(&mut state.selected_setup, 0..=last).text("setup"));
     }
-    let Some(result) = state.selected() else { return };
+    let Some(result) = state.selected() else {
+        return;
+    };
     ui.separator();
-    ui.label(format!("setup {}: tilt {}", result.setup.index, tilt_list(&result.setup.tilt_deg)));
-    egui::Grid::new("metrics").num_columns(2).striped(true).show(ui, |ui| {
-        for (name, value) in metric_rows(result) {
-            ui.label(name);
-            ui.monospace(value);
-            ui.end_row();
-        }
-    });
+    ui.label(format!(
+        "setup {}: tilt {}",
+        result.setup.index,
+        tilt_list(&result.setup.tilt_deg)
+    ));
+    egui::Grid::new("metrics")
+        .num_columns(2)
+        .striped(true)
+        .show(ui, |ui| {
+            for (name, value) in metric_rows(result) {
+                ui.label(name);
+                ui.monospace(value);
+                ui.end_row();
+            }
+        });
 }
 
 /// A pane's metrics under its sphere, with the difference from the first pane.
-pub fn compare_metrics(painter: &Painter, rect: Rect, result: &SetupResult, first: Option<&SetupResult>) {
+pub fn compare_metrics(
+    painter: &Painter,
+    rect: Rect,
+    result: &SetupResult,
+    first: Option<&SetupResult>,
+) {
     painter.rect_filled(rect, 0.0, Color32::WHITE);
     let mut y = rect.top() + 6.0;
     for (k, (name, value)) in metric_rows(result).into_iter().take(7).enumerate() {
         let delta = match (first, k) {
             (Some(f), 1) if !std::ptr::eq(f, result) => {
-                format!("  ({:+.1} pts)", 100.0 * (result.metrics.coverage_5deg - f.metrics.coverage_5deg))
+                format!(
+                    "  ({:+.1} pts)",
+                    100.0 * (result.metrics.coverage_5deg - f.metrics.coverage_5deg)
+                )
             }
-            (Some(f), 3) if !std::ptr::eq(f, result) => match (result.metrics.max_gap_deg, f.metrics.max_gap_deg) {
-                (Some(a), Some(b)) => format!("  ({:+.1}°)", a - b),
-                _ => String::new(),
-            },
+            (Some(f), 3) if !std::ptr::eq(f, result) => {
+                match (result.metrics.max_gap_deg, f.metrics.max_gap_deg) {
+                    (Some(a), Some(b)) => format!("  ({:+.1}°)", a - b),
+                    _ => String::new(),
+                }
+            }
             _ => String::new(),
         };
         let inner = rect.width() - 20.0;
-        draw::fitted_text(painter, Pos2::new(rect.left() + 10.0, y), Align2::LEFT_TOP, name, LABEL_PT, inner * 0.5 - 4.0, INK);
+        draw::fitted_text(
+            painter,
+            Pos2::new(rect.left() + 10.0, y),
+            Align2::LEFT_TOP,
+            name,
+            LABEL_PT,
+            inner * 0.5 - 4.0,
+            INK,
+        );
         draw::fitted_text(
             painter,
             Pos2::new(rect.right() - 10.0, y),
@@ -310,6 +411,10 @@ pub fn compare_metrics(painter: &Painter, rect: Rect, result: &SetupResult, firs
 pub fn tilt_list(tilts: &[f64]) -> String {
     match tilts.first() {
         Some(first) if tilts.iter().all(|t| (t - first).abs() < 1e-9) => format!("{first:.1}°"),
-        _ => tilts.iter().map(|t| format!("{t:.1}°")).collect::<Vec<_>>().join(", "),
+        _ => tilts
+            .iter()
+            .map(|t| format!("{t:.1}°"))
+            .collect::<Vec<_>>()
+            .join(", "),
     }
 }

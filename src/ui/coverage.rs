@@ -82,7 +82,10 @@ pub fn sphere_view(ui: &mut Ui, rect: Rect, orbit: &mut Orbit, title: &str, data
     colour_bar(
         &painter,
         Rect::from_min_size(
-            Pos2::new(rect.center().x - bar_width / 2.0, rect.bottom() - bar_height),
+            Pos2::new(
+                rect.center().x - bar_width / 2.0,
+                rect.bottom() - bar_height,
+            ),
             Vec2::new(bar_width, COLOUR_BAR_HEIGHT),
         ),
         data.lo,
@@ -136,7 +139,8 @@ fn draw_sphere(painter: &Painter, projection: &Projection, data: &SphereData) {
     for (k, axis) in [DVec3::X, DVec3::Y, DVec3::Z].into_iter().enumerate() {
         for (sign, name) in [(1.0, "+"), (-1.0, "−")] {
             let d = axis * sign;
-            let front = projection.faces_viewer(d) || d.dot(projection.toward_viewer()).abs() < 1e-6;
+            let front =
+                projection.faces_viewer(d) || d.dot(projection.toward_viewer()).abs() < 1e-6;
             let colour = if front {
                 draw::AXIS_COLOURS[k]
             } else {
@@ -144,7 +148,8 @@ fn draw_sphere(painter: &Painter, projection: &Projection, data: &SphereData) {
             };
             let label_at = projection.screen(d * 1.2);
             let hidden = !front
-                && label_at.distance(projection.centre) < projection.px_per_unit as f32 + LABEL_PT * 0.5;
+                && label_at.distance(projection.centre)
+                    < projection.px_per_unit as f32 + LABEL_PT * 0.5;
             if hidden {
                 continue;
             }
@@ -183,7 +188,12 @@ fn map_key(data: &SphereData, width: usize, height: usize) -> u64 {
     for v in data.values {
         bytes.extend(v.to_bits().to_le_bytes());
     }
-    for x in [data.lo.to_bits(), data.hi.to_bits(), width as u64, height as u64] {
+    for x in [
+        data.lo.to_bits(),
+        data.hi.to_bits(),
+        width as u64,
+        height as u64,
+    ] {
         bytes.extend(x.to_le_bytes());
     }
     crate::hash::fnv1a64(&bytes)
@@ -242,7 +252,8 @@ pub fn map_view(ui: &mut Ui, rect: Rect, title: &str, data: &SphereData) {
                 mollweide_image(data, w_px, h_px),
                 TextureOptions::NEAREST,
             );
-            ui.ctx().data_mut(|d| d.insert_temp(id, (key, texture.clone())));
+            ui.ctx()
+                .data_mut(|d| d.insert_temp(id, (key, texture.clone())));
             texture
         }
     };
@@ -257,7 +268,10 @@ pub fn map_view(ui: &mut Ui, rect: Rect, title: &str, data: &SphereData) {
     colour_bar(
         &painter,
         Rect::from_min_size(
-            Pos2::new(rect.center().x - bar_width / 2.0, rect.bottom() - bar_height),
+            Pos2::new(
+                rect.center().x - bar_width / 2.0,
+                rect.bottom() - bar_height,
+            ),
             Vec2::new(bar_width, COLOUR_BAR_HEIGHT),
         ),
         data.lo,
@@ -282,7 +296,10 @@ fn graticule(painter: &Painter, rect: Rect, marker: Option<(DVec3, &str)>) {
     let line = Stroke::new(1.0, Color32::from_rgba_unmultiplied(255, 255, 255, 170));
     let at = |lon_deg: f64, lat_deg: f64| {
         let (lon, lat) = (lon_deg.to_radians(), lat_deg.to_radians());
-        map_point(rect, DVec3::new(lat.cos() * lon.cos(), lat.cos() * lon.sin(), lat.sin()))
+        map_point(
+            rect,
+            DVec3::new(lat.cos() * lon.cos(), lat.cos() * lon.sin(), lat.sin()),
+        )
     };
     for lat in [-60.0, -30.0, 0.0, 30.0, 60.0] {
         let points = (0..=180).map(|k| at(-179.999 + f64::from(k) * 359.998 / 180.0, lat));
@@ -314,7 +331,14 @@ fn graticule(painter: &Painter, rect: Rect, marker: Option<(DVec3, &str)>) {
     for edge in [rect.left_center(), rect.right_center()] {
         painter.circle_filled(edge, 3.5, INK);
     }
-    labels.fixed(painter, rect.left_center() + Vec2::new(6.0, 4.0), Align2::LEFT_TOP, "−x", LABEL_PT, INK);
+    labels.fixed(
+        painter,
+        rect.left_center() + Vec2::new(6.0, 4.0),
+        Align2::LEFT_TOP,
+        "−x",
+        LABEL_PT,
+        INK,
+    );
     if let Some((d, label)) = marker
         && d.length() > 0.0
     {

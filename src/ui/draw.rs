@@ -103,14 +103,34 @@ pub struct Labels {
 
 impl Labels {
     /// Draws `text` at a fixed spot (like [`halo_text`]) and keeps its box free.
-    pub fn fixed(&mut self, painter: &Painter, pos: Pos2, anchor: Align2, text: &str, size: f32, colour: Color32) {
-        self.placed.push(halo_text(painter, pos, anchor, text, size, colour));
+    pub fn fixed(
+        &mut self,
+        painter: &Painter,
+        pos: Pos2,
+        anchor: Align2,
+        text: &str,
+        size: f32,
+        colour: Color32,
+    ) {
+        self.placed
+            .push(halo_text(painter, pos, anchor, text, size, colour));
     }
 
     /// Draws `text` next to `at` (`gap` points away) in the first of eight directions
-    /// where it overlaps no earlier label; the first direction if none is free.
-    pub fn near(&mut self, painter: &Painter, at: Pos2, gap: f32, text: &str, size: f32, colour: Color32) {
-        let size_pt = painter.layout_no_wrap(text.to_owned(), font(size), colour).size();
+    /// where it overlaps no earlier label and stays inside the painter's clip rectangle;
+    /// the first direction if none is free.
+    pub fn near(
+        &mut self,
+        painter: &Painter,
+        at: Pos2,
+        gap: f32,
+        text: &str,
+        size: f32,
+        colour: Color32,
+    ) {
+        let size_pt = painter
+            .layout_no_wrap(text.to_owned(), font(size), colour)
+            .size();
         let d = gap;
         let candidates = [
             (Align2::LEFT_BOTTOM, Vec2::new(d, -d)),
@@ -122,18 +142,29 @@ impl Labels {
             (Align2::LEFT_CENTER, Vec2::new(1.5 * d, 0.0)),
             (Align2::RIGHT_CENTER, Vec2::new(-1.5 * d, 0.0)),
         ];
-        let free = |rect: &Rect| !self.placed.iter().any(|p| p.intersects(*rect));
+        let inside = painter.clip_rect().shrink(2.0);
+        let free = |rect: &Rect| {
+            inside.contains_rect(*rect) && !self.placed.iter().any(|p| p.intersects(*rect))
+        };
         let (anchor, offset) = candidates
             .iter()
             .copied()
             .find(|(anchor, offset)| free(&anchor.anchor_size(at + *offset, size_pt)))
             .unwrap_or(candidates[0]);
-        self.placed.push(halo_text(painter, at + offset, anchor, text, size, colour));
+        self.placed
+            .push(halo_text(painter, at + offset, anchor, text, size, colour));
     }
 }
 
 /// Text with a white halo so that it stays legible over coloured maps; returns its box.
-pub fn halo_text(painter: &Painter, pos: Pos2, anchor: Align2, text: &str, size: f32, colour: Color32) -> Rect {
+pub fn halo_text(
+    painter: &Painter,
+    pos: Pos2,
+    anchor: Align2,
+    text: &str,
+    size: f32,
+    colour: Color32,
+) -> Rect {
     let halo = Color32::from_rgba_unmultiplied(255, 255, 255, 200);
     for offset in [
         Vec2::new(1.0, 0.0),
@@ -207,7 +238,11 @@ pub fn tick_label(value: f64, step: f64) -> String {
         (-step.log10()).ceil().clamp(0.0, 6.0) as usize
     };
     let text = format!("{value:.decimals$}");
-    if text.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
+    if text
+        .trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
         "0".to_owned()
     } else {
         text
@@ -232,7 +267,11 @@ pub fn colour_bar(painter: &Painter, rect: Rect, lo: f64, hi: f64, label: &str) 
     painter.add(Shape::mesh(mesh));
     painter.rect_stroke(bar, 0.0, Stroke::new(1.0, INK), egui::StrokeKind::Outside);
     let ticks = nice_ticks(lo, hi, 5);
-    let step = if ticks.len() > 1 { ticks[1] - ticks[0] } else { hi - lo };
+    let step = if ticks.len() > 1 {
+        ticks[1] - ticks[0]
+    } else {
+        hi - lo
+    };
     let span = (hi - lo).max(1e-12);
     for value in ticks {
         let x = bar.left() + (((value - lo) / span) as f32) * bar.width();
@@ -271,7 +310,10 @@ mod tests {
         assert_eq!(nice_ticks(0.0, 90.0, 6), vec![0.0, 20.0, 40.0, 60.0, 80.0]);
         let t = nice_ticks(0.0, 1.23, 5);
         assert_eq!(t.first(), Some(&0.0));
-        assert!(t.windows(2).all(|w| ((w[1] - w[0]) - 0.25).abs() < 1e-12), "{t:?}");
+        assert!(
+            t.windows(2).all(|w| ((w[1] - w[0]) - 0.25).abs() < 1e-12),
+            "{t:?}"
+        );
         assert_eq!(tick_label(0.25, 0.25), "0.25");
         assert_eq!(tick_label(40.0, 20.0), "40");
     }

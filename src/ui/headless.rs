@@ -28,8 +28,13 @@ pub struct HeadlessRenderer {
 impl HeadlessRenderer {
     /// Opens a device (the same adapter choice as the sweeps) and an egui renderer on it.
     pub fn new() -> Result<Self, String> {
-        let gpu = GpuContext::new().map_err(|e| format!("cannot open a GPU adapter for rendering: {e}"))?;
-        let renderer = egui_wgpu::Renderer::new(&gpu.device, TARGET_FORMAT, egui_wgpu::RendererOptions::PREDICTABLE);
+        let gpu = GpuContext::new()
+            .map_err(|e| format!("cannot open a GPU adapter for rendering: {e}"))?;
+        let renderer = egui_wgpu::Renderer::new(
+            &gpu.device,
+            TARGET_FORMAT,
+            egui_wgpu::RendererOptions::PREDICTABLE,
+        );
         Ok(Self { gpu, renderer })
     }
 
@@ -56,7 +61,12 @@ impl HeadlessRenderer {
     }
 
     /// Paints `output` of `ctx` at `size_px` and reads the pixels back.
-    pub fn paint(&mut self, ctx: &egui::Context, output: &egui::FullOutput, size_px: [u32; 2]) -> Result<RgbaImage, String> {
+    pub fn paint(
+        &mut self,
+        ctx: &egui::Context,
+        output: &egui::FullOutput,
+        size_px: [u32; 2],
+    ) -> Result<RgbaImage, String> {
         let device = &self.gpu.device;
         let queue = &self.gpu.queue;
         let ppp = output.pixels_per_point;
@@ -81,9 +91,9 @@ impl HeadlessRenderer {
         });
         let view = texture.create_view(&Default::default());
         let mut encoder = device.create_command_encoder(&Default::default());
-        let user_buffers = self
-            .renderer
-            .update_buffers(device, queue, &mut encoder, &primitives, &screen);
+        let user_buffers =
+            self.renderer
+                .update_buffers(device, queue, &mut encoder, &primitives, &screen);
         {
             let mut pass = encoder
                 .begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -104,7 +114,8 @@ impl HeadlessRenderer {
         }
         // Rows of a texture-to-buffer copy are padded to 256 bytes.
         let unpadded = size_px[0] * 4;
-        let padded = unpadded.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let padded = unpadded.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("ringsweep-headless-readback"),
             size: u64::from(padded) * u64::from(size_px[1]),
@@ -143,7 +154,8 @@ impl HeadlessRenderer {
         for row in data.chunks_exact(padded as usize) {
             pixels.extend_from_slice(&row[..unpadded as usize]);
         }
-        RgbaImage::from_raw(size_px[0], size_px[1], pixels).ok_or_else(|| "the rendered image has the wrong size".to_owned())
+        RgbaImage::from_raw(size_px[0], size_px[1], pixels)
+            .ok_or_else(|| "the rendered image has the wrong size".to_owned())
     }
 }
 
@@ -174,7 +186,10 @@ pub fn render_frames(
     mut draw: impl FnMut(&mut egui::Ui),
 ) -> Result<RgbaImage, String> {
     if size_px[0] == 0 || size_px[1] == 0 || size_px[0] > 8192 || size_px[1] > 8192 {
-        return Err(format!("image size {}x{} is outside 1..=8192 pixels per side", size_px[0], size_px[1]));
+        return Err(format!(
+            "image size {}x{} is outside 1..=8192 pixels per side",
+            size_px[0], size_px[1]
+        ));
     }
     let ctx = egui::Context::default();
     apply_style(&ctx);
@@ -221,9 +236,20 @@ pub fn figure_pixels_per_point(width_px: u32) -> f32 {
 }
 
 /// Renders `view` of `state` and writes it as PNG to `path` (atomically).
-pub fn render_view_png(state: &mut ViewState, view: View, size_px: [u32; 2], path: &Path) -> Result<(), String> {
+pub fn render_view_png(
+    state: &mut ViewState,
+    view: View,
+    size_px: [u32; 2],
+    path: &Path,
+) -> Result<(), String> {
     let mut renderer = HeadlessRenderer::new()?;
-    let image = render_view(&mut renderer, state, view, size_px, figure_pixels_per_point(size_px[0]))?;
+    let image = render_view(
+        &mut renderer,
+        state,
+        view,
+        size_px,
+        figure_pixels_per_point(size_px[0]),
+    )?;
     write_png(&image, path)
 }
 
@@ -231,10 +257,14 @@ pub fn render_view_png(state: &mut ViewState, view: View, size_px: [u32; 2], pat
 pub fn write_png(image: &RgbaImage, path: &Path) -> Result<(), String> {
     let mut bytes = Vec::new();
     image
-        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Png,
+        )
         .map_err(|e| format!("cannot encode {}: {e}", path.display()))?;
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).map_err(|e| format!("cannot create folder {}: {e}", parent.display()))?;
+        std::fs::create_dir_all(parent)
+            .map_err(|e| format!("cannot create folder {}: {e}", parent.display()))?;
     }
     crate::sweep::output::write_atomically(path, &bytes).map_err(|e| e.to_string())
 }

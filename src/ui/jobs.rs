@@ -129,7 +129,7 @@ impl SweepJob {
                     if !self.finished {
                         self.finished = true;
                         events.push(JobEvent::Finished(Err(
-                            "the sweep worker stopped unexpectedly".to_owned()
+                            "the sweep worker stopped unexpectedly".to_owned(),
                         )));
                     }
                     break;

@@ -148,7 +148,9 @@ impl Explorer {
 
     /// Whether a sweep, comparison or export is still running.
     pub fn is_busy(&self) -> bool {
-        self.job.is_some() || self.compare_jobs.iter().any(Option::is_some) || self.export_job.is_some()
+        self.job.is_some()
+            || self.compare_jobs.iter().any(Option::is_some)
+            || self.export_job.is_some()
     }
 
     /// Starts a sweep of the current preset (as edited) in the background.
@@ -168,7 +170,9 @@ impl Explorer {
                     ctx.request_repaint()
                 }));
             }
-            Err(error) => self.set_error(format!("cannot sweep {}: {error}", self.state.preset.name)),
+            Err(error) => {
+                self.set_error(format!("cannot sweep {}: {error}", self.state.preset.name))
+            }
         }
     }
 
@@ -192,13 +196,15 @@ impl Explorer {
         let job = match SweepPlan::new(&own, own.equilibrium) {
             Ok(plan) => {
                 let ctx = ctx.clone();
-                self.state.compare.last_mut().map(|p| {
-                    p.state = SweepState::Running {
+                if let Some(pane) = self.state.compare.last_mut() {
+                    pane.state = SweepState::Running {
                         done: 0,
                         total: plan.total_solves(),
-                    }
-                });
-                Some(SweepJob::start(plan, self.backend.clone(), move || ctx.request_repaint()))
+                    };
+                }
+                Some(SweepJob::start(plan, self.backend.clone(), move || {
+                    ctx.request_repaint()
+                }))
             }
             Err(error) => {
                 if let Some(p) = self.state.compare.last_mut() {
@@ -227,14 +233,16 @@ impl Explorer {
                     JobEvent::Setup(result) => push_result(&mut self.state, *result),
                     JobEvent::Finished(outcome) => {
                         self.state.sweep_state = match outcome {
-                            Ok(crate::engine::SweepStatus::Completed { seconds }) => SweepState::Completed {
-                                seconds,
-                                backend: self
-                                    .backend
-                                    .get()
-                                    .map(|b| b.adapter())
-                                    .unwrap_or_default(),
-                            },
+                            Ok(crate::engine::SweepStatus::Completed { seconds }) => {
+                                SweepState::Completed {
+                                    seconds,
+                                    backend: self
+                                        .backend
+                                        .get()
+                                        .map(|b| b.adapter())
+                                        .unwrap_or_default(),
+                                }
+                            }
                             Ok(crate::engine::SweepStatus::Cancelled) => SweepState::Cancelled,
                             Err(error) => SweepState::Failed(error),
                         };
@@ -297,7 +305,8 @@ impl Explorer {
                 .resizable(false)
                 .show(ui, |ui| {
                     egui::ScrollArea::vertical().show(ui, |ui| {
-                        let outcome = controls::controls_panel(ui, &mut self.controls, &mut self.state);
+                        let outcome =
+                            controls::controls_panel(ui, &mut self.controls, &mut self.state);
                         self.after_edit(outcome);
                     });
                 });
@@ -320,7 +329,8 @@ impl Explorer {
             self.after_edit(moved);
         });
         if self.is_busy() {
-            ui.ctx().request_repaint_after(std::time::Duration::from_millis(50));
+            ui.ctx()
+                .request_repaint_after(std::time::Duration::from_millis(50));
         }
     }
 
@@ -349,7 +359,10 @@ impl Explorer {
                 .width(200.0)
                 .show_ui(ui, |ui| {
                     for (name, _) in crate::preset::BUNDLED {
-                        if ui.selectable_label(self.state.preset.name == *name, *name).clicked() {
+                        if ui
+                            .selectable_label(self.state.preset.name == *name, *name)
+                            .clicked()
+                        {
                             chosen = Some(*name);
                         }
                     }
@@ -395,7 +408,9 @@ impl Explorer {
         });
         ui.horizontal_wrapped(|ui| {
             for view in View::ALL {
-                if view == View::Translation && !matches!(self.state.preset.motion, crate::model::Motion::Twist(_)) {
+                if view == View::Translation
+                    && !matches!(self.state.preset.motion, crate::model::Motion::Twist(_))
+                {
                     continue;
                 }
                 ui.selectable_value(&mut self.view, view, view.tab_label());
@@ -407,7 +422,11 @@ impl Explorer {
                     ui.add(
                         egui::ProgressBar::new(fraction)
                             .desired_width(220.0)
-                            .text(format!("sweeping: {} of {} solves", compact(*done), compact(*total))),
+                            .text(format!(
+                                "sweeping: {} of {} solves",
+                                compact(*done),
+                                compact(*total)
+                            )),
                     );
                     if ui.button("Cancel").clicked() {
                         self.cancel_sweep();
@@ -513,9 +532,21 @@ fn push_result(state: &mut ViewState, mut result: SetupResult) {
     }
     // Show the preset's own setup (its tilts and directions) when the sweep contains it.
     let own = result.setup.tilt_deg
-        == state.preset.layout.rings.iter().map(|r| r.tilt_deg).collect::<Vec<_>>()
+        == state
+            .preset
+            .layout
+            .rings
+            .iter()
+            .map(|r| r.tilt_deg)
+            .collect::<Vec<_>>()
         && result.setup.directions
-            == state.preset.layout.rings.iter().map(|r| r.direction).collect::<Vec<_>>();
+            == state
+                .preset
+                .layout
+                .rings
+                .iter()
+                .map(|r| r.direction)
+                .collect::<Vec<_>>();
     if own {
         state.selected_setup = results.len();
     }
@@ -542,11 +573,23 @@ pub fn apply_style(ctx: &egui::Context) {
     ctx.global_style_mut(|style| {
         style.visuals = egui::Visuals::light();
         style.text_styles = [
-            (TextStyle::Small, FontId::new(12.0, FontFamily::Proportional)),
+            (
+                TextStyle::Small,
+                FontId::new(12.0, FontFamily::Proportional),
+            ),
             (TextStyle::Body, FontId::new(14.0, FontFamily::Proportional)),
-            (TextStyle::Button, FontId::new(14.0, FontFamily::Proportional)),
-            (TextStyle::Heading, FontId::new(18.0, FontFamily::Proportional)),
-            (TextStyle::Monospace, FontId::new(13.0, FontFamily::Monospace)),
+            (
+                TextStyle::Button,
+                FontId::new(14.0, FontFamily::Proportional),
+            ),
+            (
+                TextStyle::Heading,
+                FontId::new(18.0, FontFamily::Proportional),
+            ),
+            (
+                TextStyle::Monospace,
+                FontId::new(13.0, FontFamily::Monospace),
+            ),
         ]
         .into();
         style.animation_time = 0.0;
@@ -558,7 +601,12 @@ const COVERAGE_LABEL: &str = "largest |ω| reached about the axis (rad/s)";
 const TRANSLATION_LABEL: &str = "largest |v| reached along the direction (mm/s)";
 
 /// Draws `view` into `rect`. Returns Ok(true) when the user moved a ring.
-pub fn draw_view(ui: &mut Ui, rect: Rect, state: &mut ViewState, view: View) -> Result<bool, String> {
+pub fn draw_view(
+    ui: &mut Ui,
+    rect: Rect,
+    state: &mut ViewState,
+    view: View,
+) -> Result<bool, String> {
     match view {
         View::Scene => scene::scene_view(ui, rect, state),
         View::Coverage => {
@@ -585,7 +633,10 @@ pub fn draw_view(ui: &mut Ui, rect: Rect, state: &mut ViewState, view: View) -> 
             let half = rect.width() / 2.0;
             let mid_y = rect.top() + rect.height() / 2.0;
             let left = Rect::from_min_max(rect.min, egui::pos2(rect.left() + half, rect.bottom()));
-            let top_right = Rect::from_min_max(egui::pos2(rect.left() + half, rect.top()), egui::pos2(rect.right(), mid_y));
+            let top_right = Rect::from_min_max(
+                egui::pos2(rect.left() + half, rect.top()),
+                egui::pos2(rect.right(), mid_y),
+            );
             let bottom_right = Rect::from_min_max(egui::pos2(rect.left() + half, mid_y), rect.max);
             let moved = scene::scene_view(ui, left, state);
             coverage_sphere(ui, top_right.shrink(1.0), state);
@@ -615,7 +666,13 @@ fn placeholder(ui: &mut Ui, rect: Rect, title: &str, text: &str) {
         rect.width() - 20.0,
         draw::INK,
     );
-    painter.text(rect.center(), Align2::CENTER_CENTER, text, draw::font(draw::LABEL_PT), Color32::from_gray(90));
+    painter.text(
+        rect.center(),
+        Align2::CENTER_CENTER,
+        text,
+        draw::font(draw::LABEL_PT),
+        Color32::from_gray(90),
+    );
 }
 
 fn waiting_text(state: &ViewState) -> String {
@@ -644,7 +701,10 @@ fn setup_title(state: &ViewState, what: &str) -> String {
 }
 
 fn omega_marker(state: &ViewState) -> Option<(glam::DVec3, &'static str)> {
-    state.solution.turns().then_some((state.solution.omega_rad_s, "ω now"))
+    state
+        .solution
+        .turns()
+        .then_some((state.solution.omega_rad_s, "ω now"))
 }
 
 fn coverage_sphere(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
@@ -687,7 +747,9 @@ fn coverage_map(ui: &mut Ui, rect: Rect, state: &ViewState) {
 
 fn translation_map(ui: &mut Ui, rect: Rect, state: &ViewState) {
     let title = setup_title(state, "Translation directions, equal-area map");
-    let values = state.selected().and_then(|r| r.translation_speed_mm_s.clone());
+    let values = state
+        .selected()
+        .and_then(|r| r.translation_speed_mm_s.clone());
     match values {
         Some(values) if !values.is_empty() => {
             let marker = state
@@ -756,8 +818,12 @@ fn compare_view(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
             Vec2::new(width, rect.height()),
         )
         .shrink(2.0);
-        let sphere_rect = Rect::from_min_max(column.min, egui::pos2(column.right(), column.bottom() - metrics_height));
-        let metrics_rect = Rect::from_min_max(egui::pos2(column.left(), sphere_rect.bottom()), column.max);
+        let sphere_rect = Rect::from_min_max(
+            column.min,
+            egui::pos2(column.right(), column.bottom() - metrics_height),
+        );
+        let metrics_rect =
+            Rect::from_min_max(egui::pos2(column.left(), sphere_rect.bottom()), column.max);
         match &pane.result {
             Some(result) => {
                 let data = SphereData {
@@ -769,7 +835,12 @@ fn compare_view(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
                     marker: None,
                 };
                 sphere_view(ui, sphere_rect, &mut orbit, &pane.preset.name, &data);
-                controls::compare_metrics(&ui.painter_at(metrics_rect), metrics_rect, result, state.compare.first().and_then(|p| p.result.as_deref()));
+                controls::compare_metrics(
+                    &ui.painter_at(metrics_rect),
+                    metrics_rect,
+                    result,
+                    state.compare.first().and_then(|p| p.result.as_deref()),
+                );
             }
             None => {
                 let text = match &pane.state {
@@ -792,14 +863,20 @@ pub fn export_results(state: &ViewState, dir: &std::path::Path) -> Result<String
     let out = dir.join(format!("{}-results", state.preset.name));
     let pixels = crate::sweep::healpix::pixel_count(state.nside()) as usize;
     let twist = matches!(state.preset.motion, crate::model::Motion::Twist(_));
-    let mut writer = crate::sweep::output::SweepWriter::create(&out, &state.preset.labels, pixels, None, twist)
-        .map_err(|e| e.to_string())?;
+    let mut writer =
+        crate::sweep::output::SweepWriter::create(&out, &state.preset.labels, pixels, None, twist)
+            .map_err(|e| e.to_string())?;
     for result in state.results.iter() {
         let mut full = (**result).clone();
         if full.map_speed_rad_s.len() != pixels {
             full.map_speed_rad_s = vec![0.0; pixels];
         }
-        if twist && full.translation_speed_mm_s.as_ref().is_none_or(|t| t.len() != pixels) {
+        if twist
+            && full
+                .translation_speed_mm_s
+                .as_ref()
+                .is_none_or(|t| t.len() != pixels)
+        {
             full.translation_speed_mm_s = Some(vec![0.0; pixels]);
         }
         if let Err(error) = writer.push(&full, None) {
@@ -815,5 +892,9 @@ pub fn export_results(state: &ViewState, dir: &std::path::Path) -> Result<String
         "exported_by": "ringsweep gui",
     });
     writer.finish(&manifest).map_err(|e| e.to_string())?;
-    Ok(format!("wrote {} setup(s) to {}", state.results.len(), out.display()))
+    Ok(format!(
+        "wrote {} setup(s) to {}",
+        state.results.len(),
+        out.display()
+    ))
 }

@@ -64,10 +64,15 @@ pub fn has_tilt_axis(results: &[std::sync::Arc<SetupResult>]) -> bool {
 }
 
 /// Draws every metric of `tilt_metrics` in a grid inside `rect`.
-pub fn tilt_plots(painter: &Painter, rect: Rect, results: &[std::sync::Arc<SetupResult>], twist: bool) {
+pub fn tilt_plots(
+    painter: &Painter,
+    rect: Rect,
+    results: &[std::sync::Arc<SetupResult>],
+    twist: bool,
+) {
     painter.rect_filled(rect, 0.0, Color32::WHITE);
     draw::fitted_text(
-        &painter,
+        painter,
         rect.left_top() + egui::vec2(10.0, 8.0),
         Align2::LEFT_TOP,
         "Metrics against ring tilt",
@@ -76,18 +81,33 @@ pub fn tilt_plots(painter: &Painter, rect: Rect, results: &[std::sync::Arc<Setup
         draw::INK,
     );
     let metrics = tilt_metrics(twist);
-    let columns = if rect.width() > 900.0 && metrics.len() > 4 { 3 } else { 2 };
+    let columns = if rect.width() > 900.0 && metrics.len() > 4 {
+        3
+    } else {
+        2
+    };
     let rows = metrics.len().div_ceil(columns);
     let area = Rect::from_min_max(rect.min + Vec2::new(0.0, TITLE_PT + 16.0), rect.max);
     let cell = Vec2::new(area.width() / columns as f32, area.height() / rows as f32);
     for (k, metric) in metrics.iter().enumerate() {
-        let origin = area.min + Vec2::new((k % columns) as f32 * cell.x, (k / columns) as f32 * cell.y);
-        line_plot(painter, Rect::from_min_size(origin, cell).shrink(8.0), metric, results);
+        let origin =
+            area.min + Vec2::new((k % columns) as f32 * cell.x, (k / columns) as f32 * cell.y);
+        line_plot(
+            painter,
+            Rect::from_min_size(origin, cell).shrink(8.0),
+            metric,
+            results,
+        );
     }
 }
 
 /// One metric against tilt in `rect`.
-fn line_plot(painter: &Painter, rect: Rect, metric: &Metric, results: &[std::sync::Arc<SetupResult>]) {
+fn line_plot(
+    painter: &Painter,
+    rect: Rect,
+    metric: &Metric,
+    results: &[std::sync::Arc<SetupResult>],
+) {
     let points: Vec<(f64, f64)> = results
         .iter()
         .filter_map(|r| (metric.value)(r).map(|v| (setup_tilt_deg(r), v)))
@@ -115,7 +135,13 @@ fn line_plot(painter: &Painter, rect: Rect, metric: &Metric, results: &[std::syn
         INK,
     );
     if points.is_empty() {
-        painter.text(plot.center(), Align2::CENTER_CENTER, "no values", draw::font(LABEL_PT), INK);
+        painter.text(
+            plot.center(),
+            Align2::CENTER_CENTER,
+            "no values",
+            draw::font(LABEL_PT),
+            INK,
+        );
         return;
     }
     let (x_lo, x_hi) = range(points.iter().map(|p| p.0));
@@ -125,8 +151,15 @@ fn line_plot(painter: &Painter, rect: Rect, metric: &Metric, results: &[std::syn
         y_hi += 0.5_f64.max(y_hi.abs() * 0.1);
     }
     let pad = 0.06 * (y_hi - y_lo);
-    let (y_lo, y_hi) = ((y_lo - pad).min(if y_lo >= 0.0 { 0.0 } else { y_lo }), y_hi + pad);
-    let (x_lo, x_hi) = if x_hi - x_lo < 1e-9 { (x_lo - 1.0, x_hi + 1.0) } else { (x_lo, x_hi) };
+    let (y_lo, y_hi) = (
+        (y_lo - pad).min(if y_lo >= 0.0 { 0.0 } else { y_lo }),
+        y_hi + pad,
+    );
+    let (x_lo, x_hi) = if x_hi - x_lo < 1e-9 {
+        (x_lo - 1.0, x_hi + 1.0)
+    } else {
+        (x_lo, x_hi)
+    };
     let to_screen = |x: f64, y: f64| {
         Pos2::new(
             plot.left() + ((x - x_lo) / (x_hi - x_lo)) as f32 * plot.width(),
@@ -134,11 +167,14 @@ fn line_plot(painter: &Painter, rect: Rect, metric: &Metric, results: &[std::syn
         )
     };
     let grid = Stroke::new(1.0, Color32::from_gray(225));
-    let x_ticks = nice_ticks(x_lo, x_hi, ((plot.width() / 45.0) as usize).max(2));
+    let x_ticks = nice_ticks(x_lo, x_hi, ((plot.width() / 35.0) as usize).max(2));
     let x_step = x_ticks.get(1).map(|t| t - x_ticks[0]).unwrap_or(1.0);
     for x in &x_ticks {
         let p = to_screen(*x, y_lo);
-        painter.line_segment([Pos2::new(p.x, plot.top()), Pos2::new(p.x, plot.bottom())], grid);
+        painter.line_segment(
+            [Pos2::new(p.x, plot.top()), Pos2::new(p.x, plot.bottom())],
+            grid,
+        );
         painter.text(
             Pos2::new(p.x, plot.bottom() + 3.0),
             Align2::CENTER_TOP,
@@ -151,7 +187,10 @@ fn line_plot(painter: &Painter, rect: Rect, metric: &Metric, results: &[std::syn
     let y_step = y_ticks.get(1).map(|t| t - y_ticks[0]).unwrap_or(1.0);
     for y in &y_ticks {
         let p = to_screen(x_lo, *y);
-        painter.line_segment([Pos2::new(plot.left(), p.y), Pos2::new(plot.right(), p.y)], grid);
+        painter.line_segment(
+            [Pos2::new(plot.left(), p.y), Pos2::new(plot.right(), p.y)],
+            grid,
+        );
         painter.text(
             Pos2::new(plot.left() - 4.0, p.y),
             Align2::RIGHT_CENTER,
@@ -184,5 +223,7 @@ fn line_plot(painter: &Painter, rect: Rect, metric: &Metric, results: &[std::syn
 }
 
 fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
+    values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    })
 }

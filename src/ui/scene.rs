@@ -49,7 +49,9 @@ pub fn scene_view(ui: &mut Ui, rect: Rect, state: &mut ViewState) -> Result<bool
     if response.dragged() {
         match (dragged.0, response.interact_pointer_pos()) {
             (Some(ring), Some(pointer)) => {
-                if let Some(hit) = surface_under(&projection, &state.preset.layout.shape, pointer, extent) {
+                if let Some(hit) =
+                    surface_under(&projection, &state.preset.layout.shape, pointer, extent)
+                {
                     let mut rings = state.preset.layout.rings.clone();
                     rings[ring].direction = hit.normalize();
                     moved = state
@@ -85,12 +87,21 @@ pub fn scene_view(ui: &mut Ui, rect: Rect, state: &mut ViewState) -> Result<bool
         draw::font(LABEL_PT),
         Color32::from_gray(90),
     );
-    axis_triad(&painter, &projection, rect.right_bottom() + egui::vec2(-60.0, -60.0));
+    axis_triad(
+        &painter,
+        &projection,
+        rect.right_bottom() + egui::vec2(-60.0, -60.0),
+    );
     moved
 }
 
 /// The picture without interaction (also what `render --view scene` draws).
-fn draw_scene(painter: &Painter, projection: &Projection, state: &ViewState, dragged: Option<usize>) {
+fn draw_scene(
+    painter: &Painter,
+    projection: &Projection,
+    state: &ViewState,
+    dragged: Option<usize>,
+) {
     let layout = &state.preset.layout;
     let max_speed = layout
         .rings
@@ -99,15 +110,31 @@ fn draw_scene(painter: &Painter, projection: &Projection, state: &ViewState, dra
         .fold(0.0, f64::max)
         .max(1e-9);
     // Rings on the far side first, then the object, then the near rings on top.
-    let (far, near): (Vec<usize>, Vec<usize>) = (0..layout.rings.len())
-        .partition(|&i| !projection.faces_viewer(layout.geometry[i].normal));
+    let (far, near): (Vec<usize>, Vec<usize>) =
+        (0..layout.rings.len()).partition(|&i| !projection.faces_viewer(layout.geometry[i].normal));
     let mut ring_labels = Vec::new();
     for &ring in &far {
-        ring_labels.push(draw_ring(painter, projection, state, ring, max_speed, 0.35, dragged == Some(ring)));
+        ring_labels.push(draw_ring(
+            painter,
+            projection,
+            state,
+            ring,
+            max_speed,
+            0.35,
+            dragged == Some(ring),
+        ));
     }
     object_mesh(painter, projection, &layout.shape);
     for &ring in &near {
-        ring_labels.push(draw_ring(painter, projection, state, ring, max_speed, 1.0, dragged == Some(ring)));
+        ring_labels.push(draw_ring(
+            painter,
+            projection,
+            state,
+            ring,
+            max_speed,
+            1.0,
+            dragged == Some(ring),
+        ));
     }
     let mut labels = draw::Labels::default();
     motion_arrows(painter, projection, state, &mut labels);
@@ -211,7 +238,13 @@ fn draw_ring(
     let length_mm = speed / max_speed_mm_s * 2.4 * FINGER_RADIUS_MM * 1.5;
     let p = geometry.contact_mm;
     let tip = p + geometry.belt_dir * length_mm;
-    arrow(painter, projection.screen(p), projection.screen(tip), 3.0, colour);
+    arrow(
+        painter,
+        projection.screen(p),
+        projection.screen(tip),
+        3.0,
+        colour,
+    );
     let dot = projection.screen(p);
     painter.circle(
         dot,
@@ -229,9 +262,16 @@ fn draw_ring(
 /// The outline of a capsule of `radius` around the segment `ends` (screen points).
 fn capsule(ends: [Pos2; 2], radius: f32) -> Vec<Pos2> {
     let along = ends[1] - ends[0];
-    let angle = if along.length() > 1e-3 { along.y.atan2(along.x) } else { 0.0 };
+    let angle = if along.length() > 1e-3 {
+        along.y.atan2(along.x)
+    } else {
+        0.0
+    };
     let mut points = Vec::with_capacity(50);
-    for (end, start) in [(ends[1], -std::f32::consts::FRAC_PI_2), (ends[0], std::f32::consts::FRAC_PI_2)] {
+    for (end, start) in [
+        (ends[1], -std::f32::consts::FRAC_PI_2),
+        (ends[0], std::f32::consts::FRAC_PI_2),
+    ] {
         for k in 0..=24 {
             let t = angle + start + std::f32::consts::PI * k as f32 / 24.0;
             points.push(end + radius * egui::vec2(t.cos(), t.sin()));
@@ -242,7 +282,12 @@ fn capsule(ends: [Pos2; 2], radius: f32) -> Vec<Pos2> {
 
 /// ω from the origin (red; its length is fixed, the label gives the magnitude) and, in
 /// twist mode, v (cyan).
-fn motion_arrows(painter: &Painter, projection: &Projection, state: &ViewState, labels: &mut draw::Labels) {
+fn motion_arrows(
+    painter: &Painter,
+    projection: &Projection,
+    state: &ViewState,
+    labels: &mut draw::Labels,
+) {
     let radius = state.object_radius_mm();
     let origin = projection.screen(DVec3::ZERO);
     let solution = &state.solution;
@@ -283,10 +328,19 @@ pub fn axis_triad(painter: &Painter, projection: &Projection, at: Pos2) {
         .into_iter()
         .enumerate()
     {
-        let tip = at + (projection.screen(axis) - projection.centre).normalized() * 40.0
-            * ((1.0 - axis.dot(projection.toward_viewer()).powi(2)).sqrt() as f32).max(0.15);
+        let tip = at
+            + (projection.screen(axis) - projection.centre).normalized()
+                * 40.0
+                * ((1.0 - axis.dot(projection.toward_viewer()).powi(2)).sqrt() as f32).max(0.15);
         arrow(painter, at, tip, 2.0, AXIS_COLOURS[k]);
-        halo_text(painter, tip, Align2::CENTER_CENTER, name, LABEL_PT, AXIS_COLOURS[k]);
+        halo_text(
+            painter,
+            tip,
+            Align2::CENTER_CENTER,
+            name,
+            LABEL_PT,
+            AXIS_COLOURS[k],
+        );
     }
 }
 
@@ -308,7 +362,12 @@ fn pick_contact(projection: &Projection, state: &ViewState, pointer: Pos2) -> Op
 /// The first point of the object's surface under `pointer` (mm), if the pointer is over it.
 /// A point is inside when it is nearer the centre than the surface along its own direction
 /// (the objects are star-shaped about the origin).
-pub fn surface_under(projection: &Projection, shape: &Shape, pointer: Pos2, extent: f64) -> Option<DVec3> {
+pub fn surface_under(
+    projection: &Projection,
+    shape: &Shape,
+    pointer: Pos2,
+    extent: f64,
+) -> Option<DVec3> {
     let (start, dir) = projection.ray(pointer, extent);
     let inside = |p: DVec3| p.length() < 1e-9 || p.length() < shape.ray_cast(p).point_mm.length();
     let steps = 256;

@@ -158,11 +158,19 @@ impl ViewState {
 
     /// Rebuilds the layout from edited ring specs and shape; on a bad ring the layout is
     /// left as it was and the error says which ring.
-    pub fn rebuild_layout(&mut self, shape: Shape, rings: Vec<crate::model::RingSpec>) -> Result<(), String> {
+    pub fn rebuild_layout(
+        &mut self,
+        shape: Shape,
+        rings: Vec<crate::model::RingSpec>,
+    ) -> Result<(), String> {
         let layout = Layout::new(shape, rings, self.preset.layout.contact).map_err(|e| {
             format!(
                 "ring `{}`: {}",
-                self.preset.labels.get(e.ring).map(String::as_str).unwrap_or("?"),
+                self.preset
+                    .labels
+                    .get(e.ring)
+                    .map(String::as_str)
+                    .unwrap_or("?"),
                 e.source
             )
         })?;
@@ -174,7 +182,10 @@ impl ViewState {
     /// The result the coverage views show, if any.
     pub fn selected(&self) -> Option<&SetupResult> {
         self.results
-            .get(self.selected_setup.min(self.results.len().saturating_sub(1)))
+            .get(
+                self.selected_setup
+                    .min(self.results.len().saturating_sub(1)),
+            )
             .map(|r| r.as_ref())
     }
 
