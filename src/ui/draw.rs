@@ -232,11 +232,13 @@ pub fn nice_ticks(lo: f64, hi: f64, target: usize) -> Vec<f64> {
 
 /// A tick label with as many decimals as the tick spacing needs.
 pub fn tick_label(value: f64, step: f64) -> String {
-    let decimals = if step >= 1.0 {
-        0
-    } else {
-        (-step.log10()).ceil().clamp(0.0, 6.0) as usize
-    };
+    // The fewest decimals that write the step exactly (0.25 needs 2, 20 needs 0).
+    let decimals = (0..=6)
+        .find(|&d| {
+            let scaled = step.abs() * 10f64.powi(d);
+            (scaled - scaled.round()).abs() < 1e-6 * scaled.max(1.0)
+        })
+        .unwrap_or(6) as usize;
     let text = format!("{value:.decimals$}");
     if text
         .trim_start_matches('-')
