@@ -130,6 +130,11 @@ fn snapshot_tilt_plots() {
 }
 
 #[test]
+fn snapshot_detours() {
+    snapshot("detours", "three-rings-sphere", View::Detours, &[]);
+}
+
+#[test]
 fn snapshot_translation() {
     snapshot("translation", "tube-translate", View::Translation, &[]);
 }
@@ -220,6 +225,7 @@ fn labels_inside_the_views_do_not_overlap() {
         ("three-rings-sphere", View::Scene),
         ("tube-translate", View::Translation),
         ("three-rings-tilt-sweep", View::Plots),
+        ("two-rings-sphere", View::Detours),
     ]
     .map(|(preset, view)| (explorer(preset, view, &[]), view))
     .into_iter()

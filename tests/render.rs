@@ -63,6 +63,7 @@ fn render_writes_a_png_of_the_requested_size_for_every_view() {
         ("dashboard", "three-rings-tilt-sweep", false),
         ("plots", "three-rings-tilt-sweep", true),
         ("translation", "tube-translate", true),
+        ("detours", "two-rings-sphere", true),
     ] {
         let out = dir.join(format!("{view}.png"));
         let mut args = vec![

@@ -34,7 +34,11 @@ pub struct SphereData<'a> {
 
 impl SphereData<'_> {
     fn colour(&self, d: DVec3) -> Color32 {
-        let v = self.values[vec_to_pixel_nest(self.nside, d.as_vec3()) as usize];
+        let v = self
+            .values
+            .get(vec_to_pixel_nest(self.nside, d.as_vec3()) as usize)
+            .copied()
+            .unwrap_or(f32::NAN);
         if v.is_finite() && v > 0.0 {
             viridis((f64::from(v) - self.lo) / (self.hi - self.lo).max(1e-12))
         } else {

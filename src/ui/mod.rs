@@ -39,18 +39,21 @@ pub enum View {
     Plots,
     /// Twist mode: the map of translation directions.
     Translation,
+    /// Detour costs of turns the layout cannot make directly.
+    Detours,
     /// Presets side by side.
     Compare,
 }
 
 impl View {
     /// Every view, in tab order.
-    pub const ALL: [View; 7] = [
+    pub const ALL: [View; 8] = [
         View::Dashboard,
         View::Scene,
         View::Coverage,
         View::Map,
         View::Plots,
+        View::Detours,
         View::Translation,
         View::Compare,
     ];
@@ -64,6 +67,7 @@ impl View {
             View::Dashboard => "dashboard",
             View::Plots => "plots",
             View::Translation => "translation",
+            View::Detours => "detours",
             View::Compare => "compare",
         }
     }
@@ -81,6 +85,7 @@ impl View {
             View::Dashboard => "Dashboard",
             View::Plots => "Tilt plots",
             View::Translation => "Translation",
+            View::Detours => "Detours",
             View::Compare => "Compare",
         }
     }
@@ -110,6 +115,8 @@ pub struct Explorer {
     job: Option<SweepJob>,
     compare_jobs: Vec<Option<SweepJob>>,
     export_job: Option<std::sync::mpsc::Receiver<Result<String, String>>>,
+    detour_job:
+        Option<std::sync::mpsc::Receiver<Result<(usize, crate::engine::DetourOutcome), String>>>,
     results_stale: bool,
     status: Option<Status>,
     controls: controls::ControlsState,
@@ -127,6 +134,7 @@ impl Explorer {
             job: None,
             compare_jobs: Vec::new(),
             export_job: None,
+            detour_job: None,
             results_stale: false,
             status: None,
             controls,
@@ -151,6 +159,7 @@ impl Explorer {
         self.job.is_some()
             || self.compare_jobs.iter().any(Option::is_some)
             || self.export_job.is_some()
+            || self.detour_job.is_some()
     }
 
     /// Starts a sweep of the current preset (as edited) in the background.
@@ -164,6 +173,8 @@ impl Explorer {
                 };
                 self.state.results = Arc::new(Vec::new());
                 self.state.selected_setup = 0;
+                self.state.detours = None;
+                self.state.detour_error = None;
                 self.results_stale = false;
                 let ctx = ctx.clone();
                 self.job = Some(SweepJob::start(plan, self.backend.clone(), move || {
@@ -216,11 +227,56 @@ impl Explorer {
         self.compare_jobs.push(job);
     }
 
+    /// Starts the detour computation of the selected setup when the detour view needs it
+    /// (MODEL.md §5: value iteration over rotations, on the same backend as the sweeps).
+    pub fn ensure_detours(&mut self, ctx: &egui::Context) {
+        let wanted = matches!(self.view, View::Detours);
+        if !wanted
+            || self.detour_job.is_some()
+            || self.job.is_some()
+            || !self.state.preset.detour.enabled
+        {
+            return;
+        }
+        let Some(result) = self.state.selected().cloned() else {
+            return;
+        };
+        let index = self.state.selected_setup.min(self.state.results.len() - 1);
+        if self.state.selected_detours().is_some()
+            || self.state.detour_error.is_some()
+            || self.results_stale
+        {
+            return;
+        }
+        let preset = self.state.preset.clone();
+        let backend = self.backend.clone();
+        let (sender, receiver) = std::sync::mpsc::channel();
+        let ctx = ctx.clone();
+        self.detour_job = Some(receiver);
+        std::thread::spawn(move || {
+            let outcome = (|| {
+                let backend = backend.get()?;
+                let plan =
+                    SweepPlan::new(&preset, preset.equilibrium).map_err(|e| e.to_string())?;
+                crate::engine::detours_for(&plan, &backend, &result, &preset.detour)
+                    .map(|d| (index, d))
+                    .map_err(|e| e.to_string())
+            })();
+            let _ = sender.send(outcome);
+            ctx.request_repaint();
+        });
+    }
+
     /// Blocks until every background job has ended, applying their results (used by the
     /// headless renderer and tests; the window polls instead).
     pub fn wait_for_jobs(&mut self) {
-        while self.is_busy() {
+        let ctx = egui::Context::default();
+        loop {
             self.poll_jobs();
+            self.ensure_detours(&ctx);
+            if !self.is_busy() {
+                break;
+            }
             std::thread::sleep(std::time::Duration::from_millis(5));
         }
     }
@@ -274,6 +330,15 @@ impl Explorer {
                 *slot = None;
             }
         }
+        if let Some(detours) = &self.detour_job
+            && let Ok(outcome) = detours.try_recv()
+        {
+            self.detour_job = None;
+            match outcome {
+                Ok((index, outcome)) => self.state.detours = Some((index, Arc::new(outcome))),
+                Err(error) => self.state.detour_error = Some(error),
+            }
+        }
         if let Some(export) = &self.export_job
             && let Ok(outcome) = export.try_recv()
         {
@@ -296,6 +361,7 @@ impl Explorer {
     /// Draws the whole explorer into `ui` (the window's root, or a headless frame).
     pub fn ui(&mut self, ui: &mut Ui) {
         self.poll_jobs();
+        self.ensure_detours(ui.ctx());
         apply_style(ui.ctx());
         if self.show_controls {
             egui::Panel::top("ringsweep-top").show(ui, |ui| self.top_bar(ui));
@@ -629,6 +695,10 @@ pub fn draw_view(
             compare_view(ui, rect, state);
             Ok(false)
         }
+        View::Detours => {
+            detour_view(ui, rect, state);
+            Ok(false)
+        }
         View::Dashboard => {
             let half = rect.width() / 2.0;
             let mid_y = rect.top() + rect.height() / 2.0;
@@ -774,6 +844,81 @@ fn translation_map(ui: &mut Ui, rect: Rect, state: &ViewState) {
             "this preset is in rotation mode: set [model] motion = \"twist\" to see translations",
         ),
         _ => placeholder(ui, rect, &title, &waiting_text(state)),
+    }
+}
+
+const DETOUR_LABEL: &str = "detour ratio ρ = best plan's cost / direct turn (1 = direct)";
+
+/// ρ for 90° and 180° turns about every axis, side by side, unreachable axes grey.
+fn detour_view(ui: &mut Ui, rect: Rect, state: &ViewState) {
+    let title = setup_title(state, "Detours");
+    if !state.preset.detour.enabled {
+        placeholder(
+            ui,
+            rect,
+            &title,
+            "detours are off for this preset ([detour] enabled = false)",
+        );
+        return;
+    }
+    let Some(outcome) = state.selected_detours() else {
+        let text = match (&state.detour_error, state.selected()) {
+            (Some(error), _) => format!("detours failed: {error}"),
+            (None, None) => waiting_text(state),
+            (None, Some(_)) => "computing detours (value iteration over rotations) …".to_owned(),
+        };
+        placeholder(ui, rect, &title, &text);
+        return;
+    };
+    let hi = map_max(&outcome.map_90)
+        .max(map_max(&outcome.map_180))
+        .max(1.01);
+    let stats = &outcome.stats;
+    let number = |x: Option<f64>| {
+        x.map(|v| format!("{v:.2}"))
+            .unwrap_or_else(|| "—".to_owned())
+    };
+    let summary = format!(
+        "{title}: mean ρ {}, median {}, 95th percentile {}; direct {:.0} %, unreachable {:.0} % of random targets",
+        number(stats.detour_mean),
+        number(stats.detour_median),
+        number(stats.detour_p95),
+        100.0 * stats.direct_fraction,
+        100.0 * stats.unreachable_fraction
+    );
+    let painter = ui.painter_at(rect);
+    painter.rect_filled(rect, 0.0, Color32::WHITE);
+    draw::fitted_text(
+        &painter,
+        rect.left_top() + egui::vec2(10.0, 8.0),
+        Align2::LEFT_TOP,
+        &summary,
+        draw::LABEL_PT,
+        rect.width() - 20.0,
+        draw::INK,
+    );
+    let top = rect.top() + draw::LABEL_PT + 14.0;
+    let half = rect.width() / 2.0;
+    for (k, (values, what)) in [
+        (&outcome.map_90, "90° turns"),
+        (&outcome.map_180, "180° turns"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let pane = Rect::from_min_max(
+            egui::pos2(rect.left() + k as f32 * half, top),
+            egui::pos2(rect.left() + (k + 1) as f32 * half, rect.bottom()),
+        );
+        let data = SphereData {
+            values,
+            nside: state.preset.detour.map_nside,
+            lo: 1.0,
+            hi,
+            label: DETOUR_LABEL,
+            marker: None,
+        };
+        map_view(ui, pane, &format!("ρ for {what} about each axis"), &data);
     }
 }
 

@@ -7,6 +7,7 @@ use std::sync::Arc;
 use glam::DVec3;
 
 use super::camera::Orbit;
+use crate::engine::DetourOutcome;
 use crate::model::equilibrium::{self, SolverSettings};
 use crate::model::twist::solve_twist;
 use crate::model::{Layout, Motion, Shape};
@@ -130,6 +131,10 @@ pub struct ViewState {
     pub selected_setup: usize,
     /// Presets shown side by side.
     pub compare: Vec<ComparePane>,
+    /// Detour costs of one setup (its index in `results`), once computed.
+    pub detours: Option<(usize, Arc<DetourOutcome>)>,
+    /// Why detours are missing, when they failed.
+    pub detour_error: Option<String>,
 }
 
 impl ViewState {
@@ -148,6 +153,8 @@ impl ViewState {
             sweep_state: SweepState::NotRun,
             selected_setup: 0,
             compare: Vec::new(),
+            detours: None,
+            detour_error: None,
         }
     }
 
@@ -175,8 +182,20 @@ impl ViewState {
             )
         })?;
         self.preset.layout = layout;
+        self.detours = None;
         self.resolve();
         Ok(())
+    }
+
+    /// Detours of the selected setup, if computed.
+    pub fn selected_detours(&self) -> Option<&DetourOutcome> {
+        let selected = self
+            .selected_setup
+            .min(self.results.len().saturating_sub(1));
+        match &self.detours {
+            Some((index, outcome)) if *index == selected => Some(outcome),
+            _ => None,
+        }
     }
 
     /// The result the coverage views show, if any.
