@@ -32,6 +32,10 @@ pub struct SphereData<'a> {
     pub marker: Option<(DVec3, &'a str)>,
 }
 
+/// Below this many reached pixels a map also rings each one, so that a few directions
+/// (a tube that only slides along its axis) stay visible.
+pub const SPARSE_PIXELS: usize = 64;
+
 impl SphereData<'_> {
     fn colour(&self, d: DVec3) -> Color32 {
         let v = self
@@ -220,8 +224,9 @@ pub fn mollweide_image(data: &SphereData, width: usize, height: usize) -> ColorI
     image
 }
 
-/// The equal-area map with graticule, axis marks and colour bar.
-pub fn map_view(ui: &mut Ui, rect: Rect, title: &str, data: &SphereData) {
+/// The equal-area map with graticule, axis marks and colour bar, and an optional line of
+/// text under the title.
+pub fn map_view(ui: &mut Ui, rect: Rect, title: &str, subtitle: Option<&str>, data: &SphereData) {
     let painter = ui.painter_at(rect);
     painter.rect_filled(rect, 0.0, Color32::WHITE);
     draw::fitted_text(
@@ -233,12 +238,26 @@ pub fn map_view(ui: &mut Ui, rect: Rect, title: &str, data: &SphereData) {
         rect.width() - 20.0,
         draw::INK,
     );
+    let mut top = TITLE_PT + 24.0;
+    if let Some(subtitle) = subtitle {
+        draw::fitted_text(
+            &painter,
+            rect.left_top() + Vec2::new(10.0, TITLE_PT + 12.0),
+            Align2::LEFT_TOP,
+            subtitle,
+            LABEL_PT,
+            rect.width() - 20.0,
+            INK,
+        );
+        top += LABEL_PT + 6.0;
+    }
     let bar_height = COLOUR_BAR_HEIGHT + 8.0;
     let area = Rect::from_min_max(
-        rect.min + Vec2::new(16.0, TITLE_PT + 24.0),
-        rect.max - Vec2::new(16.0, bar_height + 8.0),
+        rect.min + Vec2::new(16.0, top),
+        rect.max - Vec2::new(16.0, bar_height + 16.0),
     );
-    let width = area.width().min(area.height() * 2.0).max(8.0);
+    // A little room around the ellipse for the marks at its poles and edges.
+    let width = (area.width().min(area.height() * 2.0) - 16.0).max(8.0);
     let map_rect = Rect::from_center_size(area.center(), Vec2::new(width, width / 2.0));
     let ppp = ui.ctx().pixels_per_point();
     let (w_px, h_px) = (
@@ -267,6 +286,17 @@ pub fn map_view(ui: &mut Ui, rect: Rect, title: &str, data: &SphereData) {
         Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)),
         Color32::WHITE,
     );
+    let reached: Vec<usize> = (0..data.values.len())
+        .filter(|&p| data.values[p].is_finite() && data.values[p] > 0.0)
+        .collect();
+    if reached.len() <= SPARSE_PIXELS {
+        for pixel in reached {
+            let d = crate::sweep::healpix::pixel_to_vec_nest(data.nside, pixel as u32);
+            let colour = data.colour(d);
+            let at = map_point(map_rect, d);
+            painter.circle(at, 6.0, colour, Stroke::new(1.5, INK));
+        }
+    }
     graticule(&painter, map_rect, data.marker);
     let bar_width = (rect.width() * 0.5).min(420.0);
     colour_bar(

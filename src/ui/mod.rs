@@ -619,6 +619,11 @@ fn push_result(state: &mut ViewState, mut result: SetupResult) {
     results.push(Arc::new(result));
 }
 
+/// 0.0123 → "1.2 %".
+fn percent(fraction: f64) -> String {
+    format!("{:.1} %", 100.0 * fraction)
+}
+
 /// 1234567 → "1.23M".
 fn compact(n: u64) -> String {
     let n = n as f64;
@@ -809,7 +814,7 @@ fn coverage_map(ui: &mut Ui, rect: Rect, state: &ViewState) {
                 label: COVERAGE_LABEL,
                 marker: omega_marker(state),
             };
-            map_view(ui, rect, &title, &data);
+            map_view(ui, rect, &title, None, &data);
         }
         None => placeholder(ui, rect, &title, &waiting_text(state)),
     }
@@ -835,7 +840,16 @@ fn translation_map(ui: &mut Ui, rect: Rect, state: &ViewState) {
                 label: TRANSLATION_LABEL,
                 marker,
             };
-            map_view(ui, rect, &title, &data);
+            let summary = state.selected().and_then(|r| r.metrics.translation).map(|t| {
+                format!(
+                    "{} of the speed directions translate without turning (up to {:.2} mm/s); fastest translation {:.2} mm/s; {} direction pixel(s) reached",
+                    percent(t.pure_translation_fraction),
+                    t.pure_translation_speed_max_mm_s,
+                    t.translation_speed_max_mm_s,
+                    t.translation_pixels
+                )
+            });
+            map_view(ui, rect, &title, summary.as_deref(), &data);
         }
         _ if !matches!(state.preset.motion, crate::model::Motion::Twist(_)) => placeholder(
             ui,
@@ -918,7 +932,13 @@ fn detour_view(ui: &mut Ui, rect: Rect, state: &ViewState) {
             label: DETOUR_LABEL,
             marker: None,
         };
-        map_view(ui, pane, &format!("ρ for {what} about each axis"), &data);
+        map_view(
+            ui,
+            pane,
+            &format!("ρ for {what} about each axis"),
+            None,
+            &data,
+        );
     }
 }
 
