@@ -443,3 +443,73 @@ fn export_png_of_a_view_is_the_figure_at_paper_size() {
     let image = image::open(&path).unwrap();
     assert_eq!((image.width(), image.height()), (1600, 1000));
 }
+
+#[test]
+fn the_run_sweep_button_sweeps_in_the_background_and_results_appear() {
+    let explorer = Explorer::new(
+        Preset::bundled("three-rings-tilt-sweep").unwrap(),
+        backend(),
+    );
+    let mut harness = harness(explorer, SNAPSHOT_SIZE);
+    harness.run_steps(2);
+    harness.get_by_label("Run sweep").click();
+    let started = std::time::Instant::now();
+    loop {
+        harness.step();
+        if !harness.state().is_busy() && !harness.state().state.results.is_empty() {
+            break;
+        }
+        assert!(
+            started.elapsed().as_secs() < 60,
+            "the sweep did not finish in 60 s"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    harness.run_steps(2);
+    let state = &harness.state().state;
+    assert!(
+        matches!(state.sweep_state, SweepState::Completed { .. }),
+        "{:?}",
+        state.sweep_state
+    );
+    assert_eq!(state.results.len(), 19);
+    // The panel shows the preset's own setup (tilt 30°) first.
+    assert_eq!(state.selected().unwrap().setup.tilt_deg, vec![30.0; 3]);
+}
+
+#[test]
+fn cancel_stops_a_large_sweep_and_keeps_the_setups_already_in() {
+    let ctx = egui::Context::default();
+    let mut explorer = Explorer::new(Preset::bundled("stress-1e7").unwrap(), backend());
+    explorer.start_sweep(&ctx);
+    let started = std::time::Instant::now();
+    while !matches!(explorer.state.sweep_state, SweepState::Running { done, .. } if done > 0) {
+        explorer.poll_jobs();
+        assert!(started.elapsed().as_secs() < 60, "no progress in 60 s");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    explorer.cancel_sweep();
+    assert_eq!(explorer.state.sweep_state, SweepState::Cancelling);
+    let cancelled = std::time::Instant::now();
+    explorer.wait_for_jobs();
+    assert!(
+        cancelled.elapsed().as_secs() < 20,
+        "cancel took {:?}",
+        cancelled.elapsed()
+    );
+    assert_eq!(explorer.state.sweep_state, SweepState::Cancelled);
+    let setups = ringsweep::sweep::plan::SweepPlan::new(
+        &explorer.state.preset,
+        explorer.state.preset.equilibrium,
+    )
+    .unwrap()
+    .setup_count();
+    assert!(
+        (explorer.state.results.len() as u64) < setups,
+        "nothing was cancelled"
+    );
+    // What arrived is a prefix of the sweep, in order.
+    for (k, result) in explorer.state.results.iter().enumerate() {
+        assert_eq!(result.setup.index, k as u64);
+    }
+}

@@ -321,6 +321,9 @@ pub fn results_panel(ui: &mut Ui, state: &mut ViewState, stale: bool) {
             ));
             ui.small(backend.as_str());
         }
+        SweepState::Cancelling => {
+            ui.label("cancelling …");
+        }
         SweepState::Cancelled => {
             ui.label(format!("cancelled; {} setup(s) kept", state.results.len()));
         }

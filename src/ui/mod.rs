@@ -144,7 +144,7 @@ impl Explorer {
     /// Switches to another preset (results and comparison panes are kept apart: the panes
     /// stay, the sweep results go).
     pub fn load_preset(&mut self, preset: Preset) {
-        self.cancel_sweep();
+        self.abandon_sweep();
         let compare = std::mem::take(&mut self.state.compare);
         let orbits = (self.state.scene_orbit, self.state.sphere_orbit);
         self.controls = controls::ControlsState::for_preset(&preset);
@@ -164,7 +164,7 @@ impl Explorer {
 
     /// Starts a sweep of the current preset (as edited) in the background.
     pub fn start_sweep(&mut self, ctx: &egui::Context) {
-        self.cancel_sweep();
+        self.abandon_sweep();
         match SweepPlan::new(&self.state.preset, self.state.preset.equilibrium) {
             Ok(plan) => {
                 self.state.sweep_state = SweepState::Running {
@@ -188,7 +188,19 @@ impl Explorer {
     }
 
     /// Stops the running sweep (the setups already in are kept).
+    ///
+    /// The worker finishes its current chunk first; until it has, the state is
+    /// `Cancelling` and the job is still polled.
     pub fn cancel_sweep(&mut self) {
+        if let Some(job) = &self.job {
+            job.cancel();
+            self.state.sweep_state = SweepState::Cancelling;
+        }
+    }
+
+    /// Cancels the running sweep and forgets it at once (a new sweep or preset replaces
+    /// it; the worker stops after its current chunk on its own).
+    fn abandon_sweep(&mut self) {
         if let Some(job) = self.job.take() {
             job.cancel();
             self.state.sweep_state = SweepState::Cancelled;
@@ -307,7 +319,7 @@ impl Explorer {
             }
             if job.is_finished() {
                 self.job = None;
-            } else {
+            } else if self.state.sweep_state != SweepState::Cancelling {
                 let (done, total) = job.progress();
                 self.state.sweep_state = SweepState::Running { done, total };
             }
@@ -497,6 +509,10 @@ impl Explorer {
                     if ui.button("Cancel").clicked() {
                         self.cancel_sweep();
                     }
+                }
+                SweepState::Cancelling => {
+                    ui.spinner();
+                    ui.label("cancelling after the current chunk …");
                 }
                 _ => {
                     if ui.button("Run sweep").clicked() {

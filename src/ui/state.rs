@@ -93,6 +93,8 @@ pub enum SweepState {
         /// Backend and adapter.
         backend: String,
     },
+    /// Cancel was asked for; the worker finishes its current chunk.
+    Cancelling,
     /// Cancelled; the setups shown are the ones that finished.
     Cancelled,
     /// It failed.
