@@ -335,6 +335,8 @@ fn dragging_a_contact_dot_moves_its_ring_over_the_surface() {
     let s = &harness.state().state;
     let direct = ringsweep::ui::state::LiveSolution::solve(&s.preset, &s.speeds_mm_s);
     assert!((direct.omega_rad_s - s.solution.omega_rad_s).length() < 1e-12);
+    // The sweep results describe the old layout now, and the views say so.
+    assert!(s.results_stale);
 }
 
 /// Helper: a point moved a little toward the viewer's side of the sphere (the front pole).

@@ -31,9 +31,6 @@ impl ControlsState {
             export_dir: "ringsweep-out".to_owned(),
         }
     }
-
-    /// Nothing to copy back today: every control reads the preset each frame.
-    pub fn sync_from(&mut self, _preset: &Preset) {}
 }
 
 fn vec3_editor(ui: &mut Ui, id: &str, v: &mut DVec3, speed: f64) -> bool {
@@ -305,7 +302,7 @@ fn metric_rows(result: &SetupResult) -> Vec<(&'static str, String)> {
 }
 
 /// Sweep status, setup selector and the selected setup's metrics.
-pub fn results_panel(ui: &mut Ui, state: &mut ViewState, stale: bool) {
+pub fn results_panel(ui: &mut Ui, state: &mut ViewState) {
     ui.heading("Sweep results");
     match &state.sweep_state {
         SweepState::NotRun => {
@@ -331,7 +328,7 @@ pub fn results_panel(ui: &mut Ui, state: &mut ViewState, stale: bool) {
             ui.colored_label(Color32::from_rgb(180, 20, 20), format!("failed: {error}"));
         }
     }
-    if stale {
+    if state.results_stale {
         ui.colored_label(
             Color32::from_rgb(170, 90, 0),
             "the layout changed since this sweep: run it again",

@@ -117,7 +117,6 @@ pub struct Explorer {
     export_job: Option<std::sync::mpsc::Receiver<Result<String, String>>>,
     detour_job:
         Option<std::sync::mpsc::Receiver<Result<(usize, crate::engine::DetourOutcome), String>>>,
-    results_stale: bool,
     status: Option<Status>,
     controls: controls::ControlsState,
 }
@@ -135,7 +134,6 @@ impl Explorer {
             compare_jobs: Vec::new(),
             export_job: None,
             detour_job: None,
-            results_stale: false,
             status: None,
             controls,
         }
@@ -151,7 +149,6 @@ impl Explorer {
         self.state = ViewState::new(preset);
         self.state.compare = compare;
         (self.state.scene_orbit, self.state.sphere_orbit) = orbits;
-        self.results_stale = false;
     }
 
     /// Whether a sweep, comparison or export is still running.
@@ -175,7 +172,7 @@ impl Explorer {
                 self.state.selected_setup = 0;
                 self.state.detours = None;
                 self.state.detour_error = None;
-                self.results_stale = false;
+                self.state.results_stale = false;
                 let ctx = ctx.clone();
                 self.job = Some(SweepJob::start(plan, self.backend.clone(), move || {
                     ctx.request_repaint()
@@ -256,7 +253,7 @@ impl Explorer {
         let index = self.state.selected_setup.min(self.state.results.len() - 1);
         if self.state.selected_detours().is_some()
             || self.state.detour_error.is_some()
-            || self.results_stale
+            || self.state.results_stale
         {
             return;
         }
@@ -392,9 +389,8 @@ impl Explorer {
                 .exact_size(290.0)
                 .resizable(false)
                 .show(ui, |ui| {
-                    egui::ScrollArea::vertical().show(ui, |ui| {
-                        controls::results_panel(ui, &mut self.state, self.results_stale)
-                    });
+                    egui::ScrollArea::vertical()
+                        .show(ui, |ui| controls::results_panel(ui, &mut self.state));
                 });
         }
         egui::CentralPanel::no_frame().show(ui, |ui| {
@@ -402,7 +398,8 @@ impl Explorer {
             if self.view == View::Compare && self.show_controls {
                 self.compare_bar(ui);
             }
-            let rect = Rect::from_min_max(Pos2Ext::with_y(rect.min, ui.cursor().top()), rect.max);
+            // Below the compare bar, if any.
+            let rect = Rect::from_min_max(egui::pos2(rect.left(), ui.cursor().top()), rect.max);
             let moved = draw_view(ui, rect, &mut self.state, self.view);
             self.after_edit(moved);
         });
@@ -416,9 +413,8 @@ impl Explorer {
         match outcome {
             Ok(true) => {
                 if !self.state.results.is_empty() {
-                    self.results_stale = true;
+                    self.state.results_stale = true;
                 }
-                self.controls.sync_from(&self.state.preset);
             }
             Ok(false) => {}
             Err(error) => self.set_error(error),
@@ -590,17 +586,6 @@ impl Explorer {
                 .map(|()| format!("wrote {} (1600 × 1000 px)", path.display()));
             let _ = sender.send(outcome);
         });
-    }
-}
-
-/// Small helper: a point with another y.
-trait Pos2Ext {
-    fn with_y(self, y: f32) -> Self;
-}
-
-impl Pos2Ext for egui::Pos2 {
-    fn with_y(self, y: f32) -> Self {
-        egui::pos2(self.x, y)
     }
 }
 
@@ -780,6 +765,15 @@ fn waiting_text(state: &ViewState) -> String {
 }
 
 fn setup_title(state: &ViewState, what: &str) -> String {
+    let title = setup_title_plain(state, what);
+    if state.results_stale {
+        format!("{title} — from before the layout was edited: run the sweep again")
+    } else {
+        title
+    }
+}
+
+fn setup_title_plain(state: &ViewState, what: &str) -> String {
     match state.selected() {
         Some(result) if state.results.len() > 1 => format!(
             "{what} — {}, setup {} (tilt {})",
@@ -895,6 +889,9 @@ fn detour_view(ui: &mut Ui, rect: Rect, state: &ViewState) {
         let text = match (&state.detour_error, state.selected()) {
             (Some(error), _) => format!("detours failed: {error}"),
             (None, None) => waiting_text(state),
+            (None, Some(_)) if state.results_stale => {
+                "the layout changed since the sweep: run it again for detours".to_owned()
+            }
             (None, Some(_)) => "computing detours (value iteration over rotations) …".to_owned(),
         };
         placeholder(ui, rect, &title, &text);

@@ -131,6 +131,8 @@ pub struct ViewState {
     pub sweep_state: SweepState,
     /// Which result the coverage views show (index into `results`).
     pub selected_setup: usize,
+    /// The layout was edited after the sweep: the results describe the old layout.
+    pub results_stale: bool,
     /// Presets shown side by side.
     pub compare: Vec<ComparePane>,
     /// Detour costs of one setup (its index in `results`), once computed.
@@ -154,6 +156,7 @@ impl ViewState {
             results: Arc::new(Vec::new()),
             sweep_state: SweepState::NotRun,
             selected_setup: 0,
+            results_stale: false,
             compare: Vec::new(),
             detours: None,
             detour_error: None,
