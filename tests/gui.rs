@@ -314,10 +314,16 @@ fn dragging_a_contact_dot_moves_its_ring_over_the_surface() {
     let before = geometry.contact_mm;
     let start = projection.screen(before);
     let end = projection.screen(DVec3Ext::toward(before, projection.toward_viewer()));
+    // Press on the dot, then jump well beyond the pick radius at once, as a quick hand
+    // does: the contact under the press must still be the one that moves.
     harness.drag_at(start);
     harness.run();
+    let jump = start + (end - start).normalized() * 40.0;
+    harness.hover_at(jump);
+    harness.run();
+    let end = jump + (end - start).normalized() * 20.0;
     for k in 1..=10 {
-        harness.hover_at(start + (end - start) * (k as f32 / 10.0));
+        harness.hover_at(jump + (end - jump) * (k as f32 / 10.0));
         harness.run();
     }
     harness.drop_at(end);

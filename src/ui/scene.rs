@@ -41,8 +41,13 @@ pub fn scene_view(ui: &mut Ui, rect: Rect, state: &mut ViewState) -> Result<bool
         .ctx()
         .data(|d| d.get_temp::<DraggedContact>(id))
         .unwrap_or(DraggedContact(None));
+    // A drag is recognised only after the pointer has moved a little: pick the contact
+    // under the press, not under the pointer now.
+    let pressed_at = ui
+        .input(|i| i.pointer.press_origin())
+        .or(response.interact_pointer_pos());
     if response.drag_started()
-        && let Some(pointer) = response.interact_pointer_pos()
+        && let Some(pointer) = pressed_at
     {
         dragged = DraggedContact(pick_contact(&projection, state, pointer));
     }
