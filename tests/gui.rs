@@ -521,3 +521,39 @@ fn cancel_stops_a_large_sweep_and_keeps_the_setups_already_in() {
         assert_eq!(result.setup.index, k as u64);
     }
 }
+
+/// The text of every text shape the explorer drew in its last frame.
+fn frame_texts(harness: &mut Harness<'_, Explorer>) -> String {
+    let output = harness.output().clone();
+    texts(&output)
+        .into_iter()
+        .map(|(t, _, _)| t)
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[test]
+fn opening_a_bad_preset_file_names_the_file_and_keeps_the_current_preset() {
+    let dir = std::env::temp_dir().join(format!("ringsweep-open-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "[object]\nshape = \"sphere\"\nradius_mm = -3.0\n").unwrap();
+    let explorer = Explorer::new(Preset::bundled("three-rings-sphere").unwrap(), backend());
+    let mut harness = harness(explorer, SNAPSHOT_SIZE);
+    harness.run();
+    let field = harness.get_by_role_and_label(egui::accesskit::Role::TextInput, "file:");
+    field.focus();
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    harness
+        .get_by_role_and_label(egui::accesskit::Role::TextInput, "file:")
+        .type_text(bad.to_str().unwrap());
+    harness.run();
+    harness.get_by_label("Open").click();
+    harness.run();
+    let shown = frame_texts(&mut harness);
+    assert!(
+        shown.contains("bad.toml") && shown.contains("radius_mm"),
+        "no error naming the file and key:\n{shown}"
+    );
+    assert_eq!(harness.state().state.preset.name, "three-rings-sphere");
+}
