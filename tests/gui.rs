@@ -18,7 +18,7 @@ use ringsweep::preset::Preset;
 use ringsweep::ui::headless::HeadlessRenderer;
 use ringsweep::ui::jobs::SharedBackend;
 use ringsweep::ui::state::SweepState;
-use ringsweep::ui::{Explorer, View, draw_view};
+use ringsweep::ui::{Explorer, View, view_ui};
 
 /// kittest's renderer interface over the app's own headless egui-wgpu renderer.
 struct AppRenderer(HeadlessRenderer);
@@ -242,7 +242,7 @@ fn labels_inside_the_views_do_not_overlap() {
         for size in [[1600u32, 1000u32], [900, 600]] {
             let output = frame_output(size, 1.0, |ui| {
                 let rect = ui.max_rect();
-                let _ = draw_view(ui, rect, &mut explorer.state, *view);
+                let _ = view_ui(ui, rect, &mut explorer.state, *view);
             });
             let texts = texts(&output);
             for (i, (a, _, ra)) in texts.iter().enumerate() {

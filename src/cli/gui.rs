@@ -8,10 +8,13 @@ use anyhow::{Context, bail};
 use clap::Args;
 
 use ringsweep::preset::Preset;
+use ringsweep::ui::headless::{HeadlessRenderer, render_view, write_png};
 use ringsweep::ui::jobs::SharedBackend;
-use ringsweep::ui::{Explorer, View};
+use ringsweep::ui::state::SweepState;
+use ringsweep::ui::window::{WindowOptions, run_window};
+use ringsweep::ui::{Explorer, Startup, View, export_results};
 
-use super::render::{parse_size, prepare_explorer};
+use super::render::{parse_size, parse_startup_speeds};
 
 /// The preset the explorer opens with when none is given.
 pub const DEFAULT_PRESET: &str = "three-rings-tilt-sweep";
@@ -47,36 +50,6 @@ fn ready_file() -> Option<PathBuf> {
         .map(PathBuf::from)
 }
 
-/// Frames the window draws with nothing pending before it reports ready.
-const READY_FRAMES: u32 = 5;
-
-struct App {
-    explorer: Explorer,
-    ready_file: Option<PathBuf>,
-    idle_frames: u32,
-}
-
-impl eframe::App for App {
-    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
-        self.explorer.ui(ui);
-        if let Some(path) = &self.ready_file {
-            if self.explorer.is_busy() {
-                self.idle_frames = 0;
-            } else {
-                self.idle_frames += 1;
-            }
-            if self.idle_frames >= READY_FRAMES {
-                if let Err(error) = std::fs::write(path, b"ready\n") {
-                    eprintln!("error: cannot write {}: {error}", path.display());
-                }
-                self.ready_file = None;
-            } else {
-                ui.ctx().request_repaint();
-            }
-        }
-    }
-}
-
 /// Runs `ringsweep gui`.
 pub fn run(args: &GuiArgs) -> anyhow::Result<()> {
     let names: Vec<String> = if args.presets.is_empty() {
@@ -85,62 +58,26 @@ pub fn run(args: &GuiArgs) -> anyhow::Result<()> {
         args.presets.clone()
     };
     let view = View::from_name(&args.view).context("--view")?;
-    let size = parse_size(&args.size).context("--size")?;
+    let size_px = parse_size(&args.size).context("--size")?;
     let presets = names
         .iter()
         .map(|n| Preset::resolve(n))
         .collect::<Result<Vec<_>, _>>()?;
-    open_window(
+    let speeds_mm_s = parse_startup_speeds(args.speeds.as_deref(), &presets[0])?;
+    let startup = Startup {
         presets,
         view,
-        size,
-        !args.no_sweep,
-        args.speeds.as_deref(),
-        ready_file(),
-    )
-}
-
-fn open_window(
-    presets: Vec<Preset>,
-    view: View,
-    size: [u32; 2],
-    sweep: bool,
-    speeds: Option<&str>,
-    ready_file: Option<PathBuf>,
-) -> anyhow::Result<()> {
-    let title = format!("ringsweep — {}", presets[0].name);
-    let options = eframe::NativeOptions {
-        viewport: egui::ViewportBuilder::default()
-            .with_title(title)
-            .with_inner_size([size[0] as f32, size[1] as f32])
-            .with_position([0.0, 0.0]),
-        // Same pixels as `ringsweep render`: no dithering noise.
-        dithering: false,
-        ..Default::default()
+        sweep: !args.no_sweep,
+        speeds_mm_s,
     };
-    let speeds = speeds.map(str::to_owned);
-    eframe::run_native(
-        "ringsweep",
-        options,
-        Box::new(move |cc| {
-            let mut explorer = Explorer::new(presets[0].clone(), SharedBackend::default());
-            prepare_explorer(
-                &mut explorer,
-                &cc.egui_ctx,
-                &presets,
-                view,
-                sweep,
-                speeds.as_deref(),
-            )
-            .map_err(|e| -> Box<dyn std::error::Error + Send + Sync> { e.into() })?;
-            Ok(Box::new(App {
-                explorer,
-                ready_file,
-                idle_frames: 0,
-            }))
-        }),
-    )
-    .map_err(|e| anyhow::anyhow!("cannot open the explorer window: {e}"))
+    run_window(
+        startup,
+        WindowOptions {
+            size_px,
+            ready_file: ready_file(),
+        },
+    )?;
+    Ok(())
 }
 
 /// Whether a window can be opened (an X11 display is named; ringsweep's window is X11).
@@ -150,51 +87,43 @@ pub fn display_available() -> bool {
 
 /// `ringsweep` with no arguments.
 pub fn run_default() -> anyhow::Result<()> {
+    let startup = default_startup()?;
     if display_available() {
-        let preset = Preset::bundled(DEFAULT_PRESET)?;
-        match open_window(
-            vec![preset],
-            View::Dashboard,
-            [1600, 1000],
-            true,
-            None,
-            ready_file(),
-        ) {
+        let options = WindowOptions {
+            size_px: [1600, 1000],
+            ready_file: ready_file(),
+        };
+        match run_window(startup.clone(), options) {
             Ok(()) => return Ok(()),
-            Err(error) => eprintln!("{error:#}\nno window: writing figures instead"),
+            Err(error) => eprintln!("{error}\nno window: writing figures instead"),
         }
     } else {
         eprintln!("no display (DISPLAY is not set): writing the explorer's figures instead");
     }
-    headless_default()
+    headless_default(&startup)
+}
+
+fn default_startup() -> anyhow::Result<Startup> {
+    Ok(Startup {
+        presets: vec![Preset::bundled(DEFAULT_PRESET)?],
+        view: View::Dashboard,
+        sweep: true,
+        speeds_mm_s: None,
+    })
 }
 
 /// The default preset's sweep and figures into ./ringsweep-out/.
-fn headless_default() -> anyhow::Result<()> {
-    let preset = Preset::bundled(DEFAULT_PRESET)?;
+fn headless_default(startup: &Startup) -> anyhow::Result<()> {
+    let preset = startup.presets[0].clone();
     let out = PathBuf::from("ringsweep-out");
-    eprintln!(
-        "sweeping {} (its [sweep] table; about half a minute on a CPU adapter) …",
-        preset.name
-    );
-    let ctx = egui::Context::default();
+    eprintln!("sweeping {} (its [sweep] table) …", preset.name);
     let mut explorer = Explorer::new(preset.clone(), SharedBackend::default());
-    prepare_explorer(
-        &mut explorer,
-        &ctx,
-        std::slice::from_ref(&preset),
-        View::Dashboard,
-        true,
-        None,
-    )?;
-    explorer.wait_for_jobs();
-    if let ringsweep::ui::state::SweepState::Failed(error) = &explorer.state.sweep_state {
+    explorer.start_and_wait(startup);
+    if let SweepState::Failed(error) = &explorer.state.sweep_state {
         bail!("the sweep of {} failed: {error}", preset.name);
     }
-    let results =
-        ringsweep::ui::export_results(&explorer.state, &out).map_err(anyhow::Error::msg)?;
-    let mut renderer =
-        ringsweep::ui::headless::HeadlessRenderer::new().map_err(anyhow::Error::msg)?;
+    let results = export_results(&explorer.state, &out).map_err(anyhow::Error::msg)?;
+    let mut renderer = HeadlessRenderer::new().map_err(anyhow::Error::msg)?;
     let mut written = Vec::new();
     for view in [
         View::Dashboard,
@@ -204,15 +133,9 @@ fn headless_default() -> anyhow::Result<()> {
         View::Plots,
     ] {
         let path = out.join(format!("{}-{}.png", preset.name, view.name()));
-        let image = ringsweep::ui::headless::render_view(
-            &mut renderer,
-            &mut explorer.state,
-            view,
-            [1600, 1000],
-            1.0,
-        )
-        .map_err(anyhow::Error::msg)?;
-        ringsweep::ui::headless::write_png(&image, &path).map_err(anyhow::Error::msg)?;
+        let image = render_view(&mut renderer, &mut explorer.state, view, [1600, 1000], 1.0)
+            .map_err(anyhow::Error::msg)?;
+        write_png(&image, &path).map_err(anyhow::Error::msg)?;
         written.push(path);
     }
     println!("{results}");

@@ -12,7 +12,7 @@ use ringsweep::ui::headless::{
 };
 use ringsweep::ui::jobs::SharedBackend;
 use ringsweep::ui::state::SweepState;
-use ringsweep::ui::{Explorer, View};
+use ringsweep::ui::{Explorer, Startup, View};
 
 /// Arguments of `ringsweep render`.
 #[derive(Debug, Args)]
@@ -60,31 +60,13 @@ pub fn parse_size(text: &str) -> anyhow::Result<[u32; 2]> {
     Ok([parse(w, "width")?, parse(h, "height")?])
 }
 
-/// Puts an explorer into the state a run asked for: the view, belt speeds, the comparison
-/// panes (for two or more presets) and the sweep, started in the background.
-pub fn prepare_explorer(
-    explorer: &mut Explorer,
-    ctx: &egui::Context,
-    presets: &[Preset],
-    view: View,
-    sweep: bool,
-    speeds: Option<&str>,
-) -> anyhow::Result<()> {
-    explorer.view = view;
-    if let Some(text) = speeds {
-        explorer.state.speeds_mm_s =
-            super::solve::parse_speeds(text, &explorer.state.preset).context("--speeds")?;
-        explorer.state.resolve();
-    }
-    if presets.len() > 1 || view == View::Compare {
-        for preset in presets {
-            explorer.add_compare(preset.clone(), ctx);
-        }
-    }
-    if sweep && view != View::Compare {
-        explorer.start_sweep(ctx);
-    }
-    Ok(())
+/// `--speeds` for the first preset, checked against its rings.
+pub fn parse_startup_speeds(
+    text: Option<&str>,
+    preset: &Preset,
+) -> anyhow::Result<Option<Vec<f64>>> {
+    text.map(|t| super::solve::parse_speeds(t, preset).context("--speeds"))
+        .transpose()
 }
 
 /// Runs `ringsweep render`.
@@ -107,17 +89,14 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     for name in &args.compare {
         presets.push(Preset::resolve(name)?);
     }
-    let ctx = egui::Context::default();
+    let speeds_mm_s = parse_startup_speeds(args.speeds.as_deref(), &presets[0])?;
     let mut explorer = Explorer::new(presets[0].clone(), SharedBackend::default());
-    prepare_explorer(
-        &mut explorer,
-        &ctx,
-        &presets,
+    explorer.start_and_wait(&Startup {
+        presets,
         view,
-        !args.no_sweep,
-        args.speeds.as_deref(),
-    )?;
-    explorer.wait_for_jobs();
+        sweep: !args.no_sweep,
+        speeds_mm_s,
+    });
     if let SweepState::Failed(error) = &explorer.state.sweep_state {
         bail!(
             "the sweep of {} failed: {error}",

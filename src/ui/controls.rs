@@ -33,7 +33,7 @@ impl ControlsState {
     }
 }
 
-fn vec3_editor(ui: &mut Ui, id: &str, v: &mut DVec3, speed: f64) -> bool {
+fn vec3_editor_ui(ui: &mut Ui, id: &str, v: &mut DVec3, speed: f64) -> bool {
     let mut changed = false;
     ui.push_id(id, |ui| {
         ui.horizontal(|ui| {
@@ -50,7 +50,7 @@ fn vec3_editor(ui: &mut Ui, id: &str, v: &mut DVec3, speed: f64) -> bool {
 }
 
 /// Object, rings and speeds. Returns Ok(true) when the layout changed.
-pub fn controls_panel(
+pub fn controls_ui(
     ui: &mut Ui,
     _fields: &mut ControlsState,
     state: &mut ViewState,
@@ -102,7 +102,7 @@ pub fn controls_panel(
         Shape::Box { half_extents_mm } | Shape::Ellipsoid { half_extents_mm } => {
             ui.label("half extents (mm)");
             let mut h = *half_extents_mm;
-            if vec3_editor(ui, "half-extents", &mut h, 0.5) {
+            if vec3_editor_ui(ui, "half-extents", &mut h, 0.5) {
                 *half_extents_mm = h.max(DVec3::splat(1.0));
                 layout_changed = true;
             }
@@ -148,7 +148,7 @@ pub fn controls_panel(
     if speeds_changed {
         state.resolve();
     }
-    live_solution(ui, state);
+    live_solution_ui(ui, state);
 
     ui.separator();
     ui.heading("Rings");
@@ -159,9 +159,9 @@ pub fn controls_panel(
             .default_open(k == 0)
             .show(ui, |ui| {
                 ui.label("contact direction");
-                layout_changed |= vec3_editor(ui, "direction", &mut ring.direction, 0.01);
+                layout_changed |= vec3_editor_ui(ui, "direction", &mut ring.direction, 0.01);
                 ui.label("finger axis");
-                layout_changed |= vec3_editor(ui, "finger", &mut ring.finger_axis, 0.01);
+                layout_changed |= vec3_editor_ui(ui, "finger", &mut ring.finger_axis, 0.01);
                 layout_changed |= ui
                     .add(
                         Slider::new(&mut ring.tilt_deg, -90.0..=90.0)
@@ -206,7 +206,7 @@ pub fn controls_panel(
     Ok(false)
 }
 
-fn live_solution(ui: &mut Ui, state: &ViewState) {
+fn live_solution_ui(ui: &mut Ui, state: &ViewState) {
     let s = &state.solution;
     let w = s.omega_rad_s;
     egui::Grid::new("live-solution")
@@ -302,7 +302,7 @@ fn metric_rows(result: &SetupResult) -> Vec<(&'static str, String)> {
 }
 
 /// Sweep status, setup selector and the selected setup's metrics.
-pub fn results_panel(ui: &mut Ui, state: &mut ViewState) {
+pub fn results_ui(ui: &mut Ui, state: &mut ViewState) {
     ui.heading("Sweep results");
     match &state.sweep_state {
         SweepState::NotRun => {

@@ -63,7 +63,7 @@ const SPHERE_LON: usize = 120;
 const SPHERE_LAT: usize = 60;
 
 /// The shaded sphere with axis labels, orbiting with `orbit` on drag, and its colour bar.
-pub fn sphere_view(ui: &mut Ui, rect: Rect, orbit: &mut Orbit, title: &str, data: &SphereData) {
+pub fn sphere_ui(ui: &mut Ui, rect: Rect, orbit: &mut Orbit, title: &str, data: &SphereData) {
     let response = ui.interact(rect, egui::Id::unique(("sphere", title)), Sense::drag());
     if response.dragged() {
         orbit.drag(response.drag_delta());
@@ -226,7 +226,7 @@ pub fn mollweide_image(data: &SphereData, width: usize, height: usize) -> ColorI
 
 /// The equal-area map with graticule, axis marks and colour bar, and an optional line of
 /// text under the title.
-pub fn map_view(ui: &mut Ui, rect: Rect, title: &str, subtitle: Option<&str>, data: &SphereData) {
+pub fn map_ui(ui: &mut Ui, rect: Rect, title: &str, subtitle: Option<&str>, data: &SphereData) {
     let painter = ui.painter_at(rect);
     painter.rect_filled(rect, 0.0, Color32::WHITE);
     draw::fitted_text(

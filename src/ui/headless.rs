@@ -8,7 +8,7 @@ use egui::{Pos2, RawInput, Rect, Vec2, ViewportId, ViewportInfo};
 use image::RgbaImage;
 
 use super::state::ViewState;
-use super::{Explorer, View, apply_style, draw_view};
+use super::{Explorer, View, apply_style, view_ui};
 use crate::gpu::GpuContext;
 
 /// The colour format rendered to; egui's colours are already gamma-encoded, so a
@@ -225,7 +225,7 @@ pub fn render_view(
 ) -> Result<RgbaImage, String> {
     render_frames(renderer, size_px, pixels_per_point, |ui| {
         let rect = ui.max_rect();
-        let _ = draw_view(ui, rect, state, view);
+        let _ = view_ui(ui, rect, state, view);
     })
 }
 

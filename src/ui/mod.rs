@@ -12,6 +12,7 @@ pub mod jobs;
 pub mod plots;
 pub mod scene;
 pub mod state;
+pub mod window;
 
 use std::sync::Arc;
 
@@ -20,7 +21,7 @@ use egui::{Align2, Color32, Rect, Ui, Vec2};
 use crate::engine::own_setup_preset;
 use crate::preset::Preset;
 use crate::sweep::plan::{SetupResult, SweepPlan};
-use coverage::{SphereData, map_max, map_view, sphere_view};
+use coverage::{SphereData, map_max, map_ui, sphere_ui};
 use jobs::{JobEvent, SharedBackend, SweepJob};
 use state::{ComparePane, SweepState, ViewState};
 
@@ -95,6 +96,20 @@ impl View {
 /// later setups keep their metrics only.
 pub const MAX_SETUP_MAPS: usize = 2048;
 
+/// What an explorer starts with: its presets (the first is explored; two or more, or the
+/// compare view, fill the comparison), the view, belt speeds, and whether to sweep.
+#[derive(Clone, Debug)]
+pub struct Startup {
+    /// Presets, at least one.
+    pub presets: Vec<Preset>,
+    /// The view shown first.
+    pub view: View,
+    /// Start the first preset's sweep at once.
+    pub sweep: bool,
+    /// Belt speeds (mm/s) for the first preset, already checked against it.
+    pub speeds_mm_s: Option<Vec<f64>>,
+}
+
 /// A message in the status line.
 #[derive(Clone, Debug)]
 struct Status {
@@ -149,6 +164,30 @@ impl Explorer {
         self.state = ViewState::new(preset);
         self.state.compare = compare;
         (self.state.scene_orbit, self.state.sphere_orbit) = orbits;
+    }
+
+    /// Puts the explorer into the state `startup` asks for and starts its jobs in the
+    /// background (`ctx` is woken when they report).
+    pub fn start(&mut self, startup: &Startup, ctx: &egui::Context) {
+        self.view = startup.view;
+        if let Some(speeds) = &startup.speeds_mm_s {
+            self.state.speeds_mm_s = speeds.clone();
+            self.state.resolve();
+        }
+        if startup.presets.len() > 1 || startup.view == View::Compare {
+            for preset in &startup.presets {
+                self.add_compare(preset.clone(), ctx);
+            }
+        }
+        if startup.sweep && startup.view != View::Compare {
+            self.start_sweep(ctx);
+        }
+    }
+
+    /// [`Self::start`] without a window, then waits for every job (headless renders).
+    pub fn start_and_wait(&mut self, startup: &Startup) {
+        self.start(startup, &egui::Context::default());
+        self.wait_for_jobs();
     }
 
     /// Whether a sweep, comparison or export is still running.
@@ -373,15 +412,15 @@ impl Explorer {
         self.ensure_detours(ui.ctx());
         apply_style(ui.ctx());
         if self.show_controls {
-            egui::Panel::top("ringsweep-top").show(ui, |ui| self.top_bar(ui));
-            egui::Panel::bottom("ringsweep-status").show(ui, |ui| self.status_line(ui));
+            egui::Panel::top("ringsweep-top").show(ui, |ui| self.top_bar_ui(ui));
+            egui::Panel::bottom("ringsweep-status").show(ui, |ui| self.status_line_ui(ui));
             egui::Panel::left("ringsweep-controls")
                 .exact_size(330.0)
                 .resizable(false)
                 .show(ui, |ui| {
                     egui::ScrollArea::vertical().show(ui, |ui| {
                         let outcome =
-                            controls::controls_panel(ui, &mut self.controls, &mut self.state);
+                            controls::controls_ui(ui, &mut self.controls, &mut self.state);
                         self.after_edit(outcome);
                     });
                 });
@@ -390,17 +429,17 @@ impl Explorer {
                 .resizable(false)
                 .show(ui, |ui| {
                     egui::ScrollArea::vertical()
-                        .show(ui, |ui| controls::results_panel(ui, &mut self.state));
+                        .show(ui, |ui| controls::results_ui(ui, &mut self.state));
                 });
         }
         egui::CentralPanel::no_frame().show(ui, |ui| {
             let rect = ui.max_rect();
             if self.view == View::Compare && self.show_controls {
-                self.compare_bar(ui);
+                self.compare_bar_ui(ui);
             }
             // Below the compare bar, if any.
             let rect = Rect::from_min_max(egui::pos2(rect.left(), ui.cursor().top()), rect.max);
-            let moved = draw_view(ui, rect, &mut self.state, self.view);
+            let moved = view_ui(ui, rect, &mut self.state, self.view);
             self.after_edit(moved);
         });
         if self.is_busy() {
@@ -421,7 +460,7 @@ impl Explorer {
         }
     }
 
-    fn top_bar(&mut self, ui: &mut Ui) {
+    fn top_bar_ui(&mut self, ui: &mut Ui) {
         ui.add_space(4.0);
         ui.horizontal_wrapped(|ui| {
             ui.strong("ringsweep");
@@ -520,7 +559,7 @@ impl Explorer {
         ui.add_space(2.0);
     }
 
-    fn status_line(&mut self, ui: &mut Ui) {
+    fn status_line_ui(&mut self, ui: &mut Ui) {
         ui.horizontal(|ui| match &self.status {
             Some(status) if status.error => {
                 ui.colored_label(Color32::from_rgb(180, 20, 20), &status.text);
@@ -537,7 +576,7 @@ impl Explorer {
         });
     }
 
-    fn compare_bar(&mut self, ui: &mut Ui) {
+    fn compare_bar_ui(&mut self, ui: &mut Ui) {
         ui.horizontal(|ui| {
             ui.add_space(8.0);
             let label = ui.label("Compare with:");
@@ -673,36 +712,31 @@ const COVERAGE_LABEL: &str = "largest |ω| reached about the axis (rad/s)";
 const TRANSLATION_LABEL: &str = "largest |v| reached along the direction (mm/s)";
 
 /// Draws `view` into `rect`. Returns Ok(true) when the user moved a ring.
-pub fn draw_view(
-    ui: &mut Ui,
-    rect: Rect,
-    state: &mut ViewState,
-    view: View,
-) -> Result<bool, String> {
+pub fn view_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState, view: View) -> Result<bool, String> {
     match view {
-        View::Scene => scene::scene_view(ui, rect, state),
+        View::Scene => scene::scene_ui(ui, rect, state),
         View::Coverage => {
-            coverage_sphere(ui, rect, state);
+            coverage_sphere_ui(ui, rect, state);
             Ok(false)
         }
         View::Map => {
-            coverage_map(ui, rect, state);
+            coverage_map_ui(ui, rect, state);
             Ok(false)
         }
         View::Plots => {
-            plots_view(ui, rect, state);
+            plots_ui(ui, rect, state);
             Ok(false)
         }
         View::Translation => {
-            translation_map(ui, rect, state);
+            translation_map_ui(ui, rect, state);
             Ok(false)
         }
         View::Compare => {
-            compare_view(ui, rect, state);
+            compare_ui(ui, rect, state);
             Ok(false)
         }
         View::Detours => {
-            detour_view(ui, rect, state);
+            detour_ui(ui, rect, state);
             Ok(false)
         }
         View::Dashboard => {
@@ -714,12 +748,12 @@ pub fn draw_view(
                 egui::pos2(rect.right(), mid_y),
             );
             let bottom_right = Rect::from_min_max(egui::pos2(rect.left() + half, mid_y), rect.max);
-            let moved = scene::scene_view(ui, left, state);
-            coverage_sphere(ui, top_right.shrink(1.0), state);
+            let moved = scene::scene_ui(ui, left, state);
+            coverage_sphere_ui(ui, top_right.shrink(1.0), state);
             if plots::has_tilt_axis(&state.results) {
-                plots_view(ui, bottom_right.shrink(1.0), state);
+                plots_ui(ui, bottom_right.shrink(1.0), state);
             } else {
-                coverage_map(ui, bottom_right.shrink(1.0), state);
+                coverage_map_ui(ui, bottom_right.shrink(1.0), state);
             }
             let painter = ui.painter();
             let line = egui::Stroke::new(1.0, Color32::from_gray(200));
@@ -730,7 +764,7 @@ pub fn draw_view(
     }
 }
 
-fn placeholder(ui: &mut Ui, rect: Rect, title: &str, text: &str) {
+fn placeholder_ui(ui: &mut Ui, rect: Rect, title: &str, text: &str) {
     let painter = ui.painter_at(rect);
     painter.rect_filled(rect, 0.0, Color32::WHITE);
     draw::fitted_text(
@@ -792,10 +826,10 @@ fn omega_marker(state: &ViewState) -> Option<(glam::DVec3, &'static str)> {
         .then_some((state.solution.omega_rad_s, "ω now"))
 }
 
-fn coverage_sphere(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
+fn coverage_sphere_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
     let title = setup_title(state, "Axis coverage");
     let Some(result) = state.selected().filter(|r| !r.map_speed_rad_s.is_empty()) else {
-        placeholder(ui, rect, &title, &waiting_text(state));
+        placeholder_ui(ui, rect, &title, &waiting_text(state));
         return;
     };
     let result = result.map_speed_rad_s.clone();
@@ -808,11 +842,11 @@ fn coverage_sphere(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
         marker: omega_marker(state),
     };
     let mut orbit = state.sphere_orbit;
-    sphere_view(ui, rect, &mut orbit, &title, &data);
+    sphere_ui(ui, rect, &mut orbit, &title, &data);
     state.sphere_orbit = orbit;
 }
 
-fn coverage_map(ui: &mut Ui, rect: Rect, state: &ViewState) {
+fn coverage_map_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
     let title = setup_title(state, "Axis coverage, equal-area map");
     match state.selected().filter(|r| !r.map_speed_rad_s.is_empty()) {
         Some(result) => {
@@ -824,13 +858,13 @@ fn coverage_map(ui: &mut Ui, rect: Rect, state: &ViewState) {
                 label: COVERAGE_LABEL,
                 marker: omega_marker(state),
             };
-            map_view(ui, rect, &title, None, &data);
+            map_ui(ui, rect, &title, None, &data);
         }
-        None => placeholder(ui, rect, &title, &waiting_text(state)),
+        None => placeholder_ui(ui, rect, &title, &waiting_text(state)),
     }
 }
 
-fn translation_map(ui: &mut Ui, rect: Rect, state: &ViewState) {
+fn translation_map_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
     let title = setup_title(state, "Translation directions, equal-area map");
     let values = state
         .selected()
@@ -859,25 +893,25 @@ fn translation_map(ui: &mut Ui, rect: Rect, state: &ViewState) {
                     t.translation_pixels
                 )
             });
-            map_view(ui, rect, &title, summary.as_deref(), &data);
+            map_ui(ui, rect, &title, summary.as_deref(), &data);
         }
-        _ if !matches!(state.preset.motion, crate::model::Motion::Twist(_)) => placeholder(
+        _ if !matches!(state.preset.motion, crate::model::Motion::Twist(_)) => placeholder_ui(
             ui,
             rect,
             &title,
             "this preset is in rotation mode: set [model] motion = \"twist\" to see translations",
         ),
-        _ => placeholder(ui, rect, &title, &waiting_text(state)),
+        _ => placeholder_ui(ui, rect, &title, &waiting_text(state)),
     }
 }
 
 const DETOUR_LABEL: &str = "detour ratio ρ = best plan's cost / direct turn (1 = direct)";
 
 /// ρ for 90° and 180° turns about every axis, side by side, unreachable axes grey.
-fn detour_view(ui: &mut Ui, rect: Rect, state: &ViewState) {
+fn detour_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
     let title = setup_title(state, "Detours");
     if !state.preset.detour.enabled {
-        placeholder(
+        placeholder_ui(
             ui,
             rect,
             &title,
@@ -894,7 +928,7 @@ fn detour_view(ui: &mut Ui, rect: Rect, state: &ViewState) {
             }
             (None, Some(_)) => "computing detours (value iteration over rotations) …".to_owned(),
         };
-        placeholder(ui, rect, &title, &text);
+        placeholder_ui(ui, rect, &title, &text);
         return;
     };
     let hi = map_max(&outcome.map_90)
@@ -945,7 +979,7 @@ fn detour_view(ui: &mut Ui, rect: Rect, state: &ViewState) {
             label: DETOUR_LABEL,
             marker: None,
         };
-        map_view(
+        map_ui(
             ui,
             pane,
             &format!("ρ for {what} about each axis"),
@@ -955,14 +989,14 @@ fn detour_view(ui: &mut Ui, rect: Rect, state: &ViewState) {
     }
 }
 
-fn plots_view(ui: &mut Ui, rect: Rect, state: &ViewState) {
+fn plots_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
     if plots::has_tilt_axis(&state.results) {
         let twist = matches!(state.preset.motion, crate::model::Motion::Twist(_));
         plots::tilt_plots(&ui.painter_at(rect), rect, &state.results, twist);
     } else if state.results.is_empty() {
-        placeholder(ui, rect, "Metrics against ring tilt", &waiting_text(state));
+        placeholder_ui(ui, rect, "Metrics against ring tilt", &waiting_text(state));
     } else {
-        placeholder(
+        placeholder_ui(
             ui,
             rect,
             "Metrics against ring tilt",
@@ -971,9 +1005,9 @@ fn plots_view(ui: &mut Ui, rect: Rect, state: &ViewState) {
     }
 }
 
-fn compare_view(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
+fn compare_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
     if state.compare.is_empty() {
-        placeholder(
+        placeholder_ui(
             ui,
             rect,
             "Presets side by side",
@@ -1012,7 +1046,7 @@ fn compare_view(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
                     label: COVERAGE_LABEL,
                     marker: None,
                 };
-                sphere_view(ui, sphere_rect, &mut orbit, &pane.preset.name, &data);
+                sphere_ui(ui, sphere_rect, &mut orbit, &pane.preset.name, &data);
                 controls::compare_metrics(
                     &ui.painter_at(metrics_rect),
                     metrics_rect,
@@ -1025,7 +1059,7 @@ fn compare_view(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
                     SweepState::Failed(error) => format!("failed: {error}"),
                     _ => "sweeping its own setup …".to_owned(),
                 };
-                placeholder(ui, column, &pane.preset.name, &text);
+                placeholder_ui(ui, column, &pane.preset.name, &text);
             }
         }
     }

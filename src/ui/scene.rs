@@ -29,7 +29,7 @@ struct DraggedContact(Option<usize>);
 
 /// Draws the scene into `rect` and handles orbit and contact drags. Returns true when a
 /// ring was moved (the caller re-sweeps nothing; the live solve is already updated).
-pub fn scene_view(ui: &mut Ui, rect: Rect, state: &mut ViewState) -> Result<bool, String> {
+pub fn scene_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) -> Result<bool, String> {
     let id = egui::Id::unique("ringsweep-scene");
     let response = ui.interact(rect, id, Sense::click_and_drag());
     let radius = state.object_radius_mm();
