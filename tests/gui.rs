@@ -239,23 +239,38 @@ fn labels_inside_the_views_do_not_overlap() {
     )])
     .collect::<Vec<_>>();
     for (explorer, view) in &mut explorers {
-        for size in [[1600u32, 1000u32], [900, 600]] {
+        // Each view alone (a figure) and inside the whole window (with the side panels).
+        for (size, window) in [
+            ([1600u32, 1000u32], false),
+            ([1100, 700], false),
+            ([900, 600], false),
+            ([1600, 1000], true),
+            ([1100, 700], true),
+        ] {
             let output = frame_output(size, 1.0, |ui| {
-                let rect = ui.max_rect();
-                let _ = view_ui(ui, rect, &mut explorer.state, *view);
+                if window {
+                    explorer.view = *view;
+                    explorer.ui(ui);
+                } else {
+                    let rect = ui.max_rect();
+                    let _ = view_ui(ui, rect, &mut explorer.state, *view);
+                }
             });
             let texts = texts(&output);
             for (i, (a, _, ra)) in texts.iter().enumerate() {
                 for (b, _, rb) in &texts[i + 1..] {
                     // A label's halo repeats the same text one pixel off; that is one label.
-                    if a == b {
+                    let halo = a == b
+                        && (ra.min - rb.min).length() <= 2.5
+                        && (ra.size() - rb.size()).length() < 0.5;
+                    if halo {
                         continue;
                     }
                     let overlap = ra.intersect(*rb);
                     let area = overlap.width().max(0.0) * overlap.height().max(0.0);
                     assert!(
                         area < 4.0,
-                        "{view:?} at {size:?}: `{a}` {ra:?} overlaps `{b}` {rb:?}"
+                        "{view:?} at {size:?} (window: {window}): `{a}` {ra:?} overlaps `{b}` {rb:?}"
                     );
                 }
             }

@@ -724,7 +724,7 @@ pub fn view_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState, view: View) -> Re
             Ok(false)
         }
         View::Plots => {
-            plots_ui(ui, rect, state);
+            plots_ui(ui, rect, state, plots::MetricSet::All);
             Ok(false)
         }
         View::Translation => {
@@ -751,7 +751,7 @@ pub fn view_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState, view: View) -> Re
             let moved = scene::scene_ui(ui, left, state);
             coverage_sphere_ui(ui, top_right.shrink(1.0), state);
             if plots::has_tilt_axis(&state.results) {
-                plots_ui(ui, bottom_right.shrink(1.0), state);
+                plots_ui(ui, bottom_right.shrink(1.0), state, plots::MetricSet::Main);
             } else {
                 coverage_map_ui(ui, bottom_right.shrink(1.0), state);
             }
@@ -989,10 +989,10 @@ fn detour_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
     }
 }
 
-fn plots_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
+fn plots_ui(ui: &mut Ui, rect: Rect, state: &ViewState, set: plots::MetricSet) {
     if plots::has_tilt_axis(&state.results) {
         let twist = matches!(state.preset.motion, crate::model::Motion::Twist(_));
-        plots::tilt_plots(&ui.painter_at(rect), rect, &state.results, twist);
+        plots::tilt_plots(&ui.painter_at(rect), rect, &state.results, set, twist);
     } else if state.results.is_empty() {
         placeholder_ui(ui, rect, "Metrics against ring tilt", &waiting_text(state));
     } else {

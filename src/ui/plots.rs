@@ -14,8 +14,17 @@ pub struct Metric {
     pub value: fn(&SetupResult) -> Option<f64>,
 }
 
+/// Which metrics a plot grid shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MetricSet {
+    /// The four the design study uses (the dashboard's quarter).
+    Main,
+    /// Every per-setup metric of a sweep (the Tilt plots view).
+    All,
+}
+
 /// The metrics plotted against tilt.
-pub fn tilt_metrics(twist: bool) -> Vec<Metric> {
+pub fn tilt_metrics(set: MetricSet, twist: bool) -> Vec<Metric> {
     let mut metrics = vec![
         Metric {
             title: "coverage within 5° (%)",
@@ -34,6 +43,26 @@ pub fn tilt_metrics(twist: bool) -> Vec<Metric> {
             value: |r| Some(r.metrics.axis_speed_max_rad_s),
         },
     ];
+    if set == MetricSet::All {
+        metrics.extend([
+            Metric {
+                title: "coverage within 2° (%)",
+                value: |r| Some(100.0 * r.metrics.coverage_2deg),
+            },
+            Metric {
+                title: "coverage within 10° (%)",
+                value: |r| Some(100.0 * r.metrics.coverage_10deg),
+            },
+            Metric {
+                title: "mean fastest rotation over reached axes (rad/s)",
+                value: |r| Some(r.metrics.axis_speed_mean_rad_s),
+            },
+            Metric {
+                title: "stalled speed samples (%)",
+                value: |r| Some(100.0 * r.metrics.stall_fraction),
+            },
+        ]);
+    }
     if twist {
         metrics.push(Metric {
             title: "pure translation (% of speed directions)",
@@ -63,11 +92,12 @@ pub fn has_tilt_axis(results: &[std::sync::Arc<SetupResult>]) -> bool {
     }
 }
 
-/// Draws every metric of `tilt_metrics` in a grid inside `rect`.
+/// Draws the metrics of `set` in a grid inside `rect`.
 pub fn tilt_plots(
     painter: &Painter,
     rect: Rect,
     results: &[std::sync::Arc<SetupResult>],
+    set: MetricSet,
     twist: bool,
 ) {
     painter.rect_filled(rect, 0.0, Color32::WHITE);
@@ -80,12 +110,17 @@ pub fn tilt_plots(
         rect.width() - 20.0,
         draw::INK,
     );
-    let metrics = tilt_metrics(twist);
-    let columns = if rect.width() > 900.0 && metrics.len() > 4 {
-        3
-    } else {
-        2
+    let metrics = tilt_metrics(set, twist);
+    // The grid whose cells come closest to a legible 280 × 200 points: the number of
+    // columns that maximises the worse of the two ratios.
+    let fit = |columns: usize| {
+        let rows = metrics.len().div_ceil(columns);
+        let (w, h) = (rect.width() / columns as f32, rect.height() / rows as f32);
+        (w / 280.0).min(h / 200.0)
     };
+    let columns = (1..=4.min(metrics.len()))
+        .max_by(|&a, &b| fit(a).total_cmp(&fit(b)))
+        .unwrap_or(1);
     let rows = metrics.len().div_ceil(columns);
     let area = Rect::from_min_max(rect.min + Vec2::new(0.0, TITLE_PT + 16.0), rect.max);
     let cell = Vec2::new(area.width() / columns as f32, area.height() / rows as f32);

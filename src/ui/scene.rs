@@ -85,11 +85,13 @@ pub fn scene_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) -> Result<bool, 
         rect.width() - 20.0,
         draw::INK,
     );
-    painter.text(
+    draw::fitted_text(
+        &painter,
         rect.left_bottom() + egui::vec2(10.0, -8.0),
         Align2::LEFT_BOTTOM,
         "drag: orbit · drag a contact dot: move its ring",
-        draw::font(LABEL_PT),
+        LABEL_PT,
+        rect.width() - 90.0,
         Color32::from_gray(90),
     );
     axis_triad(
