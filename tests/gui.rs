@@ -315,9 +315,7 @@ fn dragging_a_contact_dot_moves_its_ring_over_the_surface() {
     let state = &harness.state().state;
     let rect = Rect::from_min_size(egui::Pos2::ZERO, SNAPSHOT_SIZE);
     let radius = state.object_radius_mm();
-    let extent = 1.15 * radius + 2.2 * 8.0;
-    let projection =
-        ringsweep::ui::camera::Projection::fit(state.scene_orbit, rect.shrink(24.0), extent);
+    let projection = ringsweep::ui::scene::scene_projection(state, rect);
     let (ring, geometry) = state
         .preset
         .layout

@@ -9,9 +9,7 @@ use egui::{
 use glam::DVec3;
 
 use super::camera::{Orbit, Projection};
-use super::draw::{
-    self, COLOUR_BAR_HEIGHT, INK, LABEL_PT, NO_VALUE, TITLE_PT, colour_bar, viridis,
-};
+use super::draw::{self, INK, LABEL_PT, NO_VALUE, TITLE_PT, viridis};
 use crate::figure::{inverse_mollweide, mollweide};
 use crate::sweep::healpix::vec_to_pixel_nest;
 
@@ -69,37 +67,15 @@ pub fn sphere_ui(ui: &mut Ui, rect: Rect, orbit: &mut Orbit, title: &str, data: 
         orbit.drag(response.drag_delta());
     }
     let painter = ui.painter_at(rect);
-    painter.rect_filled(rect, 0.0, Color32::WHITE);
-    draw::fitted_text(
-        &painter,
-        rect.left_top() + egui::vec2(10.0, 8.0),
-        Align2::LEFT_TOP,
-        title,
-        draw::TITLE_PT,
-        rect.width() - 20.0,
-        draw::INK,
-    );
-    let bar_height = COLOUR_BAR_HEIGHT + 8.0;
+    draw::view_frame(&painter, rect, title);
+    let bar_height = draw::COLOUR_BAR_SPACE;
     let sphere_rect = Rect::from_min_max(
         rect.min + Vec2::new(0.0, TITLE_PT + 16.0),
         rect.max - Vec2::new(0.0, bar_height),
     );
     let projection = Projection::fit(*orbit, sphere_rect.shrink(28.0), 1.25);
     draw_sphere(&painter, &projection, data);
-    let bar_width = (rect.width() * 0.6).min(420.0);
-    colour_bar(
-        &painter,
-        Rect::from_min_size(
-            Pos2::new(
-                rect.center().x - bar_width / 2.0,
-                rect.bottom() - bar_height,
-            ),
-            Vec2::new(bar_width, COLOUR_BAR_HEIGHT),
-        ),
-        data.lo,
-        data.hi,
-        data.label,
-    );
+    draw::colour_bar_at_bottom(&painter, rect, 0.6, data.lo, data.hi, data.label);
 }
 
 fn sphere_direction(i: usize, j: usize) -> DVec3 {
@@ -228,16 +204,7 @@ pub fn mollweide_image(data: &SphereData, width: usize, height: usize) -> ColorI
 /// text under the title.
 pub fn map_ui(ui: &mut Ui, rect: Rect, title: &str, subtitle: Option<&str>, data: &SphereData) {
     let painter = ui.painter_at(rect);
-    painter.rect_filled(rect, 0.0, Color32::WHITE);
-    draw::fitted_text(
-        &painter,
-        rect.left_top() + egui::vec2(10.0, 8.0),
-        Align2::LEFT_TOP,
-        title,
-        draw::TITLE_PT,
-        rect.width() - 20.0,
-        draw::INK,
-    );
+    draw::view_frame(&painter, rect, title);
     let mut top = TITLE_PT + 24.0;
     if let Some(subtitle) = subtitle {
         draw::fitted_text(
@@ -251,7 +218,7 @@ pub fn map_ui(ui: &mut Ui, rect: Rect, title: &str, subtitle: Option<&str>, data
         );
         top += LABEL_PT + 6.0;
     }
-    let bar_height = COLOUR_BAR_HEIGHT + 8.0;
+    let bar_height = draw::COLOUR_BAR_SPACE;
     let area = Rect::from_min_max(
         rect.min + Vec2::new(16.0, top),
         rect.max - Vec2::new(16.0, bar_height + 16.0),
@@ -298,20 +265,7 @@ pub fn map_ui(ui: &mut Ui, rect: Rect, title: &str, subtitle: Option<&str>, data
         }
     }
     graticule(&painter, map_rect, data.marker);
-    let bar_width = (rect.width() * 0.5).min(420.0);
-    colour_bar(
-        &painter,
-        Rect::from_min_size(
-            Pos2::new(
-                rect.center().x - bar_width / 2.0,
-                rect.bottom() - bar_height,
-            ),
-            Vec2::new(bar_width, COLOUR_BAR_HEIGHT),
-        ),
-        data.lo,
-        data.hi,
-        data.label,
-    );
+    draw::colour_bar_at_bottom(&painter, rect, 0.5, data.lo, data.hi, data.label);
 }
 
 /// Screen position of direction `d` on the map in `rect`.

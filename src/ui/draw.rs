@@ -300,6 +300,49 @@ pub fn colour_bar(painter: &Painter, rect: Rect, lo: f64, hi: f64, label: &str) 
     );
 }
 
+/// A view's white background and its title in the top left corner (shortened to fit).
+pub fn view_frame(painter: &Painter, rect: Rect, title: &str) {
+    painter.rect_filled(rect, 0.0, Color32::WHITE);
+    view_title(painter, rect, title, TITLE_PT);
+}
+
+/// A title of `size` points in the top left corner of `rect`, shortened to fit.
+pub fn view_title(painter: &Painter, rect: Rect, title: &str, size: f32) {
+    fitted_text(
+        painter,
+        rect.left_top() + Vec2::new(10.0, 8.0),
+        Align2::LEFT_TOP,
+        title,
+        size,
+        rect.width() - 20.0,
+        INK,
+    );
+}
+
+/// A [`colour_bar`] centred at the bottom of `rect`, `width_share` of its width wide (at
+/// most 420 points).
+pub fn colour_bar_at_bottom(
+    painter: &Painter,
+    rect: Rect,
+    width_share: f32,
+    lo: f64,
+    hi: f64,
+    label: &str,
+) {
+    let width = (rect.width() * width_share).min(420.0);
+    let bar = Rect::from_min_size(
+        Pos2::new(
+            rect.center().x - width / 2.0,
+            rect.bottom() - COLOUR_BAR_SPACE,
+        ),
+        Vec2::new(width, COLOUR_BAR_HEIGHT),
+    );
+    colour_bar(painter, bar, lo, hi, label);
+}
+
+/// Height a view keeps free at its bottom for [`colour_bar_at_bottom`] (points).
+pub const COLOUR_BAR_SPACE: f32 = COLOUR_BAR_HEIGHT + 8.0;
+
 /// Height a [`colour_bar`] needs (points).
 pub const COLOUR_BAR_HEIGHT: f32 = 16.0 + 8.0 + 2.0 * LABEL_PT + 12.0;
 

@@ -714,68 +714,45 @@ const TRANSLATION_LABEL: &str = "largest |v| reached along the direction (mm/s)"
 /// Draws `view` into `rect`. Returns Ok(true) when the user moved a ring.
 pub fn view_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState, view: View) -> Result<bool, String> {
     match view {
-        View::Scene => scene::scene_ui(ui, rect, state),
-        View::Coverage => {
-            coverage_sphere_ui(ui, rect, state);
-            Ok(false)
-        }
-        View::Map => {
-            coverage_map_ui(ui, rect, state);
-            Ok(false)
-        }
-        View::Plots => {
-            plots_ui(ui, rect, state, plots::MetricSet::All);
-            Ok(false)
-        }
-        View::Translation => {
-            translation_map_ui(ui, rect, state);
-            Ok(false)
-        }
-        View::Compare => {
-            compare_ui(ui, rect, state);
-            Ok(false)
-        }
-        View::Detours => {
-            detour_ui(ui, rect, state);
-            Ok(false)
-        }
-        View::Dashboard => {
-            let half = rect.width() / 2.0;
-            let mid_y = rect.top() + rect.height() / 2.0;
-            let left = Rect::from_min_max(rect.min, egui::pos2(rect.left() + half, rect.bottom()));
-            let top_right = Rect::from_min_max(
-                egui::pos2(rect.left() + half, rect.top()),
-                egui::pos2(rect.right(), mid_y),
-            );
-            let bottom_right = Rect::from_min_max(egui::pos2(rect.left() + half, mid_y), rect.max);
-            let moved = scene::scene_ui(ui, left, state);
-            coverage_sphere_ui(ui, top_right.shrink(1.0), state);
-            if plots::has_tilt_axis(&state.results) {
-                plots_ui(ui, bottom_right.shrink(1.0), state, plots::MetricSet::Main);
-            } else {
-                coverage_map_ui(ui, bottom_right.shrink(1.0), state);
-            }
-            let painter = ui.painter();
-            let line = egui::Stroke::new(1.0, Color32::from_gray(200));
-            painter.line_segment([top_right.left_top(), bottom_right.left_bottom()], line);
-            painter.line_segment([top_right.left_bottom(), top_right.right_bottom()], line);
-            moved
-        }
+        View::Scene => return scene::scene_ui(ui, rect, state),
+        View::Coverage => coverage_sphere_ui(ui, rect, state),
+        View::Map => coverage_map_ui(ui, rect, state),
+        View::Plots => plots_ui(ui, rect, state, plots::MetricSet::All),
+        View::Translation => translation_map_ui(ui, rect, state),
+        View::Compare => compare_ui(ui, rect, state),
+        View::Detours => detour_ui(ui, rect, state),
+        View::Dashboard => return dashboard_ui(ui, rect, state),
     }
+    Ok(false)
+}
+
+/// Scene on the left; coverage sphere and either the tilt plots or the map on the right.
+fn dashboard_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) -> Result<bool, String> {
+    let half = rect.width() / 2.0;
+    let mid_y = rect.top() + rect.height() / 2.0;
+    let left = Rect::from_min_max(rect.min, egui::pos2(rect.left() + half, rect.bottom()));
+    let top_right = Rect::from_min_max(
+        egui::pos2(rect.left() + half, rect.top()),
+        egui::pos2(rect.right(), mid_y),
+    );
+    let bottom_right = Rect::from_min_max(egui::pos2(rect.left() + half, mid_y), rect.max);
+    let moved = scene::scene_ui(ui, left, state);
+    coverage_sphere_ui(ui, top_right.shrink(1.0), state);
+    if plots::has_tilt_axis(&state.results) {
+        plots_ui(ui, bottom_right.shrink(1.0), state, plots::MetricSet::Main);
+    } else {
+        coverage_map_ui(ui, bottom_right.shrink(1.0), state);
+    }
+    let painter = ui.painter();
+    let line = egui::Stroke::new(1.0, Color32::from_gray(200));
+    painter.line_segment([top_right.left_top(), bottom_right.left_bottom()], line);
+    painter.line_segment([top_right.left_bottom(), top_right.right_bottom()], line);
+    moved
 }
 
 fn placeholder_ui(ui: &mut Ui, rect: Rect, title: &str, text: &str) {
     let painter = ui.painter_at(rect);
-    painter.rect_filled(rect, 0.0, Color32::WHITE);
-    draw::fitted_text(
-        &painter,
-        rect.left_top() + egui::vec2(10.0, 8.0),
-        Align2::LEFT_TOP,
-        title,
-        draw::TITLE_PT,
-        rect.width() - 20.0,
-        draw::INK,
-    );
+    draw::view_frame(&painter, rect, title);
     painter.text(
         rect.center(),
         Align2::CENTER_CENTER,
@@ -949,15 +926,7 @@ fn detour_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
     );
     let painter = ui.painter_at(rect);
     painter.rect_filled(rect, 0.0, Color32::WHITE);
-    draw::fitted_text(
-        &painter,
-        rect.left_top() + egui::vec2(10.0, 8.0),
-        Align2::LEFT_TOP,
-        &summary,
-        draw::LABEL_PT,
-        rect.width() - 20.0,
-        draw::INK,
-    );
+    draw::view_title(&painter, rect, &summary, draw::LABEL_PT);
     let top = rect.top() + draw::LABEL_PT + 14.0;
     let half = rect.width() / 2.0;
     for (k, (values, what)) in [

@@ -100,16 +100,7 @@ pub fn tilt_plots(
     set: MetricSet,
     twist: bool,
 ) {
-    painter.rect_filled(rect, 0.0, Color32::WHITE);
-    draw::fitted_text(
-        painter,
-        rect.left_top() + egui::vec2(10.0, 8.0),
-        Align2::LEFT_TOP,
-        "Metrics against ring tilt",
-        draw::TITLE_PT,
-        rect.width() - 20.0,
-        draw::INK,
-    );
+    draw::view_frame(painter, rect, "Metrics against ring tilt");
     let metrics = tilt_metrics(set, twist);
     // The grid whose cells come closest to a legible 280 × 200 points: the number of
     // columns that maximises the worse of the two ratios.

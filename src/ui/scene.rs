@@ -27,16 +27,25 @@ const MESH_LAT: usize = 36;
 #[derive(Clone, Copy)]
 struct DraggedContact(Option<usize>);
 
+/// How far from the centre the scene must show (mm): the object and its fingers.
+fn scene_extent_mm(state: &ViewState) -> f64 {
+    1.15 * state.object_radius_mm() + 2.2 * FINGER_RADIUS_MM
+}
+
+/// The projection the scene uses in `rect` for the current camera.
+pub fn scene_projection(state: &ViewState, rect: Rect) -> Projection {
+    Projection::fit(state.scene_orbit, rect.shrink(24.0), scene_extent_mm(state))
+}
+
 /// Draws the scene into `rect` and handles orbit and contact drags. Returns true when a
 /// ring was moved (the caller re-sweeps nothing; the live solve is already updated).
 pub fn scene_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) -> Result<bool, String> {
     let id = egui::Id::unique("ringsweep-scene");
     let response = ui.interact(rect, id, Sense::click_and_drag());
-    let radius = state.object_radius_mm();
-    let extent = 1.15 * radius + 2.2 * FINGER_RADIUS_MM;
+    let extent = scene_extent_mm(state);
     let mut moved = Ok(false);
 
-    let projection = Projection::fit(state.scene_orbit, rect.shrink(24.0), extent);
+    let projection = scene_projection(state, rect);
     let mut dragged = ui
         .ctx()
         .data(|d| d.get_temp::<DraggedContact>(id))
@@ -72,18 +81,15 @@ pub fn scene_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) -> Result<bool, 
     }
     ui.ctx().data_mut(|d| d.insert_temp(id, dragged));
 
-    let projection = Projection::fit(state.scene_orbit, rect.shrink(24.0), extent);
+    let projection = scene_projection(state, rect);
     let painter = ui.painter_at(rect);
     painter.rect_filled(rect, 0.0, Color32::from_rgb(246, 246, 244));
     draw_scene(&painter, &projection, state, dragged.0);
-    draw::fitted_text(
+    draw::view_title(
         &painter,
-        rect.left_top() + egui::vec2(10.0, 8.0),
-        Align2::LEFT_TOP,
+        rect,
         &format!("{} — rings and resulting motion", state.preset.name),
         draw::TITLE_PT,
-        rect.width() - 20.0,
-        draw::INK,
     );
     draw::fitted_text(
         &painter,
