@@ -63,6 +63,18 @@ struct SolveReport {
     converged: bool,
     residual_torque_rel: f64,
     underdetermined: bool,
+    /// Largest angle between the axes of two equally good (least-power) motions, degrees:
+    /// 0 when the answer is unique, 180 when a free spin makes the set unbounded.
+    ambiguity_deg: f64,
+    /// The ends of the set of least-power motions (ω, rad/s), present when it is a
+    /// segment; omega_rad_s is then its midpoint.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    omega_set_rad_s: Option<Vec<[f64; 3]>>,
+    /// Twist mode: the translations (mm/s) at those ends.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    velocity_set_mm_s: Option<Vec<[f64; 3]>>,
+    /// The set of least-power motions is unbounded (a spin or slide costs nothing).
+    free_motion: bool,
     rings: Vec<RingReport>,
     omega_paper_rad_s: [f64; 3],
     /// Angle between this answer and the paper model's (degrees), `null` if either is zero.
@@ -128,6 +140,8 @@ fn report(preset: &Preset, speeds: &[f64], model: EquilibriumModel) -> SolveRepo
         answer.converged = twist.converged;
         answer.residual_torque_rel = twist.residual_torque_rel;
         answer.slip_mm_s = twist.slip_mm_s;
+        answer.underdetermined = twist.ambiguity.is_ambiguous();
+        answer.ambiguity = twist.ambiguity;
         velocity = twist.velocity_mm_s;
         residual_force_rel = twist.residual_force_rel;
     }
@@ -168,6 +182,7 @@ fn report(preset: &Preset, speeds: &[f64], model: EquilibriumModel) -> SolveRepo
         })
         .collect();
     let speed = answer.omega_rad_s.length();
+    let is_twist = matches!(preset.motion, Motion::Twist(_));
     SolveReport {
         preset: preset.name.clone(),
         model,
@@ -191,6 +206,24 @@ fn report(preset: &Preset, speeds: &[f64], model: EquilibriumModel) -> SolveRepo
         converged: answer.converged,
         residual_torque_rel: answer.residual_torque_rel,
         underdetermined: answer.underdetermined,
+        ambiguity_deg: answer.ambiguity.ambiguity_deg,
+        omega_set_rad_s: (!answer.ambiguity.ends.is_empty()).then(|| {
+            answer
+                .ambiguity
+                .ends
+                .iter()
+                .map(|e| arr(e.omega_rad_s))
+                .collect()
+        }),
+        velocity_set_mm_s: (is_twist && !answer.ambiguity.ends.is_empty()).then(|| {
+            answer
+                .ambiguity
+                .ends
+                .iter()
+                .map(|e| arr(e.velocity_mm_s))
+                .collect()
+        }),
+        free_motion: answer.ambiguity.unbounded,
         rings,
         omega_paper_rad_s: arr(paper.omega_rad_s),
         angle_to_paper_deg: angle_deg(answer.omega_rad_s, paper.omega_rad_s, negligible),
@@ -235,14 +268,18 @@ fn print_text(r: &SolveReport) {
         "residual      {:.3e} (relative net torque)",
         r.residual_torque_rel
     );
-    println!(
-        "underdetermined {}",
-        if r.underdetermined {
-            "yes: a spin costs no friction; omega is the minimum-norm answer"
-        } else {
-            "no"
+    println!("underdetermined {}", uniqueness_text(r));
+    if let Some(ends) = &r.omega_set_rad_s {
+        for (k, end) in ends.iter().enumerate() {
+            let velocity = r
+                .velocity_set_mm_s
+                .as_ref()
+                .and_then(|v| v.get(k))
+                .map(|v| format!("   velocity_mm_s {}", fmt_vec(DVec3::from_array(*v))))
+                .unwrap_or_default();
+            println!("set end {}     {}{velocity}", k + 1, v(*end));
         }
-    );
+    }
     let angle = r
         .angle_to_paper_deg
         .map(|a| format!("{a:.2} deg from this answer"))
@@ -265,6 +302,27 @@ fn print_text(r: &SolveReport) {
             ring.slip_speed_mm_s,
             if ring.sticking { "yes" } else { "no" }
         );
+    }
+}
+
+/// The `underdetermined` line in words.
+fn uniqueness_text(r: &SolveReport) -> String {
+    if r.free_motion {
+        "yes: not unique, a spin (or slide) costs no friction; omega is the minimum-norm answer"
+            .to_owned()
+    } else if r.underdetermined {
+        format!(
+            "yes: not unique, equally good axes span {:.1} deg; omega is the middle of the set",
+            r.ambiguity_deg
+        )
+    } else if r.omega_set_rad_s.is_some() {
+        format!(
+            "no (equally good axes span {:.2} deg, below {} deg)",
+            r.ambiguity_deg,
+            ringsweep::model::minimiser_set::AMBIGUOUS_DEG
+        )
+    } else {
+        "no (unique)".to_owned()
     }
 }
 

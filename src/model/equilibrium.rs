@@ -12,6 +12,7 @@ use glam::{DMat3, DVec3};
 
 use super::layout::ContactSample;
 use super::linalg::{skew, smallest_eigenvalue_symmetric, tangent_projector};
+use super::minimiser_set::{self, Ambiguity, POLISH_SMOOTHING_REL};
 
 /// Which equilibrium model to solve.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -94,9 +95,13 @@ pub struct Equilibrium {
     pub converged: bool,
     /// |Σ q × f| / Σ c |q| with the (smoothed) sliding friction f at the answer.
     pub residual_torque_rel: f64,
-    /// The contacts leave a spin free (smallest eigenvalue of A/trace(A) below the limit);
-    /// ω is then the minimum-norm answer.
+    /// The model has no single answer: the contacts leave a spin free (smallest eigenvalue
+    /// of A/trace(A) below the limit; ω is then the minimum-norm answer), or equally good
+    /// motions have axes more than `minimiser_set::AMBIGUOUS_DEG` apart.
     pub underdetermined: bool,
+    /// How far the least-power motions reach (dissipation model; the default, unique, for
+    /// the paper's model). When they form a segment, ω is its midpoint.
+    pub ambiguity: Ambiguity,
     /// Smallest eigenvalue of A/trace(A) with A = Σ c BᵀB (a weight-free measure: the null
     /// space of A is the same for any positive weights).
     pub smallest_eigenvalue_rel: f64,
@@ -205,15 +210,27 @@ fn smallest_eigenvalue_rel(samples: &[ContactSample]) -> f64 {
     }
 }
 
-fn finish(
-    model: EquilibriumModel,
-    samples: &[ContactSample],
-    settings: &SolverSettings,
+/// What a solver found, before the diagnostics of [`finish`].
+struct Minimum {
     omega_rad_s: DVec3,
     iterations: u32,
     converged: bool,
     smoothing_mm_s: f64,
+}
+
+fn finish(
+    model: EquilibriumModel,
+    samples: &[ContactSample],
+    settings: &SolverSettings,
+    minimum: Minimum,
+    ambiguity: Ambiguity,
 ) -> Equilibrium {
+    let Minimum {
+        omega_rad_s,
+        iterations,
+        converged,
+        smoothing_mm_s,
+    } = minimum;
     let smallest = smallest_eigenvalue_rel(samples);
     Equilibrium {
         model,
@@ -221,7 +238,9 @@ fn finish(
         iterations,
         converged,
         residual_torque_rel: residual_torque_rel(samples, omega_rad_s, smoothing_mm_s),
-        underdetermined: smallest < settings.underdetermined_eigenvalue_rel,
+        underdetermined: smallest < settings.underdetermined_eigenvalue_rel
+            || ambiguity.is_ambiguous(),
+        ambiguity,
         smallest_eigenvalue_rel: smallest,
         slip_mm_s: samples.iter().map(|s| slip_mm_s(s, omega_rad_s)).collect(),
         smoothing_mm_s,
@@ -288,11 +307,37 @@ pub const LINE_SEARCH_HALVINGS: u32 = 40;
 /// and starts from the last answer, until ε = `smoothing_rel` · max|u|. Intermediate
 /// stages stop at a loose step tolerance; only the last one has to converge. The start
 /// is the warm start [`paper_first_iterate`] rather than ω = 0.
+///
+/// The answer is then checked for uniqueness ([`minimiser_set::measure`] at a minimiser
+/// polished to a far smaller ε): when the least-power motions form a segment, ω is its
+/// midpoint and `ambiguity` says how far the segment reaches.
 pub fn solve_dissipation(samples: &[ContactSample], settings: &SolverSettings) -> Equilibrium {
     let model = EquilibriumModel::Dissipation;
+    let mut minimum = minimise_power(samples, settings);
+    let polished = minimise_power(
+        samples,
+        &SolverSettings {
+            smoothing_rel: POLISH_SMOOTHING_REL.min(settings.smoothing_rel),
+            ..*settings
+        },
+    );
+    let ambiguity = minimiser_set::measure(samples, &[], polished.omega_rad_s, DVec3::ZERO);
+    if let Some(middle) = ambiguity.midpoint() {
+        minimum.omega_rad_s = middle.omega_rad_s;
+    }
+    finish(model, samples, settings, minimum, ambiguity)
+}
+
+/// Newton with continuation in ε (see [`solve_dissipation`]) down to `settings.smoothing_rel`.
+fn minimise_power(samples: &[ContactSample], settings: &SolverSettings) -> Minimum {
     let (max_speed, max_radius) = scales(samples);
     if max_speed == 0.0 || max_radius == 0.0 {
-        return finish(model, samples, settings, DVec3::ZERO, 0, true, 0.0);
+        return Minimum {
+            omega_rad_s: DVec3::ZERO,
+            iterations: 0,
+            converged: true,
+            smoothing_mm_s: 0.0,
+        };
     }
     let final_smoothing = settings.smoothing_rel * max_speed;
     let mut smoothing = final_smoothing.max(CONTINUATION_START_REL * max_speed);
@@ -376,15 +421,12 @@ pub fn solve_dissipation(samples: &[ContactSample], settings: &SolverSettings) -
             power = smoothed_power(samples, omega, smoothing);
         }
     }
-    finish(
-        model,
-        samples,
-        settings,
-        omega,
+    Minimum {
+        omega_rad_s: omega,
         iterations,
         converged,
-        final_smoothing,
-    )
+        smoothing_mm_s: final_smoothing,
+    }
 }
 
 /// The paper's averaging model (MODEL.md §3): ω_i = q × u / |q|², r = |q|,
@@ -393,7 +435,13 @@ pub fn solve_paper(samples: &[ContactSample], settings: &SolverSettings) -> Equi
     let model = EquilibriumModel::Paper;
     let (max_speed, max_radius) = scales(samples);
     if max_speed == 0.0 || max_radius == 0.0 {
-        return finish(model, samples, settings, DVec3::ZERO, 0, true, 0.0);
+        let minimum = Minimum {
+            omega_rad_s: DVec3::ZERO,
+            iterations: 0,
+            converged: true,
+            smoothing_mm_s: 0.0,
+        };
+        return finish(model, samples, settings, minimum, Ambiguity::default());
     }
     let smoothing = settings.smoothing_rel * max_speed;
     let omega_floor = settings.omega_floor_rel * max_speed / max_radius;
@@ -420,7 +468,11 @@ pub fn solve_paper(samples: &[ContactSample], settings: &SolverSettings) -> Equi
             break;
         }
     }
-    finish(
-        model, samples, settings, omega, iterations, converged, smoothing,
-    )
+    let minimum = Minimum {
+        omega_rad_s: omega,
+        iterations,
+        converged,
+        smoothing_mm_s: smoothing,
+    };
+    finish(model, samples, settings, minimum, Ambiguity::default())
 }

@@ -34,6 +34,64 @@ pub fn smallest_eigenvalue_symmetric(a: DMat3) -> f64 {
     mean + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos()
 }
 
+/// Largest size of the small symmetric systems the model solves: ω and three translations.
+pub const MAX_UNKNOWNS: usize = 6;
+
+/// Eigen-decomposition of the leading `n`×`n` block of a symmetric matrix by cyclic Jacobi
+/// rotations: (eigenvalues, eigenvectors as rows), unsorted. Exact to working precision for
+/// the n ≤ 6 systems here.
+pub fn symmetric_eigen(
+    a: &[[f64; MAX_UNKNOWNS]; MAX_UNKNOWNS],
+    n: usize,
+) -> ([f64; MAX_UNKNOWNS], [[f64; MAX_UNKNOWNS]; MAX_UNKNOWNS]) {
+    let mut m = *a;
+    let mut vectors = [[0.0; MAX_UNKNOWNS]; MAX_UNKNOWNS];
+    for (i, row) in vectors.iter_mut().enumerate().take(n) {
+        row[i] = 1.0;
+    }
+    for _sweep in 0..64 {
+        let off: f64 = (0..n)
+            .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
+            .map(|(i, j)| m[i][j] * m[i][j])
+            .sum();
+        let diagonal: f64 = (0..n).map(|i| m[i][i] * m[i][i]).sum();
+        if off <= 1e-30 * diagonal.max(f64::MIN_POSITIVE) {
+            break;
+        }
+        for p in 0..n {
+            for q in p + 1..n {
+                if m[p][q] == 0.0 {
+                    continue;
+                }
+                let theta = (m[q][q] - m[p][p]) / (2.0 * m[p][q]);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let cos = 1.0 / (t * t + 1.0).sqrt();
+                let sin = t * cos;
+                for k in 0..n {
+                    let (mkp, mkq) = (m[k][p], m[k][q]);
+                    m[k][p] = cos * mkp - sin * mkq;
+                    m[k][q] = sin * mkp + cos * mkq;
+                }
+                for k in 0..n {
+                    let (mpk, mqk) = (m[p][k], m[q][k]);
+                    m[p][k] = cos * mpk - sin * mqk;
+                    m[q][k] = sin * mpk + cos * mqk;
+                }
+                let (vp, vq) = (vectors[p], vectors[q]);
+                for k in 0..n {
+                    vectors[p][k] = cos * vp[k] - sin * vq[k];
+                    vectors[q][k] = sin * vp[k] + cos * vq[k];
+                }
+            }
+        }
+    }
+    let mut values = [0.0; MAX_UNKNOWNS];
+    for (i, v) in values.iter_mut().enumerate().take(n) {
+        *v = m[i][i];
+    }
+    (values, vectors)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -62,5 +120,28 @@ mod tests {
         let singular =
             rotation * DMat3::from_diagonal(DVec3::new(2.0, 0.0, 1.0)) * rotation.transpose();
         assert!(smallest_eigenvalue_symmetric(singular).abs() < 1e-12);
+    }
+
+    #[test]
+    fn jacobi_recovers_eigenpairs() {
+        let mut a = [[0.0; MAX_UNKNOWNS]; MAX_UNKNOWNS];
+        let rows = [
+            [4.0, 1.0, 0.5, 0.0],
+            [1.0, 3.0, 0.2, 0.1],
+            [0.5, 0.2, 1.0, 0.0],
+            [0.0, 0.1, 0.0, 2.0],
+        ];
+        for (i, row) in rows.iter().enumerate() {
+            a[i][..4].copy_from_slice(row);
+        }
+        let (values, vectors) = symmetric_eigen(&a, 4);
+        for i in 0..4 {
+            for r in 0..4 {
+                let av: f64 = (0..4).map(|c| a[r][c] * vectors[i][c]).sum();
+                assert!((av - values[i] * vectors[i][r]).abs() < 1e-12);
+            }
+            let norm: f64 = vectors[i][..4].iter().map(|v| v * v).sum();
+            assert!((norm - 1.0).abs() < 1e-12);
+        }
     }
 }

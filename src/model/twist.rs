@@ -14,6 +14,8 @@ use super::equilibrium::{
     LINE_SEARCH_HALVINGS, POWER_ROUNDING_REL, SolverSettings, paper_first_iterate, slip_mm_s,
 };
 use super::layout::ContactSample;
+use super::linalg::MAX_UNKNOWNS;
+use super::minimiser_set::{self, Ambiguity, POLISH_SMOOTHING_REL};
 
 /// How the object may move (`[model] motion`).
 #[derive(Clone, Debug, PartialEq)]
@@ -23,9 +25,6 @@ pub enum Motion {
     /// Rotation and translation along these hand-frame directions (orthonormal, 1 to 3).
     Twist(Vec<DVec3>),
 }
-
-/// Largest number of unknowns: ω and three translations.
-const MAX_UNKNOWNS: usize = 6;
 
 /// A twist-mode answer.
 #[derive(Clone, Debug, PartialEq)]
@@ -46,6 +45,9 @@ pub struct TwistEquilibrium {
     pub slip_mm_s: Vec<DVec3>,
     /// Slip smoothing ε (mm/s).
     pub smoothing_mm_s: f64,
+    /// How far the least-power motions reach; when they form a segment, (ω, v) is its
+    /// midpoint.
+    pub ambiguity: Ambiguity,
 }
 
 /// An orthonormal basis of the span of `directions` (Gram–Schmidt); directions within
@@ -175,13 +177,51 @@ fn norm(v: &[f64; MAX_UNKNOWNS], n: usize) -> f64 {
     v[..n].iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
-/// Minimum-dissipation twist (ω, v) with v in the span of `free_directions`.
+/// Minimum-dissipation twist (ω, v) with v in the span of `free_directions`, checked for
+/// uniqueness like the rotation solve (`equilibrium::solve_dissipation`): when the
+/// least-power motions form a segment, (ω, v) is its midpoint.
 pub fn solve_twist(
     samples: &[ContactSample],
     free_directions: &[DVec3],
     settings: &SolverSettings,
 ) -> TwistEquilibrium {
     let basis = orthonormal_basis(free_directions);
+    let mut answer = minimise_twist(samples, &basis, settings);
+    let polished = minimise_twist(
+        samples,
+        &basis,
+        &SolverSettings {
+            smoothing_rel: POLISH_SMOOTHING_REL.min(settings.smoothing_rel),
+            ..*settings
+        },
+    );
+    let ambiguity = minimiser_set::measure(
+        samples,
+        &basis,
+        polished.omega_rad_s,
+        polished.velocity_mm_s,
+    );
+    if let Some(middle) = ambiguity.midpoint() {
+        answer = diagnose(
+            samples,
+            &basis,
+            middle.omega_rad_s,
+            middle.velocity_mm_s,
+            answer.iterations,
+            answer.converged,
+            answer.smoothing_mm_s,
+        );
+    }
+    answer.ambiguity = ambiguity;
+    answer
+}
+
+/// Newton with continuation in ε down to `settings.smoothing_rel`, over ω and β.
+fn minimise_twist(
+    samples: &[ContactSample],
+    basis: &[DVec3],
+    settings: &SolverSettings,
+) -> TwistEquilibrium {
     let n = 3 + basis.len().min(3);
     let max_speed = samples
         .iter()
@@ -213,12 +253,12 @@ pub fn solve_twist(
             }
             norm(&m, n)
         };
-        let mut power = smoothed_power(samples, &basis, &x, eps);
+        let mut power = smoothed_power(samples, basis, &x, eps);
         while iterations < settings.max_iterations {
             iterations += 1;
             let mut h = [[0.0; MAX_UNKNOWNS]; MAX_UNKNOWNS];
             let mut trace = 0.0;
-            let g = gradient_and_hessian(samples, &basis, &x, eps, Some((&mut h, &mut trace)));
+            let g = gradient_and_hessian(samples, basis, &x, eps, Some((&mut h, &mut trace)));
             let last_stage = eps <= final_eps;
             let torque_residual = norm(&g, 3) / lever;
             let force_residual = g[3..n].iter().map(|v| v * v).sum::<f64>().sqrt() / force_scale;
@@ -241,11 +281,11 @@ pub fn solve_twist(
                 for i in 0..n {
                     trial[i] += step * direction[i];
                 }
-                let trial_power = smoothed_power(samples, &basis, &trial, eps);
+                let trial_power = smoothed_power(samples, basis, &trial, eps);
                 let decreases = trial_power <= power + LINE_SEARCH_ARMIJO * step * slope;
                 let within_rounding = trial_power <= power * (1.0 + POWER_ROUNDING_REL);
                 let smaller_gradient = || {
-                    let gt = gradient_and_hessian(samples, &basis, &trial, eps, None);
+                    let gt = gradient_and_hessian(samples, basis, &trial, eps, None);
                     norm(&gt, n) < norm(&g, n)
                 };
                 if decreases || (within_rounding && smaller_gradient()) {
@@ -277,12 +317,38 @@ pub fn solve_twist(
                     break;
                 }
                 eps = final_eps.max(eps * CONTINUATION_FACTOR);
-                power = smoothed_power(samples, &basis, &x, eps);
+                power = smoothed_power(samples, basis, &x, eps);
             }
         }
     }
-    let (omega, velocity) = unpack(&x, &basis);
-    let g = gradient_and_hessian(samples, &basis, &x, final_eps, None);
+    let (omega, velocity) = unpack(&x, basis);
+    diagnose(
+        samples, basis, omega, velocity, iterations, converged, final_eps,
+    )
+}
+
+/// The answer (ω, v) with its residuals and slips.
+fn diagnose(
+    samples: &[ContactSample],
+    basis: &[DVec3],
+    omega: DVec3,
+    velocity: DVec3,
+    iterations: u32,
+    converged: bool,
+    final_eps: f64,
+) -> TwistEquilibrium {
+    let n = 3 + basis.len().min(3);
+    let lever: f64 = samples
+        .iter()
+        .map(|s| s.weight_n * s.point_mm.length())
+        .sum();
+    let force_scale: f64 = samples.iter().map(|s| s.weight_n).sum();
+    let mut x = [0.0; MAX_UNKNOWNS];
+    x[..3].copy_from_slice(&omega.to_array());
+    for (k, t) in basis.iter().enumerate() {
+        x[3 + k] = velocity.dot(*t);
+    }
+    let g = gradient_and_hessian(samples, basis, &x, final_eps, None);
     TwistEquilibrium {
         omega_rad_s: omega,
         velocity_mm_s: velocity,
@@ -303,5 +369,6 @@ pub fn solve_twist(
             .map(|s| twist_slip(s, omega, velocity))
             .collect(),
         smoothing_mm_s: final_eps,
+        ambiguity: Ambiguity::default(),
     }
 }
