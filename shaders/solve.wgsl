@@ -17,6 +17,9 @@
 @group(0) @binding(6) var<storage, read_write> stats: array<atomic<u32>>;
 // Twist mode: per setup × pixel, the largest |v| (f32 bits) with v̂ in the pixel.
 @group(0) @binding(7) var<storage, read_write> translation_bits: array<atomic<u32>>;
+// Per setup × pixel: the largest |ω| (f32 bits) reached by an unambiguous solve (one whose
+// equally good axes span at most AMBIGUOUS_SOLVE_DEG).
+@group(0) @binding(8) var<storage, read_write> unambiguous_bits: array<atomic<u32>>;
 
 // This invocation's contact samples: point q, normal n, belt velocity u = s û (its own
 // speeds), weight c, G = BᵀB (diagonal, off-diagonal), and the paper's r and ω_i.
@@ -33,6 +36,8 @@ struct Outcome {
     omega: vec3<f32>,
     iterations: u32,
     converged: bool,
+    // Angle between the axes of equally good motions (degrees; 0: unique or not checked).
+    ambiguity_deg: f32,
 }
 
 // Belt speeds of `sample` (twin: sweep::solve::speed_vector), then the samples with their
@@ -127,7 +132,7 @@ fn paper_first_iterate() -> vec3<f32> {
 
 // Newton on the smoothed power with continuation in ε; twin: sweep::solve::solve_dissipation.
 fn solve_dissipation(setup: Setup, max_speed: f32) -> Outcome {
-    var out = Outcome(vec3<f32>(0.0), 0u, false);
+    var out = Outcome(vec3<f32>(0.0), 0u, false, 0.0);
     if (max_speed == 0.0) {
         out.converged = true;
         return out;
@@ -210,15 +215,99 @@ fn solve_dissipation(setup: Setup, max_speed: f32) -> Outcome {
             power = smoothed_power(omega, eps);
         }
     }
-    out.omega = omega;
+    let least = least_power_set(omega, max_speed);
+    out.omega = least.xyz;
+    out.ambiguity_deg = least.w;
     out.iterations = iterations;
     out.converged = converged;
     return out;
 }
 
+// Smallest eigenvalue of a positive semi-definite matrix with these rows when it is much
+// smaller than the others: det / (sum of the principal 2×2 minors); twin:
+// sweep::solve::small_eigenvalue.
+fn small_eigenvalue(row0: vec3<f32>, row1: vec3<f32>, row2: vec3<f32>) -> f32 {
+    let det = dot(row0, cross(row1, row2));
+    let minors = row0.x * row1.y - row0.y * row1.x + row0.x * row2.z - row0.z * row2.x
+        + row1.y * row2.z - row1.z * row2.y;
+    if (minors > 0.0) {
+        return det / minors;
+    }
+    return 0.0;
+}
+
+// The uniqueness check (MODEL.md §2): (midpoint of the least-power set, angle between its
+// ends' axes in degrees); twin: sweep::solve::least_power_set.
+fn least_power_set(omega: vec3<f32>, max_speed: f32) -> vec4<f32> {
+    let slipping = AMBIGUITY_SLIP_REL * max_speed;
+    var m0 = 0.0; var m1 = 0.0; var m2 = 0.0; var m3 = 0.0; var m4 = 0.0; var m5 = 0.0;
+    for (var j = 0u; j < SAMPLE_COUNT; j = j + 1u) {
+        let sigma = slip(j, omega);
+        let slip_mm_s = length(sigma);
+        if (slip_mm_s > slipping) {
+            let r = cross(cross(n[j], sigma / slip_mm_s), q[j]) / radius[j];
+            m0 = m0 + r.x * r.x;
+            m1 = m1 + r.x * r.y;
+            m2 = m2 + r.x * r.z;
+            m3 = m3 + r.y * r.y;
+            m4 = m4 + r.y * r.z;
+            m5 = m5 + r.z * r.z;
+        } else {
+            let scale = 1.0 / (radius[j] * radius[j]);
+            m0 = m0 + gram_diag[j].x * scale;
+            m1 = m1 + gram_off[j].x * scale;
+            m2 = m2 + gram_off[j].y * scale;
+            m3 = m3 + gram_diag[j].y * scale;
+            m4 = m4 + gram_off[j].z * scale;
+            m5 = m5 + gram_diag[j].z * scale;
+        }
+    }
+    let trace = m0 + m3 + m5;
+    let row0 = vec3<f32>(m0, m1, m2);
+    let row1 = vec3<f32>(m1, m3, m4);
+    let row2 = vec3<f32>(m2, m4, m5);
+    if (trace == 0.0 || small_eigenvalue(row0, row1, row2) > AMBIGUITY_EIGENVALUE_REL * trace) {
+        return vec4<f32>(omega, 0.0);
+    }
+    var d = cross(row0, row1);
+    let d02 = cross(row0, row2);
+    if (dot(d02, d02) > dot(d, d)) {
+        d = d02;
+    }
+    let d12 = cross(row1, row2);
+    if (dot(d12, d12) > dot(d, d)) {
+        d = d12;
+    }
+    if (length(d) <= AMBIGUITY_SLOPE_REL * trace * trace) {
+        return vec4<f32>(omega, 0.0);
+    }
+    d = normalize(d);
+    var forward = AMBIGUITY_NO_END;
+    var backward = AMBIGUITY_NO_END;
+    for (var j = 0u; j < SAMPLE_COUNT; j = j + 1u) {
+        let sigma = slip(j, omega);
+        let slip_mm_s = length(sigma);
+        if (slip_mm_s > slipping) {
+            let rate = dot(sigma, cross(q[j], d)) / slip_mm_s;
+            if (rate < -AMBIGUITY_SLOPE_REL * radius[j]) {
+                forward = min(forward, slip_mm_s / -rate);
+            } else if (rate > AMBIGUITY_SLOPE_REL * radius[j]) {
+                backward = min(backward, slip_mm_s / rate);
+            }
+        }
+    }
+    if (forward == AMBIGUITY_NO_END || backward == AMBIGUITY_NO_END) {
+        return vec4<f32>(omega, 180.0);
+    }
+    let ahead = omega + d * forward;
+    let behind = omega - d * backward;
+    let angle_deg = degrees(atan2(length(cross(ahead, behind)), dot(ahead, behind)));
+    return vec4<f32>((ahead + behind) * 0.5, angle_deg);
+}
+
 // The paper's fixed point; twin: sweep::solve::solve_paper.
 fn solve_paper(setup: Setup, max_speed: f32) -> Outcome {
-    var out = Outcome(vec3<f32>(0.0), 0u, false);
+    var out = Outcome(vec3<f32>(0.0), 0u, false, 0.0);
     if (max_speed == 0.0) {
         out.converged = true;
         return out;
@@ -517,7 +606,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
         outcome = solve_paper(setup, max_speed);
     } else if (TWIST) {
         let twist = solve_twist(setup, max_speed);
-        outcome = Outcome(twist.omega, twist.iterations, twist.converged);
+        outcome = Outcome(twist.omega, twist.iterations, twist.converged, 0.0);
         record_translation(setup_local, setup, twist.omega, twist.velocity);
     } else {
         outcome = solve_dissipation(setup, max_speed);
@@ -530,8 +619,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
         eval = Eval(axis, speed);
         let bits = bitcast<u32>(speed);
         let base = setup_local * params.pixel_count;
-        atomicMax(&map_bits[base + healpix_pixel(params.nside, axis)], bits);
-        atomicMax(&map_bits[base + healpix_pixel(params.nside, -axis)], bits);
+        let pixel_plus = base + healpix_pixel(params.nside, axis);
+        let pixel_minus = base + healpix_pixel(params.nside, -axis);
+        atomicMax(&map_bits[pixel_plus], bits);
+        atomicMax(&map_bits[pixel_minus], bits);
+        if (outcome.ambiguity_deg <= AMBIGUOUS_SOLVE_DEG) {
+            atomicMax(&unambiguous_bits[pixel_plus], bits);
+            atomicMax(&unambiguous_bits[pixel_minus], bits);
+        }
     } else {
         atomicAdd(&stats[stat], 1u);
     }
@@ -539,5 +634,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
         atomicAdd(&stats[stat + 1u], 1u);
     }
     atomicMax(&stats[stat + 2u], outcome.iterations);
+    if (outcome.ambiguity_deg > AMBIGUOUS_SOLVE_DEG) {
+        atomicAdd(&stats[stat + 6u], 1u);
+    }
     evals[local] = eval;
 }

@@ -221,7 +221,7 @@ pub fn detours_for(
         DetourSetup::Relax(problem) => Some(backend.solve_detours(&problem, config.max_sweeps)?),
     };
     let pixels = crate::sweep::healpix::pixel_count(config.map_nside) as usize;
-    let (stats, map_90, map_180) = match &field {
+    let (mut stats, map_90, map_180) = match &field {
         Some(field) => (
             detour_stats(field, config.targets, plan.seed),
             detour_map(field, config.map_nside, 90.0),
@@ -233,6 +233,10 @@ pub fn detours_for(
             vec![f32::NAN; pixels],
         ),
     };
+    if !axes.is_empty() {
+        stats.ambiguous_axis_fraction =
+            axes.iter().filter(|a| a.ambiguous).count() as f64 / axes.len() as f64;
+    }
     Ok(DetourOutcome {
         axes,
         field,

@@ -12,6 +12,7 @@ fn axes(directions: &[DVec3], speed: f64) -> Vec<ReachableAxis> {
             axis: d.normalize(),
             speed_rad_s: speed,
             speeds_mm_s: vec![1.0],
+            ambiguous: false,
         })
         .collect()
 }
@@ -180,6 +181,7 @@ fn the_angle_only_variant_ignores_speeds() {
             axis: *d,
             speed_rad_s: if i % 2 == 0 { 1.0 } else { 0.1 },
             speeds_mm_s: vec![1.0],
+            ambiguous: false,
         })
         .collect();
     let grid = So3Grid::new(15.0);

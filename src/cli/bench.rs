@@ -61,6 +61,7 @@ fn bench_detours(backend: &Backend, threads: usize) -> anyhow::Result<DetourBenc
             axis,
             speed_rad_s: 0.5,
             speeds_mm_s: Vec::new(),
+            ambiguous: false,
         })
         .collect();
     let DetourSetup::Relax(problem) =

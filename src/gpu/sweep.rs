@@ -74,6 +74,8 @@ struct SolveBuffers {
     stats: wgpu::Buffer,
     /// Twist mode's translation map (one word in rotation mode: always bound).
     translation: wgpu::Buffer,
+    /// Per setup × pixel: bits of the largest |ω| reached by an unambiguous solve.
+    unambiguous_bits: wgpu::Buffer,
 }
 
 impl SolveBuffers {
@@ -95,6 +97,11 @@ impl SolveBuffers {
                 setups * u64::from(input.params.pixel_count),
             ),
             stats: zeroed(ctx, "stats", setups * u64::from(STATS_PER_SETUP)),
+            unambiguous_bits: zeroed(
+                ctx,
+                "unambiguous_bits",
+                setups * u64::from(input.params.pixel_count),
+            ),
             translation: zeroed(
                 ctx,
                 "translation",
@@ -126,6 +133,7 @@ impl SolveBuffers {
                 &self.map_bits,
                 &self.stats,
                 &self.translation,
+                &self.unambiguous_bits,
             ],
         )
     }
@@ -498,13 +506,24 @@ impl SweepKernels {
             pass.dispatch_workgroups(setups as u32, 1, 1);
         }
         ctx.queue.submit([encoder.finish()]);
-        let mut words = read_back(ctx, &[map_bits, &map_winner, stats, &metrics])?.into_iter();
+        let mut words = read_back(
+            ctx,
+            &[
+                map_bits,
+                &map_winner,
+                stats,
+                &metrics,
+                &buffers.unambiguous_bits,
+            ],
+        )?
+        .into_iter();
         let mut next = || words.next().unwrap_or_default();
         let map_speed_bits = next();
         let map_winner = next();
         let stats = next();
         let metric_words = next();
         let metrics: Vec<GpuMetrics> = bytemuck::cast_slice(&metric_words).to_vec();
+        let unambiguous_speed_bits = next();
         let translation_bits = if p.free_count > 0 {
             read_back(ctx, &[&buffers.translation])?
                 .pop()
@@ -518,6 +537,7 @@ impl SweepKernels {
             stats,
             metrics,
             translation_bits,
+            unambiguous_speed_bits,
         }))
     }
 }

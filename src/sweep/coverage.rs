@@ -13,7 +13,7 @@ use super::solve::evaluate;
 /// is searched over pairs within a chunk; a setup of at most this many samples is one
 /// chunk, so its search is exhaustive).
 pub const EVALS_PER_CHUNK: u32 = 1 << 20;
-/// Bytes a batch's coverage maps may take (speed bits + winners).
+/// Bytes a batch's coverage maps may take (speed bits, winners, unambiguous speed bits).
 pub const MAP_BUDGET_BYTES: u64 = 32 << 20;
 /// Bytes a batch's target bests may take.
 pub const TARGET_BUDGET_BYTES: u64 = 32 << 20;
@@ -55,13 +55,17 @@ pub struct BatchOutput {
     /// Per setup × pixel: 1 + 2·sample + (1 if the axis is −ω of that sample), 0: none.
     pub map_winner: Vec<u32>,
     /// Per setup: [stalls, unconverged, max iterations, orthogonality bits, pure
-    /// translations, fastest pure translation bits].
+    /// translations, fastest pure translation bits, ambiguous solves].
     pub stats: Vec<u32>,
     /// Twist mode, per setup × pixel: bits of the largest |v| (mm/s) with v̂ in the pixel;
     /// empty in rotation mode.
     pub translation_bits: Vec<u32>,
     /// Per setup reduction of targets and pixels.
     pub metrics: Vec<GpuMetrics>,
+    /// Per setup × pixel: bits of the largest |ω| reached by an unambiguous solve (axes of
+    /// equally good motions within AMBIGUOUS_SOLVE_DEG); 0: reached only through ambiguous
+    /// solves, or not at all.
+    pub unambiguous_speed_bits: Vec<u32>,
 }
 
 /// The largest batch (in setups) that fits the chunk and memory budgets.
@@ -69,7 +73,7 @@ pub fn batch_setups(samples_per_setup: u32, pixel_count: u32, target_count: u32)
     // The GPU pads each setup to whole workgroups (GpuParams::setup_stride).
     let stride = samples_per_setup.max(1).div_ceil(WORKGROUP_SIZE) * WORKGROUP_SIZE;
     let by_chunk = (EVALS_PER_CHUNK / stride).max(1);
-    let by_map = (MAP_BUDGET_BYTES / (u64::from(pixel_count) * 8)).max(1) as u32;
+    let by_map = (MAP_BUDGET_BYTES / (u64::from(pixel_count) * 12)).max(1) as u32;
     let by_targets = (TARGET_BUDGET_BYTES / (u64::from(target_count) * 4)).max(1) as u32;
     by_chunk.min(by_map).min(by_targets).clamp(1, 65_535)
 }
@@ -174,7 +178,7 @@ pub fn metrics(best_cos: &[f32], map_bits: &[u32]) -> GpuMetrics {
 }
 
 /// One setup's share of a [`BatchOutput`]: map bits, winners, stats, metrics.
-type SetupOutput = (Vec<u32>, Vec<u32>, [u32; 6], GpuMetrics, Vec<u32>);
+type SetupOutput = (Vec<u32>, Vec<u32>, [u32; 7], GpuMetrics, Vec<u32>, Vec<u32>);
 
 /// Twin of `record_translation` in solve.wgsl: bins ±v̂ by |v| into the translation map
 /// and counts pure translations (|ω| max|q| ≤ PURE_TRANSLATION_REL |v|, |v| at least the
@@ -185,7 +189,7 @@ pub fn record_translation(
     velocity_mm_s: Vec3,
     nside: u32,
     map: &mut [u32],
-    stats: &mut [u32; 6],
+    stats: &mut [u32; 7],
 ) {
     let speed = velocity_mm_s.length();
     let floor = setup.stall_rad_s * setup.max_radius_mm;
@@ -220,7 +224,8 @@ pub fn run_batch_cpu(input: &BatchInput) -> BatchOutput {
             let mut bits = vec![0u32; pixels];
             let mut winner = vec![0u32; pixels];
             let mut best_cos = vec![0.0f32; input.targets.len()];
-            let mut stats = [0u32; 6];
+            let mut stats = [0u32; 7];
+            let mut unambiguous = vec![0u32; pixels];
             let twist = input.params.free_count > 0;
             let mut translation = if twist {
                 vec![0u32; pixels]
@@ -240,6 +245,16 @@ pub fn run_batch_cpu(input: &BatchInput) -> BatchOutput {
                     stats[0] += u32::from(eval.speed_rad_s == 0.0);
                     stats[1] += u32::from(!outcome.converged);
                     stats[2] = stats[2].max(outcome.iterations);
+                    let ambiguous = outcome.ambiguity_deg > AMBIGUOUS_SOLVE_DEG;
+                    stats[6] += u32::from(ambiguous);
+                    if !ambiguous && eval.speed_rad_s > 0.0 {
+                        let axis = Vec3::from_array(eval.axis);
+                        let bits = eval.speed_rad_s.to_bits();
+                        for direction in [axis, -axis] {
+                            let pixel = vec_to_pixel_nest(input.params.nside, direction) as usize;
+                            unambiguous[pixel] = unambiguous[pixel].max(bits);
+                        }
+                    }
                     if twist {
                         let nside = input.params.nside;
                         record_translation(
@@ -259,11 +274,12 @@ pub fn run_batch_cpu(input: &BatchInput) -> BatchOutput {
             }
             stats[3] = orthogonality.to_bits();
             let m = metrics(&best_cos, &bits);
-            (bits, winner, stats, m, translation)
+            (bits, winner, stats, m, translation, unambiguous)
         })
         .collect();
     let mut out = BatchOutput::default();
-    for (bits, winner, stats, m, translation) in per_setup {
+    for (bits, winner, stats, m, translation, unambiguous) in per_setup {
+        out.unambiguous_speed_bits.extend(unambiguous);
         out.map_speed_bits.extend(bits);
         out.map_winner.extend(winner);
         out.stats.extend(stats);
@@ -300,6 +316,11 @@ pub struct SetupMetrics {
     pub max_iterations: u32,
     /// Coverage-map pixels reached.
     pub reached_pixels: u32,
+    /// Share of solves whose equilibrium is not unique: the axes of equally good motions
+    /// span more than 1° (MODEL.md §2, "Uniqueness"; the reported axis is the middle).
+    pub ambiguous_fraction: f64,
+    /// Reached pixels that only ambiguous solves reach.
+    pub ambiguous_only_pixels: u32,
     /// Twist mode: translation results (`None` in rotation mode).
     pub translation: Option<TranslationMetrics>,
 }
@@ -345,6 +366,8 @@ impl SetupMetrics {
             unconverged_fraction: f64::from(stats[1]) / n,
             max_iterations: stats[2],
             reached_pixels: m.reached_pixels,
+            ambiguous_fraction: f64::from(stats[6]) / n,
+            ambiguous_only_pixels: 0,
             translation: None,
         }
     }

@@ -48,6 +48,9 @@ pub struct ReachableAxis {
     pub speed_rad_s: f64,
     /// Belt speeds that produce it (mm/s), per ring.
     pub speeds_mm_s: Vec<f64>,
+    /// The equilibrium at those speeds is not unique (equally good axes span more than
+    /// AMBIGUOUS_SOLVE_DEG): the model does not promise this axis.
+    pub ambiguous: bool,
 }
 
 /// The SO(3) grid.
@@ -404,6 +407,9 @@ pub struct DetourStats {
     pub detour_sweeps: u32,
     /// Largest change in its last sweep (s or rad).
     pub detour_final_change: f64,
+    /// Share of the axes the value iteration used whose equilibrium is ambiguous (equally
+    /// good axes more than 1° apart): detours through them are one pick of the model's.
+    pub ambiguous_axis_fraction: f64,
 }
 
 impl DetourStats {
@@ -418,6 +424,7 @@ impl DetourStats {
             unreachable_fraction: 1.0,
             detour_sweeps: 0,
             detour_final_change: 0.0,
+            ambiguous_axis_fraction: 0.0,
         }
     }
 }
@@ -452,6 +459,7 @@ pub fn detour_stats(field: &DetourField, targets: u32, seed: u64) -> DetourStats
         unreachable_fraction: f64::from(unreachable) / total,
         detour_sweeps: field.sweeps,
         detour_final_change: f64::from(field.final_change),
+        ambiguous_axis_fraction: 0.0,
     }
 }
 

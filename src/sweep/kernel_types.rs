@@ -45,13 +45,28 @@ pub const POWER_ROUNDING_REL: f32 = 1e-6;
 /// Twist mode: a solve is a pure translation when |ω| · max|q| ≤ PURE_TRANSLATION_REL · |v|
 /// (the rotation moves the surface at most 5 % as fast as the translation).
 pub const PURE_TRANSLATION_REL: f32 = 0.05;
+/// Uniqueness check (`least_power_set`): a sample slips when |σ| exceeds this fraction of
+/// the largest belt speed.
+pub const AMBIGUITY_SLIP_REL: f32 = 1e-3;
+/// The slipping samples leave a null direction when the smallest eigenvalue of their
+/// condition matrix is at most this fraction of its trace.
+pub const AMBIGUITY_EIGENVALUE_REL: f32 = 1e-5;
+/// Power stays flat along a null direction when its slope there is at most this fraction
+/// of Σ c |J d| (the sticking samples' share would otherwise raise it).
+pub const AMBIGUITY_SLOPE_REL: f32 = 1e-3;
+/// A solve counts as ambiguous when the axes of equally good motions span more than this
+/// (degrees): `ambiguous_fraction` and the unambiguous coverage layer.
+pub const AMBIGUOUS_SOLVE_DEG: f32 = 1.0;
+/// Stands for "no end" in `least_power_set` (a finite value: WGSL has no infinity).
+pub const AMBIGUITY_NO_END: f32 = 3.0e38;
 /// Equilibrium model codes in [`GpuParams::model`].
 pub const MODEL_DISSIPATION: u32 = 0;
 /// See [`MODEL_DISSIPATION`].
 pub const MODEL_PAPER: u32 = 1;
 /// Per-setup counters in the stats buffer: stalls, unconverged, max iterations,
-/// orthogonality (f32 bits), pure translations, fastest pure translation (f32 bits).
-pub const STATS_PER_SETUP: u32 = 6;
+/// orthogonality (f32 bits), pure translations, fastest pure translation (f32 bits),
+/// ambiguous solves.
+pub const STATS_PER_SETUP: u32 = 7;
 /// Words per setup in the metrics buffer (see [`GpuMetrics`]).
 pub const METRIC_WORDS: u32 = 8;
 /// Orthogonality partners: each reached axis is paired with the reached axes of the
@@ -82,6 +97,11 @@ pub fn wgsl_constants() -> String {
          const LINE_SEARCH_ARMIJO: f32 = {LINE_SEARCH_ARMIJO:e};\n\
          const POWER_ROUNDING_REL: f32 = {POWER_ROUNDING_REL:e};\n\
          const MODEL_DISSIPATION: u32 = {MODEL_DISSIPATION}u;\n\
+         const AMBIGUITY_SLIP_REL: f32 = {AMBIGUITY_SLIP_REL:e};\n\
+         const AMBIGUITY_EIGENVALUE_REL: f32 = {AMBIGUITY_EIGENVALUE_REL:e};\n\
+         const AMBIGUITY_SLOPE_REL: f32 = {AMBIGUITY_SLOPE_REL:e};\n\
+         const AMBIGUOUS_SOLVE_DEG: f32 = {AMBIGUOUS_SOLVE_DEG:e};\n\
+         const AMBIGUITY_NO_END: f32 = {AMBIGUITY_NO_END:e};\n\
          const PURE_TRANSLATION_REL: f32 = {PURE_TRANSLATION_REL:e};\n\
          const MODEL_PAPER: u32 = {MODEL_PAPER}u;\n\
          const STATS_PER_SETUP: u32 = {STATS_PER_SETUP}u;\n\

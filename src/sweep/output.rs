@@ -130,6 +130,8 @@ pub struct SweepWriter {
     json: BufWriter<File>,
     csv: BufWriter<File>,
     coverage: NpyWriter,
+    /// Per setup × pixel: the largest |ω| an unambiguous solve reaches.
+    coverage_unambiguous: NpyWriter,
     /// Detour maps at 90° and 180°, when detours are computed.
     detour_maps: Option<[NpyWriter; 2]>,
     /// Twist mode: the translation map.
@@ -188,6 +190,8 @@ impl SweepWriter {
         let mut json = create("summary.json")?;
         let mut csv = create("summary.csv")?;
         let coverage = NpyWriter::create(&staging.join("coverage.npy"), pixels)?;
+        let coverage_unambiguous =
+            NpyWriter::create(&staging.join("coverage_unambiguous.npy"), pixels)?;
         let json_path = staging.join("summary.json");
         json.write_all(b"{\"setups\": [")
             .map_err(io_error("cannot write", &json_path))?;
@@ -225,6 +229,7 @@ impl SweepWriter {
             json,
             csv,
             coverage,
+            coverage_unambiguous,
             detour_maps,
             translation,
             labels: labels.to_vec(),
@@ -256,6 +261,8 @@ impl SweepWriter {
             "unconverged_fraction": m.unconverged_fraction,
             "max_iterations": m.max_iterations,
             "reached_pixels": m.reached_pixels,
+            "ambiguous_fraction": m.ambiguous_fraction,
+            "ambiguous_only_pixels": m.ambiguous_only_pixels,
         });
         if let (Some(d), Some(map)) = (&detour, object.as_object_mut())
             && let Ok(serde_json::Value::Object(stats)) = serde_json::to_value(d.stats)
@@ -287,6 +294,8 @@ impl SweepWriter {
             fmt_f64(m.unconverged_fraction),
             m.max_iterations.to_string(),
             m.reached_pixels.to_string(),
+            fmt_f64(m.ambiguous_fraction),
+            m.ambiguous_only_pixels.to_string(),
         ]);
         if let Some(d) = &detour {
             let opt = |x: Option<f64>| x.map(fmt_f64).unwrap_or_default();
@@ -300,6 +309,7 @@ impl SweepWriter {
                 fmt_f64(s.unreachable_fraction),
                 s.detour_sweeps.to_string(),
                 fmt_f64(s.detour_final_change),
+                fmt_f64(s.ambiguous_axis_fraction),
             ]);
             if let Some([m90, m180]) = &mut self.detour_maps {
                 m90.push_row(d.map_90)?;
@@ -356,6 +366,8 @@ impl SweepWriter {
         let csv_path = self.staging.join("summary.csv");
         writeln!(self.csv, "{}", row.join(",")).map_err(io_error("cannot write", &csv_path))?;
         self.coverage.push_row(&result.map_speed_rad_s)?;
+        self.coverage_unambiguous
+            .push_row(&result.unambiguous_speed_rad_s)?;
         self.rows += 1;
         Ok(())
     }
@@ -372,6 +384,7 @@ impl SweepWriter {
             .flush()
             .map_err(io_error("cannot write", &csv_path))?;
         self.coverage.finish()?;
+        self.coverage_unambiguous.finish()?;
         if let Some([m90, m180]) = self.detour_maps.take() {
             m90.finish()?;
             m180.finish()?;
@@ -424,7 +437,7 @@ pub const TRANSLATION_COLUMNS: [&str; 4] = [
 ];
 
 /// Detour columns of summary.csv, after the metric columns, when detours are computed.
-pub const DETOUR_COLUMNS: [&str; 8] = [
+pub const DETOUR_COLUMNS: [&str; 9] = [
     "detour_mean",
     "detour_median",
     "detour_p95",
@@ -433,10 +446,11 @@ pub const DETOUR_COLUMNS: [&str; 8] = [
     "unreachable_fraction",
     "detour_sweeps",
     "detour_final_change",
+    "ambiguous_axis_fraction",
 ];
 
 /// Metric columns of summary.csv (after setup, tilts and directions).
-pub const METRIC_COLUMNS: [&str; 11] = [
+pub const METRIC_COLUMNS: [&str; 13] = [
     "coverage_2deg",
     "coverage_5deg",
     "coverage_10deg",
@@ -448,4 +462,6 @@ pub const METRIC_COLUMNS: [&str; 11] = [
     "unconverged_fraction",
     "max_iterations",
     "reached_pixels",
+    "ambiguous_fraction",
+    "ambiguous_only_pixels",
 ];

@@ -11,8 +11,8 @@ use super::coverage::{
 use super::detour::ReachableAxis;
 use super::healpix::pixel_count;
 use super::kernel_types::{
-    GpuParams, MAX_RINGS, MAX_SAMPLES_PER_SETUP, MODEL_DISSIPATION, MODEL_PAPER, STATS_PER_SETUP,
-    gpu_setup_data,
+    AMBIGUOUS_SOLVE_DEG, GpuParams, MAX_RINGS, MAX_SAMPLES_PER_SETUP, MODEL_DISSIPATION,
+    MODEL_PAPER, STATS_PER_SETUP, gpu_setup_data,
 };
 use super::setup::{Setup, SetupError, SetupSpace};
 use super::solve::{evaluate, speed_vector};
@@ -77,6 +77,9 @@ pub struct SetupResult {
     pub map_winner: Vec<u32>,
     /// Twist mode: largest |v| (mm/s) per pixel of translation direction, 0 where none.
     pub translation_speed_mm_s: Option<Vec<f32>>,
+    /// Largest |ω| per pixel reached by an unambiguous solve (rad/s), 0 where only
+    /// ambiguous solves (or none) reach it.
+    pub unambiguous_speed_rad_s: Vec<f32>,
 }
 
 impl SweepPlan {
@@ -111,7 +114,7 @@ impl SweepPlan {
             .map(|&(_, winner)| {
                 let sample = (winner - 1) / 2;
                 let sign = if (winner - 1) % 2 == 1 { -1.0 } else { 1.0 };
-                let (eval, _) = evaluate(&params, &setup, &samples, &max_speeds, sample);
+                let (eval, outcome) = evaluate(&params, &setup, &samples, &max_speeds, sample);
                 let speeds = speed_vector(&params, &setup, &max_speeds, sample);
                 ReachableAxis {
                     axis: glam::Vec3::from_array(eval.axis).as_dvec3() * sign,
@@ -120,6 +123,7 @@ impl SweepPlan {
                         .iter()
                         .map(|s| f64::from(*s) * sign)
                         .collect(),
+                    ambiguous: outcome.ambiguity_deg > AMBIGUOUS_SOLVE_DEG,
                 }
             })
             .collect()
@@ -244,6 +248,11 @@ impl SweepPlan {
             .enumerate()
             .map(|(i, setup)| {
                 let bits = &output.map_speed_bits[i * pixels..(i + 1) * pixels];
+                let unambiguous: Vec<f32> = output.unambiguous_speed_bits
+                    [i * pixels..(i + 1) * pixels]
+                    .iter()
+                    .map(|b| f32::from_bits(*b))
+                    .collect();
                 let words = STATS_PER_SETUP as usize;
                 let stats = &output.stats[i * words..(i + 1) * words];
                 let mut metrics = SetupMetrics::from_reduction(
@@ -258,6 +267,11 @@ impl SweepPlan {
                         .map(|b| f32::from_bits(*b))
                         .collect()
                 });
+                metrics.ambiguous_only_pixels = bits
+                    .iter()
+                    .zip(&unambiguous)
+                    .filter(|(b, u)| **b > 0 && **u == 0.0)
+                    .count() as u32;
                 if let Some(map) = &translation {
                     metrics.translation = Some(TranslationMetrics {
                         pure_translation_fraction: f64::from(stats[4])
@@ -274,6 +288,7 @@ impl SweepPlan {
                     translation_speed_mm_s: translation,
                     map_speed_rad_s: bits.iter().map(|b| f32::from_bits(*b)).collect(),
                     map_winner: output.map_winner[i * pixels..(i + 1) * pixels].to_vec(),
+                    unambiguous_speed_rad_s: unambiguous,
                     setup,
                 }
             })

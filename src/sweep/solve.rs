@@ -61,6 +61,9 @@ pub struct SolveOutcome {
     pub converged: bool,
     /// Translation velocity v (mm/s; twist mode, zero otherwise).
     pub velocity_mm_s: Vec3,
+    /// How far apart the axes of equally good motions are (degrees; 0 when unique or not
+    /// checked, 180 when unbounded), from [`least_power_set`].
+    pub ambiguity_deg: f32,
 }
 
 fn v3(a: [f32; 3]) -> Vec3 {
@@ -228,12 +231,112 @@ pub fn solve_dissipation(
             power = smoothed_power(samples, speeds, omega, eps);
         }
     }
+    let (omega, ambiguity_deg) = least_power_set(samples, speeds, omega, max_speed);
     SolveOutcome {
         omega_rad_s: omega,
         iterations,
         converged,
         velocity_mm_s: Vec3::ZERO,
+        ambiguity_deg,
     }
+}
+
+/// Smallest eigenvalue of a positive semi-definite [a b c; b d e; c e f] when it is much
+/// smaller than the others: det / (sum of the principal 2×2 minors), as
+/// `small_eigenvalue` in solve.wgsl (no trigonometry, so GPU and CPU round alike).
+fn small_eigenvalue(rows: [Vec3; 3]) -> f32 {
+    let det = rows[0].dot(rows[1].cross(rows[2]));
+    let minors = rows[0].x * rows[1].y - rows[0].y * rows[1].x + rows[0].x * rows[2].z
+        - rows[0].z * rows[2].x
+        + rows[1].y * rows[2].z
+        - rows[1].z * rows[2].y;
+    if minors > 0.0 { det / minors } else { 0.0 }
+}
+
+/// The uniqueness check of a rotation-mode solve, as `least_power_set` in solve.wgsl: a
+/// closed-form version of `model::minimiser_set::measure` (MODEL.md §2, "Uniqueness").
+///
+/// Along a direction d in which the least-power set extends, each slipping sample's slip
+/// changes parallel to itself and each sticking sample's not at all: d spans the null
+/// space of M = Σ_slipping r rᵀ + Σ_sticking G / |q|², r = ((n × σ̂) × q) / |q|. Along d,
+/// |σ_j(t)| = |σ_j| + t σ̂_j·(q_j × d) until a slip reaches zero: the ends. Returns the
+/// midpoint of the ends (the reported answer; `omega` when unique) and the angle between
+/// their axes (0 when unique, 180 when a free spin leaves the set unbounded).
+pub fn least_power_set(
+    samples: &[GpuSample],
+    speeds: &[f32; MAX_RINGS],
+    omega: Vec3,
+    max_speed: f32,
+) -> (Vec3, f32) {
+    let slipping = AMBIGUITY_SLIP_REL * max_speed;
+    let mut m = [0.0f32; 6];
+    for s in samples {
+        let sigma = slip(s, belt_velocity(s, speeds), omega);
+        let slip_mm_s = sigma.length();
+        if slip_mm_s > slipping {
+            let r = v3(s.normal).cross(sigma / slip_mm_s).cross(v3(s.point_mm)) / s.radius_mm;
+            m[0] += r.x * r.x;
+            m[1] += r.x * r.y;
+            m[2] += r.x * r.z;
+            m[3] += r.y * r.y;
+            m[4] += r.y * r.z;
+            m[5] += r.z * r.z;
+        } else {
+            let scale = 1.0 / (s.radius_mm * s.radius_mm);
+            m[0] += s.gram_diag[0] * scale;
+            m[1] += s.gram_off[0] * scale;
+            m[2] += s.gram_off[1] * scale;
+            m[3] += s.gram_diag[1] * scale;
+            m[4] += s.gram_off[2] * scale;
+            m[5] += s.gram_diag[2] * scale;
+        }
+    }
+    let trace = m[0] + m[3] + m[5];
+    let rows = [
+        Vec3::new(m[0], m[1], m[2]),
+        Vec3::new(m[1], m[3], m[4]),
+        Vec3::new(m[2], m[4], m[5]),
+    ];
+    if trace == 0.0 || small_eigenvalue(rows) > AMBIGUITY_EIGENVALUE_REL * trace {
+        return (omega, 0.0);
+    }
+    // The null direction: the largest cross product of two rows (a column of adj M).
+    let mut d = rows[0].cross(rows[1]);
+    for candidate in [rows[0].cross(rows[2]), rows[1].cross(rows[2])] {
+        if candidate.length_squared() > d.length_squared() {
+            d = candidate;
+        }
+    }
+    // A null space of two or more dimensions (one slipping sample) is no segment.
+    if d.length() <= AMBIGUITY_SLOPE_REL * trace * trace {
+        return (omega, 0.0);
+    }
+    let d = d.normalize();
+    let mut forward = AMBIGUITY_NO_END;
+    let mut backward = AMBIGUITY_NO_END;
+    for s in samples {
+        let sigma = slip(s, belt_velocity(s, speeds), omega);
+        let slip_mm_s = sigma.length();
+        if slip_mm_s > slipping {
+            let rate = sigma.dot(v3(s.point_mm).cross(d)) / slip_mm_s;
+            if rate < -AMBIGUITY_SLOPE_REL * s.radius_mm {
+                forward = forward.min(slip_mm_s / -rate);
+            } else if rate > AMBIGUITY_SLOPE_REL * s.radius_mm {
+                backward = backward.min(slip_mm_s / rate);
+            }
+        }
+    }
+    if forward == AMBIGUITY_NO_END || backward == AMBIGUITY_NO_END {
+        return (omega, 180.0);
+    }
+    let ahead = omega + d * forward;
+    let behind = omega - d * backward;
+    let angle_deg = ahead
+        .cross(behind)
+        .length()
+        .atan2(ahead.dot(behind))
+        .to_degrees();
+    ((ahead + behind) * 0.5, angle_deg)
 }
 
 /// The paper's fixed point, as `solve_paper` in solve.wgsl.
@@ -288,6 +391,7 @@ pub fn solve_paper(
         iterations,
         converged,
         velocity_mm_s: Vec3::ZERO,
+        ambiguity_deg: 0.0,
     }
 }
 
@@ -489,6 +593,7 @@ pub fn solve_twist(
         iterations,
         converged,
         velocity_mm_s: twist_velocity(&x, free),
+        ambiguity_deg: 0.0,
     }
 }
 
