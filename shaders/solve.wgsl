@@ -278,7 +278,7 @@ fn least_power_set(omega: vec3<f32>, max_speed: f32) -> vec4<f32> {
     if (dot(d12, d12) > dot(d, d)) {
         d = d12;
     }
-    if (length(d) <= AMBIGUITY_SLOPE_REL * trace * trace) {
+    if (length(d) <= AMBIGUITY_NULL_REL * trace * trace) {
         return vec4<f32>(omega, 0.0);
     }
     d = normalize(d);

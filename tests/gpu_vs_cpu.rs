@@ -208,3 +208,167 @@ fn gpu_matches_the_cpu_twin_per_evaluation() {
         assert!(worst.0 < 0.5 && worst.1 < 0.01, "worst {worst:?}");
     }
 }
+
+/// Layouts whose equilibria are often not unique: two point contacts with equal μN on a
+/// sphere (random directions, fingers and tilts), with a few three-ring and patch layouts
+/// among them, which are unique.
+fn ambiguity_layouts(rng: &mut SplitMix64) -> Vec<Layout> {
+    let mut layouts = Vec::new();
+    while layouts.len() < 24 {
+        let (rings, contact) = match layouts.len() % 6 {
+            4 => (3, ContactModel::Point),
+            5 => (2, ContactModel::Patch { samples: 5 }),
+            _ => (2, ContactModel::Point),
+        };
+        let specs = (0..rings)
+            .map(|_| common::ring(rng.unit_vector(), rng.unit_vector(), rng.range(0.0, 90.0)))
+            .collect();
+        let shape = ringsweep::model::Shape::Sphere {
+            radius_mm: rng.range(15.0, 40.0),
+        };
+        if let Ok(layout) = Layout::new(shape, specs, contact) {
+            layouts.push(layout);
+        }
+    }
+    layouts
+}
+
+/// The f32 twin's cheap uniqueness check against the f64 measure (null directions and a
+/// line search on the hard power): on the layouts above, at most 3 % of solves disagree on
+/// "ambiguous by more than 1°"; where both say so, the spans agree within 1° and the
+/// reported midpoints within 0.5° for 95 % of solves.
+#[test]
+fn cpu_twin_flags_ambiguity_like_the_f64_measure() {
+    use ringsweep::sweep::kernel_types::AMBIGUOUS_SOLVE_DEG;
+    let mut rng = SplitMix64::new(23);
+    let layouts = ambiguity_layouts(&mut rng);
+    let input = input_for(&layouts, MODEL_DISSIPATION, 64);
+    let (mut total, mut flag_mismatch, mut both, mut loose) = (0, 0, 0, 0);
+    for (setup, layout) in input.setups.iter().zip(&layouts) {
+        let samples = &input.samples
+            [setup.sample_start as usize..(setup.sample_start + setup.sample_count) as usize];
+        let max_speeds = &input.max_speeds_mm_s
+            [setup.ring_start as usize..(setup.ring_start + setup.ring_count) as usize];
+        for sample in 0..64 {
+            let speeds = speed_vector(&input.params, setup, max_speeds, sample);
+            let speeds64: Vec<f64> = speeds[..layout.rings.len()]
+                .iter()
+                .map(|&s| f64::from(s))
+                .collect();
+            let reference = equilibrium::solve_dissipation(
+                &layout.samples(&speeds64),
+                &SolverSettings::default(),
+            );
+            if reference.ambiguity.unbounded {
+                continue;
+            }
+            let (_, outcome) = evaluate(&input.params, setup, samples, max_speeds, sample);
+            total += 1;
+            let f64_flag = reference.ambiguity.ambiguity_deg > f64::from(AMBIGUOUS_SOLVE_DEG);
+            let f32_flag = outcome.ambiguity_deg > AMBIGUOUS_SOLVE_DEG;
+            if f64_flag != f32_flag {
+                flag_mismatch += 1;
+                if std::env::var("DEBUG_TWIN").is_ok() {
+                    let w = outcome.omega_rad_s.as_dvec3();
+                    for s in layout.samples(&speeds64) {
+                        let slip = equilibrium::slip_mm_s(&s, w);
+                        let slip_ref = equilibrium::slip_mm_s(&s, reference.omega_rad_s);
+                        eprintln!(
+                            "   slip f32 {slip:.5} |{:.5}|  f64 {slip_ref:.5}",
+                            slip.length()
+                        );
+                    }
+                    eprintln!(
+                        "   f32 omega {w:.5} it {} conv {}; f64 {:.5} ends {:?}",
+                        outcome.iterations,
+                        outcome.converged,
+                        reference.omega_rad_s,
+                        reference.ambiguity.ends
+                    );
+                }
+                eprintln!(
+                    "flag mismatch: f64 {:.3} deg, f32 {:.3} deg ({} rings, {:?})",
+                    reference.ambiguity.ambiguity_deg,
+                    outcome.ambiguity_deg,
+                    layout.rings.len(),
+                    layout.contact
+                );
+            } else if f64_flag {
+                both += 1;
+                let span =
+                    (reference.ambiguity.ambiguity_deg - f64::from(outcome.ambiguity_deg)).abs();
+                let (angle, _) = difference(outcome.omega_rad_s.as_dvec3(), reference.omega_rad_s);
+                if span > 1.0 || angle > 0.5 {
+                    loose += 1;
+                }
+            }
+        }
+    }
+    eprintln!(
+        "{total} solves, {both} ambiguous in both, {flag_mismatch} flag mismatches, {loose} loose"
+    );
+    assert!(
+        both > 200,
+        "the layouts must exercise the ambiguous case ({both})"
+    );
+    assert!(
+        flag_mismatch * 100 <= 3 * total,
+        "{flag_mismatch} of {total}"
+    );
+    assert!(loose * 100 <= 5 * both, "{loose} of {both}");
+}
+
+/// GPU and CPU twin, whole batches: per setup the share of ambiguous solves agrees within
+/// 0.01, and so do the unambiguous coverage layers (pixels reached only through ambiguous
+/// solves differ in at most 1 % of the reached pixels).
+#[test]
+fn gpu_and_cpu_ambiguous_fractions_agree() {
+    use std::sync::atomic::AtomicBool;
+    let Some((ctx, kernels)) = gpu() else { return };
+    let mut rng = SplitMix64::new(24);
+    let layouts = ambiguity_layouts(&mut rng);
+    // A batch's setups share their number of contact samples.
+    for contact in [ContactModel::Point, ContactModel::Patch { samples: 5 }] {
+        let group: Vec<Layout> = layouts
+            .iter()
+            .filter(|l| l.contact == contact && l.rings.len() == 2)
+            .cloned()
+            .collect();
+        let mut input = input_for(&group, MODEL_DISSIPATION, 1024);
+        input.targets = ringsweep::sweep::coverage::target_grid(4);
+        input.params.target_count = input.targets.len() as u32;
+        let cpu = ringsweep::sweep::coverage::run_batch_cpu(&input);
+        let gpu = match kernels
+            .run_batch(&ctx, &input, &AtomicBool::new(false), &mut |_| {})
+            .unwrap()
+        {
+            ringsweep::gpu::sweep::BatchRun::Done(output) => output,
+            ringsweep::gpu::sweep::BatchRun::Cancelled => unreachable!("not cancelled"),
+        };
+        let words = ringsweep::sweep::kernel_types::STATS_PER_SETUP as usize;
+        let pixels = input.params.pixel_count as usize;
+        for i in 0..group.len() {
+            let fraction = |stats: &[u32]| f64::from(stats[i * words + 6]) / 1024.0;
+            let (a, b) = (fraction(&cpu.stats), fraction(&gpu.stats));
+            eprintln!("{contact:?} setup {i}: ambiguous_fraction cpu {a:.4} gpu {b:.4}");
+            assert!((a - b).abs() <= 0.01, "setup {i}: cpu {a} gpu {b}");
+            if matches!(contact, ContactModel::Patch { .. }) {
+                assert!(a < 0.01, "belt patches are unique: {a}");
+            }
+            let range = i * pixels..(i + 1) * pixels;
+            let reached = cpu.map_speed_bits[range.clone()]
+                .iter()
+                .filter(|b| **b > 0)
+                .count();
+            let differ = cpu.unambiguous_speed_bits[range.clone()]
+                .iter()
+                .zip(&gpu.unambiguous_speed_bits[range])
+                .filter(|(x, y)| (**x > 0) != (**y > 0))
+                .count();
+            assert!(
+                differ * 100 <= reached.max(1),
+                "setup {i}: {differ} of {reached} pixels"
+            );
+        }
+    }
+}

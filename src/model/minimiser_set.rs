@@ -165,25 +165,77 @@ pub fn measure(
     for (k, t) in basis.iter().enumerate() {
         start[3 + k] = velocity_mm_s.dot(*t) / radius_mm;
     }
-    let directions = null_directions(&slips, &start, max_speed);
-    if directions.is_empty() {
+    let null = null_basis(&slips, &start, max_speed);
+    if null.is_empty() {
         return Ambiguity::default();
     }
     let scale = max_speed / radius_mm;
     let level = slips.power(&start) * (1.0 + SET_POWER_REL);
+    // The end of the set from `start` along `d`, `None` when it is unbounded.
+    let end_along = |d: &[f64; MAX_UNKNOWNS]| {
+        reach(&slips, &start, d, level, scale).map(|t| {
+            let mut end = start;
+            for k in 0..n {
+                end[k] += t * d[k];
+            }
+            end
+        })
+    };
     let mut points = vec![start];
     let mut unbounded = false;
-    for d in &directions {
-        match reach(&slips, &start, d, level, scale) {
-            Some(t) if t > 0.0 => {
-                let mut end = start;
-                for k in 0..n {
-                    end[k] += t * d[k];
-                }
-                points.push(end);
+    if null.len() == 2 {
+        // A planar set (a polygon): rays around the plane, then each end of the widest
+        // pair refined by a golden-section search over the ray's angle.
+        let in_plane = |theta: f64| {
+            let mut d = [0.0; MAX_UNKNOWNS];
+            for k in 0..n {
+                d[k] = theta.cos() * null[0][k] + theta.sin() * null[1][k];
             }
-            Some(_) => {}
-            None => unbounded = true,
+            d
+        };
+        let step = std::f64::consts::TAU / PLANE_RAYS as f64;
+        let mut rays = Vec::new();
+        for i in 0..PLANE_RAYS {
+            let theta = i as f64 * step;
+            match end_along(&in_plane(theta)) {
+                Some(end) => rays.push((theta, end)),
+                None => unbounded = true,
+            }
+        }
+        if !unbounded && let Some((_, Some((i, j)))) = widest(&slips, &rays_points(&rays), scale) {
+            let (mut a, mut b) = (rays[i], rays[j]);
+            for _round in 0..PLANE_REFINEMENTS {
+                for moving_a in [true, false] {
+                    let (moving, fixed) = if moving_a { (a, b) } else { (b, a) };
+                    let angle_to_fixed = |theta: f64| {
+                        end_along(&in_plane(theta))
+                            .map(|end| axis_angle_deg(&slips, &end, &fixed.1, scale))
+                            .unwrap_or(0.0)
+                    };
+                    let theta =
+                        golden_section_max(angle_to_fixed, moving.0 - step, moving.0 + step);
+                    if let Some(end) = end_along(&in_plane(theta))
+                        && axis_angle_deg(&slips, &end, &fixed.1, scale)
+                            >= axis_angle_deg(&slips, &moving.1, &fixed.1, scale)
+                    {
+                        if moving_a {
+                            a = (theta, end);
+                        } else {
+                            b = (theta, end);
+                        }
+                    }
+                }
+            }
+            rays.push(a);
+            rays.push(b);
+        }
+        points.extend(rays_points(&rays));
+    } else {
+        for d in directions_in(&null, n) {
+            match end_along(&d) {
+                Some(end) => points.push(end),
+                None => unbounded = true,
+            }
         }
     }
     if unbounded {
@@ -193,27 +245,8 @@ pub fn measure(
             unbounded: true,
         };
     }
-    // The pair of motions whose axes are farthest apart (ties: the farthest apart).
-    let floor = 1e-9 * scale;
-    let mut best: Option<(f64, f64, usize, usize)> = None;
-    for i in 0..points.len() {
-        for j in i + 1..points.len() {
-            let (a, b) = (slips.motion(&points[i]), slips.motion(&points[j]));
-            let distance: f64 = (0..n).map(|k| (points[i][k] - points[j][k]).powi(2)).sum();
-            let angle = if a.omega_rad_s.length() > floor && b.omega_rad_s.length() > floor {
-                a.omega_rad_s.angle_between(b.omega_rad_s).to_degrees()
-            } else {
-                0.0
-            };
-            if best.is_none_or(|(best_angle, best_distance, _, _)| {
-                (angle, distance) > (best_angle, best_distance)
-            }) {
-                best = Some((angle, distance, i, j));
-            }
-        }
-    }
-    match best {
-        Some((angle, distance, i, j)) if distance.sqrt() > 1e-7 * scale => Ambiguity {
+    match widest(&slips, &points, scale) {
+        Some((angle, Some((i, j)))) => Ambiguity {
             ambiguity_deg: angle,
             ends: vec![slips.motion(&points[i]), slips.motion(&points[j])],
             unbounded: false,
@@ -222,9 +255,88 @@ pub fn measure(
     }
 }
 
-/// Unit directions (both signs; for a null space of dimension ≥ 2 also the diagonals of
-/// its basis) along which the set may extend from `y`.
-fn null_directions(
+/// Rays around a planar set.
+const PLANE_RAYS: usize = 36;
+/// Refinement rounds of the widest pair of a planar set.
+const PLANE_REFINEMENTS: usize = 3;
+
+fn rays_points(rays: &[(f64, [f64; MAX_UNKNOWNS])]) -> Vec<[f64; MAX_UNKNOWNS]> {
+    rays.iter().map(|(_, p)| *p).collect()
+}
+
+/// Angle between the axes of two motions (degrees; 0 when either barely turns).
+fn axis_angle_deg(
+    slips: &AffineSlips,
+    a: &[f64; MAX_UNKNOWNS],
+    b: &[f64; MAX_UNKNOWNS],
+    scale: f64,
+) -> f64 {
+    let floor = 1e-9 * scale;
+    let (a, b) = (slips.motion(a).omega_rad_s, slips.motion(b).omega_rad_s);
+    if a.length() > floor && b.length() > floor {
+        a.angle_between(b).to_degrees()
+    } else {
+        0.0
+    }
+}
+
+/// The pair of `points` whose axes are farthest apart (ties: the farthest apart in
+/// motion), with that angle; the pair is `None` when all points coincide (to 1e-7 of the
+/// natural scale).
+fn widest(
+    slips: &AffineSlips,
+    points: &[[f64; MAX_UNKNOWNS]],
+    scale: f64,
+) -> Option<(f64, Option<(usize, usize)>)> {
+    let mut best: Option<(f64, f64, usize, usize)> = None;
+    for i in 0..points.len() {
+        for j in i + 1..points.len() {
+            let distance: f64 = (0..slips.n)
+                .map(|k| (points[i][k] - points[j][k]).powi(2))
+                .sum();
+            let angle = axis_angle_deg(slips, &points[i], &points[j], scale);
+            if best.is_none_or(|(best_angle, best_distance, _, _)| {
+                (angle, distance) > (best_angle, best_distance)
+            }) {
+                best = Some((angle, distance, i, j));
+            }
+        }
+    }
+    best.map(|(angle, distance, i, j)| {
+        if distance.sqrt() > 1e-7 * scale {
+            (angle, Some((i, j)))
+        } else {
+            (0.0, None)
+        }
+    })
+}
+
+/// The θ in [lo, hi] where `f` is largest, for `f` unimodal there (golden-section search).
+fn golden_section_max(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
+    let ratio = (5.0_f64.sqrt() - 1.0) / 2.0;
+    let mut x1 = hi - ratio * (hi - lo);
+    let mut x2 = lo + ratio * (hi - lo);
+    let (mut f1, mut f2) = (f(x1), f(x2));
+    for _ in 0..40 {
+        if f1 < f2 {
+            lo = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = lo + ratio * (hi - lo);
+            f2 = f(x2);
+        } else {
+            hi = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = hi - ratio * (hi - lo);
+            f1 = f(x1);
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// An orthonormal basis of the directions along which the set may extend from `y`.
+fn null_basis(
     slips: &AffineSlips,
     y: &[f64; MAX_UNKNOWNS],
     max_speed: f64,
@@ -260,10 +372,15 @@ fn null_directions(
     }
     let trace: f64 = (0..n).map(|k| conditions[k][k]).sum();
     let (values, vectors) = symmetric_eigen(&conditions, n);
-    let null: Vec<[f64; MAX_UNKNOWNS]> = (0..n)
+    (0..n)
         .filter(|&k| values[k] <= NULL_EIGENVALUE_REL * trace)
         .map(|k| vectors[k])
-        .collect();
+        .collect()
+}
+
+/// Unit directions in the span of `null`: its basis and, for two or more, the diagonals of
+/// pairs, each with both signs.
+fn directions_in(null: &[[f64; MAX_UNKNOWNS]], n: usize) -> Vec<[f64; MAX_UNKNOWNS]> {
     let mut directions = Vec::new();
     for (i, a) in null.iter().enumerate() {
         directions.push(*a);

@@ -50,7 +50,10 @@ pub const PURE_TRANSLATION_REL: f32 = 0.05;
 pub const AMBIGUITY_SLIP_REL: f32 = 1e-3;
 /// The slipping samples leave a null direction when the smallest eigenvalue of their
 /// condition matrix is at most this fraction of its trace.
-pub const AMBIGUITY_EIGENVALUE_REL: f32 = 1e-5;
+pub const AMBIGUITY_EIGENVALUE_REL: f32 = 1e-6;
+/// The null direction is well defined (a one-dimensional null space) when the largest
+/// cross product of two rows of the condition matrix exceeds this fraction of trace².
+pub const AMBIGUITY_NULL_REL: f32 = 1e-5;
 /// Power stays flat along a null direction when its slope there is at most this fraction
 /// of Σ c |J d| (the sticking samples' share would otherwise raise it).
 pub const AMBIGUITY_SLOPE_REL: f32 = 1e-3;
@@ -100,6 +103,7 @@ pub fn wgsl_constants() -> String {
          const AMBIGUITY_SLIP_REL: f32 = {AMBIGUITY_SLIP_REL:e};\n\
          const AMBIGUITY_EIGENVALUE_REL: f32 = {AMBIGUITY_EIGENVALUE_REL:e};\n\
          const AMBIGUITY_SLOPE_REL: f32 = {AMBIGUITY_SLOPE_REL:e};\n\
+         const AMBIGUITY_NULL_REL: f32 = {AMBIGUITY_NULL_REL:e};\n\
          const AMBIGUOUS_SOLVE_DEG: f32 = {AMBIGUOUS_SOLVE_DEG:e};\n\
          const AMBIGUITY_NO_END: f32 = {AMBIGUITY_NO_END:e};\n\
          const PURE_TRANSLATION_REL: f32 = {PURE_TRANSLATION_REL:e};\n\

@@ -308,7 +308,7 @@ pub fn least_power_set(
         }
     }
     // A null space of two or more dimensions (one slipping sample) is no segment.
-    if d.length() <= AMBIGUITY_SLOPE_REL * trace * trace {
+    if d.length() <= AMBIGUITY_NULL_REL * trace * trace {
         return (omega, 0.0);
     }
     let d = d.normalize();
