@@ -324,6 +324,14 @@ fn sweep_writes_summary_coverage_detours_and_manifest() {
         assert!(csv.lines().next().unwrap().contains("detour_mean"));
         let (rows, columns) = npy_shape(&std::fs::read(results.join("coverage.npy")).unwrap());
         assert_eq!((rows, columns), (3, 12 * 32 * 32));
+        assert_eq!(
+            npy_shape(&std::fs::read(results.join("coverage_unambiguous.npy")).unwrap()),
+            (3, 12 * 32 * 32)
+        );
+        let header = csv.lines().next().unwrap();
+        assert!(
+            header.contains("ambiguous_fraction") && header.contains("ambiguous_axis_fraction")
+        );
         for map in ["detour_90.npy", "detour_180.npy"] {
             assert_eq!(
                 npy_shape(&std::fs::read(results.join(map)).unwrap()),
@@ -344,6 +352,7 @@ fn sweep_writes_summary_coverage_detours_and_manifest() {
             files,
             [
                 "coverage.npy",
+                "coverage_unambiguous.npy",
                 "detour_180.npy",
                 "detour_90.npy",
                 "detour_setup_0.png",

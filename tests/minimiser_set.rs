@@ -827,6 +827,13 @@ fn opposed_two_rings_at_10_10_span_about_59_degrees() {
     let power = frictional_power(&samples, eq.omega_rad_s);
     report("opposed pair, point", ambiguity, &reference, power);
 
+    // Mirror symmetry (rings swap under x → −x at equal speeds): the set lies in ω_x = 0.
+    for (omega, _) in &reference.extremes {
+        assert!(
+            omega.x.abs() <= 1e-3,
+            "reference extreme {omega} leaves the plane ω_x = 0"
+        );
+    }
     assert!(
         !ambiguity.unbounded,
         "the contacts are not antipodal: no free spin"

@@ -187,7 +187,7 @@ fn two_mirror_symmetric_rings_turn_the_object_about_the_mirror_normal() {
 }
 
 #[test]
-fn antipodal_point_pinch_is_underdetermined_and_patch_pinch_is_not() {
+fn antipodal_point_pinch_spins_freely_and_patch_pinch_does_not() {
     let rings = vec![
         ring(DVec3::X, DVec3::Z, 30.0),
         ring(-DVec3::X, DVec3::Z, 30.0),
@@ -195,6 +195,7 @@ fn antipodal_point_pinch_is_underdetermined_and_patch_pinch_is_not() {
     let point = Layout::new(sphere(), rings.clone(), ContactModel::Point).unwrap();
     let answer = solve_dissipation(&point.samples(&[10.0, -6.0]), &SolverSettings::default());
     assert!(answer.underdetermined);
+    assert!(answer.ambiguity.unbounded && answer.ambiguity.ambiguity_deg == 180.0);
     assert!(answer.smallest_eigenvalue_rel < 1e-12);
     assert!(
         answer.omega_rad_s.x.abs() < 1e-9,
@@ -204,8 +205,10 @@ fn antipodal_point_pinch_is_underdetermined_and_patch_pinch_is_not() {
 
     let patch = Layout::new(sphere(), rings, ContactModel::Patch { samples: 5 }).unwrap();
     let answer = solve_dissipation(&patch.samples(&[10.0, -6.0]), &SolverSettings::default());
+    // A belt of finite width resists spin (the patch pinch may still have a segment of
+    // equally good motions that leave the off-centre slips unchanged; MODEL.md §2).
     assert!(
-        !answer.underdetermined,
+        !answer.ambiguity.unbounded,
         "a belt of finite width resists spin"
     );
     assert!(answer.smallest_eigenvalue_rel > 1e-3);

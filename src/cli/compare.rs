@@ -39,13 +39,25 @@ struct Cached {
     coverage_rad_s: Vec<f32>,
 }
 
-/// The coverage metrics of the table: the sweep summary's first eight columns.
-const METRIC_KEYS: &[&str] = METRIC_COLUMNS.split_at(8).0;
-const DETOUR_KEYS: [&str; 4] = [
+/// The coverage metrics of the table: the sweep summary's first eight columns and the
+/// share of solves whose equilibrium is not unique.
+const METRIC_KEYS: [&str; 9] = [
+    METRIC_COLUMNS[0],
+    METRIC_COLUMNS[1],
+    METRIC_COLUMNS[2],
+    METRIC_COLUMNS[3],
+    METRIC_COLUMNS[4],
+    METRIC_COLUMNS[5],
+    METRIC_COLUMNS[6],
+    METRIC_COLUMNS[7],
+    "ambiguous_fraction",
+];
+const DETOUR_KEYS: [&str; 5] = [
     "detour_mean",
     "detour_median",
     "detour_p95",
     "unreachable_fraction",
+    "ambiguous_axis_fraction",
 ];
 
 fn stem(name: &str) -> String {

@@ -40,6 +40,11 @@ struct PlanReport {
     grid_deg: f64,
     value_iteration_sweeps: u32,
     backend: String,
+    /// Segments (1-based) whose belt speeds have no unique equilibrium (equally good axes
+    /// more than 0.5° apart): the plan relies on the middle of that set.
+    ambiguous_segments: Vec<usize>,
+    /// The widest spread of equally good axes over the segments (degrees).
+    segment_ambiguity_max_deg: f64,
 }
 
 fn parse_target(text: &str) -> anyhow::Result<(DVec3, f64)> {
@@ -110,6 +115,21 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     let total_time_s: f64 = segments.iter().map(|s| s.duration_s).sum();
     let direct_time_s = angle_deg.to_radians().abs() / fastest;
     let reached = replay(&preset, &segments);
+    let settings = SolverSettings::default();
+    let ambiguities: Vec<_> = segments
+        .iter()
+        .map(|s| solve_dissipation(&preset.layout.samples(&s.speeds_mm_s), &settings).ambiguity)
+        .collect();
+    let ambiguous_segments: Vec<usize> = ambiguities
+        .iter()
+        .enumerate()
+        .filter(|(_, a)| a.is_ambiguous())
+        .map(|(i, _)| i + 1)
+        .collect();
+    let segment_ambiguity_max_deg = ambiguities
+        .iter()
+        .map(|a| a.ambiguity_deg)
+        .fold(0.0, f64::max);
     let error = reached * target.inverse();
     let report = PlanReport {
         preset: preset.name.clone(),
@@ -127,7 +147,21 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         value_iteration_sweeps: field.sweeps,
         backend: backend.name().to_owned(),
         segments,
+        ambiguous_segments,
+        segment_ambiguity_max_deg,
     };
+    if !report.ambiguous_segments.is_empty() {
+        let list: Vec<String> = report
+            .ambiguous_segments
+            .iter()
+            .map(|i| i.to_string())
+            .collect();
+        eprintln!(
+            "warning: segment(s) {} of this plan have no unique equilibrium (equally good axes span up to {:.1} deg); the plan assumes the middle of that set, which a hand with equal forces turns about, but a slightly uneven grip turns elsewhere",
+            list.join(", "),
+            report.segment_ambiguity_max_deg
+        );
+    }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());

@@ -44,6 +44,8 @@ struct Row {
     orthogonality: f64,
     detour_mean: Option<f64>,
     unreachable_fraction: f64,
+    /// Share of solves whose equilibrium is not unique (MODEL.md §2).
+    ambiguous_fraction: f64,
 }
 
 fn opt(x: Option<f64>, digits: usize) -> String {
@@ -148,6 +150,22 @@ fn claims(rows: &[Row]) -> Vec<String> {
                 opt(best.detour_mean, 2)
             ));
         }
+    }
+    if let Some(worst) = rows
+        .iter()
+        .max_by(|a, b| a.ambiguous_fraction.total_cmp(&b.ambiguous_fraction))
+    {
+        out.push(format!(
+            "(e) Uniqueness: at most {:.1} % of the solves of any family and tilt have equally good axes more than 1 deg apart ({} rings at {:.0} deg), so the numbers above {}.",
+            100.0 * worst.ambiguous_fraction,
+            worst.rings,
+            worst.tilt_deg,
+            if worst.ambiguous_fraction <= 0.01 {
+                "are the model's own single answers"
+            } else {
+                "rest partly on the middle of sets of equally good answers (MODEL.md §2)"
+            }
+        ));
     }
     out
 }
@@ -267,6 +285,7 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
                     orthogonality: m.orthogonality,
                     detour_mean: detours.stats.detour_mean,
                     unreachable_fraction: detours.stats.unreachable_fraction,
+                    ambiguous_fraction: m.ambiguous_fraction,
                 });
                 Ok(())
             },
@@ -280,33 +299,35 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
         }
     }
     let mut csv = String::from(
-        "rings,tilt_deg,coverage_5deg,max_gap_deg,orthogonality,detour_mean,unreachable_fraction\n",
+        "rings,tilt_deg,coverage_5deg,max_gap_deg,orthogonality,detour_mean,unreachable_fraction,ambiguous_fraction\n",
     );
     let mut md = String::from(
-        "| rings | tilt (deg) | coverage_5deg | max_gap_deg | orthogonality | detour_mean | unreachable |\n|---|---|---|---|---|---|---|\n",
+        "| rings | tilt (deg) | coverage_5deg | max_gap_deg | orthogonality | detour_mean | unreachable | ambiguous |\n|---|---|---|---|---|---|---|---|\n",
     );
     for r in &rows {
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{}",
             r.rings,
             r.tilt_deg,
             r.coverage_5deg,
             r.max_gap_deg.map(|v| v.to_string()).unwrap_or_default(),
             r.orthogonality,
             r.detour_mean.map(|v| v.to_string()).unwrap_or_default(),
-            r.unreachable_fraction
+            r.unreachable_fraction,
+            r.ambiguous_fraction
         );
         let _ = writeln!(
             md,
-            "| {} | {:.0} | {:.3} | {} | {:.3} | {} | {:.3} |",
+            "| {} | {:.0} | {:.3} | {} | {:.3} | {} | {:.3} | {:.3} |",
             r.rings,
             r.tilt_deg,
             r.coverage_5deg,
             opt(r.max_gap_deg, 1),
             r.orthogonality,
             opt(r.detour_mean, 2),
-            r.unreachable_fraction
+            r.unreachable_fraction,
+            r.ambiguous_fraction
         );
     }
     let statements = claims(&rows);
@@ -343,6 +364,7 @@ mod tests {
                     orthogonality: 1.0,
                     detour_mean: Some(1.0 + 3.0 / rings as f64 + (tilt - 45.0).abs() / 450.0),
                     unreachable_fraction: 0.0,
+                    ambiguous_fraction: 0.0,
                 });
             }
         }
@@ -352,7 +374,8 @@ mod tests {
     #[test]
     fn claims_state_each_check_with_its_numbers() {
         let statements = claims(&rows());
-        assert_eq!(statements.len(), 6, "{statements:#?}");
+        assert_eq!(statements.len(), 7, "{statements:#?}");
+        assert!(statements[6].starts_with("(e)") && statements[6].contains("single answers"));
         assert!(
             statements[0].starts_with("(a)")
                 && statements[0].contains("none")

@@ -93,7 +93,9 @@ pub struct Equilibrium {
     pub iterations: u32,
     /// Whether the step criterion was met before the iteration cap.
     pub converged: bool,
-    /// |Σ q × f| / Σ c |q| with the (smoothed) sliding friction f at the answer.
+    /// |Σ q × f| / Σ c |q| with the (smoothed) sliding friction f at the Newton answer
+    /// (when the answer is the midpoint of a set of equally good motions, the torque
+    /// balance certified is that of the Newton answer, a member of the same set).
     pub residual_torque_rel: f64,
     /// The model has no single answer: the contacts leave a spin free (smallest eigenvalue
     /// of A/trace(A) below the limit; ω is then the minimum-norm answer), or equally good
@@ -322,10 +324,14 @@ pub fn solve_dissipation(samples: &[ContactSample], settings: &SolverSettings) -
         },
     );
     let ambiguity = minimiser_set::measure(samples, &[], polished.omega_rad_s, DVec3::ZERO);
+    // The residual torque certifies the Newton answer; the midpoint has the same power.
+    let residual = residual_torque_rel(samples, minimum.omega_rad_s, minimum.smoothing_mm_s);
     if let Some(middle) = ambiguity.midpoint() {
         minimum.omega_rad_s = middle.omega_rad_s;
     }
-    finish(model, samples, settings, minimum, ambiguity)
+    let mut answer = finish(model, samples, settings, minimum, ambiguity);
+    answer.residual_torque_rel = residual;
+    answer
 }
 
 /// Newton with continuation in ε (see [`solve_dissipation`]) down to `settings.smoothing_rel`.

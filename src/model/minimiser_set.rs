@@ -28,8 +28,12 @@ use super::linalg::{MAX_UNKNOWNS, symmetric_eigen};
 /// A motion is called ambiguous (`underdetermined`) when the axes of equally good motions
 /// span more than this (degrees).
 pub const AMBIGUOUS_DEG: f64 = 0.5;
-/// The set is {x : P(x) ≤ P(x*) (1 + SET_POWER_REL)}: equal power to working precision.
+/// The set is {x : P(x) ≤ P(x*) (1 + SET_POWER_REL) + SET_POWER_REL Σ c |u|}: equal power
+/// to working precision (the second term keeps it meaningful when P(x*) ≈ 0).
 pub const SET_POWER_REL: f64 = 1e-9;
+/// A set shorter than this many natural scales (max|u| / max|q|) is a point: its axes
+/// span less than ~0.06°, and its "ends" would only reflect the curvature at the minimum.
+pub const SET_EXTENT_MIN: f64 = 1e-3;
 /// A sample sticks when its slip is at most this fraction of the largest belt speed (at
 /// the polished minimiser, whose smoothing is far smaller).
 pub const STICKING_SLIP_REL: f64 = 1e-6;
@@ -170,7 +174,11 @@ pub fn measure(
         return Ambiguity::default();
     }
     let scale = max_speed / radius_mm;
-    let level = slips.power(&start) * (1.0 + SET_POWER_REL);
+    let power_scale: f64 = samples
+        .iter()
+        .map(|s| s.weight_n * s.belt_velocity_mm_s.length())
+        .sum();
+    let level = slips.power(&start) * (1.0 + SET_POWER_REL) + SET_POWER_REL * power_scale;
     // The end of the set from `start` along `d`, `None` when it is unbounded.
     let end_along = |d: &[f64; MAX_UNKNOWNS]| {
         reach(&slips, &start, d, level, scale).map(|t| {
@@ -281,8 +289,8 @@ fn axis_angle_deg(
 }
 
 /// The pair of `points` whose axes are farthest apart (ties: the farthest apart in
-/// motion), with that angle; the pair is `None` when all points coincide (to 1e-7 of the
-/// natural scale).
+/// motion), with that angle; the pair is `None` when all points lie within
+/// [`SET_EXTENT_MIN`] natural scales of each other.
 fn widest(
     slips: &AffineSlips,
     points: &[[f64; MAX_UNKNOWNS]],
@@ -303,7 +311,7 @@ fn widest(
         }
     }
     best.map(|(angle, distance, i, j)| {
-        if distance.sqrt() > 1e-7 * scale {
+        if distance.sqrt() > SET_EXTENT_MIN * scale {
             (angle, Some((i, j)))
         } else {
             (0.0, None)

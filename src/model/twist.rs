@@ -202,6 +202,8 @@ pub fn solve_twist(
         polished.velocity_mm_s,
     );
     if let Some(middle) = ambiguity.midpoint() {
+        // The residuals certify the Newton answer; the midpoint has the same power.
+        let (torque, force) = (answer.residual_torque_rel, answer.residual_force_rel);
         answer = diagnose(
             samples,
             &basis,
@@ -211,6 +213,8 @@ pub fn solve_twist(
             answer.converged,
             answer.smoothing_mm_s,
         );
+        answer.residual_torque_rel = torque;
+        answer.residual_force_rel = force;
     }
     answer.ambiguity = ambiguity;
     answer

@@ -28,7 +28,17 @@ pub struct SphereData<'a> {
     pub label: &'a str,
     /// A direction to mark (the live ω), with its label.
     pub marker: Option<(DVec3, &'a str)>,
+    /// The same map over unambiguous solves only (coverage maps): pixels that only
+    /// ambiguous solves reach are drawn pale, and a legend line says so.
+    pub unambiguous: Option<&'a [f32]>,
 }
+
+/// The legend line of maps with pixels that only ambiguous solves reach.
+pub const AMBIGUOUS_LEGEND: &str =
+    "Pale: reached only by equilibria that are not unique (equally good axes > 1° apart)";
+
+/// How much of the colour a pale (ambiguous-only) pixel keeps.
+const PALE_COLOUR_SHARE: f32 = 0.35;
 
 /// Below this many reached pixels a map also rings each one, so that a few directions
 /// (a tube that only slides along its axis) stay visible.
@@ -36,17 +46,42 @@ pub const SPARSE_PIXELS: usize = 64;
 
 impl SphereData<'_> {
     fn colour(&self, d: DVec3) -> Color32 {
-        let v = self
-            .values
-            .get(vec_to_pixel_nest(self.nside, d.as_vec3()) as usize)
-            .copied()
-            .unwrap_or(f32::NAN);
+        let pixel = vec_to_pixel_nest(self.nside, d.as_vec3()) as usize;
+        let v = self.values.get(pixel).copied().unwrap_or(f32::NAN);
         if v.is_finite() && v > 0.0 {
-            viridis((f64::from(v) - self.lo) / (self.hi - self.lo).max(1e-12))
+            let colour = viridis((f64::from(v) - self.lo) / (self.hi - self.lo).max(1e-12));
+            if self.ambiguous_only(pixel) {
+                pale(colour)
+            } else {
+                colour
+            }
         } else {
             NO_VALUE
         }
     }
+
+    /// Reached, but only through ambiguous solves.
+    fn ambiguous_only(&self, pixel: usize) -> bool {
+        let reached = self
+            .values
+            .get(pixel)
+            .is_some_and(|v| v.is_finite() && *v > 0.0);
+        reached
+            && self
+                .unambiguous
+                .is_some_and(|u| u.get(pixel).is_none_or(|v| !(*v > 0.0)))
+    }
+
+    /// Whether any pixel is drawn pale (and the legend line is needed).
+    pub fn has_ambiguous_only(&self) -> bool {
+        (0..self.values.len()).any(|p| self.ambiguous_only(p))
+    }
+}
+
+/// `colour` washed out toward light grey.
+fn pale(colour: Color32) -> Color32 {
+    let mix = |c: u8| (f32::from(c) * PALE_COLOUR_SHARE + 225.0 * (1.0 - PALE_COLOUR_SHARE)) as u8;
+    Color32::from_rgb(mix(colour.r()), mix(colour.g()), mix(colour.b()))
 }
 
 /// Largest finite value of a map (0 when empty).
@@ -68,9 +103,22 @@ pub fn sphere_ui(ui: &mut Ui, rect: Rect, orbit: &mut Orbit, title: &str, data: 
     }
     let painter = ui.painter_at(rect);
     draw::view_frame(&painter, rect, title);
+    let mut top = TITLE_PT + 16.0;
+    if data.has_ambiguous_only() {
+        draw::fitted_text(
+            &painter,
+            rect.left_top() + Vec2::new(10.0, TITLE_PT + 12.0),
+            Align2::LEFT_TOP,
+            AMBIGUOUS_LEGEND,
+            LABEL_PT,
+            rect.width() - 20.0,
+            INK,
+        );
+        top += LABEL_PT + 6.0;
+    }
     let bar_height = draw::COLOUR_BAR_SPACE;
     let sphere_rect = Rect::from_min_max(
-        rect.min + Vec2::new(0.0, TITLE_PT + 16.0),
+        rect.min + Vec2::new(0.0, top),
         rect.max - Vec2::new(0.0, bar_height),
     );
     let projection = Projection::fit(*orbit, sphere_rect.shrink(28.0), 1.25);
@@ -169,7 +217,11 @@ fn draw_sphere(painter: &Painter, projection: &Projection, data: &SphereData) {
 /// Key of a cached map image: which values at which size.
 fn map_key(data: &SphereData, width: usize, height: usize) -> u64 {
     let mut bytes = Vec::with_capacity(data.values.len() * 4 + 32);
-    for v in data.values {
+    for v in data
+        .values
+        .iter()
+        .chain(data.unambiguous.unwrap_or_default())
+    {
         bytes.extend(v.to_bits().to_le_bytes());
     }
     for x in [
@@ -206,6 +258,15 @@ pub fn map_ui(ui: &mut Ui, rect: Rect, title: &str, subtitle: Option<&str>, data
     let painter = ui.painter_at(rect);
     draw::view_frame(&painter, rect, title);
     let mut top = TITLE_PT + 24.0;
+    let with_legend;
+    let subtitle = match (subtitle, data.has_ambiguous_only()) {
+        (Some(text), true) => {
+            with_legend = format!("{text}. {AMBIGUOUS_LEGEND}");
+            Some(with_legend.as_str())
+        }
+        (None, true) => Some(AMBIGUOUS_LEGEND),
+        (subtitle, false) => subtitle,
+    };
     if let Some(subtitle) = subtitle {
         draw::fitted_text(
             &painter,

@@ -634,6 +634,7 @@ fn push_result(state: &mut ViewState, mut result: SetupResult) {
     if results.len() >= MAX_SETUP_MAPS {
         result.map_speed_rad_s = Vec::new();
         result.map_winner = Vec::new();
+        result.unambiguous_speed_rad_s = Vec::new();
         result.translation_speed_mm_s = None;
     }
     // Show the preset's own setup (its tilts and directions) when the sweep contains it.
@@ -809,6 +810,7 @@ fn coverage_sphere_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
         placeholder_ui(ui, rect, &title, &waiting_text(state));
         return;
     };
+    let unambiguous = result.unambiguous_speed_rad_s.clone();
     let result = result.map_speed_rad_s.clone();
     let data = SphereData {
         values: &result,
@@ -817,6 +819,7 @@ fn coverage_sphere_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
         hi: map_max(&result).max(1e-9),
         label: COVERAGE_LABEL,
         marker: omega_marker(state),
+        unambiguous: Some(&unambiguous),
     };
     let mut orbit = state.sphere_orbit;
     sphere_ui(ui, rect, &mut orbit, &title, &data);
@@ -834,6 +837,7 @@ fn coverage_map_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
                 hi: map_max(&result.map_speed_rad_s).max(1e-9),
                 label: COVERAGE_LABEL,
                 marker: omega_marker(state),
+                unambiguous: Some(&result.unambiguous_speed_rad_s),
             };
             map_ui(ui, rect, &title, None, &data);
         }
@@ -860,6 +864,7 @@ fn translation_map_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
                 hi: map_max(&values).max(1e-9),
                 label: TRANSLATION_LABEL,
                 marker,
+                unambiguous: None,
             };
             let summary = state.selected().and_then(|r| r.metrics.translation).map(|t| {
                 format!(
@@ -947,6 +952,7 @@ fn detour_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
             hi,
             label: DETOUR_LABEL,
             marker: None,
+            unambiguous: None,
         };
         map_ui(
             ui,
@@ -1014,6 +1020,7 @@ fn compare_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
                     hi,
                     label: COVERAGE_LABEL,
                     marker: None,
+                    unambiguous: Some(&result.unambiguous_speed_rad_s),
                 };
                 sphere_ui(ui, sphere_rect, &mut orbit, &pane.preset.name, &data);
                 controls::compare_metrics(
@@ -1051,6 +1058,9 @@ pub fn export_results(state: &ViewState, dir: &std::path::Path) -> Result<String
         let mut full = (**result).clone();
         if full.map_speed_rad_s.len() != pixels {
             full.map_speed_rad_s = vec![0.0; pixels];
+        }
+        if full.unambiguous_speed_rad_s.len() != pixels {
+            full.unambiguous_speed_rad_s = vec![0.0; pixels];
         }
         if twist
             && full
