@@ -570,3 +570,36 @@ fn opening_a_bad_preset_file_names_the_file_and_keeps_the_current_preset() {
     );
     assert_eq!(harness.state().state.preset.name, "three-rings-sphere");
 }
+
+/// Pixels that only ambiguous solves reach are drawn pale, with a legend line, in the
+/// coverage sphere and the map; a layout whose equilibria are unique shows no legend.
+#[test]
+fn coverage_views_mark_pixels_reached_only_by_ambiguous_equilibria() {
+    let legend = ringsweep::ui::coverage::AMBIGUOUS_LEGEND;
+    let mut ambiguous = explorer("two-rings-point", View::Map, &[]);
+    let fraction = ambiguous.state.results[0].metrics.ambiguous_fraction;
+    assert!(
+        fraction > 0.5,
+        "two-rings-point: ambiguous_fraction {fraction}"
+    );
+    let mut unique = explorer("three-rings-sphere", View::Map, &[]);
+    for view in [View::Map, View::Coverage] {
+        ambiguous.view = view;
+        unique.view = view;
+        let shown = texts(&frame_output([1600, 1000], 1.0, |ui| ambiguous.ui(ui)));
+        assert!(
+            shown.iter().any(|(t, _, _)| t.contains(legend)),
+            "{view:?}: no legend for the pale pixels"
+        );
+        let shown = texts(&frame_output([1600, 1000], 1.0, |ui| unique.ui(ui)));
+        assert!(
+            !shown.iter().any(|(t, _, _)| t.contains(legend)),
+            "{view:?}: a legend for pale pixels where every equilibrium is unique"
+        );
+    }
+}
+
+#[test]
+fn snapshot_map_of_ambiguous_equilibria() {
+    snapshot("map-ambiguous", "two-rings-point", View::Map, &[]);
+}

@@ -10,7 +10,9 @@ use image::Rgb;
 use serde::{Deserialize, Serialize};
 
 use ringsweep::engine::{Backend, BackendChoice, own_setup};
-use ringsweep::figure::{Canvas, TEXT_SCALE, draw_colour_bar, draw_mollweide};
+use ringsweep::figure::{
+    Canvas, TEXT_SCALE, draw_colour_bar, draw_mollweide, draw_mollweide_marked,
+};
 use ringsweep::preset::Preset;
 use ringsweep::sweep::output::{METRIC_COLUMNS, write_atomically};
 
@@ -37,6 +39,8 @@ struct Cached {
     detour: serde_json::Value,
     nside: u32,
     coverage_rad_s: Vec<f32>,
+    /// Largest |ω| per pixel over unambiguous solves (0: only ambiguous ones reach it).
+    unambiguous_rad_s: Vec<f32>,
 }
 
 /// The coverage metrics of the table: the sweep summary's first eight columns and the
@@ -77,6 +81,7 @@ fn evaluate(preset: &Preset, backend: &Backend) -> anyhow::Result<Cached> {
         detour: serde_json::to_value(detours.stats)?,
         nside: plan.coverage.nside,
         coverage_rad_s: result.map_speed_rad_s,
+        unambiguous_rad_s: result.unambiguous_speed_rad_s,
     })
 }
 
@@ -113,6 +118,7 @@ fn figure(results: &[(String, Cached)]) -> Canvas {
         .flat_map(|(_, c)| c.coverage_rad_s.iter().copied())
         .fold(0.0f32, f32::max)
         .max(1e-6);
+    let mut any_pale = false;
     for (i, (label, c)) in shown.iter().enumerate() {
         let (x, y) = (40 + (i as i64 % 2) * 780, 70 + (i as i64 / 2) * 470);
         canvas.text_centred(&label.to_uppercase(), x + 370, y, TEXT_SCALE);
@@ -121,9 +127,17 @@ fn figure(results: &[(String, Cached)]) -> Canvas {
             .iter()
             .map(|v| if *v > 0.0 { *v } else { f32::NAN })
             .collect();
-        draw_mollweide(
+        let pale: Vec<bool> = c
+            .coverage_rad_s
+            .iter()
+            .zip(&c.unambiguous_rad_s)
+            .map(|(all, unambiguous)| *all > 0.0 && *unambiguous <= 0.0)
+            .collect();
+        any_pale |= pale.contains(&true);
+        draw_mollweide_marked(
             &mut canvas,
             &values,
+            Some(&pale),
             c.nside,
             0.0,
             f64::from(hi),
@@ -188,6 +202,14 @@ fn figure(results: &[(String, Cached)]) -> Canvas {
             TEXT_SCALE,
         );
         canvas.text("WHITE: EQUAL, OR REACHED BY NEITHER", 860, y + 240, 2);
+        if any_pale {
+            canvas.text(
+                "PALE (TOP MAPS): REACHED ONLY BY EQUILIBRIA THAT ARE NOT UNIQUE",
+                860,
+                y + 262,
+                2,
+            );
+        }
     }
     draw_colour_bar(
         &mut canvas,

@@ -147,6 +147,16 @@ impl Canvas {
 /// Label scale: 7 px glyphs × 3 = 21 px text.
 pub const TEXT_SCALE: u32 = 3;
 
+/// How much of its colour a pale (ambiguous-only) pixel keeps.
+pub const PALE_COLOUR_SHARE: f64 = 0.45;
+
+/// `colour` washed out toward white: a pixel reached only by equilibria that are not
+/// unique (lighter than the grey of "not reached").
+pub fn pale(colour: Rgb<u8>) -> Rgb<u8> {
+    let mix = |c: u8| (f64::from(c) * PALE_COLOUR_SHARE + 255.0 * (1.0 - PALE_COLOUR_SHARE)) as u8;
+    Rgb([mix(colour.0[0]), mix(colour.0[1]), mix(colour.0[2])])
+}
+
 /// Draws a Mollweide map of `values` (one per nested HEALPix pixel at `nside`; NaN: no
 /// value) into the box (x, y, w, h) with colours from [lo, hi], a graticule every 30° and
 /// the directions +x, +y, +z marked.
@@ -162,6 +172,23 @@ pub fn draw_mollweide(
     w: i64,
     h: i64,
 ) {
+    draw_mollweide_marked(canvas, values, None, nside, lo, hi, x, y, w, h);
+}
+
+/// [`draw_mollweide`], with the pixels where `pale` is true drawn pale.
+#[allow(clippy::too_many_arguments)]
+pub fn draw_mollweide_marked(
+    canvas: &mut Canvas,
+    values: &[f32],
+    pale_pixels: Option<&[bool]>,
+    nside: u32,
+    lo: f64,
+    hi: f64,
+    x: i64,
+    y: i64,
+    w: i64,
+    h: i64,
+) {
     let sqrt2 = std::f64::consts::SQRT_2;
     let span = (hi - lo).max(1e-12);
     for py in 0..h {
@@ -169,11 +196,14 @@ pub fn draw_mollweide(
             let mx = (px as f64 + 0.5) / w as f64 * 4.0 * sqrt2 - 2.0 * sqrt2;
             let my = sqrt2 - (py as f64 + 0.5) / h as f64 * 2.0 * sqrt2;
             if let Some(d) = inverse_mollweide(mx, my) {
-                let v = values[vec_to_pixel_nest(nside, d.as_vec3()) as usize];
-                let colour = if v.is_finite() {
-                    viridis((f64::from(v) - lo) / span)
-                } else {
+                let pixel = vec_to_pixel_nest(nside, d.as_vec3()) as usize;
+                let v = values[pixel];
+                let colour = if !v.is_finite() {
                     NO_VALUE
+                } else if pale_pixels.is_some_and(|p| p.get(pixel) == Some(&true)) {
+                    pale(viridis((f64::from(v) - lo) / span))
+                } else {
+                    viridis((f64::from(v) - lo) / span)
                 };
                 canvas.put(x + px, y + py, colour);
             }

@@ -43,6 +43,10 @@ pub const BUNDLED: &[(&str, &str)] = &[
         include_str!("../../presets/two-rings-orthogonal.toml"),
     ),
     (
+        "two-rings-point",
+        include_str!("../../presets/two-rings-point.toml"),
+    ),
+    (
         "two-rings-sphere",
         include_str!("../../presets/two-rings-sphere.toml"),
     ),

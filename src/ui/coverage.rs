@@ -37,9 +37,6 @@ pub struct SphereData<'a> {
 pub const AMBIGUOUS_LEGEND: &str =
     "Pale: reached only by equilibria that are not unique (equally good axes > 1° apart)";
 
-/// How much of the colour a pale (ambiguous-only) pixel keeps.
-const PALE_COLOUR_SHARE: f32 = 0.35;
-
 /// Below this many reached pixels a map also rings each one, so that a few directions
 /// (a tube that only slides along its axis) stay visible.
 pub const SPARSE_PIXELS: usize = 64;
@@ -78,10 +75,10 @@ impl SphereData<'_> {
     }
 }
 
-/// `colour` washed out toward light grey.
+/// `colour` washed out toward white, as in the CLI figures.
 fn pale(colour: Color32) -> Color32 {
-    let mix = |c: u8| (f32::from(c) * PALE_COLOUR_SHARE + 225.0 * (1.0 - PALE_COLOUR_SHARE)) as u8;
-    Color32::from_rgb(mix(colour.r()), mix(colour.g()), mix(colour.b()))
+    let c = crate::figure::pale(image::Rgb([colour.r(), colour.g(), colour.b()]));
+    Color32::from_rgb(c.0[0], c.0[1], c.0[2])
 }
 
 /// Largest finite value of a map (0 when empty).
