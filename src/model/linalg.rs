@@ -67,15 +67,16 @@ pub fn symmetric_eigen(
                 let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
                 let cos = 1.0 / (t * t + 1.0).sqrt();
                 let sin = t * cos;
-                for k in 0..n {
-                    let (mkp, mkq) = (m[k][p], m[k][q]);
-                    m[k][p] = cos * mkp - sin * mkq;
-                    m[k][q] = sin * mkp + cos * mkq;
+                // Columns p and q, then rows p and q: m ← Jᵀ m J.
+                for row in m.iter_mut().take(n) {
+                    let (mkp, mkq) = (row[p], row[q]);
+                    row[p] = cos * mkp - sin * mkq;
+                    row[q] = sin * mkp + cos * mkq;
                 }
+                let (mp, mq) = (m[p], m[q]);
                 for k in 0..n {
-                    let (mpk, mqk) = (m[p][k], m[q][k]);
-                    m[p][k] = cos * mpk - sin * mqk;
-                    m[q][k] = sin * mpk + cos * mqk;
+                    m[p][k] = cos * mp[k] - sin * mq[k];
+                    m[q][k] = sin * mp[k] + cos * mq[k];
                 }
                 let (vp, vq) = (vectors[p], vectors[q]);
                 for k in 0..n {

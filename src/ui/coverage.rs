@@ -66,7 +66,7 @@ impl SphereData<'_> {
         reached
             && self
                 .unambiguous
-                .is_some_and(|u| u.get(pixel).is_none_or(|v| !(*v > 0.0)))
+                .is_some_and(|u| u.get(pixel).is_none_or(|v| v.is_nan() || *v <= 0.0))
     }
 
     /// Whether any pixel is drawn pale (and the legend line is needed).
