@@ -200,6 +200,11 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
             "dtype": "float32",
             "meaning": "largest angular speed (rad/s) reached per setup (rows, summary order) and nested HEALPix pixel (columns); 0 where no axis reached",
         },
+        "coverage_unambiguous_npy": {
+            "shape": [plan.setup_count(), plan.pixel_count()],
+            "dtype": "float32",
+            "meaning": "as coverage.npy, over the solves whose equilibrium is unique (equally good axes at most 1 degree apart); 0 where only ambiguous solves, or none, reach the axis",
+        },
     });
     let files = writer.finish(&manifest)?;
     eprintln!(
