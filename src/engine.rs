@@ -8,10 +8,10 @@ use crate::gpu::detour::DetourKernel;
 use crate::gpu::sweep::{BatchRun, SweepKernels};
 use crate::gpu::{GpuContext, GpuError};
 use crate::preset::{DetourConfig, DirectionVariation, Preset, TiltSweep};
-use crate::sweep::coverage::run_batch_cpu;
+use crate::sweep::coverage::run_batch_cpu_until;
 use crate::sweep::detour::{
     DetourField, DetourProblem, DetourSetup, DetourStats, ReachableAxis, So3Grid, detour_map,
-    detour_stats, solve_detours_cpu,
+    detour_stats, solve_detours_cpu, solve_detours_cpu_until,
 };
 use crate::sweep::plan::{PlanError, SetupResult, SweepPlan};
 
@@ -117,9 +117,26 @@ impl Backend {
         problem: &DetourProblem,
         max_sweeps: u32,
     ) -> Result<DetourField, GpuError> {
+        let never = AtomicBool::new(false);
         match self {
-            Backend::Gpu { ctx, detour, .. } => detour.solve(ctx, problem, max_sweeps),
+            Backend::Gpu { ctx, detour, .. } => detour
+                .solve(ctx, problem, max_sweeps, &never)
+                .map(|field| field.unwrap_or_else(|| solve_detours_cpu(problem, 0))),
             Backend::Cpu { .. } => Ok(solve_detours_cpu(problem, max_sweeps)),
+        }
+    }
+
+    /// [`Backend::solve_detours`], polling `cancel` every few sweeps: `None` when it was
+    /// set.
+    pub fn solve_detours_until(
+        &self,
+        problem: &DetourProblem,
+        max_sweeps: u32,
+        cancel: &AtomicBool,
+    ) -> Result<Option<DetourField>, GpuError> {
+        match self {
+            Backend::Gpu { ctx, detour, .. } => detour.solve(ctx, problem, max_sweeps, cancel),
+            Backend::Cpu { .. } => Ok(solve_detours_cpu_until(problem, max_sweeps, cancel)),
         }
     }
 
@@ -176,7 +193,9 @@ pub fn run_sweep(
                 }
             }
             Backend::Cpu { .. } => {
-                let output = run_batch_cpu(&input);
+                let Some(output) = run_batch_cpu_until(&input, cancel) else {
+                    return Ok(SweepStatus::Cancelled);
+                };
                 done += u64::from(count) * u64::from(plan.samples_per_setup);
                 progress(done, total);
                 output
@@ -186,6 +205,10 @@ pub fn run_sweep(
             on_setup(result).map_err(EngineError::Sink)?;
         }
         first += u64::from(count);
+    }
+    // An interrupt during the last batch's results (its detours) still cancels.
+    if cancel.load(Ordering::Relaxed) {
+        return Ok(SweepStatus::Cancelled);
     }
     Ok(SweepStatus::Completed {
         seconds: started.elapsed().as_secs_f64(),
@@ -214,11 +237,29 @@ pub fn detours_for(
     result: &SetupResult,
     config: &DetourConfig,
 ) -> Result<DetourOutcome, GpuError> {
+    let never = AtomicBool::new(false);
+    detours_for_until(plan, backend, result, config, &never)
+        .map(|outcome| outcome.unwrap_or_else(|| nothing_reachable(Vec::new(), config)))
+}
+
+/// [`detours_for`], polling `cancel` during the value iteration: `None` when it was set.
+pub fn detours_for_until(
+    plan: &SweepPlan,
+    backend: &Backend,
+    result: &SetupResult,
+    config: &DetourConfig,
+    cancel: &AtomicBool,
+) -> Result<Option<DetourOutcome>, GpuError> {
     let axes = plan.reachable_axes(result, config.axis_nside);
     let field = match DetourProblem::setup(So3Grid::new(config.grid_deg), &axes, config.cost) {
         DetourSetup::Nothing => None,
         DetourSetup::SingleAxis(field) => Some(field),
-        DetourSetup::Relax(problem) => Some(backend.solve_detours(&problem, config.max_sweeps)?),
+        DetourSetup::Relax(problem) => {
+            match backend.solve_detours_until(&problem, config.max_sweeps, cancel)? {
+                Some(field) => Some(field),
+                None => return Ok(None),
+            }
+        }
     };
     let pixels = crate::sweep::healpix::pixel_count(config.map_nside) as usize;
     let (mut stats, map_90, map_180) = match &field {
@@ -237,13 +278,26 @@ pub fn detours_for(
         stats.ambiguous_axis_fraction =
             axes.iter().filter(|a| a.ambiguous).count() as f64 / axes.len() as f64;
     }
-    Ok(DetourOutcome {
+    Ok(Some(DetourOutcome {
         axes,
         field,
         stats,
         map_90,
         map_180,
-    })
+    }))
+}
+
+/// The outcome when nothing is reachable (also what a cancelled run would report, which
+/// only a set flag produces).
+fn nothing_reachable(axes: Vec<ReachableAxis>, config: &DetourConfig) -> DetourOutcome {
+    let pixels = crate::sweep::healpix::pixel_count(config.map_nside) as usize;
+    DetourOutcome {
+        axes,
+        field: None,
+        stats: DetourStats::nothing_reachable(),
+        map_90: vec![f32::NAN; pixels],
+        map_180: vec![f32::NAN; pixels],
+    }
 }
 
 /// `preset` with its `[sweep]` variation removed: one setup, its own tilts and directions.

@@ -10,3 +10,16 @@ pub mod preset;
 pub mod rng;
 pub mod sweep;
 pub mod ui;
+
+/// `error` and its sources on one line, "outer: inner: …" (each error's own text once),
+/// for messages shown where no error-chain printer runs (the window, sink errors).
+pub fn error_chain(error: &dyn std::error::Error) -> String {
+    let mut text = error.to_string();
+    let mut source = error.source();
+    while let Some(inner) = source {
+        text.push_str(": ");
+        text.push_str(&inner.to_string());
+        source = inner.source();
+    }
+    text
+}

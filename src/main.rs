@@ -6,33 +6,21 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+/// The shell's status for a reader that closed the pipe (128 + SIGPIPE).
+const EXIT_CLOSED_STDOUT: u8 = 141;
+
 fn main() -> ExitCode {
-    quiet_on_closed_stdout();
     let args = cli::Cli::parse();
-    match cli::run(args) {
+    let outcome = cli::run(args).and_then(|()| cli::streams::flush_stdout());
+    match outcome {
         Ok(()) => ExitCode::SUCCESS,
+        // `ringsweep … | head`: the reader's choice, not an error.
+        Err(error) if error.is::<cli::streams::StdoutClosed>() => {
+            ExitCode::from(EXIT_CLOSED_STDOUT)
+        }
         Err(error) => {
-            eprintln!("error: {error:#}");
+            cli::streams::stderr_text(format_args!("error: {error:#}"), true);
             ExitCode::FAILURE
         }
     }
-}
-
-/// `ringsweep … | head` closes stdout early; `println!` then panics. That is the reader's
-/// choice, not an error: exit quietly with the shell's status for SIGPIPE (128 + 13)
-/// instead of printing a panic. Any other panic keeps the default report.
-fn quiet_on_closed_stdout() {
-    let default = std::panic::take_hook();
-    std::panic::set_hook(Box::new(move |info| {
-        let message = info
-            .payload()
-            .downcast_ref::<String>()
-            .map(String::as_str)
-            .or_else(|| info.payload().downcast_ref::<&str>().copied())
-            .unwrap_or("");
-        if message.contains("failed printing to stdout") && message.contains("Broken pipe") {
-            std::process::exit(141);
-        }
-        default(info);
-    }));
 }

@@ -157,10 +157,10 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     let choice = BackendChoice::from_name(&args.backend).context("--backend")?;
     let (backend, warning) = Backend::open(choice)?;
     if let Some(warning) = warning {
-        eprintln!("{warning}");
+        note!("{warning}");
     }
     let threads = rayon::current_num_threads();
-    eprintln!(
+    note!(
         "work: preset {STANDARD_PRESET} ({} rings), dissipation model, f32 Newton: at most {DISSIPATION_MAX_ITERATIONS} iterations, {LINE_SEARCH_HALVINGS} halvings, step tolerance {STEP_TOLERANCE:e}; speed samples on the box surface; binned into HEALPix nside {NSIDE}",
         preset.layout.rings.len()
     );
@@ -214,19 +214,24 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     }
     detours.push(bench_detours(&Backend::Cpu { threads }, threads)?);
     if args.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(
                 &serde_json::json!({ "results": results, "value_iteration": detours })
             )?
         );
     } else {
-        println!(
+        outln!(
             "{:<8} {:<8} {:>8} {:>10} {:>9} {:>12}  adapter",
-            "backend", "contact", "threads", "solves", "seconds", "solves/s"
+            "backend",
+            "contact",
+            "threads",
+            "solves",
+            "seconds",
+            "solves/s"
         );
         for r in &results {
-            println!(
+            outln!(
                 "{:<8} {:<8} {:>8} {:>10} {:>9.3} {:>12}  {}",
                 r.backend,
                 r.contact,
@@ -239,16 +244,21 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
                 r.adapter
             );
         }
-        println!();
-        println!(
+        outln!();
+        outln!(
             "value iteration (cell-axis relaxations; grid 15 deg, HEALPix nside-4 axes, to convergence)"
         );
-        println!(
+        outln!(
             "{:<8} {:>8} {:>6} {:>7} {:>9} {:>14}  adapter",
-            "backend", "cells", "axes", "sweeps", "seconds", "relaxations/s"
+            "backend",
+            "cells",
+            "axes",
+            "sweeps",
+            "seconds",
+            "relaxations/s"
         );
         for d in &detours {
-            println!(
+            outln!(
                 "{:<8} {:>8} {:>6} {:>7} {:>9.3} {:>14}  {}",
                 d.backend,
                 d.cells,

@@ -14,7 +14,7 @@ use ringsweep::figure::{
     Canvas, TEXT_SCALE, draw_colour_bar, draw_mollweide, draw_mollweide_marked,
 };
 use ringsweep::preset::Preset;
-use ringsweep::sweep::output::{METRIC_COLUMNS, write_atomically};
+use ringsweep::sweep::output::{METRIC_COLUMNS, csv_table, write_atomically};
 
 /// Arguments of `ringsweep compare`.
 #[derive(Debug, Args)]
@@ -236,7 +236,7 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
     let choice = BackendChoice::from_name(&args.backend).context("--backend")?;
     let (backend, warning) = Backend::open(choice).context("--backend gpu")?;
     if let Some(warning) = warning {
-        eprintln!("{warning}");
+        note!("{warning}");
     }
     let mut results = Vec::new();
     for name in &args.presets {
@@ -250,11 +250,11 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
             .and_then(|b| serde_json::from_slice::<Cached>(&b).ok())
         {
             Some(c) => {
-                eprintln!("compare: {} from cache ({})", preset.name, path.display());
+                note!("compare: {} from cache ({})", preset.name, path.display());
                 c
             }
             None => {
-                eprintln!(
+                note!(
                     "compare: {} (sweep and detours on {})",
                     preset.name,
                     backend.name()
@@ -266,11 +266,14 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
         };
         results.push((stem(name), cached));
     }
-    let mut csv = format!(
-        "preset,rings,{},{}\n",
-        METRIC_KEYS.join(","),
-        DETOUR_KEYS.join(",")
-    );
+    let mut csv: Vec<Vec<String>> = vec![
+        ["preset", "rings"]
+            .into_iter()
+            .chain(METRIC_KEYS)
+            .chain(DETOUR_KEYS)
+            .map(str::to_owned)
+            .collect(),
+    ];
     let mut md = format!(
         "| preset | rings | {} | {} |\n|{}\n",
         METRIC_KEYS.join(" | "),
@@ -289,10 +292,16 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
             .chain(DETOUR_KEYS.iter().map(|k| &c.detour[*k]))
             .map(|v| v.as_f64().map(|x| x.to_string()).unwrap_or_default())
             .collect();
-        let _ = writeln!(csv, "{label},{},{}", c.rings, raw.join(","));
-        let _ = writeln!(md, "| {label} | {} | {} |", c.rings, values.join(" | "));
+        csv.push(
+            [label.clone(), c.rings.to_string()]
+                .into_iter()
+                .chain(raw)
+                .collect(),
+        );
+        let md_label = label.replace('|', "\\|").replace(['\n', '\r'], " ");
+        let _ = writeln!(md, "| {md_label} | {} | {} |", c.rings, values.join(" | "));
     }
-    write_atomically(&args.out.join("compare.csv"), csv.as_bytes())?;
+    write_atomically(&args.out.join("compare.csv"), &csv_table(&csv))?;
     write_atomically(&args.out.join("compare.md"), md.as_bytes())?;
     write_atomically(
         &args.out.join("compare.png"),
@@ -300,7 +309,7 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
     )?;
     print!("{md}");
     for file in ["compare.csv", "compare.md", "compare.png"] {
-        println!("wrote {}", args.out.join(file).display());
+        outln!("wrote {}", args.out.join(file).display());
     }
     Ok(())
 }

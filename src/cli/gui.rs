@@ -95,10 +95,10 @@ pub fn run_default() -> anyhow::Result<()> {
         };
         match run_window(startup.clone(), options) {
             Ok(()) => return Ok(()),
-            Err(error) => eprintln!("{error}\nno window: writing figures instead"),
+            Err(error) => note!("{error}\nno window: writing figures instead"),
         }
     } else {
-        eprintln!("no display (DISPLAY is not set): writing the explorer's figures instead");
+        note!("no display (DISPLAY is not set): writing the explorer's figures instead");
     }
     headless_default(&startup)
 }
@@ -116,7 +116,7 @@ fn default_startup() -> anyhow::Result<Startup> {
 fn headless_default(startup: &Startup) -> anyhow::Result<()> {
     let preset = startup.presets[0].clone();
     let out = PathBuf::from("ringsweep-out");
-    eprintln!("sweeping {} (its [sweep] table) …", preset.name);
+    note!("sweeping {} (its [sweep] table) …", preset.name);
     let mut explorer = Explorer::new(preset.clone(), SharedBackend::default());
     explorer.start_and_wait(startup);
     if let SweepState::Failed(error) = &explorer.state.sweep_state {
@@ -132,18 +132,18 @@ fn headless_default(startup: &Startup) -> anyhow::Result<()> {
         View::Map,
         View::Plots,
     ] {
-        let path = out.join(format!("{}-{}.png", preset.name, view.name()));
+        let path = out.join(format!("{}-{}.png", preset.output_name(), view.name()));
         let image = render_view(&mut renderer, &mut explorer.state, view, [1600, 1000], 1.0)
             .map_err(anyhow::Error::msg)?;
         write_png(&image, &path).map_err(anyhow::Error::msg)?;
         written.push(path);
     }
-    println!("{results}");
-    println!("figures (1600 x 1000 px):");
+    outln!("{results}");
+    outln!("figures (1600 x 1000 px):");
     for path in written {
-        println!("  {}", path.display());
+        outln!("  {}", path.display());
     }
-    println!(
+    outln!(
         "open the explorer on a desktop with `ringsweep gui` (or run `ringsweep` where a display exists)"
     );
     Ok(())

@@ -1,5 +1,8 @@
 //! Subcommands. Each returns `anyhow::Result`; `main` prints the error chain on one line.
 
+#[macro_use]
+pub mod streams;
+
 mod bench;
 mod compare;
 pub mod gui;
@@ -63,14 +66,11 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Study(args) => study::run(&args),
         Command::Compare(args) => compare::run(&args),
         Command::Models(args) => models::run(&args),
-        Command::Presets => {
-            list_presets();
-            Ok(())
-        }
+        Command::Presets => list_presets(),
     }
 }
 
-fn list_presets() {
+fn list_presets() -> anyhow::Result<()> {
     let width = ringsweep::preset::BUNDLED
         .iter()
         .map(|(name, _)| name.len())
@@ -82,6 +82,7 @@ fn list_presets() {
             Ok(preset) => preset.description,
             Err(error) => format!("(invalid: {error})"),
         };
-        println!("{name:<width$}  {description}");
+        outln!("{name:<width$}  {description}");
     }
+    Ok(())
 }

@@ -35,10 +35,9 @@ pub fn run(args: &ModelsArgs) -> anyhow::Result<()> {
             preset.layout.rings.len()
         );
     }
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("ringsweep-out").join(format!("{}-models", preset.name)));
+    let out = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("ringsweep-out").join(format!("{}-models", preset.output_name()))
+    });
     std::fs::create_dir_all(&out)
         .with_context(|| format!("cannot create folder {}", out.display()))?;
     let settings = SolverSettings::default();
@@ -132,10 +131,10 @@ pub fn run(args: &ModelsArgs) -> anyhow::Result<()> {
     );
     let png = out.join("models.png");
     write_atomically(&png, &canvas.png_bytes()?)?;
-    println!(
+    outln!(
         "angle between dissipation and paper answers over {} speed directions: mean {mean:.2} deg, median {median:.2}, p95 {p95:.2}, max {max:.2}",
         sorted.len()
     );
-    println!("wrote {}", png.display());
+    outln!("wrote {}", png.display());
     Ok(())
 }

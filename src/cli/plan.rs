@@ -32,6 +32,8 @@ struct PlanReport {
     preset: String,
     target_axis: [f64; 3],
     target_angle_deg: f64,
+    /// The same rotation with its angle in (−180°, 180°] (what the plan turns).
+    turn_angle_deg: f64,
     segments: Vec<PlanSegment>,
     total_time_s: f64,
     direct_time_s: f64,
@@ -62,10 +64,22 @@ fn parse_target(text: &str) -> anyhow::Result<(DVec3, f64)> {
         );
     };
     let axis = DVec3::new(x, y, z);
-    if axis.length() < 1e-9 {
+    // Scale before normalising so that any finite, non-zero axis has a unit direction.
+    let largest = x.abs().max(y.abs()).max(z.abs());
+    if largest == 0.0 {
         bail!("--target: the axis ({x}, {y}, {z}) is the zero vector");
     }
-    Ok((axis.normalize(), angle))
+    Ok(((axis / largest).normalize(), angle))
+}
+
+/// `angle_deg` reduced to (−180°, 180°]: the same rotation (a full turn is no turn).
+pub fn reduced_angle_deg(angle_deg: f64) -> f64 {
+    let reduced = angle_deg.rem_euclid(360.0);
+    if reduced > 180.0 {
+        reduced - 360.0
+    } else {
+        reduced
+    }
 }
 
 /// Integrates the model through `segments` from the identity: each segment turns the
@@ -86,20 +100,33 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     let choice = BackendChoice::from_name(&args.backend).context("--backend")?;
     let (backend, warning) = Backend::open(choice).context("--backend gpu")?;
     if let Some(warning) = warning {
-        eprintln!("{warning}");
+        note!("{warning}");
     }
     // The preset's own setup: no tilt or contact variation.
     let (_, _, outcome) =
         own_setup(&preset, &backend).with_context(|| format!("preset {}", preset.origin))?;
     let config = preset.detour;
-    let target = DQuat::from_axis_angle(axis, angle_deg.to_radians());
+    let turn_deg = reduced_angle_deg(angle_deg);
+    let target = DQuat::from_axis_angle(axis, turn_deg.to_radians());
     let Some(field) = &outcome.field else {
         bail!(
             "no rotation is reachable with preset {}: every speed sample stalls",
             preset.name
         );
     };
-    let Some(segments) = extract_plan(field, &outcome.axes, config.cost, target) else {
+    // A half turn about the axis is the same rotation as one about its opposite; the
+    // grid may hold only one of the two.
+    let planned = if turn_deg == 0.0 {
+        Some(Vec::new())
+    } else {
+        extract_plan(field, &outcome.axes, config.cost, target).or_else(|| {
+            (turn_deg == 180.0).then(|| {
+                let flipped = DQuat::from_axis_angle(-axis, turn_deg.to_radians());
+                extract_plan(field, &outcome.axes, config.cost, flipped)
+            })?
+        })
+    };
+    let Some(segments) = planned else {
         bail!(
             "turning {angle_deg} deg about {} is unreachable with preset {} ({} reachable axis directions)",
             fmt_vec(axis),
@@ -113,7 +140,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         .map(|a| a.speed_rad_s)
         .fold(0.0, f64::max);
     let total_time_s: f64 = segments.iter().map(|s| s.duration_s).sum();
-    let direct_time_s = angle_deg.to_radians().abs() / fastest;
+    let direct_time_s = turn_deg.to_radians().abs() / fastest;
     let reached = replay(&preset, &segments);
     let settings = SolverSettings::default();
     let ambiguities: Vec<_> = segments
@@ -135,10 +162,13 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         preset: preset.name.clone(),
         target_axis: axis.to_array(),
         target_angle_deg: angle_deg,
+        turn_angle_deg: turn_deg,
         total_time_s,
         direct_time_s,
+        // No plan turns faster than the direct rotation at the fastest speed: a factor
+        // below 1 could only be rounding in the grid.
         detour_factor: if direct_time_s > 0.0 {
-            total_time_s / direct_time_s
+            (total_time_s / direct_time_s).max(1.0)
         } else {
             1.0
         },
@@ -156,30 +186,41 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             .iter()
             .map(|i| i.to_string())
             .collect();
-        eprintln!(
+        note!(
             "warning: segment(s) {} of this plan have no unique equilibrium (equally good axes span up to {:.1} deg); the plan assumes the middle of that set, which a hand with equal forces turns about, but a slightly uneven grip turns elsewhere",
             list.join(", "),
             report.segment_ambiguity_max_deg
         );
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
     }
-    println!(
-        "plan for {} deg about {} with preset {} ({} segments)",
+    outln!(
+        "plan for {} deg about {} with preset {} ({} segments){}",
         angle_deg,
         fmt_vec(axis),
         report.preset,
-        report.segments.len()
+        report.segments.len(),
+        if turn_deg == 0.0 {
+            ": a whole number of full turns is no turn".to_owned()
+        } else if turn_deg != angle_deg {
+            format!(" (the same rotation as {turn_deg} deg)")
+        } else {
+            String::new()
+        }
     );
-    println!(
+    outln!(
         "{:>3}  {:<32} {:<24} {:>10} {:>10}",
-        "#", "speeds_mm_s", "axis", "angle_deg", "duration_s"
+        "#",
+        "speeds_mm_s",
+        "axis",
+        "angle_deg",
+        "duration_s"
     );
     for (i, s) in report.segments.iter().enumerate() {
         let speeds: Vec<String> = s.speeds_mm_s.iter().map(|v| format!("{v:.3}")).collect();
-        println!(
+        outln!(
             "{:>3}  {:<32} {:<24} {:>10.2} {:>10.3}",
             i + 1,
             speeds.join(","),
@@ -188,15 +229,16 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             s.duration_s
         );
     }
-    println!("total_time_s     {:.3}", report.total_time_s);
-    println!(
+    outln!("total_time_s     {:.3}", report.total_time_s);
+    outln!(
         "direct_time_s    {:.3} (the angle at the fastest reachable speed)",
         report.direct_time_s
     );
-    println!("detour_factor    {:.3}", report.detour_factor);
-    println!(
+    outln!("detour_factor    {:.3}", report.detour_factor);
+    outln!(
         "final_error_deg  {:.3} (integrating the model through the segments; grid {} deg)",
-        report.final_error_deg, report.grid_deg
+        report.final_error_deg,
+        report.grid_deg
     );
     Ok(())
 }

@@ -88,7 +88,7 @@ impl Progress {
             if due || done >= total {
                 let width = 30;
                 let filled = ((fraction * width as f64) as usize).min(width);
-                eprint!(
+                note_inline!(
                     "\r[{}{}] {line}  ",
                     "#".repeat(filled),
                     ".".repeat(width - filled)
@@ -99,7 +99,7 @@ impl Progress {
         } else {
             let percent = (fraction * 10.0).floor() as i64 * 10;
             if percent > self.last_plain_percent {
-                eprintln!("progress {line}");
+                note!("progress {line}");
                 self.last_plain_percent = percent;
             }
         }
@@ -108,7 +108,7 @@ impl Progress {
     /// Ends the bar's line.
     pub fn finish(&self) {
         if self.terminal && self.last_draw.is_some() {
-            eprintln!();
+            note!();
         }
     }
 }

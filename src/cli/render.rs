@@ -65,7 +65,7 @@ pub fn parse_startup_speeds(
     text: Option<&str>,
     preset: &Preset,
 ) -> anyhow::Result<Option<Vec<f64>>> {
-    text.map(|t| super::solve::parse_speeds(t, preset).context("--speeds"))
+    text.map(|t| super::solve::parse_speeds(t, preset))
         .transpose()
 }
 
@@ -117,7 +117,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     }
     .map_err(anyhow::Error::msg)?;
     write_png(&image, &args.out).map_err(anyhow::Error::msg)?;
-    println!(
+    outln!(
         "wrote {} ({} x {} px, view {}, {})",
         args.out.display(),
         size[0],

@@ -99,7 +99,7 @@ pub fn parse_speeds(text: &str, preset: &Preset) -> anyhow::Result<Vec<f64>> {
             speeds.len(),
             preset.name,
             rings.len(),
-            preset.labels.join(", ")
+            ringsweep::preset::short_list(&preset.labels, 8)
         );
     }
     for ((speed, ring), label) in speeds.iter().zip(rings).zip(&preset.labels) {
@@ -230,32 +230,32 @@ fn report(preset: &Preset, speeds: &[f64], model: EquilibriumModel) -> SolveRepo
     }
 }
 
-fn print_text(r: &SolveReport) {
+fn print_text(r: &SolveReport) -> anyhow::Result<()> {
     let v = |a: [f64; 3]| fmt_vec(DVec3::from_array(a));
-    println!(
+    outln!(
         "preset        {} (model {}, contact {})",
         r.preset,
         r.model.name(),
         r.contact
     );
-    println!("speeds_mm_s   {:?}", r.speeds_mm_s);
-    println!("omega_rad_s   {}   (hand frame)", v(r.omega_rad_s));
+    outln!("speeds_mm_s   {:?}", r.speeds_mm_s);
+    outln!("omega_rad_s   {}   (hand frame)", v(r.omega_rad_s));
     if r.motion == "twist" {
-        println!(
+        outln!(
             "velocity_mm_s {}   (hand frame, along the free directions)",
             v(r.velocity_mm_s)
         );
-        println!(
+        outln!(
             "residual      {:.3e} (relative net force along the free directions)",
             r.residual_force_rel
         );
     }
     match r.axis {
-        Some(axis) => println!("axis          {}", v(axis)),
-        None => println!("axis          none (the object does not turn)"),
+        Some(axis) => outln!("axis          {}", v(axis)),
+        None => outln!("axis          none (the object does not turn)"),
     }
-    println!("speed_rad_s   {:.6}", r.speed_rad_s);
-    println!(
+    outln!("speed_rad_s   {:.6}", r.speed_rad_s);
+    outln!(
         "iterations    {}{}",
         r.iterations,
         if r.converged {
@@ -264,11 +264,11 @@ fn print_text(r: &SolveReport) {
             " (iteration cap reached, not converged)"
         }
     );
-    println!(
+    outln!(
         "residual      {:.3e} (relative net torque)",
         r.residual_torque_rel
     );
-    println!("underdetermined {}", uniqueness_text(r));
+    outln!("underdetermined {}", uniqueness_text(r));
     if let Some(ends) = &r.omega_set_rad_s {
         for (k, end) in ends.iter().enumerate() {
             let velocity = r
@@ -277,21 +277,27 @@ fn print_text(r: &SolveReport) {
                 .and_then(|v| v.get(k))
                 .map(|v| format!("   velocity_mm_s {}", fmt_vec(DVec3::from_array(*v))))
                 .unwrap_or_default();
-            println!("set end {}     {}{velocity}", k + 1, v(*end));
+            outln!("set end {}     {}{velocity}", k + 1, v(*end));
         }
     }
     let angle = r
         .angle_to_paper_deg
         .map(|a| format!("{a:.2} deg from this answer"))
         .unwrap_or_else(|| "angle undefined".to_owned());
-    println!("paper model   {}   ({angle})", v(r.omega_paper_rad_s));
-    println!();
-    println!(
+    outln!("paper model   {}   ({angle})", v(r.omega_paper_rad_s));
+    outln!();
+    outln!(
         "{:<10} {:>9}  {:<24} {:<24} {:<24} {:<24} {:>10} sticking",
-        "ring", "speed", "contact_mm", "normal", "belt_dir", "slip_mm_s", "|slip|"
+        "ring",
+        "speed",
+        "contact_mm",
+        "normal",
+        "belt_dir",
+        "slip_mm_s",
+        "|slip|"
     );
     for ring in &r.rings {
-        println!(
+        outln!(
             "{:<10} {:>9.3}  {:<24} {:<24} {:<24} {:<24} {:>10.4} {}",
             ring.label,
             ring.speed_mm_s,
@@ -303,6 +309,7 @@ fn print_text(r: &SolveReport) {
             if ring.sticking { "yes" } else { "no" }
         );
     }
+    Ok(())
 }
 
 /// The `underdetermined` line in words.
@@ -342,10 +349,22 @@ pub fn run(args: &SolveArgs) -> anyhow::Result<()> {
         );
     }
     let report = report(&preset, &speeds, model);
+    if !report
+        .omega_rad_s
+        .iter()
+        .chain(&report.velocity_mm_s)
+        .all(|v| v.is_finite())
+    {
+        bail!(
+            "preset {}: the solve at speeds {:?} mm/s gave a non-finite answer; the preset's magnitudes are outside what the solver carries",
+            preset.name,
+            speeds
+        );
+    }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        print_text(&report);
+        print_text(&report)?;
     }
     Ok(())
 }

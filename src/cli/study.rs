@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
-use ringsweep::engine::{Backend, BackendChoice, detours_for, run_sweep};
+use ringsweep::engine::{Backend, BackendChoice, detours_for_until, run_sweep};
 use ringsweep::figure::{Canvas, SERIES_COLOURS, Series, legend, line_plot};
 use ringsweep::preset::Preset;
 use ringsweep::sweep::output::write_atomically;
@@ -151,20 +151,23 @@ fn claims(rows: &[Row]) -> Vec<String> {
             ));
         }
     }
-    if let Some(worst) = rows
-        .iter()
-        .max_by(|a, b| a.ambiguous_fraction.total_cmp(&b.ambiguous_fraction))
-    {
+    let most_ambiguous = |rows: &mut dyn Iterator<Item = &Row>| {
+        rows.max_by(|a, b| a.ambiguous_fraction.total_cmp(&b.ambiguous_fraction))
+            .cloned()
+    };
+    let interior = most_ambiguous(&mut rows.iter().filter(|r| (5.0..=75.0).contains(&r.tilt_deg)));
+    if let (Some(interior), Some(worst)) = (interior, most_ambiguous(&mut rows.iter())) {
         out.push(format!(
-            "(e) Uniqueness: at most {:.1} % of the solves of any family and tilt have equally good axes more than 1 deg apart ({} rings at {:.0} deg), so the numbers above {}.",
-            100.0 * worst.ambiguous_fraction,
-            worst.rings,
-            worst.tilt_deg,
-            if worst.ambiguous_fraction <= 0.01 {
-                "are the model's own single answers"
+            "(e) Uniqueness (18 mm belt patches): between 5 and 75 deg at most {:.1} % of the solves of any family have equally good axes more than 1 deg apart, so {}; the largest share, {:.1} %, is at {:.0} deg with {} rings, where the belts degenerate.",
+            100.0 * interior.ambiguous_fraction,
+            if interior.ambiguous_fraction <= 0.01 {
+                "at these tilts the numbers above are the model's own single answers"
             } else {
-                "rest partly on the middle of sets of equally good answers (MODEL.md §2)"
-            }
+                "some numbers above rest on the middle of sets of equally good answers (MODEL.md §2)"
+            },
+            100.0 * worst.ambiguous_fraction,
+            worst.tilt_deg,
+            worst.rings
         ));
     }
     out
@@ -254,14 +257,14 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
     let choice = BackendChoice::from_name(&args.backend).context("--backend")?;
     let (backend, warning) = Backend::open(choice).context("--backend gpu")?;
     if let Some(warning) = warning {
-        eprintln!("{warning}");
+        note!("{warning}");
     }
     let cancel = super::sweep::cancel_flag()?;
     let mut rows = Vec::new();
     for (rings, name) in STUDY_PRESETS {
         let preset = Preset::bundled(name)?;
         let plan = SweepPlan::new(&preset, preset.equilibrium)?;
-        eprintln!(
+        note!(
             "study: {name} ({} tilts x {} speed samples, detours on {}) ",
             plan.setup_count(),
             plan.samples_per_setup,
@@ -274,8 +277,13 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
             &cancel,
             &mut |d, t| progress.update(d, t),
             &mut |result| {
-                let detours = detours_for(&plan, &backend, &result, &preset.detour)
-                    .map_err(|e| e.to_string())?;
+                let Some(detours) =
+                    detours_for_until(&plan, &backend, &result, &preset.detour, &cancel)
+                        .map_err(|e| ringsweep::error_chain(&e))?
+                else {
+                    // Interrupted: the sweep reports itself cancelled.
+                    return Ok(());
+                };
                 let m = result.metrics;
                 rows.push(Row {
                     rings,
@@ -339,10 +347,10 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
     write_atomically(&out.join("study.md"), md.as_bytes())?;
     write_atomically(&out.join("study.png"), &figure(&rows).png_bytes()?)?;
     for s in &statements {
-        println!("{s}");
+        outln!("{s}");
     }
     for name in ["study.csv", "study.md", "study.png"] {
-        println!("wrote {}", out.join(name).display());
+        outln!("wrote {}", out.join(name).display());
     }
     Ok(())
 }

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, bail};
 use clap::Args;
 
-use ringsweep::engine::{Backend, BackendChoice, SweepStatus, detours_for, run_sweep};
+use ringsweep::engine::{Backend, BackendChoice, SweepStatus, detours_for_until, run_sweep};
 use ringsweep::model::EquilibriumModel;
 use ringsweep::preset::Preset;
 use ringsweep::sweep::healpix::pixel_spacing_deg;
@@ -39,10 +39,11 @@ pub fn cancel_flag() -> anyhow::Result<Arc<AtomicBool>> {
     let handler_flag = flag.clone();
     ctrlc::set_handler(move || {
         if handler_flag.swap(true, Ordering::SeqCst) {
-            // A second Ctrl-C: stop now (the staging folder is the only leftover).
+            // A second Ctrl-C: stop now, leaving nothing behind.
+            ringsweep::sweep::output::remove_open_staging();
             std::process::exit(130);
         }
-        eprintln!("\ninterrupt: stopping after the current chunk (interrupt again to quit now)");
+        note!("\ninterrupt: stopping within a second (interrupt again to quit now)");
     })
     .context("cannot install the Ctrl-C handler")?;
     Ok(flag)
@@ -60,13 +61,13 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     let choice = BackendChoice::from_name(&args.backend).context("--backend")?;
     let (backend, warning) = Backend::open(choice).context("--backend gpu")?;
     if let Some(warning) = warning {
-        eprintln!("{warning}");
+        note!("{warning}");
     }
     let out = args
         .out
         .clone()
-        .unwrap_or_else(|| PathBuf::from("ringsweep-out").join(&preset.name));
-    eprintln!(
+        .unwrap_or_else(|| PathBuf::from("ringsweep-out").join(preset.output_name()));
+    note!(
         "sweep {}: {} setup(s) x {} speed samples = {} solves ({} model, {} contact), seed {}",
         preset.name,
         plan.setup_count(),
@@ -79,7 +80,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         },
         plan.seed
     );
-    eprintln!(
+    note!(
         "coverage: HEALPix nside {} ({} pixels, {:.2} deg), metrics on nside {} ({} targets, {:.2} deg); backend {} on {}",
         plan.coverage.nside,
         plan.pixel_count(),
@@ -93,7 +94,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     let cancel = cancel_flag()?;
     let detour = preset.detour;
     if detour.enabled {
-        eprintln!(
+        note!(
             "detours: SO(3) grid {} deg, axes coarsened to HEALPix nside {}, {} random targets, {} cost ([detour] enabled = false skips them)",
             detour.grid_deg,
             detour.axis_nside,
@@ -124,7 +125,13 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         &mut |done, total| progress.update(done, total),
         &mut |result| {
             let outcome = if detour.enabled {
-                Some(detours_for(&plan, &backend, &result, &detour).map_err(|e| e.to_string())?)
+                match detours_for_until(&plan, &backend, &result, &detour, &cancel)
+                    .map_err(|e| ringsweep::error_chain(&e))?
+                {
+                    Some(outcome) => Some(outcome),
+                    // Interrupted: the sweep reports itself cancelled and writes nothing.
+                    None => return Ok(()),
+                }
             } else {
                 None
             };
@@ -141,7 +148,9 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
                 map_180: &o.map_180,
                 map_nside: detour.map_nside,
             });
-            writer.push(&result, row).map_err(|e| e.to_string())
+            writer
+                .push(&result, row)
+                .map_err(|e| ringsweep::error_chain(&e))
         },
     );
     progress.finish();
@@ -207,7 +216,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         },
     });
     let files = writer.finish(&manifest)?;
-    eprintln!(
+    note!(
         "done in {seconds:.2} s ({} solves/s{})",
         compact(plan.total_solves() as f64 / seconds.max(1e-9)),
         if detour.enabled {
@@ -234,7 +243,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
             "detour", "median", "p95", "direct", "unreachable"
         );
     }
-    println!("{header}");
+    outln!("{header}");
     let opt = |x: Option<f64>| {
         x.map(|v| format!("{v:.3}"))
             .unwrap_or_else(|| "-".to_owned())
@@ -265,16 +274,16 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
                 s.unreachable_fraction
             );
         }
-        println!("{line}");
+        outln!("{line}");
     }
     if plan.setup_count() > shown.len() as u64 {
-        println!(
+        outln!(
             "... {} more setup(s) in summary.csv",
             plan.setup_count() - shown.len() as u64
         );
     }
     for file in files {
-        println!("wrote {}", file.display());
+        outln!("wrote {}", file.display());
     }
     Ok(())
 }

@@ -12,7 +12,7 @@ use crate::sweep::detour::{
 };
 
 /// Sweeps submitted between two convergence checks.
-const SWEEPS_PER_CHECK: u32 = 8;
+const SWEEPS_PER_CHECK: u32 = 3;
 
 /// The compiled detour kernel.
 pub struct DetourKernel {
@@ -32,13 +32,15 @@ impl DetourKernel {
         })
     }
 
-    /// Runs value iteration to convergence (or `max_sweeps`) and reads the field back.
+    /// Runs value iteration to convergence (or `max_sweeps`) and reads the field back;
+    /// `None` when `cancel` was set (polled between windows of SWEEPS_PER_CHECK sweeps).
     pub fn solve(
         &self,
         ctx: &GpuContext,
         problem: &DetourProblem,
         max_sweeps: u32,
-    ) -> Result<DetourField, GpuError> {
+        cancel: &std::sync::atomic::AtomicBool,
+    ) -> Result<Option<DetourField>, GpuError> {
         let cells = problem.grid.cell_count() as u64;
         let initial = problem.initial_values();
         let device = &ctx.device;
@@ -118,6 +120,9 @@ impl DetourKernel {
         let mut final_change = 0.0f32;
         let mut converged = false;
         while sweeps < max_sweeps && !converged {
+            if cancel.load(std::sync::atomic::Ordering::Relaxed) {
+                return Ok(None);
+            }
             let window = SWEEPS_PER_CHECK.min(max_sweeps - sweeps);
             for change in &changes {
                 ctx.queue.write_buffer(change, 0, &[0u8; 4]);
@@ -149,7 +154,7 @@ impl DetourKernel {
             .into_iter()
             .map(f32::from_bits)
             .collect();
-        Ok(DetourField {
+        Ok(Some(DetourField {
             grid: problem.grid,
             values,
             best_cost_per_rad: problem.best_cost_per_rad,
@@ -157,6 +162,6 @@ impl DetourKernel {
             final_change,
             converged,
             single_axis: None,
-        })
+        }))
     }
 }

@@ -29,6 +29,11 @@ pub struct SweepKernels {
     pub chunk_evals: u32,
 }
 
+/// Wall time a chunk of a batch should take: the interrupt is polled between chunks.
+const CHUNK_TARGET_S: f64 = 0.1;
+/// Evaluations in the first chunk of a batch (whole setups), before it adapts.
+const CHUNK_START_EVALS: u64 = 1 << 16;
+
 /// What a batch run ended with.
 pub enum BatchRun {
     /// The batch completed.
@@ -439,12 +444,23 @@ impl SweepKernels {
         );
 
         let n = u64::from(p.setup_stride);
+        // Chunks of whole setups (a setup larger than a chunk is cut at chunk boundaries,
+        // as the CPU twin cuts it), as many as take about CHUNK_TARGET_S: the interrupt is
+        // polled between chunks, so a slow device (lavapipe, patch contacts) still stops
+        // within a fraction of a second. The results do not depend on the count.
+        let most_setups = (chunk / n).max(1);
+        let mut chunk_setups_now = (CHUNK_START_EVALS / n).clamp(1, most_setups);
         let mut start = 0u64;
         while start < total_evals {
             if cancel.load(Ordering::Relaxed) {
                 return Ok(BatchRun::Cancelled);
             }
-            let count = chunk.min(total_evals - start);
+            let chunk_started = std::time::Instant::now();
+            let count = if n >= chunk {
+                chunk.min(total_evals - start)
+            } else {
+                (chunk_setups_now * n).min(total_evals - start)
+            };
             let params = GpuParams {
                 eval_start: start as u32,
                 eval_count: count as u32,
@@ -495,6 +511,12 @@ impl SweepKernels {
                 })?;
             start += count;
             progress(count);
+            let seconds = chunk_started.elapsed().as_secs_f64();
+            if seconds < 0.5 * CHUNK_TARGET_S {
+                chunk_setups_now = (chunk_setups_now * 2).min(most_setups);
+            } else if seconds > CHUNK_TARGET_S {
+                chunk_setups_now = (chunk_setups_now / 2).max(1);
+            }
         }
         ctx.queue
             .write_buffer(&params_buf, 0, bytemuck::bytes_of(&p));

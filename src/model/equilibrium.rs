@@ -238,7 +238,8 @@ fn finish(
         model,
         omega_rad_s,
         iterations,
-        converged,
+        // A non-finite answer is never converged.
+        converged: converged && omega_rad_s.is_finite(),
         residual_torque_rel: residual_torque_rel(samples, omega_rad_s, smoothing_mm_s),
         underdetermined: smallest < settings.underdetermined_eigenvalue_rel
             || ambiguity.is_ambiguous(),

@@ -357,7 +357,8 @@ fn diagnose(
         omega_rad_s: omega,
         velocity_mm_s: velocity,
         iterations,
-        converged,
+        // A non-finite answer is never converged.
+        converged: converged && omega.is_finite() && velocity.is_finite(),
         residual_torque_rel: if lever > 0.0 {
             norm(&g, 3) / lever
         } else {

@@ -118,7 +118,45 @@ pub struct Preset {
     pub text: String,
 }
 
+/// At most `max` of `items`, comma separated, with how many there are in all when some
+/// are left out: error lines stay short however many rings a preset has.
+pub fn short_list(items: &[String], max: usize) -> String {
+    if items.len() <= max {
+        items.join(", ")
+    } else {
+        format!("{}, … ({} in all)", items[..max].join(", "), items.len())
+    }
+}
+
+/// `name` as one safe path component for default output paths: ASCII letters, digits,
+/// `-`, `_` and `.` kept, anything else (separators, spaces, `..`) replaced by `_`,
+/// leading dots dropped; `preset` when nothing is left.
+pub fn path_component(name: &str) -> String {
+    let kept: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let kept = kept.trim_start_matches('.').replace("..", "_");
+    if kept.is_empty() {
+        "preset".to_owned()
+    } else {
+        kept
+    }
+}
+
 impl Preset {
+    /// The preset's name as one safe path component ([`path_component`]): what default
+    /// output paths under `ringsweep-out/` are named after.
+    pub fn output_name(&self) -> String {
+        path_component(&self.name)
+    }
+
     /// Loads `name_or_path`: a file if one exists there (or the name looks like a path),
     /// otherwise a bundled preset of that name.
     pub fn resolve(name_or_path: &str) -> Result<Self, PresetError> {
@@ -202,10 +240,11 @@ impl Preset {
             return Err(top.error("rings", "no rings; add at least one [[rings]] table"));
         }
         let mut labels = Vec::new();
+        let mut seen = std::collections::HashSet::new();
         let mut rings = Vec::new();
         for (index, ring_table) in ring_tables.iter().enumerate() {
             let (label, spec) = read_ring(origin, index, ring_table, default_friction)?;
-            if labels.contains(&label) {
+            if !seen.insert(label.clone()) {
                 return Err(top.error(
                     &format!("{}.label", ring_prefix(index, &label)),
                     "duplicate label; ring labels must be unique",
@@ -327,6 +366,9 @@ fn read_shape(object: &TableReader) -> Result<Shape, PresetError> {
                 "half_extents_mm",
                 format!("every half extent must be > 0, found {}", fmt_vec(h)),
             ));
+        }
+        for x in h.to_array() {
+            object.within_range("half_extents_mm", x)?;
         }
         Ok(h)
     };
@@ -485,13 +527,16 @@ fn read_ring(
     let nonzero = |key: &str| -> Result<DVec3, PresetError> {
         let v = ring.vec3(key)?;
         let v = ring.required(key, v, "[x, y, z], not all zero")?;
-        if v.length() < 1e-9 {
+        // Only the direction matters: scaled so that its largest component is ±1, any
+        // finite non-zero vector (1e300 or 1e-300 alike) has a unit direction.
+        let largest = v.abs().max_element();
+        if largest == 0.0 {
             return Err(ring.error(
                 key,
                 format!("must not be the zero vector, found {}", fmt_vec(v)),
             ));
         }
-        Ok(v)
+        Ok(v / largest)
     };
     let spec = RingSpec {
         direction: nonzero("direction")?,

@@ -163,11 +163,30 @@ impl<'a> TableReader<'a> {
         }
     }
 
-    /// An optional number that must be > 0.
+    /// An optional number that must be > 0 and within the key's [`accepted_range`].
     pub fn positive(&self, key: &str) -> Result<Option<f64>, PresetError> {
         match self.number(key)? {
             Some(x) if x <= 0.0 => Err(self.error(key, format!("must be > 0, found {x}"))),
-            other => Ok(other),
+            Some(x) => {
+                self.within_range(key, x)?;
+                Ok(Some(x))
+            }
+            None => Ok(None),
+        }
+    }
+
+    /// An error unless `x` lies in the key's [`accepted_range`].
+    pub fn within_range(&self, key: &str, x: f64) -> Result<(), PresetError> {
+        let (lo, hi) = accepted_range(key);
+        if (lo..=hi).contains(&x) {
+            Ok(())
+        } else {
+            Err(self.error(
+                key,
+                format!(
+                    "must be between {lo:e} and {hi:e} (what the f32 sweep kernels carry without overflow or lost digits), found {x:e}"
+                ),
+            ))
         }
     }
 
@@ -220,5 +239,19 @@ impl<'a> TableReader<'a> {
     /// A required value: turns `None` into a "missing key" error.
     pub fn required<T>(&self, key: &str, value: Option<T>, what: &str) -> Result<T, PresetError> {
         value.ok_or_else(|| self.error(key, format!("missing; expected {what}")))
+    }
+}
+
+/// The accepted magnitudes of a positive preset quantity, by key (README, "Preset
+/// reference"): lengths 10⁻³–10⁵ mm, speeds 10⁻⁶–10⁶ mm/s, forces 10⁻⁶–10⁶ N, friction
+/// 10⁻⁶–10³. Beyond them the f32 kernels lose the answer (squares of lengths and
+/// speeds, and their ratios, must stay well inside f32) while the f64 solve would not.
+pub fn accepted_range(key: &str) -> (f64, f64) {
+    match key {
+        "radius_mm" | "half_length_mm" | "half_extents_mm" | "belt_width_mm" => (1e-3, 1e5),
+        "max_speed_mm_s" => (1e-6, 1e6),
+        "normal_force_n" => (1e-6, 1e6),
+        "friction" => (1e-6, 1e3),
+        _ => (f64::MIN_POSITIVE, f64::MAX),
     }
 }

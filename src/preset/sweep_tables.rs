@@ -265,7 +265,10 @@ fn ring_index(table: &TableReader, key: &str, labels: &[String]) -> Result<usize
     labels.iter().position(|l| l == key).ok_or_else(|| {
         table.error(
             key,
-            format!("no ring labelled `{key}`; rings are: {}", labels.join(", ")),
+            format!(
+                "no ring labelled `{key}`; rings are: {}",
+                super::short_list(labels, 8)
+            ),
         )
     })
 }

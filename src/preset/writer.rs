@@ -89,5 +89,6 @@ pub fn save(preset: &Preset, path: &Path) -> Result<(), String> {
             path.display()
         ));
     }
-    crate::sweep::output::write_atomically(path, text.as_bytes()).map_err(|e| e.to_string())
+    crate::sweep::output::write_atomically(path, text.as_bytes())
+        .map_err(|e| crate::error_chain(&e))
 }

@@ -208,9 +208,24 @@ pub fn record_translation(
     }
 }
 
+/// Evaluations between two polls of the cancel flag in the CPU twin (tens of
+/// milliseconds of work).
+pub const CPU_POLL_EVALS: u32 = 1 << 14;
+
 /// The CPU twin of a whole batch: solve, select, targets, pairs and metrics per setup,
 /// chunked exactly like the GPU (rayon over setups and samples).
 pub fn run_batch_cpu(input: &BatchInput) -> BatchOutput {
+    let never = std::sync::atomic::AtomicBool::new(false);
+    run_batch_cpu_until(input, &never).unwrap_or_default()
+}
+
+/// [`run_batch_cpu`], polling `cancel` every [`CPU_POLL_EVALS`] evaluations of a setup:
+/// `None` when it was set.
+pub fn run_batch_cpu_until(
+    input: &BatchInput,
+    cancel: &std::sync::atomic::AtomicBool,
+) -> Option<BatchOutput> {
+    let cancelled = || cancel.load(std::sync::atomic::Ordering::Relaxed);
     let pixels = input.params.pixel_count as usize;
     let n = input.params.samples_per_setup;
     let per_setup: Vec<SetupOutput> = input
@@ -236,10 +251,21 @@ pub fn run_batch_cpu(input: &BatchInput) -> BatchOutput {
             let mut offset = 0;
             while offset < n {
                 let count = EVALS_PER_CHUNK.min(n - offset);
-                let results: Vec<(GpuEval, super::solve::SolveOutcome)> = (offset..offset + count)
-                    .into_par_iter()
-                    .map(|sample| evaluate(&input.params, setup, samples, max_speeds, sample))
-                    .collect();
+                let mut results: Vec<(GpuEval, super::solve::SolveOutcome)> =
+                    Vec::with_capacity(count as usize);
+                let mut piece = offset;
+                while piece < offset + count {
+                    if cancelled() {
+                        return None;
+                    }
+                    let end = (piece + CPU_POLL_EVALS).min(offset + count);
+                    results.par_extend(
+                        (piece..end).into_par_iter().map(|sample| {
+                            evaluate(&input.params, setup, samples, max_speeds, sample)
+                        }),
+                    );
+                    piece = end;
+                }
                 let evals: Vec<GpuEval> = results.iter().map(|(e, _)| *e).collect();
                 for (eval, outcome) in &results {
                     stats[0] += u32::from(eval.speed_rad_s == 0.0);
@@ -274,9 +300,9 @@ pub fn run_batch_cpu(input: &BatchInput) -> BatchOutput {
             }
             stats[3] = orthogonality.to_bits();
             let m = metrics(&best_cos, &bits);
-            (bits, winner, stats, m, translation, unambiguous)
+            Some((bits, winner, stats, m, translation, unambiguous))
         })
-        .collect();
+        .collect::<Option<Vec<_>>>()?;
     let mut out = BatchOutput::default();
     for (bits, winner, stats, m, translation, unambiguous) in per_setup {
         out.unambiguous_speed_bits.extend(unambiguous);
@@ -286,7 +312,7 @@ pub fn run_batch_cpu(input: &BatchInput) -> BatchOutput {
         out.metrics.push(m);
         out.translation_bits.extend(translation);
     }
-    out
+    Some(out)
 }
 
 /// The metrics of one setup (MODEL.md §4), as written to summary.json / summary.csv.

@@ -337,6 +337,27 @@ impl DetourField {
 
 /// Runs value iteration to convergence on the CPU twin.
 pub fn solve_detours_cpu(problem: &DetourProblem, max_sweeps: u32) -> DetourField {
+    let never = std::sync::atomic::AtomicBool::new(false);
+    let field = solve_detours_cpu_until(problem, max_sweeps, &never);
+    // Only a set flag stops it early.
+    field.unwrap_or_else(|| DetourField {
+        grid: problem.grid,
+        values: problem.initial_values(),
+        best_cost_per_rad: problem.best_cost_per_rad,
+        sweeps: 0,
+        final_change: f32::INFINITY,
+        converged: false,
+        single_axis: None,
+    })
+}
+
+/// [`solve_detours_cpu`], polling `cancel` before every sweep (a sweep of the standard
+/// grid takes well under 0.2 s): `None` when it was set.
+pub fn solve_detours_cpu_until(
+    problem: &DetourProblem,
+    max_sweeps: u32,
+    cancel: &std::sync::atomic::AtomicBool,
+) -> Option<DetourField> {
     let mut values = problem.initial_values();
     let mut next = values.clone();
     let tolerance =
@@ -345,6 +366,9 @@ pub fn solve_detours_cpu(problem: &DetourProblem, max_sweeps: u32) -> DetourFiel
     let mut change = 0.0;
     let mut converged = false;
     while sweeps < max_sweeps {
+        if cancel.load(std::sync::atomic::Ordering::Relaxed) {
+            return None;
+        }
         let largest = relax(problem, &values, &mut next);
         std::mem::swap(&mut values, &mut next);
         sweeps += 1;
@@ -354,7 +378,7 @@ pub fn solve_detours_cpu(problem: &DetourProblem, max_sweeps: u32) -> DetourFiel
             break;
         }
     }
-    DetourField {
+    Some(DetourField {
         grid: problem.grid,
         values,
         best_cost_per_rad: problem.best_cost_per_rad,
@@ -362,7 +386,7 @@ pub fn solve_detours_cpu(problem: &DetourProblem, max_sweeps: u32) -> DetourFiel
         final_change: change,
         converged,
         single_axis: None,
-    }
+    })
 }
 
 /// Detour factor ρ = D / (θ · cost per rad of the best axis), or `None` if unreachable.

@@ -8,9 +8,10 @@ use std::path::{Path, PathBuf};
 
 use super::plan::SetupResult;
 
-/// Writing output failed.
+/// Writing output failed. Its text names the action and the path; the OS error is its
+/// source (printed once by an error-chain printer, or by `crate::error_chain`).
 #[derive(Debug, thiserror::Error)]
-#[error("{action} {path}: {source}")]
+#[error("{action} {path}")]
 pub struct OutputError {
     /// What was being done.
     pub action: &'static str,
@@ -97,12 +98,22 @@ impl NpyWriter {
     }
 }
 
-/// Writes `bytes` to `path` through a temporary name, so a failure never leaves a
-/// half-written file under the final name.
+/// Writes `bytes` to `path` through a temporary name beside it, so a failure never leaves
+/// a half-written file under the final name; on failure the temporary file is removed
+/// and the error names `path`.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
-    let temporary = path.with_extension("partial");
-    fs::write(&temporary, bytes).map_err(io_error("cannot write", &temporary))?;
-    fs::rename(&temporary, path).map_err(io_error("cannot move into place", path))
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let temporary = path.with_file_name(format!(".{name}.partial-{}", std::process::id()));
+    let written = fs::write(&temporary, bytes)
+        .map_err(io_error("cannot write", path))
+        .and_then(|()| fs::rename(&temporary, path).map_err(io_error("cannot write", path)));
+    if written.is_err() {
+        let _ = fs::remove_file(&temporary);
+    }
+    written
 }
 
 /// Removes staging folders left by sweeps that were killed outright (SIGKILL, power loss)
@@ -119,6 +130,29 @@ fn remove_abandoned_staging(out_dir: &Path) {
         let proc = Path::new("/proc");
         if proc.is_dir() && !proc.join(pid).exists() {
             let _ = fs::remove_dir_all(entry.path());
+        }
+    }
+}
+
+/// Staging folders of this process that are still being written: a second interrupt
+/// removes them before the process exits (see [`remove_open_staging`]).
+static OPEN_STAGING: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+fn register_staging(path: &Path, open: bool) {
+    if let Ok(mut list) = OPEN_STAGING.lock() {
+        list.retain(|p| p != path);
+        if open {
+            list.push(path.to_owned());
+        }
+    }
+}
+
+/// Removes every staging folder this process is still writing: for an exit that cannot
+/// wait for the writer to clean up (a second Ctrl-C).
+pub fn remove_open_staging() {
+    if let Ok(list) = OPEN_STAGING.lock() {
+        for path in list.iter() {
+            let _ = fs::remove_dir_all(path);
         }
     }
 }
@@ -181,6 +215,7 @@ impl SweepWriter {
             fs::remove_dir_all(&staging).map_err(io_error("cannot clear", &staging))?;
         }
         fs::create_dir(&staging).map_err(io_error("cannot create folder", &staging))?;
+        register_staging(&staging, true);
         let create = |name: &str| -> Result<BufWriter<File>, OutputError> {
             let path = staging.join(name);
             Ok(BufWriter::new(
@@ -210,7 +245,7 @@ impl SweepWriter {
             header.extend(TRANSLATION_COLUMNS.iter().map(|s| s.to_string()));
         }
         let csv_path = staging.join("summary.csv");
-        writeln!(csv, "{}", header.join(",")).map_err(io_error("cannot write", &csv_path))?;
+        write_csv_record(&mut csv, &header).map_err(io_error("cannot write", &csv_path))?;
         let detour_maps = match detour_map_pixels {
             Some(n) => Some([
                 NpyWriter::create(&staging.join("detour_90.npy"), n)?,
@@ -364,7 +399,7 @@ impl SweepWriter {
             }
         }
         let csv_path = self.staging.join("summary.csv");
-        writeln!(self.csv, "{}", row.join(",")).map_err(io_error("cannot write", &csv_path))?;
+        write_csv_record(&mut self.csv, &row).map_err(io_error("cannot write", &csv_path))?;
         self.coverage.push_row(&result.map_speed_rad_s)?;
         self.coverage_unambiguous
             .push_row(&result.unambiguous_speed_rad_s)?;
@@ -407,6 +442,20 @@ impl SweepWriter {
             .filter(|n| n != "manifest.json")
             .collect();
         names.sort();
+        // An earlier run's outputs that this run does not write (its detour figures for
+        // more setups, its detour maps when this run skips detours) go: the folder then
+        // holds exactly this run's files. Files that are not sweep outputs stay.
+        let old_outputs: Vec<PathBuf> = fs::read_dir(&self.out_dir)
+            .map_err(io_error("cannot list", &self.out_dir))?
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_type().is_ok_and(|t| t.is_file()))
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| is_sweep_output(n) && !names.contains(n))
+            .map(|n| self.out_dir.join(n))
+            .collect();
+        for path in old_outputs {
+            fs::remove_file(&path).map_err(io_error("cannot remove", &path))?;
+        }
         names.push("manifest.json".to_owned());
         let mut written = Vec::new();
         for name in names {
@@ -416,6 +465,7 @@ impl SweepWriter {
             written.push(to);
         }
         fs::remove_dir(&self.staging).map_err(io_error("cannot remove", &self.staging))?;
+        register_staging(&self.staging, false);
         Ok(written)
     }
 
@@ -424,8 +474,50 @@ impl SweepWriter {
     pub fn abandon(self) {
         let staging = self.staging.clone();
         drop(self);
-        let _ = fs::remove_dir_all(staging);
+        let _ = fs::remove_dir_all(&staging);
+        register_staging(&staging, false);
     }
+}
+
+/// One CSV record (RFC 4180: fields with a comma, quote or line break are quoted, quotes
+/// doubled), written by the csv crate.
+pub fn write_csv_record(out: &mut impl Write, fields: &[String]) -> std::io::Result<()> {
+    let mut writer = csv::WriterBuilder::new().from_writer(Vec::new());
+    writer.write_record(fields).map_err(std::io::Error::other)?;
+    let bytes = writer
+        .into_inner()
+        .map_err(|e| std::io::Error::other(e.to_string()))?;
+    out.write_all(&bytes)
+}
+
+/// A whole CSV table (header and rows) as bytes, quoted as [`write_csv_record`] does.
+pub fn csv_table(rows: &[Vec<String>]) -> Vec<u8> {
+    let mut bytes = Vec::new();
+    for row in rows {
+        // Writing into memory cannot fail.
+        let _ = write_csv_record(&mut bytes, row);
+    }
+    bytes
+}
+
+/// Whether `name` is a file a sweep writes into its output folder.
+pub fn is_sweep_output(name: &str) -> bool {
+    const FIXED: [&str; 8] = [
+        "summary.json",
+        "summary.csv",
+        "coverage.npy",
+        "coverage_unambiguous.npy",
+        "detour_90.npy",
+        "detour_180.npy",
+        "translation.npy",
+        "manifest.json",
+    ];
+    let numbered = |prefix: &str| {
+        name.strip_prefix(prefix)
+            .and_then(|rest| rest.strip_suffix(".png"))
+            .is_some_and(|k| !k.is_empty() && k.bytes().all(|b| b.is_ascii_digit()))
+    };
+    FIXED.contains(&name) || numbered("detour_setup_") || numbered("translation_setup_")
 }
 
 /// Twist-mode columns of summary.csv, after the detour columns.

@@ -22,7 +22,7 @@ impl ControlsState {
     /// Fields for a freshly loaded preset: its own file, or `<name>.toml`.
     pub fn for_preset(preset: &Preset) -> Self {
         let path = if preset.origin.starts_with("bundled:") {
-            format!("{}.toml", preset.name)
+            format!("{}.toml", preset.output_name())
         } else {
             preset.origin.clone()
         };

@@ -266,5 +266,5 @@ pub fn write_png(image: &RgbaImage, path: &Path) -> Result<(), String> {
         std::fs::create_dir_all(parent)
             .map_err(|e| format!("cannot create folder {}: {e}", parent.display()))?;
     }
-    crate::sweep::output::write_atomically(path, &bytes).map_err(|e| e.to_string())
+    crate::sweep::output::write_atomically(path, &bytes).map_err(|e| crate::error_chain(&e))
 }

@@ -616,7 +616,11 @@ impl Explorer {
         let mut state = self.state.clone();
         let view = self.view;
         let dir = std::path::PathBuf::from(&self.controls.export_dir);
-        let path = dir.join(format!("{}-{}.png", state.preset.name, view.name()));
+        let path = dir.join(format!(
+            "{}-{}.png",
+            state.preset.output_name(),
+            view.name()
+        ));
         let (sender, receiver) = std::sync::mpsc::channel();
         self.export_job = Some(receiver);
         self.set_info(format!("exporting {} …", path.display()));
@@ -1048,12 +1052,12 @@ pub fn export_results(state: &ViewState, dir: &std::path::Path) -> Result<String
     if state.results.is_empty() {
         return Err("nothing to export: run a sweep first".to_owned());
     }
-    let out = dir.join(format!("{}-results", state.preset.name));
+    let out = dir.join(format!("{}-results", state.preset.output_name()));
     let pixels = crate::sweep::healpix::pixel_count(state.nside()) as usize;
     let twist = matches!(state.preset.motion, crate::model::Motion::Twist(_));
     let mut writer =
         crate::sweep::output::SweepWriter::create(&out, &state.preset.labels, pixels, None, twist)
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| crate::error_chain(&e))?;
     for result in state.results.iter() {
         let mut full = (**result).clone();
         if full.map_speed_rad_s.len() != pixels {
@@ -1072,7 +1076,7 @@ pub fn export_results(state: &ViewState, dir: &std::path::Path) -> Result<String
         }
         if let Err(error) = writer.push(&full, None) {
             writer.abandon();
-            return Err(error.to_string());
+            return Err(crate::error_chain(&error));
         }
     }
     let manifest = serde_json::json!({
@@ -1082,7 +1086,9 @@ pub fn export_results(state: &ViewState, dir: &std::path::Path) -> Result<String
         "complete": matches!(state.sweep_state, SweepState::Completed { .. }),
         "exported_by": "ringsweep gui",
     });
-    writer.finish(&manifest).map_err(|e| e.to_string())?;
+    writer
+        .finish(&manifest)
+        .map_err(|e| crate::error_chain(&e))?;
     Ok(format!(
         "wrote {} setup(s) to {}",
         state.results.len(),

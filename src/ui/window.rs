@@ -1,5 +1,6 @@
 //! The desktop window: eframe with the wgpu renderer around [`Explorer::ui`].
 
+use std::io::Write;
 use std::path::PathBuf;
 
 use super::jobs::SharedBackend;
@@ -43,7 +44,12 @@ impl eframe::App for App {
             }
             if self.idle_frames >= READY_FRAMES {
                 if let Err(error) = std::fs::write(path, b"ready\n") {
-                    eprintln!("error: cannot write {}: {error}", path.display());
+                    // Best effort: a full stderr must not panic the window.
+                    let _ = writeln!(
+                        std::io::stderr(),
+                        "error: cannot write {}: {error}",
+                        path.display()
+                    );
                 }
                 self.ready_file = None;
             } else {
