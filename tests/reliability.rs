@@ -575,3 +575,141 @@ fn gpu_and_cpu_sweeps_agree_to_the_stated_tolerances() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Random numeric arguments never panic the binary: `plan --target`, `solve --speeds`,
+/// `render --size` and `--speeds` get numbers of every size and malformed text; each run
+/// either succeeds or exits 1 (a bad value) or 2 (a bad argument) with a message, and no
+/// plan reports a detour factor below 1.
+#[test]
+fn fuzzed_numeric_arguments_never_panic() {
+    let dir = temp_dir("fuzz");
+    let preset = write_preset(&dir, "small.toml", "small", "label = \"b\"\n");
+    let preset = preset.to_str().unwrap().to_owned();
+    let mut rng = ringsweep::rng::SplitMix64::new(2026);
+    let numbers = [
+        "0",
+        "-0",
+        "1",
+        "-1",
+        "90",
+        "180",
+        "-180",
+        "359.999",
+        "1e9",
+        "-1e300",
+        "1e-300",
+        "1e400",
+        "nan",
+        "inf",
+        "-inf",
+        "0x10",
+        "1,",
+        "",
+        " ",
+        "1e",
+        "--",
+        "٣",
+        "10.000000000000001",
+    ];
+    // Every other list draws only plausible values, so that valid runs are among them.
+    let plausible = [
+        "0", "-0", "1", "-1", "2.5", "10", "90", "180", "-180", "359.999", "1e9",
+    ];
+    let mut pick = |count: usize| -> String {
+        let pool: &[&str] = if rng.below(2) == 0 {
+            &plausible
+        } else {
+            &numbers
+        };
+        (0..count)
+            .map(|_| pool[rng.below(pool.len())])
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    let mut runs = Vec::new();
+    for _ in 0..12 {
+        runs.push(vec![
+            "plan".to_owned(),
+            preset.clone(),
+            "--target".to_owned(),
+            pick(4),
+        ]);
+    }
+    for count in [3, 4, 2, 3, 3, 1] {
+        runs.push(vec![
+            "solve".to_owned(),
+            preset.clone(),
+            "--speeds".to_owned(),
+            pick(count),
+        ]);
+    }
+    for _ in 0..4 {
+        let size = format!("{}x{}", pick(1), pick(1));
+        runs.push(
+            [
+                "render",
+                &preset,
+                "--view",
+                "scene",
+                "--no-sweep",
+                "--out",
+                "f.png",
+                "--size",
+                &size,
+            ]
+            .map(str::to_owned)
+            .to_vec(),
+        );
+        runs.push(
+            [
+                "render",
+                &preset,
+                "--view",
+                "scene",
+                "--no-sweep",
+                "--out",
+                "f.png",
+                "--speeds",
+                &pick(3),
+            ]
+            .map(str::to_owned)
+            .to_vec(),
+        );
+    }
+    let mut succeeded = 0;
+    for args in &runs {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let output = run_in(&dir, &args);
+        let stderr = text(&output.stderr);
+        let code = output.status.code();
+        succeeded += usize::from(code == Some(0));
+        eprintln!("{args:?}: exit {code:?}");
+        assert!(
+            matches!(code, Some(0..=2)) && !stderr.contains("panicked"),
+            "{args:?}: exit {code:?}, {stderr}"
+        );
+        if code != Some(0) {
+            assert!(
+                !stderr.trim().is_empty(),
+                "{args:?}: failed without a message"
+            );
+        }
+        if args[0] == "plan" && code == Some(0) {
+            let report = text(&output.stdout);
+            let factor: f64 = report
+                .lines()
+                .find_map(|l| l.strip_prefix("detour_factor"))
+                .unwrap()
+                .trim()
+                .parse()
+                .unwrap();
+            assert!(factor >= 1.0, "{args:?}: detour factor {factor}");
+        }
+    }
+    eprintln!("{succeeded} of {} runs succeeded", runs.len());
+    assert!(
+        succeeded >= 2 && succeeded < runs.len(),
+        "the runs must include valid and invalid values"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -235,11 +235,7 @@ fn minimise_twist(
         .iter()
         .map(|s| s.point_mm.length())
         .fold(0.0, f64::max);
-    let lever: f64 = samples
-        .iter()
-        .map(|s| s.weight_n * s.point_mm.length())
-        .sum();
-    let force_scale: f64 = samples.iter().map(|s| s.weight_n).sum();
+    let (lever, force_scale) = residual_scales(samples);
     let mut x = [0.0; MAX_UNKNOWNS];
     let final_eps = settings.smoothing_rel * max_speed;
     let mut iterations = 0;
@@ -331,6 +327,16 @@ fn minimise_twist(
     )
 }
 
+/// The scales of the residuals: Σ c |q| (torque) and Σ c (force).
+fn residual_scales(samples: &[ContactSample]) -> (f64, f64) {
+    let lever = samples
+        .iter()
+        .map(|s| s.weight_n * s.point_mm.length())
+        .sum();
+    let force_scale = samples.iter().map(|s| s.weight_n).sum();
+    (lever, force_scale)
+}
+
 /// The answer (ω, v) with its residuals and slips.
 fn diagnose(
     samples: &[ContactSample],
@@ -342,11 +348,7 @@ fn diagnose(
     final_eps: f64,
 ) -> TwistEquilibrium {
     let n = 3 + basis.len().min(3);
-    let lever: f64 = samples
-        .iter()
-        .map(|s| s.weight_n * s.point_mm.length())
-        .sum();
-    let force_scale: f64 = samples.iter().map(|s| s.weight_n).sum();
+    let (lever, force_scale) = residual_scales(samples);
     let mut x = [0.0; MAX_UNKNOWNS];
     x[..3].copy_from_slice(&omega.to_array());
     for (k, t) in basis.iter().enumerate() {

@@ -233,8 +233,16 @@ fn live_solution_ui(ui: &mut Ui, state: &ViewState) {
             ui.monospace(format!("{:.1e} (relative)", s.residual_torque_rel));
             ui.end_row();
             ui.label("solver");
+            // One row for the solver and whether its answer is unique (MODEL.md §2).
+            let uniqueness = if s.ambiguity.unbounded {
+                ", a spin is free".to_owned()
+            } else if s.ambiguity.is_ambiguous() {
+                format!(", not unique ({:.0}°)", s.ambiguity.ambiguity_deg)
+            } else {
+                String::new()
+            };
             ui.monospace(format!(
-                "{} iterations{}",
+                "{} iterations{}{uniqueness}",
                 s.iterations,
                 if s.converged { "" } else { ", NOT converged" }
             ));
@@ -280,6 +288,10 @@ fn metric_rows(result: &SetupResult) -> Vec<(&'static str, String)> {
         (
             "unconverged solves",
             format!("{:.3} %", 100.0 * m.unconverged_fraction),
+        ),
+        (
+            "not unique (> 1°)",
+            format!("{:.1} % of solves", 100.0 * m.ambiguous_fraction),
         ),
     ];
     if let Some(t) = &m.translation {

@@ -29,6 +29,8 @@ pub struct LiveSolution {
     pub converged: bool,
     /// Below this |ω| (rad/s) the object counts as not turning (the sweeps' stall floor).
     pub stall_rad_s: f64,
+    /// How far equally good motions reach (MODEL.md §2); ω is the middle of the set.
+    pub ambiguity: crate::model::Ambiguity,
 }
 
 impl LiveSolution {
@@ -52,6 +54,7 @@ impl LiveSolution {
                     iterations: e.iterations,
                     converged: e.converged,
                     stall_rad_s,
+                    ambiguity: e.ambiguity,
                 }
             }
             Motion::Twist(free) => {
@@ -63,6 +66,7 @@ impl LiveSolution {
                     iterations: t.iterations,
                     converged: t.converged,
                     stall_rad_s,
+                    ambiguity: t.ambiguity,
                 }
             }
         }
