@@ -10,6 +10,7 @@ use ringsweep::engine::{Backend, BackendChoice, own_setup};
 use ringsweep::model::equilibrium::{SolverSettings, solve_dissipation};
 use ringsweep::preset::{Preset, fmt_vec};
 use ringsweep::sweep::detour::{PlanSegment, extract_plan};
+use ringsweep::sweep::refine::{RefineSettings, refine_plan, rotation_angle_deg};
 
 /// Arguments of `ringsweep plan`.
 #[derive(Debug, Args)]
@@ -25,6 +26,13 @@ pub struct PlanArgs {
     /// Backend for the sweep and the value iteration.
     #[arg(long, default_value = "auto", value_parser = ["auto", "gpu", "cpu"])]
     backend: String,
+    /// The refinement stops once the replayed plan ends within this angle of the target
+    /// (degrees, > 0).
+    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
+    tolerance_deg: f64,
+    /// Exit non-zero when the plan does not land within --tolerance-deg.
+    #[arg(long)]
+    strict: bool,
 }
 
 #[derive(Debug, Serialize)]
@@ -39,6 +47,16 @@ struct PlanReport {
     direct_time_s: f64,
     detour_factor: f64,
     final_error_deg: f64,
+    /// Whether `final_error_deg` is within the tolerance.
+    within_tolerance: bool,
+    tolerance_deg: f64,
+    /// The grid plan's error before the refinement (degrees).
+    grid_final_error_deg: f64,
+    /// The grid plan's total time before the refinement (s).
+    grid_total_time_s: f64,
+    /// Gauss–Newton steps of the refinement, and its wall time.
+    refinement_steps: u32,
+    refinement_ms: f64,
     grid_deg: f64,
     value_iteration_sweeps: u32,
     backend: String,
@@ -96,6 +114,12 @@ pub fn replay(preset: &Preset, segments: &[PlanSegment]) -> DQuat {
 /// Runs `ringsweep plan`.
 pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     let (axis, angle_deg) = parse_target(&args.target)?;
+    if !(args.tolerance_deg.is_finite() && args.tolerance_deg > 0.0) {
+        bail!(
+            "--tolerance-deg: {} is not a positive number of degrees",
+            args.tolerance_deg
+        );
+    }
     let preset = Preset::resolve(&args.preset)?;
     let choice = BackendChoice::from_name(&args.backend).context("--backend")?;
     let (backend, warning) = Backend::open(choice).context("--backend gpu")?;
@@ -114,19 +138,24 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             preset.name
         );
     };
-    // A half turn about the axis is the same rotation as one about its opposite; the
-    // grid may hold only one of the two.
+    // Near a half turn the rotation sits on the edge of the grid of rotation vectors,
+    // which may hold only one of its two equal forms (about the axis or its opposite) or
+    // neither: then the grid plans a slightly smaller turn (in quarter grid steps) and the
+    // refinement below lands the exact one.
     let planned = if turn_deg == 0.0 {
         Some(Vec::new())
     } else {
-        extract_plan(field, &outcome.axes, config.cost, target).or_else(|| {
-            (turn_deg == 180.0).then(|| {
-                let flipped = DQuat::from_axis_angle(-axis, turn_deg.to_radians());
-                extract_plan(field, &outcome.axes, config.cost, flipped)
-            })?
-        })
+        let near_half_turn = 180.0 - turn_deg.abs() < config.grid_deg;
+        let shortfalls = if near_half_turn { 0..=4 } else { 0..=0 };
+        shortfalls
+            .flat_map(|k| {
+                let angle = turn_deg.abs() - f64::from(k) * config.grid_deg / 4.0;
+                let sign = turn_deg.signum();
+                [axis * sign, -axis * sign].map(|a| DQuat::from_axis_angle(a, angle.to_radians()))
+            })
+            .find_map(|grid_target| extract_plan(field, &outcome.axes, config.cost, grid_target))
     };
-    let Some(segments) = planned else {
+    let Some(grid_segments) = planned else {
         bail!(
             "turning {angle_deg} deg about {} is unreachable with preset {} ({} reachable axis directions)",
             fmt_vec(axis),
@@ -134,6 +163,30 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             outcome.axes.len()
         );
     };
+    // Refine against the f64 model until the replayed plan lands (docs/model.md).
+    let settings = SolverSettings::default();
+    let omega_of =
+        |speeds: &[f64]| solve_dissipation(&preset.layout.samples(speeds), &settings).omega_rad_s;
+    let max_speeds: Vec<f64> = preset
+        .layout
+        .rings
+        .iter()
+        .map(|r| r.max_speed_mm_s)
+        .collect();
+    let started = std::time::Instant::now();
+    let refined = refine_plan(
+        &grid_segments,
+        target,
+        &omega_of,
+        &max_speeds,
+        &RefineSettings {
+            tolerance_deg: args.tolerance_deg,
+            ..RefineSettings::default()
+        },
+    );
+    let refinement_ms = started.elapsed().as_secs_f64() * 1e3;
+    let grid_total_time_s: f64 = grid_segments.iter().map(|s| s.duration_s).sum();
+    let segments = refined.segments;
     let fastest = outcome
         .axes
         .iter()
@@ -142,7 +195,6 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     let total_time_s: f64 = segments.iter().map(|s| s.duration_s).sum();
     let direct_time_s = turn_deg.to_radians().abs() / fastest;
     let reached = replay(&preset, &segments);
-    let settings = SolverSettings::default();
     let ambiguities: Vec<_> = segments
         .iter()
         .map(|s| solve_dissipation(&preset.layout.samples(&s.speeds_mm_s), &settings).ambiguity)
@@ -172,7 +224,13 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         } else {
             1.0
         },
-        final_error_deg: (2.0 * error.w.abs().clamp(0.0, 1.0).acos()).to_degrees(),
+        final_error_deg: rotation_angle_deg(error),
+        within_tolerance: rotation_angle_deg(error) <= args.tolerance_deg,
+        tolerance_deg: args.tolerance_deg,
+        grid_final_error_deg: refined.start_error_deg,
+        grid_total_time_s,
+        refinement_steps: refined.steps,
+        refinement_ms,
         grid_deg: config.grid_deg,
         value_iteration_sweeps: field.sweeps,
         backend: backend.name().to_owned(),
@@ -192,10 +250,33 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             report.segment_ambiguity_max_deg
         );
     }
+    let missed = (!report.within_tolerance).then(|| {
+        format!(
+            "the plan ends {:.3} deg from the target, more than --tolerance-deg {} (the refinement made no further progress)",
+            report.final_error_deg, report.tolerance_deg
+        )
+    });
+    if let Some(missed) = &missed {
+        note!("warning: {missed}");
+    }
     if args.json {
         outln!("{}", serde_json::to_string_pretty(&report)?);
-        return Ok(());
+    } else {
+        print_text(&report, angle_deg, axis, turn_deg)?;
     }
+    match missed {
+        Some(missed) if args.strict => bail!("--strict: {missed}"),
+        _ => Ok(()),
+    }
+}
+
+/// The plan as a table.
+fn print_text(
+    report: &PlanReport,
+    angle_deg: f64,
+    axis: DVec3,
+    turn_deg: f64,
+) -> anyhow::Result<()> {
     outln!(
         "plan for {} deg about {} with preset {} ({} segments){}",
         angle_deg,
@@ -239,6 +320,13 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         "final_error_deg  {:.3} (integrating the model through the segments; grid {} deg)",
         report.final_error_deg,
         report.grid_deg
+    );
+    outln!(
+        "refinement       {} step(s) in {:.0} ms: the grid plan ended {:.3} deg off in {:.3} s",
+        report.refinement_steps,
+        report.refinement_ms,
+        report.grid_final_error_deg,
+        report.grid_total_time_s
     );
     Ok(())
 }

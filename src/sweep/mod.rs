@@ -7,5 +7,6 @@ pub mod healpix;
 pub mod kernel_types;
 pub mod output;
 pub mod plan;
+pub mod refine;
 pub mod setup;
 pub mod solve;

@@ -1,0 +1,196 @@
+//! Plans that land: `ringsweep plan` on random complete layouts (2–4 rings, unique
+//! equilibria) and random targets, replayed here by composing the rotations that the f64
+//! `solve` gives for each segment's belt speeds.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use glam::DQuat;
+use ringsweep::model::equilibrium::{SolverSettings, solve_dissipation};
+use ringsweep::preset::Preset;
+use ringsweep::rng::SplitMix64;
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("ringsweep-plans-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A random layout on a sphere whose equilibria are unique: unequal normal forces with
+/// point contacts, or the paper's belt patches.
+fn random_preset(rng: &mut SplitMix64, rings: usize, patch: bool) -> String {
+    let mut text = format!(
+        "[object]\nshape = \"sphere\"\nradius_mm = {:.1}\n\n[model]\ncontact = \"{}\"\n\n",
+        rng.range(20.0, 40.0),
+        if patch { "patch" } else { "point" }
+    );
+    let start = rng.range(0.0, 360.0);
+    for i in 0..rings {
+        // Evenly around the sphere with some jitter, so no two contacts are opposed.
+        let azimuth =
+            (start + 360.0 * i as f64 / rings as f64 + rng.range(-25.0, 25.0)).to_radians();
+        let lift = rng.range(-0.4, 0.4);
+        text.push_str(&format!(
+            "[[rings]]\ndirection = [{:.4}, {:.4}, {lift:.3}]\nfinger_axis = [{:.3}, {:.3}, 1.0]\ntilt_deg = {:.1}\nnormal_force_n = {:.3}\n\n",
+            azimuth.cos(),
+            azimuth.sin(),
+            rng.range(-0.3, 0.3),
+            rng.range(-0.3, 0.3),
+            rng.range(20.0, 70.0),
+            if patch { 1.0 } else { rng.range(0.7, 1.3) },
+        ));
+    }
+    text.push_str("[sweep]\nspeed_samples = 2048\n\n[detour]\ngrid_deg = 20.0\ntargets = 16\n");
+    text
+}
+
+fn plan(dir: &Path, preset: &Path, target: &str) -> Option<serde_json::Value> {
+    let output = Command::new(env!("CARGO_BIN_EXE_ringsweep"))
+        .current_dir(dir)
+        .env("XDG_RUNTIME_DIR", dir)
+        .args([
+            "plan",
+            preset.to_str().unwrap(),
+            "--target",
+            target,
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    if !output.status.success() {
+        assert!(stderr.contains("unreachable"), "{target}: {stderr}");
+        return None;
+    }
+    Some(serde_json::from_slice(&output.stdout).unwrap())
+}
+
+/// The rotation the plan's segments produce, integrated here from the f64 solve.
+fn replayed(preset: &Preset, plan: &serde_json::Value) -> DQuat {
+    let settings = SolverSettings::default();
+    plan["segments"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .fold(DQuat::IDENTITY, |rotation, segment| {
+            let speeds: Vec<f64> = segment["speeds_mm_s"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect();
+            let duration = segment["duration_s"].as_f64().unwrap();
+            let answer = solve_dissipation(&preset.layout.samples(&speeds), &settings);
+            assert!(
+                !answer.underdetermined,
+                "a segment without a unique equilibrium"
+            );
+            DQuat::from_scaled_axis(answer.omega_rad_s * duration) * rotation
+        })
+}
+
+fn angle_deg(q: DQuat) -> f64 {
+    (2.0 * q.w.abs().clamp(0.0, 1.0).acos()).to_degrees()
+}
+
+/// On random complete layouts with 2, 3 and 4 rings (point contacts with unequal forces,
+/// and belt patches) and random targets, turns of 170–180° among them, every plan replayed
+/// here ends within 0.5° of its target and its reported `final_error_deg` matches that
+/// replay within 0.1°; three-ring plans are at most 10 % slower than the grid plans they
+/// refine.
+#[test]
+fn refined_plans_land_within_half_a_degree() {
+    let dir = temp_dir("land");
+    let mut rng = SplitMix64::new(20);
+    let mut landed = 0;
+    let mut by_rings = [0usize; 5];
+    for case in 0..12 {
+        let rings = 2 + case % 3;
+        let patch = case % 2 == 1;
+        let path = dir.join(format!("layout-{case}.toml"));
+        std::fs::write(&path, random_preset(&mut rng, rings, patch)).unwrap();
+        let preset = Preset::resolve(path.to_str().unwrap()).unwrap();
+        for turn in 0..2 {
+            let axis = rng.unit_vector();
+            let angle = if turn == 0 {
+                rng.range(170.0, 180.0)
+            } else {
+                rng.range(-170.0, 170.0)
+            };
+            let target = format!("{},{},{},{angle}", axis.x, axis.y, axis.z);
+            let Some(plan) = plan(&dir, &path, &target) else {
+                eprintln!("case {case} ({rings} rings): {target} unreachable");
+                continue;
+            };
+            let goal = DQuat::from_axis_angle(axis.normalize(), angle.to_radians());
+            let error = angle_deg(replayed(&preset, &plan) * goal.inverse());
+            let reported = plan["final_error_deg"].as_f64().unwrap();
+            let grid_error = plan["grid_final_error_deg"].as_f64().unwrap();
+            let (time, grid_time) = (
+                plan["total_time_s"].as_f64().unwrap(),
+                plan["grid_total_time_s"].as_f64().unwrap(),
+            );
+            eprintln!(
+                "case {case} ({rings} rings, {}): {angle:.1} deg: grid {grid_error:.3} deg in {grid_time:.2} s -> {error:.4} deg in {time:.2} s, {} steps, {:.0} ms",
+                if patch { "patch" } else { "point" },
+                plan["refinement_steps"],
+                plan["refinement_ms"].as_f64().unwrap()
+            );
+            assert!(error <= 0.5, "case {case}: {target} lands {error} deg off");
+            assert!(
+                (reported - error).abs() <= 0.1,
+                "reported {reported}, replayed {error}"
+            );
+            assert_eq!(plan["within_tolerance"], true);
+            if rings == 3 {
+                assert!(
+                    time <= 1.1 * grid_time,
+                    "case {case}: {time} s vs the grid's {grid_time} s"
+                );
+            }
+            landed += 1;
+            by_rings[rings] += 1;
+        }
+    }
+    assert!(landed >= 18, "only {landed} of 24 plans were reachable");
+    assert!(
+        by_rings[2] >= 4 && by_rings[3] >= 4 && by_rings[4] >= 4,
+        "{by_rings:?}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `--strict` turns a plan that cannot land within `--tolerance-deg` into a non-zero exit
+/// with the reason; without it the same plan warns. A tolerance that is no angle is an
+/// error.
+#[test]
+fn strict_plans_fail_when_they_cannot_land() {
+    let dir = temp_dir("strict");
+    let run = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_ringsweep"))
+            .current_dir(&dir)
+            .env("XDG_RUNTIME_DIR", &dir)
+            .args(["plan", "two-rings-sphere", "--target", "0,0,1,90"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    // Nothing lands within a nanodegree: a tolerance no plan can meet.
+    let warned = run(&["--tolerance-deg", "1e-12"]);
+    assert!(warned.status.success());
+    assert!(String::from_utf8_lossy(&warned.stderr).contains("warning: the plan ends"));
+    let strict = run(&["--tolerance-deg", "1e-12", "--strict"]);
+    assert!(!strict.status.success());
+    assert!(String::from_utf8_lossy(&strict.stderr).contains("--strict"));
+    for bad in ["0", "-1", "nan"] {
+        let output = run(&["--tolerance-deg", bad]);
+        assert!(
+            !output.status.success(),
+            "--tolerance-deg {bad} was accepted"
+        );
+        assert!(String::from_utf8_lossy(&output.stderr).contains("--tolerance-deg"));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
