@@ -603,3 +603,51 @@ fn coverage_views_mark_pixels_reached_only_by_ambiguous_equilibria() {
 fn snapshot_map_of_ambiguous_equilibria() {
     snapshot("map-ambiguous", "two-rings-point", View::Map, &[]);
 }
+
+/// A turn picked on the detour maps becomes a plan of the selected setup that lands
+/// (grid plan refined against the model); the detour view lists its segments and the
+/// scene plays it with the object's own axes.
+#[test]
+fn a_plan_picked_on_the_detour_maps_lands_and_the_scene_plays_it() {
+    let mut explorer = explorer("three-rings-sphere", View::Detours, &[]);
+    explorer.wait_for_jobs();
+    assert!(
+        explorer.state.selected_detours().is_some(),
+        "no detours computed"
+    );
+    let axis = glam::DVec3::new(0.3, -0.5, 0.8);
+    let plan = explorer.state.plan_turn(axis, 90.0, 0.0).unwrap();
+    assert!(
+        plan.final_error_deg <= 0.5,
+        "lands {} deg off",
+        plan.final_error_deg
+    );
+    // Replayed here: the orientation at the end is the target.
+    let target = glam::DQuat::from_axis_angle(axis.normalize(), 90f64.to_radians());
+    let end = plan.orientation_at(plan.total_time_s + 1.0) * target.inverse();
+    let error_deg = (2.0
+        * glam::DVec3::new(end.x, end.y, end.z)
+            .length()
+            .atan2(end.w.abs()))
+    .to_degrees();
+    assert!(
+        (error_deg - plan.final_error_deg).abs() < 0.01,
+        "{error_deg} vs {}",
+        plan.final_error_deg
+    );
+    explorer.state.plan = Some(plan);
+    let shown = texts(&frame_output([1600, 1000], 1.0, |ui| explorer.ui(ui)));
+    assert!(
+        shown.iter().any(|(t, _, _)| t.starts_with("Plan: 90°")),
+        "the detour view does not list the plan"
+    );
+    assert!(shown.iter().any(|(t, _, _)| t.starts_with("1. belts [")));
+    explorer.view = View::Scene;
+    let shown = texts(&frame_output([1600, 1000], 1.0, |ui| explorer.ui(ui)));
+    assert!(
+        shown
+            .iter()
+            .any(|(t, _, _)| t.starts_with("playing the plan for 90°"))
+    );
+    assert!(shown.iter().any(|(t, _, _)| t == "z'"));
+}

@@ -250,8 +250,15 @@ pub fn mollweide_image(data: &SphereData, width: usize, height: usize) -> ColorI
 }
 
 /// The equal-area map with graticule, axis marks and colour bar, and an optional line of
-/// text under the title.
-pub fn map_ui(ui: &mut Ui, rect: Rect, title: &str, subtitle: Option<&str>, data: &SphereData) {
+/// text under the title. Returns the rectangle of the map's ellipse (for
+/// [`map_direction`]).
+pub fn map_ui(
+    ui: &mut Ui,
+    rect: Rect,
+    title: &str,
+    subtitle: Option<&str>,
+    data: &SphereData,
+) -> Rect {
     let painter = ui.painter_at(rect);
     draw::view_frame(&painter, rect, title);
     let mut top = TITLE_PT + 24.0;
@@ -324,6 +331,15 @@ pub fn map_ui(ui: &mut Ui, rect: Rect, title: &str, subtitle: Option<&str>, data
     }
     graticule(&painter, map_rect, data.marker);
     draw::colour_bar_at_bottom(&painter, rect, 0.5, data.lo, data.hi, data.label);
+    map_rect
+}
+
+/// The direction under `pos` on a map drawn into `map_rect` (`None` outside the ellipse).
+pub fn map_direction(map_rect: Rect, pos: Pos2) -> Option<DVec3> {
+    let sqrt2 = std::f64::consts::SQRT_2;
+    let mx = f64::from((pos.x - map_rect.left()) / map_rect.width()) * 4.0 * sqrt2 - 2.0 * sqrt2;
+    let my = sqrt2 - f64::from((pos.y - map_rect.top()) / map_rect.height()) * 2.0 * sqrt2;
+    inverse_mollweide(mx, my)
 }
 
 /// Screen position of direction `d` on the map in `rect`.

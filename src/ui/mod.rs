@@ -210,6 +210,7 @@ impl Explorer {
                 self.state.results = Arc::new(Vec::new());
                 self.state.selected_setup = 0;
                 self.state.detours = None;
+                self.state.plan = None;
                 self.state.detour_error = None;
                 self.state.results_stale = false;
                 let ctx = ctx.clone();
@@ -843,7 +844,7 @@ fn coverage_map_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
                 marker: omega_marker(state),
                 unambiguous: Some(&result.unambiguous_speed_rad_s),
             };
-            map_ui(ui, rect, &title, None, &data);
+            let _ = map_ui(ui, rect, &title, None, &data);
         }
         None => placeholder_ui(ui, rect, &title, &waiting_text(state)),
     }
@@ -879,7 +880,7 @@ fn translation_map_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
                     t.translation_pixels
                 )
             });
-            map_ui(ui, rect, &title, summary.as_deref(), &data);
+            let _ = map_ui(ui, rect, &title, summary.as_deref(), &data);
         }
         _ if !matches!(state.preset.motion, crate::model::Motion::Twist(_)) => placeholder_ui(
             ui,
@@ -894,7 +895,7 @@ fn translation_map_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
 const DETOUR_LABEL: &str = "detour ratio ρ = best plan's cost / direct turn (1 = direct)";
 
 /// ρ for 90° and 180° turns about every axis, side by side, unreachable axes grey.
-fn detour_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
+fn detour_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
     let title = setup_title(state, "Detours");
     if !state.preset.detour.enabled {
         placeholder_ui(
@@ -938,16 +939,18 @@ fn detour_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
     draw::view_title(&painter, rect, &summary, draw::LABEL_PT);
     let top = rect.top() + draw::LABEL_PT + 14.0;
     let half = rect.width() / 2.0;
-    for (k, (values, what)) in [
-        (&outcome.map_90, "90° turns"),
-        (&outcome.map_180, "180° turns"),
-    ]
-    .into_iter()
-    .enumerate()
-    {
+    // The maps above, the picked plan below them.
+    let plan_top = rect.top() + rect.height() * DETOUR_MAPS_SHARE;
+    let marker = state.plan.as_ref().map(|p| (p.axis, "target"));
+    let maps = [
+        (outcome.map_90.clone(), "90° turns", 90.0),
+        (outcome.map_180.clone(), "180° turns", 180.0),
+    ];
+    let mut clicked = None;
+    for (k, (values, what, angle_deg)) in maps.iter().enumerate() {
         let pane = Rect::from_min_max(
             egui::pos2(rect.left() + k as f32 * half, top),
-            egui::pos2(rect.left() + (k + 1) as f32 * half, rect.bottom()),
+            egui::pos2(rect.left() + (k + 1) as f32 * half, plan_top),
         );
         let data = SphereData {
             values,
@@ -955,15 +958,113 @@ fn detour_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
             lo: 1.0,
             hi,
             label: DETOUR_LABEL,
-            marker: None,
+            marker: marker.filter(|_| {
+                state
+                    .plan
+                    .as_ref()
+                    .is_some_and(|p| p.angle_deg == *angle_deg)
+            }),
             unambiguous: None,
         };
-        map_ui(
+        let map_rect = map_ui(
             ui,
             pane,
             &format!("ρ for {what} about each axis"),
             None,
             &data,
+        );
+        let response = ui.interact(
+            map_rect,
+            egui::Id::unique(("detour-map", k)),
+            egui::Sense::click(),
+        );
+        if response.clicked()
+            && let Some(pos) = response.interact_pointer_pos()
+            && let Some(axis) = coverage::map_direction(map_rect, pos)
+        {
+            clicked = Some((axis, *angle_deg));
+        }
+    }
+    if let Some((axis, angle_deg)) = clicked {
+        let now = ui.input(|i| i.time);
+        match state.plan_turn(axis, angle_deg, now) {
+            Ok(plan) => state.plan = Some(plan),
+            Err(error) => state.detour_error_note = Some(error),
+        }
+    }
+    let panel = Rect::from_min_max(egui::pos2(rect.left(), plan_top), rect.max);
+    plan_panel(&ui.painter_at(panel), panel, state);
+}
+
+/// Share of the detour view's height the two maps take; the plan panel has the rest.
+const DETOUR_MAPS_SHARE: f32 = 0.66;
+/// Plan segments listed in the detour view (the rest are summed up in one line).
+const PLAN_ROWS: usize = 6;
+
+/// The picked plan as text: its target, time, landing error and segments.
+fn plan_panel(painter: &egui::Painter, rect: Rect, state: &ViewState) {
+    painter.line_segment(
+        [rect.left_top(), rect.right_top()],
+        egui::Stroke::new(1.0, Color32::from_gray(200)),
+    );
+    let mut lines = Vec::new();
+    match &state.plan {
+        None => {
+            lines.push(match &state.detour_error_note {
+                Some(error) => format!("no plan: {error}"),
+                None => "Click a map to plan that turn: the belt commands appear here and the Scene view plays them".to_owned(),
+            });
+        }
+        Some(plan) => {
+            lines.push(format!(
+                "Plan: {:.0}° about [{:+.2}, {:+.2}, {:+.2}] — {} segment(s), {:.2} s, lands {:.2}° from the target (the Scene view plays it)",
+                plan.angle_deg,
+                plan.axis.x,
+                plan.axis.y,
+                plan.axis.z,
+                plan.segments.len(),
+                plan.total_time_s,
+                plan.final_error_deg
+            ));
+            for (k, segment) in plan.segments.iter().enumerate().take(PLAN_ROWS) {
+                let speeds: Vec<String> = segment
+                    .speeds_mm_s
+                    .iter()
+                    .map(|v| format!("{v:+.1}"))
+                    .collect();
+                lines.push(format!(
+                    "{}. belts [{}] mm/s for {:.2} s: {:.1}° about [{:+.2}, {:+.2}, {:+.2}]",
+                    k + 1,
+                    speeds.join(", "),
+                    segment.duration_s,
+                    segment.angle_deg,
+                    segment.axis[0],
+                    segment.axis[1],
+                    segment.axis[2]
+                ));
+            }
+            if plan.segments.len() > PLAN_ROWS {
+                lines.push(format!(
+                    "… and {} more segment(s)",
+                    plan.segments.len() - PLAN_ROWS
+                ));
+            }
+        }
+    }
+    let line_height = draw::LABEL_PT + 6.0;
+    for (k, line) in lines.iter().enumerate() {
+        let y = rect.top() + 8.0 + k as f32 * line_height;
+        if y + line_height > rect.bottom() {
+            break;
+        }
+        draw::fitted_text(
+            painter,
+            egui::pos2(rect.left() + 10.0, y),
+            egui::Align2::LEFT_TOP,
+            line,
+            draw::LABEL_PT,
+            rect.width() - 20.0,
+            draw::INK,
         );
     }
 }

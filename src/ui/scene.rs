@@ -105,7 +105,60 @@ pub fn scene_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) -> Result<bool, 
         &projection,
         rect.right_bottom() + egui::vec2(-60.0, -60.0),
     );
+    if let Some(plan) = state.plan.as_ref().filter(|p| p.total_time_s > 0.0) {
+        // Play the plan picked on the detour maps, in a loop with a pause at the end.
+        let now = ui.input(|i| i.time);
+        let t = (now - plan.started_s)
+            .rem_euclid(plan.total_time_s + PLAN_PAUSE_S)
+            .min(plan.total_time_s);
+        object_frame(
+            &painter,
+            &projection,
+            plan.orientation_at(t),
+            1.4 * state.object_radius_mm(),
+        );
+        draw::fitted_text(
+            &painter,
+            rect.left_top() + egui::vec2(10.0, draw::TITLE_PT + 14.0),
+            Align2::LEFT_TOP,
+            &format!(
+                "playing the plan for {:.0}°: {t:.1} of {:.1} s (x' y' z': the object's own axes)",
+                plan.angle_deg, plan.total_time_s
+            ),
+            LABEL_PT,
+            rect.width() - 20.0,
+            INK,
+        );
+        ui.ctx().request_repaint();
+    }
     moved
+}
+
+/// Pause between two plays of a plan (s).
+const PLAN_PAUSE_S: f64 = 1.0;
+
+/// The object's own axes, turned by `orientation`, from its centre out to `length_mm`
+/// (past its surface).
+fn object_frame(
+    painter: &Painter,
+    projection: &Projection,
+    orientation: glam::DQuat,
+    length_mm: f64,
+) {
+    for (k, name) in ["x'", "y'", "z'"].into_iter().enumerate() {
+        let axis = orientation * [DVec3::X, DVec3::Y, DVec3::Z][k];
+        let from = projection.screen(DVec3::ZERO);
+        let tip = projection.screen(axis * length_mm);
+        arrow(painter, from, tip, 3.0, AXIS_COLOURS[k]);
+        halo_text(
+            painter,
+            tip,
+            Align2::CENTER_CENTER,
+            name,
+            LABEL_PT,
+            AXIS_COLOURS[k],
+        );
+    }
 }
 
 /// The picture without interaction (also what `render --view scene` draws).

@@ -143,6 +143,48 @@ pub struct ViewState {
     pub detours: Option<(usize, Arc<DetourOutcome>)>,
     /// Why detours are missing, when they failed.
     pub detour_error: Option<String>,
+    /// The plan picked on the detour maps, which the scene animates.
+    pub plan: Option<PlanView>,
+    /// Why the last picked plan could not be made.
+    pub detour_error_note: Option<String>,
+}
+
+/// One plan of the selected setup (MODEL.md §5): the grid plan for a turn, refined
+/// against the f64 model until it lands (`sweep::refine`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanView {
+    /// Target axis (unit, hand frame).
+    pub axis: DVec3,
+    /// Target angle (degrees).
+    pub angle_deg: f64,
+    /// The segments (belt speeds, axis, angle, duration).
+    pub segments: Vec<crate::sweep::detour::PlanSegment>,
+    /// ω of each segment (rad/s), for the animation.
+    pub omegas_rad_s: Vec<DVec3>,
+    /// Total time (s).
+    pub total_time_s: f64,
+    /// Where the replayed plan ends, from the target (degrees).
+    pub final_error_deg: f64,
+    /// The window's clock (s) when the plan was made: the animation starts there.
+    pub started_s: f64,
+}
+
+impl PlanView {
+    /// The object's orientation `t` seconds into the plan (segments composed in the hand
+    /// frame, Ṙ = [ω]× R; after the end, the final orientation).
+    pub fn orientation_at(&self, t: f64) -> glam::DQuat {
+        let mut rotation = glam::DQuat::IDENTITY;
+        let mut left = t.max(0.0);
+        for (segment, omega) in self.segments.iter().zip(&self.omegas_rad_s) {
+            let dt = left.min(segment.duration_s);
+            rotation = (glam::DQuat::from_scaled_axis(*omega * dt) * rotation).normalize();
+            left -= dt;
+            if left <= 0.0 {
+                break;
+            }
+        }
+        rotation
+    }
 }
 
 impl ViewState {
@@ -164,7 +206,69 @@ impl ViewState {
             compare: Vec::new(),
             detours: None,
             detour_error: None,
+            plan: None,
+            detour_error_note: None,
         }
+    }
+
+    /// Plans a turn of `angle_deg` about `axis` for the selected setup from its detours
+    /// (the grid plan, refined against the f64 model until it lands).
+    pub fn plan_turn(&self, axis: DVec3, angle_deg: f64, now_s: f64) -> Result<PlanView, String> {
+        let outcome = self
+            .selected_detours()
+            .ok_or_else(|| "no detours for this setup yet".to_owned())?;
+        let field = outcome
+            .field
+            .as_ref()
+            .ok_or_else(|| "no rotation is reachable in this setup".to_owned())?;
+        let layout = &self
+            .selected()
+            .ok_or_else(|| "no sweep result".to_owned())?
+            .setup
+            .layout;
+        let axis = axis.normalize();
+        let target = glam::DQuat::from_axis_angle(axis, angle_deg.to_radians());
+        let flipped = glam::DQuat::from_axis_angle(-axis, angle_deg.to_radians());
+        let grid = crate::sweep::detour::extract_plan(
+            field,
+            &outcome.axes,
+            self.preset.detour.cost,
+            target,
+        )
+        .or_else(|| {
+            crate::sweep::detour::extract_plan(
+                field,
+                &outcome.axes,
+                self.preset.detour.cost,
+                flipped,
+            )
+        })
+        .ok_or_else(|| format!("a {angle_deg:.0}° turn about this axis is unreachable"))?;
+        let settings = SolverSettings::default();
+        let omega_of = |speeds: &[f64]| {
+            equilibrium::solve_dissipation(&layout.samples(speeds), &settings).omega_rad_s
+        };
+        let max_speeds: Vec<f64> = layout.rings.iter().map(|r| r.max_speed_mm_s).collect();
+        let refined = crate::sweep::refine::refine_plan(
+            &grid,
+            target,
+            &omega_of,
+            &max_speeds,
+            &crate::sweep::refine::RefineSettings::default(),
+        );
+        Ok(PlanView {
+            axis,
+            angle_deg,
+            omegas_rad_s: refined
+                .segments
+                .iter()
+                .map(|s| omega_of(&s.speeds_mm_s))
+                .collect(),
+            total_time_s: refined.segments.iter().map(|s| s.duration_s).sum(),
+            final_error_deg: refined.final_error_deg,
+            segments: refined.segments,
+            started_s: now_s,
+        })
     }
 
     /// Re-solves for the current speeds (after any change of layout or speeds).
@@ -192,6 +296,7 @@ impl ViewState {
         })?;
         self.preset.layout = layout;
         self.detours = None;
+        self.plan = None;
         self.resolve();
         Ok(())
     }
