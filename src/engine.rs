@@ -173,13 +173,13 @@ pub fn run_sweep(
     let started = Instant::now();
     let total = plan.total_solves();
     let mut done = 0u64;
-    let mut first = 0u64;
+    let mut first = plan.setups.start;
     progress(0, total);
-    while first < plan.setup_count() {
+    while first < plan.setups.end {
         if cancel.load(Ordering::Relaxed) {
             return Ok(SweepStatus::Cancelled);
         }
-        let count = (plan.setup_count() - first).min(u64::from(plan.batch_setups)) as u32;
+        let count = (plan.setups.end - first).min(u64::from(plan.batch_setups)) as u32;
         let (setups, input) = plan.batch(first, count)?;
         let output = match backend {
             Backend::Gpu { ctx, kernels, .. } => {

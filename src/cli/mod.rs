@@ -6,6 +6,7 @@ pub mod streams;
 mod bench;
 mod compare;
 pub mod gui;
+mod merge;
 mod models;
 mod plan;
 mod progress;
@@ -35,6 +36,8 @@ enum Command {
     Presets,
     /// Sweep a preset: coverage maps and metrics per setup, written to a folder.
     Sweep(sweep::SweepArgs),
+    /// Join the folders of a sharded sweep (`sweep --shard K/N`) into one sweep's folder.
+    Merge(merge::MergeArgs),
     /// Equilibrium solves per second: GPU kernel and CPU twin on the same work.
     Bench(bench::BenchArgs),
     /// The best plan found to turn the object about a hand-frame axis, with belt commands.
@@ -61,6 +64,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Render(args) => render::run(&args),
         Command::Solve(args) => solve::run(&args),
         Command::Sweep(args) => sweep::run(&args),
+        Command::Merge(args) => merge::run(&args),
         Command::Bench(args) => bench::run(&args),
         Command::Plan(args) => plan::run(&args),
         Command::Study(args) => study::run(&args),

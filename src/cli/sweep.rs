@@ -12,7 +12,7 @@ use ringsweep::model::EquilibriumModel;
 use ringsweep::preset::Preset;
 use ringsweep::sweep::healpix::pixel_spacing_deg;
 use ringsweep::sweep::output::{DetourRow, SweepWriter};
-use ringsweep::sweep::plan::SweepPlan;
+use ringsweep::sweep::plan::{Shard, SweepPlan};
 
 use super::progress::{Progress, compact};
 
@@ -30,6 +30,39 @@ pub struct SweepArgs {
     /// Equilibrium model; defaults to the preset's `[model] equilibrium`.
     #[arg(long, value_parser = ["dissipation", "paper"])]
     model: Option<String>,
+    /// Only shard K of N (K in 1..=N): a contiguous share of the setups, for a cluster
+    /// job array; `ringsweep merge` joins the shards' folders into one sweep.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<String>,
+}
+
+/// Parses `--shard K/N`.
+pub fn parse_shard(text: &str, setups: u64) -> anyhow::Result<Shard> {
+    let parse = |part: &str| part.trim().parse::<u64>().ok();
+    let Some((k, n)) = text
+        .split_once('/')
+        .and_then(|(k, n)| Some((parse(k)?, parse(n)?)))
+    else {
+        bail!("--shard takes K/N, two whole numbers such as 3/16; got `{text}`");
+    };
+    if n == 0 || k == 0 || k > n {
+        bail!("--shard {text}: K must be in 1..=N (shards are counted from 1)");
+    }
+    if n > setups {
+        bail!("--shard {text}: {n} shards for a sweep of {setups} setup(s) would leave some empty");
+    }
+    Ok(Shard { index: k, count: n })
+}
+
+/// What identifies a sweep's results: a shard's manifest must match its siblings' here.
+pub fn sweep_identity(manifest: &serde_json::Value) -> serde_json::Value {
+    serde_json::json!({
+        "preset_hash_fnv1a64": manifest["preset_hash_fnv1a64"],
+        "ringsweep_version": manifest["ringsweep_version"],
+        "model": manifest["model"],
+        "seed": manifest["seed"],
+        "setups_total": manifest["setups_total"],
+    })
 }
 
 /// A Ctrl-C (and SIGTERM / SIGHUP) flag shared with the handler (installed once per
@@ -56,17 +89,52 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         Some(name) => EquilibriumModel::from_name(name).context("--model")?,
         None => preset.equilibrium,
     };
-    let plan =
+    let mut plan =
         SweepPlan::new(&preset, model).with_context(|| format!("preset {}", preset.origin))?;
+    let all_setups = plan.setup_count();
+    let shard = match &args.shard {
+        Some(text) => Some(parse_shard(text, all_setups)?),
+        None => None,
+    };
+    if let Some(shard) = shard {
+        plan.restrict_to(shard);
+    }
     let choice = BackendChoice::from_name(&args.backend).context("--backend")?;
     let (backend, warning) = Backend::open(choice).context("--backend gpu")?;
     if let Some(warning) = warning {
         note!("{warning}");
     }
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("ringsweep-out").join(preset.output_name()));
+    let out = args.out.clone().unwrap_or_else(|| {
+        let name = match shard {
+            Some(s) => format!("{}-shard-{}-of-{}", preset.output_name(), s.index, s.count),
+            None => preset.output_name(),
+        };
+        PathBuf::from("ringsweep-out").join(name)
+    });
+    let identity = serde_json::json!({
+        "preset_hash_fnv1a64": ringsweep::hash::fnv1a64_hex(preset.text.as_bytes()),
+        "ringsweep_version": env!("CARGO_PKG_VERSION"),
+        "model": model.name(),
+        "seed": plan.seed,
+        "setups_total": all_setups,
+    });
+    // A shard whose folder already holds it, complete, is done (a re-queued job).
+    if let Some(shard) = shard
+        && let Ok(text) = std::fs::read_to_string(out.join("manifest.json"))
+        && let Ok(existing) = serde_json::from_str::<serde_json::Value>(&text)
+        && sweep_identity(&existing) == identity
+        && existing["shard"]["index"] == shard.index
+        && existing["shard"]["count"] == shard.count
+    {
+        note!(
+            "shard {}/{} of {} is already complete in {}; nothing to do",
+            shard.index,
+            shard.count,
+            preset.name,
+            out.display()
+        );
+        return Ok(());
+    }
     note!(
         "sweep {}: {} setup(s) x {} speed samples = {} solves ({} model, {} contact), seed {}",
         preset.name,
@@ -185,6 +253,13 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         "model": model.name(),
         "seed": plan.seed,
         "setups": plan.setup_count(),
+        "setups_total": all_setups,
+        "shard": shard.map(|s| serde_json::json!({
+            "index": s.index,
+            "count": s.count,
+            "first_setup": plan.setups.start,
+            "end_setup": plan.setups.end,
+        })),
         "speed_samples_per_setup": plan.samples_per_setup,
         "solves": plan.total_solves(),
         "nside": plan.coverage.nside,

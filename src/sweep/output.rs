@@ -188,8 +188,9 @@ pub struct DetourRow<'a> {
     pub map_nside: u32,
 }
 
-/// Detour figures are drawn for this many setups (the first ones).
-pub const DETOUR_FIGURES: usize = 8;
+/// Detour (and translation) figures are drawn for the setups with an index below this
+/// (the first ones of the sweep, whichever shard computes them).
+pub const DETOUR_FIGURES: u64 = 8;
 
 fn fmt_f64(x: f64) -> String {
     if x.is_finite() {
@@ -208,14 +209,7 @@ impl SweepWriter {
         detour_map_pixels: Option<usize>,
         twist: bool,
     ) -> Result<Self, OutputError> {
-        fs::create_dir_all(out_dir).map_err(io_error("cannot create folder", out_dir))?;
-        remove_abandoned_staging(out_dir);
-        let staging = out_dir.join(format!(".ringsweep-partial-{}", std::process::id()));
-        if staging.exists() {
-            fs::remove_dir_all(&staging).map_err(io_error("cannot clear", &staging))?;
-        }
-        fs::create_dir(&staging).map_err(io_error("cannot create folder", &staging))?;
-        register_staging(&staging, true);
+        let staging = create_staging(out_dir)?;
         let create = |name: &str| -> Result<BufWriter<File>, OutputError> {
             let path = staging.join(name);
             Ok(BufWriter::new(
@@ -350,7 +344,7 @@ impl SweepWriter {
                 m90.push_row(d.map_90)?;
                 m180.push_row(d.map_180)?;
             }
-            if self.rows < DETOUR_FIGURES as u64 {
+            if result.setup.index < DETOUR_FIGURES {
                 let title = format!(
                     "DETOUR FACTOR, SETUP {} (TILT {} DEG)",
                     result.setup.index,
@@ -385,7 +379,7 @@ impl SweepWriter {
             (&mut self.translation, &result.translation_speed_mm_s)
         {
             writer.push_row(speeds)?;
-            if self.rows < DETOUR_FIGURES as u64 {
+            if result.setup.index < DETOUR_FIGURES {
                 let title = format!("TRANSLATION, SETUP {}", result.setup.index);
                 let figure = crate::figure::translation_figure(&title, speeds, self.nside);
                 let path = self
@@ -427,46 +421,7 @@ impl SweepWriter {
         if let Some(translation) = self.translation.take() {
             translation.finish()?;
         }
-        let manifest_path = self.staging.join("manifest.json");
-        let text = serde_json::to_string_pretty(manifest).unwrap_or_default();
-        fs::write(&manifest_path, text + "\n").map_err(io_error("cannot write", &manifest_path))?;
-        // An old manifest would vouch for a mix of old and new files while they move.
-        let old_manifest = self.out_dir.join("manifest.json");
-        if old_manifest.exists() {
-            fs::remove_file(&old_manifest).map_err(io_error("cannot remove", &old_manifest))?;
-        }
-        // Everything but the manifest first, then the manifest that vouches for them.
-        let mut names: Vec<String> = fs::read_dir(&self.staging)
-            .map_err(io_error("cannot list", &self.staging))?
-            .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
-            .filter(|n| n != "manifest.json")
-            .collect();
-        names.sort();
-        // An earlier run's outputs that this run does not write (its detour figures for
-        // more setups, its detour maps when this run skips detours) go: the folder then
-        // holds exactly this run's files. Files that are not sweep outputs stay.
-        let old_outputs: Vec<PathBuf> = fs::read_dir(&self.out_dir)
-            .map_err(io_error("cannot list", &self.out_dir))?
-            .filter_map(|e| e.ok())
-            .filter(|e| e.file_type().is_ok_and(|t| t.is_file()))
-            .map(|e| e.file_name().to_string_lossy().into_owned())
-            .filter(|n| is_sweep_output(n) && !names.contains(n))
-            .map(|n| self.out_dir.join(n))
-            .collect();
-        for path in old_outputs {
-            fs::remove_file(&path).map_err(io_error("cannot remove", &path))?;
-        }
-        names.push("manifest.json".to_owned());
-        let mut written = Vec::new();
-        for name in names {
-            let to = self.out_dir.join(&name);
-            fs::rename(self.staging.join(&name), &to)
-                .map_err(io_error("cannot move into place", &to))?;
-            written.push(to);
-        }
-        fs::remove_dir(&self.staging).map_err(io_error("cannot remove", &self.staging))?;
-        register_staging(&self.staging, false);
-        Ok(written)
+        publish(&self.staging, &self.out_dir, manifest)
     }
 
     /// Deletes the staging folder (cancel or failure); the output folder keeps whatever
@@ -474,9 +429,93 @@ impl SweepWriter {
     pub fn abandon(self) {
         let staging = self.staging.clone();
         drop(self);
-        let _ = fs::remove_dir_all(&staging);
-        register_staging(&staging, false);
+        discard_staging(&staging);
     }
+}
+
+/// A new staging folder inside `out_dir` (created if missing), registered so that a
+/// second interrupt removes it.
+pub fn create_staging(out_dir: &Path) -> Result<PathBuf, OutputError> {
+    fs::create_dir_all(out_dir).map_err(io_error("cannot create folder", out_dir))?;
+    remove_abandoned_staging(out_dir);
+    let staging = out_dir.join(format!(".ringsweep-partial-{}", std::process::id()));
+    if staging.exists() {
+        fs::remove_dir_all(&staging).map_err(io_error("cannot clear", &staging))?;
+    }
+    fs::create_dir(&staging).map_err(io_error("cannot create folder", &staging))?;
+    register_staging(&staging, true);
+    Ok(staging)
+}
+
+/// Removes a staging folder that will not be published.
+pub fn discard_staging(staging: &Path) {
+    let _ = fs::remove_dir_all(staging);
+    register_staging(staging, false);
+}
+
+/// Writes `manifest` into the complete `staging` folder and moves its files into
+/// `out_dir`: everything but the manifest first, then the manifest that vouches for them.
+/// An earlier run's sweep outputs that this one does not write go, so that the folder
+/// then holds exactly this run's files (files that are not sweep outputs stay).
+pub fn publish(
+    staging: &Path,
+    out_dir: &Path,
+    manifest: &serde_json::Value,
+) -> Result<Vec<PathBuf>, OutputError> {
+    let manifest_path = staging.join("manifest.json");
+    let text = serde_json::to_string_pretty(manifest).unwrap_or_default();
+    fs::write(&manifest_path, text + "\n").map_err(io_error("cannot write", &manifest_path))?;
+    // An old manifest would vouch for a mix of old and new files while they move.
+    let old_manifest = out_dir.join("manifest.json");
+    if old_manifest.exists() {
+        fs::remove_file(&old_manifest).map_err(io_error("cannot remove", &old_manifest))?;
+    }
+    let mut names: Vec<String> = fs::read_dir(staging)
+        .map_err(io_error("cannot list", staging))?
+        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+        .filter(|n| n != "manifest.json")
+        .collect();
+    names.sort();
+    let old_outputs: Vec<PathBuf> = fs::read_dir(out_dir)
+        .map_err(io_error("cannot list", out_dir))?
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_type().is_ok_and(|t| t.is_file()))
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| is_sweep_output(n) && !names.contains(n))
+        .map(|n| out_dir.join(n))
+        .collect();
+    for path in old_outputs {
+        fs::remove_file(&path).map_err(io_error("cannot remove", &path))?;
+    }
+    names.push("manifest.json".to_owned());
+    let mut written = Vec::new();
+    for name in names {
+        let to = out_dir.join(&name);
+        fs::rename(staging.join(&name), &to).map_err(io_error("cannot move into place", &to))?;
+        written.push(to);
+    }
+    fs::remove_dir(staging).map_err(io_error("cannot remove", staging))?;
+    register_staging(staging, false);
+    Ok(written)
+}
+
+/// The header block of an .npy file of `rows` × `columns` little-endian f32 (the fixed
+/// 128-byte layout every ringsweep .npy file has).
+pub fn npy_header_bytes(rows: u64, columns: usize) -> Vec<u8> {
+    npy_header(rows, columns)
+}
+
+/// Length of the header of every .npy file ringsweep writes.
+pub const NPY_HEADER_BYTES: usize = NPY_HEADER_LEN;
+
+/// The (rows, columns) an .npy header of ours declares, `None` if it is not one.
+pub fn npy_shape(bytes: &[u8]) -> Option<(u64, usize)> {
+    let header = std::str::from_utf8(bytes.get(10..NPY_HEADER_LEN)?).ok()?;
+    let shape = header.split("'shape': (").nth(1)?.split(')').next()?;
+    let mut parts = shape.split(',').map(str::trim);
+    let rows = parts.next()?.parse().ok()?;
+    let columns = parts.next()?.parse().ok()?;
+    Some((rows, columns))
 }
 
 /// One CSV record (RFC 4180: fields with a comma, quote or line break are quoted, quotes

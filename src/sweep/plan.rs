@@ -62,6 +62,27 @@ pub struct SweepPlan {
     pub batch_setups: u32,
     /// Twist mode: orthonormal free translation directions (empty: rotation only).
     pub free_directions: Vec<glam::DVec3>,
+    /// The setups this run computes (all of them, or one shard's share).
+    pub setups: std::ops::Range<u64>,
+}
+
+/// One share of a sweep for a cluster job: shard `index` (1-based) of `count`, a
+/// contiguous range of setups in setup order. Its setups get exactly the results a full
+/// run gives them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Shard {
+    /// Which share, 1..=count.
+    pub index: u64,
+    /// How many shares.
+    pub count: u64,
+}
+
+impl Shard {
+    /// The setups of this shard among `setups` in all: [⌊(k−1)S/N⌋, ⌊kS/N⌋).
+    pub fn range(&self, setups: u64) -> std::ops::Range<u64> {
+        let at = |k: u64| (u128::from(k) * u128::from(setups) / u128::from(self.count)) as u64;
+        at(self.index - 1)..at(self.index)
+    }
 }
 
 /// One setup's results.
@@ -165,7 +186,6 @@ impl SweepPlan {
             targets.len() as u32,
         );
         Ok(Self {
-            space,
             model,
             seed: preset.sweep.seed,
             samples_per_setup: preset.sweep.speed_samples,
@@ -173,12 +193,19 @@ impl SweepPlan {
             targets,
             batch_setups: batch,
             free_directions,
+            setups: 0..space.count(),
+            space,
         })
     }
 
-    /// Number of setups.
+    /// Restricts the plan to one shard's setups.
+    pub fn restrict_to(&mut self, shard: Shard) {
+        self.setups = shard.range(self.space.count());
+    }
+
+    /// Number of setups this run computes (a shard's share, or all).
     pub fn setup_count(&self) -> u64 {
-        self.space.count()
+        self.setups.end - self.setups.start
     }
 
     /// Total equilibrium solves.
