@@ -41,8 +41,13 @@ fn files(dir: &Path) -> Vec<String> {
     names
 }
 
-/// A ten-setup tilt sweep, small enough to run four times.
+/// A ten-setup tilt sweep with detours, small enough to run four times.
 fn preset(dir: &Path, seed: u32) -> PathBuf {
+    preset_with(dir, seed, true)
+}
+
+/// [`preset`], with or without detours.
+fn preset_with(dir: &Path, seed: u32, detours: bool) -> PathBuf {
     let text = std::fs::read_to_string(
         Path::new(env!("CARGO_MANIFEST_DIR")).join("presets/three-rings-tilt-sweep.toml"),
     )
@@ -54,17 +59,29 @@ fn preset(dir: &Path, seed: u32) -> PathBuf {
         "tilt_deg = { from = 10.0, to = 80.0, steps = 10 }",
     );
     assert!(text.contains("steps = 10") && text.contains("speed_samples = 512"));
-    let path = dir.join(format!("tilts-{seed}.toml"));
-    std::fs::write(&path, text + "\n[detour]\ngrid_deg = 30.0\ntargets = 16\n").unwrap();
+    let path = dir.join(format!("tilts-{seed}-{detours}.toml"));
+    let detour = if detours {
+        "\n[detour]\ngrid_deg = 30.0\ntargets = 16\n"
+    } else {
+        "\n[detour]\nenabled = false\n"
+    };
+    std::fs::write(&path, text + detour).unwrap();
     path
 }
 
 /// Three shards, run out of order and merged in another order, give byte-identical .npy
-/// files, summary.csv and figures and equal summary.json values to one full sweep.
+/// files, summary.csv and figures and equal summary.json values to one full sweep, with
+/// detours and without.
 #[test]
 fn merged_shards_equal_one_sweep() {
-    let dir = temp_dir("equal");
-    let preset = preset(&dir, 1);
+    for detours in [true, false] {
+        merged_shards_equal_one_sweep_of(detours);
+    }
+}
+
+fn merged_shards_equal_one_sweep_of(detours: bool) {
+    let dir = temp_dir(&format!("equal-{detours}"));
+    let preset = preset_with(&dir, 1, detours);
     let preset = preset.to_str().unwrap();
     ok(&ringsweep(&dir, &["sweep", preset, "--out", "full"]));
     for k in [2, 3, 1] {
@@ -107,7 +124,12 @@ fn merged_shards_equal_one_sweep() {
             );
         }
     }
-    assert!(files(&full).contains(&"detour_setup_7.png".to_owned()));
+    assert_eq!(
+        files(&full).contains(&"detour_setup_7.png".to_owned()),
+        detours,
+        "{:?}",
+        files(&full)
+    );
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(merged.join("manifest.json")).unwrap())
             .unwrap();
