@@ -113,8 +113,9 @@ pub struct Equilibrium {
     pub smoothing_mm_s: f64,
 }
 
-/// The natural scales of a contact set: largest belt speed and largest lever arm.
-fn scales(samples: &[ContactSample]) -> (f64, f64) {
+/// The natural scales of a contact set: largest belt speed (mm/s) and largest lever arm
+/// (mm).
+pub fn scales(samples: &[ContactSample]) -> (f64, f64) {
     let max_speed = samples
         .iter()
         .map(|s| s.belt_velocity_mm_s.length())

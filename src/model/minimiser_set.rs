@@ -146,14 +146,7 @@ pub fn measure(
     omega_rad_s: DVec3,
     velocity_mm_s: DVec3,
 ) -> Ambiguity {
-    let max_speed = samples
-        .iter()
-        .map(|s| s.belt_velocity_mm_s.length())
-        .fold(0.0, f64::max);
-    let radius_mm = samples
-        .iter()
-        .map(|s| s.point_mm.length())
-        .fold(0.0, f64::max);
+    let (max_speed, radius_mm) = super::equilibrium::scales(samples);
     if max_speed == 0.0 || radius_mm == 0.0 {
         return Ambiguity::default();
     }

@@ -227,14 +227,7 @@ fn minimise_twist(
     settings: &SolverSettings,
 ) -> TwistEquilibrium {
     let n = 3 + basis.len().min(3);
-    let max_speed = samples
-        .iter()
-        .map(|s| s.belt_velocity_mm_s.length())
-        .fold(0.0, f64::max);
-    let max_radius = samples
-        .iter()
-        .map(|s| s.point_mm.length())
-        .fold(0.0, f64::max);
+    let (max_speed, max_radius) = super::equilibrium::scales(samples);
     let (lever, force_scale) = residual_scales(samples);
     let mut x = [0.0; MAX_UNKNOWNS];
     let final_eps = settings.smoothing_rel * max_speed;
