@@ -1037,3 +1037,74 @@ fn twist_ambiguity_matches_reference() {
         "no twist case has a set of minimisers wider than 1°"
     );
 }
+
+/// `solve`'s `power_mw` (friction energy issue): the frictional power P = Σ μN/M |σ| at the
+/// reported motion equals the reference's least power p* within 0.5 % (it is a minimiser),
+/// and the rings' shares add up to it, on random presets with 2–4 rings, point and patch
+/// contacts.
+#[test]
+fn solve_reports_the_least_frictional_power() {
+    let dir = std::env::temp_dir().join(format!("ringsweep-power-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut rng = SplitMix64::new(816);
+    for case in 0..12 {
+        let rings = 2 + case % 3;
+        let contact = if case % 2 == 0 { "point" } else { "patch" };
+        let mut text = format!(
+            "[object]\nshape = \"sphere\"\nradius_mm = {:.2}\n\n[model]\ncontact = \"{contact}\"\n\n",
+            rng.range(20.0, 40.0)
+        );
+        for i in 0..rings {
+            let azimuth = (i as f64 * 360.0 / rings as f64 + rng.range(-30.0, 30.0)).to_radians();
+            text.push_str(&format!(
+                "[[rings]]\ndirection = [{:.4}, {:.4}, {:.3}]\nfinger_axis = [0.1, 0.2, 1.0]\ntilt_deg = {:.1}\nnormal_force_n = {:.3}\n\n",
+                azimuth.cos(),
+                azimuth.sin(),
+                rng.range(-0.3, 0.3),
+                rng.range(10.0, 80.0),
+                rng.range(0.5, 1.5)
+            ));
+        }
+        let path = dir.join(format!("power-{case}.toml"));
+        std::fs::write(&path, &text).unwrap();
+        let speeds: Vec<f64> = (0..rings).map(|_| rng.range(-10.0, 10.0)).collect();
+        let speeds_text: Vec<String> = speeds.iter().map(|s| format!("{s:.4}")).collect();
+        let output = std::process::Command::new(env!("CARGO_BIN_EXE_ringsweep"))
+            .args([
+                "solve",
+                path.to_str().unwrap(),
+                "--speeds",
+                &speeds_text.join(","),
+                "--json",
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+        let power = json["power_mw"].as_f64().unwrap();
+        let shares: f64 = json["rings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r["power_mw"].as_f64().unwrap())
+            .sum();
+        let preset = ringsweep::preset::Preset::resolve(path.to_str().unwrap()).unwrap();
+        let parsed: Vec<f64> = speeds_text.iter().map(|s| s.parse().unwrap()).collect();
+        let reference = near_minimisers(&preset.layout.samples(&parsed), &[]);
+        eprintln!(
+            "case {case}: {rings} rings, {contact}: power_mw {power:.6}, reference p* {:.6}",
+            reference.p_star
+        );
+        assert!(
+            (power - reference.p_star).abs() <= 0.005 * reference.p_star + 1e-9,
+            "case {case}: power_mw {power}, reference {}",
+            reference.p_star
+        );
+        assert!((shares - power).abs() <= 1e-9 * power.max(1.0));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -39,6 +39,8 @@ struct RingReport {
     /// |slip_mm_s|.
     slip_speed_mm_s: f64,
     sticking: bool,
+    /// This ring's share of the frictional power, Σ μN/M |σ| over its samples (mW).
+    power_mw: f64,
 }
 
 /// The JSON report (keys are a user contract; see the README).
@@ -75,6 +77,10 @@ struct SolveReport {
     velocity_set_mm_s: Option<Vec<[f64; 3]>>,
     /// The set of least-power motions is unbounded (a spin or slide costs nothing).
     free_motion: bool,
+    /// Frictional power the belts lose at this motion, P = Σ μN/M |σ| over the contact
+    /// samples (N·mm/s = mW; MODEL.md §8): the least any motion achieves for the
+    /// dissipation model; for the paper model, the power of its motion.
+    power_mw: f64,
     rings: Vec<RingReport>,
     omega_paper_rad_s: [f64; 3],
     /// Angle between this answer and the paper model's (degrees), `null` if either is zero.
@@ -154,7 +160,7 @@ fn report(preset: &Preset, speeds: &[f64], model: EquilibriumModel) -> SolveRepo
     // Below the sweeps' stall floor the object does not turn: no axis to report.
     let negligible = preset.coverage.stall_rel * max_speed / max_radius.max(1e-300);
     let sticking_limit = settings.sticking_slip_rel * max_speed;
-    let rings = preset
+    let rings: Vec<RingReport> = preset
         .layout
         .geometry
         .iter()
@@ -167,6 +173,10 @@ fn report(preset: &Preset, speeds: &[f64], model: EquilibriumModel) -> SolveRepo
             let sticking = ring_slips
                 .clone()
                 .all(|(_, slip)| slip.length() <= sticking_limit);
+            let power_mw = ring_slips
+                .clone()
+                .map(|(s, slip)| s.weight_n * slip.length())
+                .sum();
             let centre = ring_slips.map(|(_, slip)| *slip).sum::<DVec3>()
                 / preset.layout.contact.samples_per_ring() as f64;
             RingReport {
@@ -178,11 +188,13 @@ fn report(preset: &Preset, speeds: &[f64], model: EquilibriumModel) -> SolveRepo
                 slip_mm_s: arr(centre),
                 slip_speed_mm_s: centre.length(),
                 sticking,
+                power_mw,
             }
         })
         .collect();
     let speed = answer.omega_rad_s.length();
     let is_twist = matches!(preset.motion, Motion::Twist(_));
+    let power_mw = rings.iter().map(|r| r.power_mw).sum();
     SolveReport {
         preset: preset.name.clone(),
         model,
@@ -224,6 +236,7 @@ fn report(preset: &Preset, speeds: &[f64], model: EquilibriumModel) -> SolveRepo
                 .collect()
         }),
         free_motion: answer.ambiguity.unbounded,
+        power_mw,
         rings,
         omega_paper_rad_s: arr(paper.omega_rad_s),
         angle_to_paper_deg: angle_deg(answer.omega_rad_s, paper.omega_rad_s, negligible),
@@ -269,6 +282,10 @@ fn print_text(r: &SolveReport) -> anyhow::Result<()> {
         r.residual_torque_rel
     );
     outln!("underdetermined {}", uniqueness_text(r));
+    outln!(
+        "power_mw      {:.4} (frictional power the belts lose, N·mm/s)",
+        r.power_mw
+    );
     if let Some(ends) = &r.omega_set_rad_s {
         for (k, end) in ends.iter().enumerate() {
             let velocity = r
@@ -287,18 +304,19 @@ fn print_text(r: &SolveReport) -> anyhow::Result<()> {
     outln!("paper model   {}   ({angle})", v(r.omega_paper_rad_s));
     outln!();
     outln!(
-        "{:<10} {:>9}  {:<24} {:<24} {:<24} {:<24} {:>10} sticking",
+        "{:<10} {:>9}  {:<24} {:<24} {:<24} {:<24} {:>10} {:>9} sticking",
         "ring",
         "speed",
         "contact_mm",
         "normal",
         "belt_dir",
         "slip_mm_s",
-        "|slip|"
+        "|slip|",
+        "power_mw"
     );
     for ring in &r.rings {
         outln!(
-            "{:<10} {:>9.3}  {:<24} {:<24} {:<24} {:<24} {:>10.4} {}",
+            "{:<10} {:>9.3}  {:<24} {:<24} {:<24} {:<24} {:>10.4} {:>9.4} {}",
             ring.label,
             ring.speed_mm_s,
             v(ring.contact_mm),
@@ -306,6 +324,7 @@ fn print_text(r: &SolveReport) -> anyhow::Result<()> {
             v(ring.belt_dir),
             v(ring.slip_mm_s),
             ring.slip_speed_mm_s,
+            ring.power_mw,
             if ring.sticking { "yes" } else { "no" }
         );
     }
