@@ -10,7 +10,9 @@ use ringsweep::model::equilibrium::{self, EquilibriumModel, SolverSettings};
 use ringsweep::model::{ContactModel, Layout, RingSpec};
 use ringsweep::rng::SplitMix64;
 use ringsweep::sweep::coverage::BatchInput;
-use ringsweep::sweep::kernel_types::{GpuParams, MODEL_DISSIPATION, MODEL_PAPER, gpu_setup_data};
+use ringsweep::sweep::kernel_types::{
+    GpuParams, GpuSample, GpuSetup, MODEL_DISSIPATION, MODEL_PAPER, gpu_setup_data,
+};
 use ringsweep::sweep::solve::{evaluate, speed_vector};
 
 mod common;
@@ -76,6 +78,30 @@ fn input_for(layouts: &[Layout], model: u32, samples_per_setup: u32) -> BatchInp
     input
 }
 
+/// A setup's contact samples and ring speed limits in the batch input.
+fn setup_data<'a>(input: &'a BatchInput, setup: &GpuSetup) -> (&'a [GpuSample], &'a [f32]) {
+    let samples = &input.samples
+        [setup.sample_start as usize..(setup.sample_start + setup.sample_count) as usize];
+    let max_speeds = &input.max_speeds_mm_s
+        [setup.ring_start as usize..(setup.ring_start + setup.ring_count) as usize];
+    (samples, max_speeds)
+}
+
+/// The belt speeds of speed sample `sample`, as the f64 solver takes them.
+fn speeds_f64(
+    input: &BatchInput,
+    setup: &GpuSetup,
+    max_speeds: &[f32],
+    layout: &Layout,
+    sample: u32,
+) -> Vec<f64> {
+    let speeds = speed_vector(&input.params, setup, max_speeds, sample);
+    speeds[..layout.rings.len()]
+        .iter()
+        .map(|&s| f64::from(s))
+        .collect()
+}
+
 /// Angle (degrees) and relative speed difference between two angular velocities.
 fn difference(a: DVec3, b: DVec3) -> (f64, f64) {
     let scale = a.length().max(b.length());
@@ -105,16 +131,9 @@ fn cpu_twin_matches_the_f64_reference() {
         let mut loose = 0;
         let mut total = 0;
         for (setup, layout) in input.setups.iter().zip(&layouts) {
-            let samples = &input.samples
-                [setup.sample_start as usize..(setup.sample_start + setup.sample_count) as usize];
-            let max_speeds = &input.max_speeds_mm_s
-                [setup.ring_start as usize..(setup.ring_start + setup.ring_count) as usize];
+            let (samples, max_speeds) = setup_data(&input, setup);
             for sample in 0..64 {
-                let speeds = speed_vector(&input.params, setup, max_speeds, sample);
-                let speeds64: Vec<f64> = speeds[..layout.rings.len()]
-                    .iter()
-                    .map(|&s| f64::from(s))
-                    .collect();
+                let speeds64 = speeds_f64(&input, setup, max_speeds, layout, sample);
                 let reference = equilibrium::solve(
                     model,
                     &layout.samples(&speeds64),
@@ -245,16 +264,9 @@ fn cpu_twin_flags_ambiguity_like_the_f64_measure() {
     let input = input_for(&layouts, MODEL_DISSIPATION, 64);
     let (mut total, mut flag_mismatch, mut both, mut loose) = (0, 0, 0, 0);
     for (setup, layout) in input.setups.iter().zip(&layouts) {
-        let samples = &input.samples
-            [setup.sample_start as usize..(setup.sample_start + setup.sample_count) as usize];
-        let max_speeds = &input.max_speeds_mm_s
-            [setup.ring_start as usize..(setup.ring_start + setup.ring_count) as usize];
+        let (samples, max_speeds) = setup_data(&input, setup);
         for sample in 0..64 {
-            let speeds = speed_vector(&input.params, setup, max_speeds, sample);
-            let speeds64: Vec<f64> = speeds[..layout.rings.len()]
-                .iter()
-                .map(|&s| f64::from(s))
-                .collect();
+            let speeds64 = speeds_f64(&input, setup, max_speeds, layout, sample);
             let reference = equilibrium::solve_dissipation(
                 &layout.samples(&speeds64),
                 &SolverSettings::default(),

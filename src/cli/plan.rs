@@ -10,7 +10,7 @@ use ringsweep::engine::{Backend, BackendChoice, own_setup};
 use ringsweep::model::equilibrium::{SolverSettings, solve_dissipation};
 use ringsweep::preset::{Preset, fmt_vec};
 use ringsweep::sweep::detour::{PlanSegment, extract_plan};
-use ringsweep::sweep::refine::{RefineSettings, refine_plan, rotation_angle_deg};
+use ringsweep::sweep::refine::{RefineSettings, refine_plan, replay, rotation_angle_deg};
 
 /// Arguments of `ringsweep plan`.
 #[derive(Debug, Args)]
@@ -100,17 +100,6 @@ pub fn reduced_angle_deg(angle_deg: f64) -> f64 {
     }
 }
 
-/// Integrates the model through `segments` from the identity: each segment turns the
-/// object about the hand-frame ω that `solve` gives for its speeds.
-pub fn replay(preset: &Preset, segments: &[PlanSegment]) -> DQuat {
-    let settings = SolverSettings::default();
-    segments.iter().fold(DQuat::IDENTITY, |rotation, segment| {
-        let omega =
-            solve_dissipation(&preset.layout.samples(&segment.speeds_mm_s), &settings).omega_rad_s;
-        (DQuat::from_scaled_axis(omega * segment.duration_s) * rotation).normalize()
-    })
-}
-
 /// Runs `ringsweep plan`.
 pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     let (axis, angle_deg) = parse_target(&args.target)?;
@@ -194,7 +183,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         .fold(0.0, f64::max);
     let total_time_s: f64 = segments.iter().map(|s| s.duration_s).sum();
     let direct_time_s = turn_deg.to_radians().abs() / fastest;
-    let reached = replay(&preset, &segments);
+    let reached = replay(&segments, &omega_of);
     let ambiguities: Vec<_> = segments
         .iter()
         .map(|s| solve_dissipation(&preset.layout.samples(&s.speeds_mm_s), &settings).ambiguity)

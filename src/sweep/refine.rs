@@ -52,14 +52,13 @@ pub fn rotation_angle_deg(q: DQuat) -> f64 {
     (2.0 * DVec3::new(q.x, q.y, q.z).length().atan2(q.w.abs())).to_degrees()
 }
 
-/// Integrates segments from the identity: each turns the object about `omega_of(speeds)`
-/// (hand frame) for its duration.
-pub fn replay(segments: &[(Vec<f64>, f64)], omega_of: &dyn Fn(&[f64]) -> DVec3) -> DQuat {
-    segments
-        .iter()
-        .fold(DQuat::IDENTITY, |rotation, (speeds, duration_s)| {
-            (DQuat::from_scaled_axis(omega_of(speeds) * *duration_s) * rotation).normalize()
-        })
+/// Integrates a plan from the identity: each segment turns the object about
+/// `omega_of(its belt speeds)` (hand frame) for its duration.
+pub fn replay(segments: &[PlanSegment], omega_of: &dyn Fn(&[f64]) -> DVec3) -> DQuat {
+    segments.iter().fold(DQuat::IDENTITY, |rotation, segment| {
+        (DQuat::from_scaled_axis(omega_of(&segment.speeds_mm_s) * segment.duration_s) * rotation)
+            .normalize()
+    })
 }
 
 /// The error rotation vector log(R R_target⁻¹) (radians, hand frame).
@@ -321,14 +320,7 @@ mod tests {
             refined.within_tolerance && refined.final_error_deg < 0.05,
             "{refined:?}"
         );
-        let replayed = replay(
-            &refined
-                .segments
-                .iter()
-                .map(|s| (s.speeds_mm_s.clone(), s.duration_s))
-                .collect::<Vec<_>>(),
-            &omega_of,
-        );
+        let replayed = replay(&refined.segments, &omega_of);
         assert!(rotation_angle_deg(replayed * target.inverse()) < 0.05);
     }
 }
