@@ -1,8 +1,8 @@
 //! ringsweep: the motion model of Roller Rings active-surface hands (see `docs/model.md`),
 //! presets, sweeps of ring tilts, contact points and belt speed ratios, and their results.
 
+pub mod chart;
 pub mod engine;
-pub mod figure;
 pub mod gpu;
 pub mod hash;
 pub mod model;

@@ -366,7 +366,7 @@ fn sweep_writes_summary_coverage_detours_and_manifest() {
         let figure = image::open(results.join("detour_setup_1.png"))
             .unwrap()
             .to_rgb8();
-        assert_eq!(figure.dimensions(), (1600, 760));
+        assert_eq!(figure.dimensions(), (1600, 640));
         let colours: std::collections::HashSet<[u8; 3]> = figure.pixels().map(|p| p.0).collect();
         assert!(
             colours.len() > 20,
@@ -587,7 +587,7 @@ fn models_maps_the_gap_between_the_two_equilibria() {
         "{text}"
     );
     let figure = image::open(out.join("models.png")).unwrap().to_rgb8();
-    assert_eq!(figure.dimensions(), (1600, 800));
+    assert_eq!(figure.dimensions(), (1600, 720));
     let two = ringsweep(&["models", "two-rings-sphere", "--out", out.to_str().unwrap()]);
     assert!(!two.status.success() && stderr(&two).contains("needs exactly 3"));
     std::fs::remove_dir_all(&out).unwrap();

@@ -1,6 +1,6 @@
 //! The GPU kernels agree with their CPU twins, and both with the f64 reference, within the
 //! tolerances stated in each test. These run on whatever adapter opens (lavapipe in CI);
-//! with no adapter they fail loudly unless RINGSWEEP_ALLOW_NO_GPU=1 is set.
+//! with no adapter they print a loud SKIPPED line, or fail with RINGSWEEP_REQUIRE_GPU=1.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use glam::DVec3;

@@ -1,5 +1,6 @@
 //! The explorer's views through egui_kittest: snapshot images of the main views (rendered
-//! by the app's own egui-wgpu headless renderer, lavapipe in CI), text sizes and label
+//! by the app's own headless renderer: egui-wgpu, lavapipe in CI, or the CPU renderer
+//! where no adapter opens), text sizes and label
 //! overlaps read from egui's output, and interaction (a slider changes the live ω, a
 //! contact drag moves a ring).
 //!
@@ -41,18 +42,17 @@ impl TestRenderer for AppRenderer {
     }
 }
 
+/// The app's headless renderer: egui-wgpu where an adapter opens (lavapipe in CI), the
+/// CPU renderer otherwise (its pictures agree within kittest's threshold, see
+/// tests/renderers.rs).
 fn renderer() -> AppRenderer {
-    AppRenderer(
-        HeadlessRenderer::new()
-            .expect("the headless renderer needs a wgpu adapter (lavapipe in CI)"),
-    )
+    AppRenderer(HeadlessRenderer::new().expect("RINGSWEEP_RENDERER names cpu or wgpu"))
 }
 
+/// The sweeps of these tests run on the CPU twin, so that a snapshot shows the same maps
+/// on every machine (the GPU's f32 roundings move a pixel or two of a sparse map).
 fn backend() -> SharedBackend {
-    match common::gpu_backend() {
-        Some(backend) => SharedBackend::from_backend(std::sync::Arc::new(backend)),
-        None => SharedBackend::from_backend(std::sync::Arc::new(common::cpu_backend())),
-    }
+    SharedBackend::from_backend(std::sync::Arc::new(common::cpu_backend()))
 }
 
 /// An explorer on `preset` with its sweep (and comparison panes) finished, and the sweep's

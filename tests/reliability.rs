@@ -3,6 +3,8 @@
 //! one test per defect found on the first version.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -505,6 +507,9 @@ fn summary(dir: &Path, preset: &str, backend: &str) -> Vec<serde_json::Value> {
 /// the two backends' roundings matter most, and exactly on three-rings-sphere.
 #[test]
 fn gpu_and_cpu_sweeps_agree_to_the_stated_tolerances() {
+    if common::gpu_backend().is_none() {
+        return;
+    }
     let dir = temp_dir("backends");
     let preset = dir.join("tilts.toml");
     let text_preset = std::fs::read_to_string(

@@ -2,10 +2,12 @@
 //! screenshot with `xwd -root`, and the same state drawn by `ringsweep render`: the two
 //! must agree within a tolerance (same drawing code, same renderer).
 //!
-//! Needs Xvfb and xwd (Debian: xvfb, x11-apps; `.ci/run` installs them). Without them the
-//! test fails and says so, unless RINGSWEEP_ALLOW_NO_XVFB=1 is set, in which case it
-//! prints a loud SKIPPED line.
+//! Needs Xvfb and xwd (Debian: xvfb, x11-apps) and a GPU adapter; `.ci/run` installs them.
+//! Without them the test prints a loud SKIPPED line and passes, unless
+//! RINGSWEEP_REQUIRE_DISPLAY=1 (or RINGSWEEP_REQUIRE_GPU=1) makes it fail, as in CI.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -142,15 +144,16 @@ fn distinct_colours(image: &image::RgbImage) -> usize {
 #[test]
 fn ringsweep_without_arguments_opens_the_window_which_matches_render() {
     if !(have("Xvfb") && have("xwd")) {
-        if std::env::var_os("RINGSWEEP_ALLOW_NO_XVFB").is_some() {
-            eprintln!(
-                "\n*** SKIPPED ringsweep_without_arguments_opens_the_window_which_matches_render: no Xvfb/xwd (RINGSWEEP_ALLOW_NO_XVFB=1) ***\n"
-            );
-            return;
-        }
-        panic!(
-            "Xvfb and xwd are needed (apt-get install xvfb x11-apps); set RINGSWEEP_ALLOW_NO_XVFB=1 to skip loudly"
+        common::skip_or_fail(
+            common::REQUIRE_DISPLAY,
+            "Xvfb or xwd is missing",
+            "apt-get install xvfb x11-apps",
         );
+        return;
+    }
+    // The window draws with wgpu: without an adapter it cannot open.
+    if common::gpu_backend().is_none() {
+        return;
     }
     let dir = out_dir();
     let ready = dir.join("ready");

@@ -156,9 +156,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     let preset = Preset::bundled(STANDARD_PRESET)?;
     let choice = BackendChoice::from_name(&args.backend).context("--backend")?;
     let (backend, warning) = Backend::open(choice)?;
-    if let Some(warning) = warning {
-        note!("{warning}");
-    }
+    super::note_backend_warning(warning);
     let threads = rayon::current_num_threads();
     note!(
         "work: preset {STANDARD_PRESET} ({} rings), dissipation model, f32 Newton: at most {DISSIPATION_MAX_ITERATIONS} iterations, {LINE_SEARCH_HALVINGS} halvings, step tolerance {STEP_TOLERANCE:e}; speed samples on the box surface; binned into HEALPix nside {NSIDE}",

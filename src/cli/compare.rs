@@ -6,15 +6,16 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use clap::Args;
-use image::Rgb;
 use serde::{Deserialize, Serialize};
 
+use ringsweep::chart::{ColourMap, diverging, pale, viridis};
 use ringsweep::engine::{Backend, BackendChoice, own_setup};
-use ringsweep::figure::{
-    Canvas, TEXT_SCALE, draw_colour_bar, draw_mollweide, draw_mollweide_marked,
-};
 use ringsweep::preset::Preset;
 use ringsweep::sweep::output::{METRIC_COLUMNS, csv_table, write_atomically};
+use ringsweep::ui::coverage::{SphereData, map_ui};
+use ringsweep::ui::draw::{NO_VALUE, rgb};
+use ringsweep::ui::figures::{FigureOutput, check_scale, header, swatch, write_figure};
+use ringsweep::ui::headless::{HeadlessRenderer, PngText};
 
 /// Arguments of `ringsweep compare`.
 #[derive(Debug, Args)]
@@ -28,6 +29,9 @@ pub struct CompareArgs {
     /// Backend: gpu, cpu, or auto.
     #[arg(long, default_value = "auto", value_parser = ["auto", "gpu", "cpu"])]
     backend: String,
+    /// Pixels per point of compare.png (2 or 3 for print).
+    #[arg(long, default_value_t = 1.0)]
+    scale: f32,
 }
 
 /// What is cached per preset content.
@@ -92,137 +96,116 @@ fn cell(value: &serde_json::Value) -> String {
     }
 }
 
-/// Blue–white–red for t in [−1, 1].
-fn diverging(t: f64) -> Rgb<u8> {
-    let t = t.clamp(-1.0, 1.0);
-    let (r, g, b) = if t < 0.0 {
-        (1.0 + t, 1.0 + t, 1.0)
-    } else {
-        (1.0, 1.0 - t, 1.0 - t)
-    };
-    Rgb([(r * 255.0) as u8, (g * 255.0) as u8, (b * 255.0) as u8])
+/// Presets shown as maps in the figure (the table lists them all).
+const FIGURE_PRESETS: usize = 4;
+
+const FIGURE_TITLE: &str = "Largest angular speed per rotation axis, presets side by side";
+
+/// The figure's size in points: two maps per row, and the difference row.
+fn figure_size_pt(results: &[(String, Cached)]) -> [f32; 2] {
+    let shown = results.len().min(FIGURE_PRESETS);
+    let rows = shown.div_ceil(2) + usize::from(difference(results).is_some());
+    [1600.0, 90.0 + 480.0 * rows as f32]
 }
 
-fn figure(results: &[(String, Cached)]) -> Canvas {
-    let shown = &results[..results.len().min(4)];
-    let rows = shown.len().div_ceil(2) as i64 + 1;
-    let mut canvas = Canvas::new(1600, (rows * 470 + 140) as u32);
-    canvas.text_centred(
-        "LARGEST ANGULAR SPEED PER ROTATION AXIS (RAD/S), PRESETS SIDE BY SIDE",
-        800,
-        16,
-        TEXT_SCALE,
+/// The second map minus the first per pixel (rad/s), when both have the same grid.
+fn difference(results: &[(String, Cached)]) -> Option<Vec<f32>> {
+    match results {
+        [(_, a), (_, b), ..] if a.nside == b.nside => Some(
+            a.coverage_rad_s
+                .iter()
+                .zip(&b.coverage_rad_s)
+                .map(|(x, y)| y - x)
+                .collect(),
+        ),
+        _ => None,
+    }
+}
+
+fn draw_figure(ui: &mut egui::Ui, results: &[(String, Cached)]) {
+    let rect = ui.max_rect();
+    let painter = ui.painter_at(rect);
+    let body = header(
+        &painter,
+        rect,
+        FIGURE_TITLE,
+        Some(
+            "Each preset's own setup; equal-area Mollweide maps of rotation axes in the hand frame, graticule every 30°",
+        ),
     );
+    let shown = &results[..results.len().min(FIGURE_PRESETS)];
+    let diff = difference(results);
+    let rows = shown.len().div_ceil(2) + usize::from(diff.is_some());
+    let cell = egui::Vec2::new(body.width() / 2.0, body.height() / rows.max(1) as f32);
+    let at = |k: usize| {
+        egui::Rect::from_min_size(
+            body.min + egui::Vec2::new((k % 2) as f32 * cell.x, (k / 2) as f32 * cell.y),
+            cell,
+        )
+        .shrink(6.0)
+    };
     let hi = shown
         .iter()
         .flat_map(|(_, c)| c.coverage_rad_s.iter().copied())
         .fold(0.0f32, f32::max)
         .max(1e-6);
-    let mut any_pale = false;
-    for (i, (label, c)) in shown.iter().enumerate() {
-        let (x, y) = (40 + (i as i64 % 2) * 780, 70 + (i as i64 / 2) * 470);
-        canvas.text_centred(&label.to_uppercase(), x + 370, y, TEXT_SCALE);
-        let values: Vec<f32> = c
-            .coverage_rad_s
-            .iter()
-            .map(|v| if *v > 0.0 { *v } else { f32::NAN })
-            .collect();
-        let pale: Vec<bool> = c
-            .coverage_rad_s
-            .iter()
-            .zip(&c.unambiguous_rad_s)
-            .map(|(all, unambiguous)| *all > 0.0 && *unambiguous <= 0.0)
-            .collect();
-        any_pale |= pale.contains(&true);
-        draw_mollweide_marked(
-            &mut canvas,
-            &values,
-            Some(&pale),
-            c.nside,
-            0.0,
-            f64::from(hi),
-            x,
-            y + 40,
-            740,
-            370,
-        );
+    for (k, (label, c)) in shown.iter().enumerate() {
+        let data = SphereData {
+            values: &c.coverage_rad_s,
+            nside: c.nside,
+            lo: 0.0,
+            hi: f64::from(hi),
+            label: "largest |ω| reached about the axis (rad/s)",
+            colour_map: ColourMap::Magnitude,
+            marker: None,
+            unambiguous: Some(&c.unambiguous_rad_s),
+        };
+        let _ = map_ui(ui, at(k), label, None, &data);
     }
-    let y = 70 + (rows - 1) * 470;
-    if shown.len() >= 2 && shown[0].1.nside == shown[1].1.nside {
-        let (a, b) = (&shown[0].1, &shown[1].1);
-        let diff: Vec<f32> = a
-            .coverage_rad_s
-            .iter()
-            .zip(&b.coverage_rad_s)
-            .map(|(x, y)| y - x)
-            .collect();
+    if let Some(diff) = &diff {
         let range = diff.iter().fold(0.0f32, |m, d| m.max(d.abs())).max(1e-6);
-        let title = format!(
-            "DIFFERENCE {} - {}",
-            shown[1].0.to_uppercase(),
-            shown[0].0.to_uppercase()
-        );
-        canvas.text_centred(&title, 420, y + 8, 2);
-        // Draw with viridis first (for the grid), then recolour with the diverging map.
-        let unit: Vec<f32> = diff.iter().map(|d| 0.5 + 0.5 * d / range).collect();
-        draw_mollweide(&mut canvas, &unit, a.nside, 0.0, 1.0, 50, y + 40, 740, 370);
-        for py in 0..370 {
-            for px in 0..740 {
-                let mx = (f64::from(px) + 0.5) / 740.0 * 4.0 * std::f64::consts::SQRT_2
-                    - 2.0 * std::f64::consts::SQRT_2;
-                let my = std::f64::consts::SQRT_2
-                    - (f64::from(py) + 0.5) / 370.0 * 2.0 * std::f64::consts::SQRT_2;
-                if let Some(d) = ringsweep::figure::inverse_mollweide(mx, my) {
-                    let p =
-                        ringsweep::sweep::healpix::vec_to_pixel_nest(a.nside, d.as_vec3()) as usize;
-                    canvas.put(
-                        50 + i64::from(px),
-                        y + 40 + i64::from(py),
-                        diverging(f64::from(diff[p] / range)),
-                    );
-                }
-            }
-        }
-        canvas.text(
-            &format!("BLUE: FASTER IN {}", shown[0].0.to_uppercase()),
-            860,
-            y + 120,
-            TEXT_SCALE,
-        );
-        canvas.text(
-            &format!("RED: FASTER IN {}", shown[1].0.to_uppercase()),
-            860,
-            y + 160,
-            TEXT_SCALE,
-        );
-        canvas.text(
-            &format!("FULL SCALE +-{range:.3} RAD/S"),
-            860,
-            y + 200,
-            TEXT_SCALE,
-        );
-        canvas.text("WHITE: EQUAL, OR REACHED BY NEITHER", 860, y + 240, 2);
-        if any_pale {
-            canvas.text(
-                "PALE (TOP MAPS): REACHED ONLY BY EQUILIBRIA THAT ARE NOT UNIQUE",
-                860,
-                y + 262,
-                2,
+        let k = 2 * (rows - 1);
+        let (first, second) = (&shown[0].0, &shown[1].0);
+        let title = format!("Difference: {second} − {first}");
+        let label = format!("|ω| of {second} − |ω| of {first} (rad/s)");
+        let data = SphereData {
+            values: diff,
+            nside: shown[0].1.nside,
+            lo: -f64::from(range),
+            hi: f64::from(range),
+            label: &label,
+            colour_map: ColourMap::Diverging,
+            marker: None,
+            unambiguous: None,
+        };
+        let _ = map_ui(ui, at(k), &title, None, &data);
+        let legend = at(k + 1);
+        let mut y = legend.top() + 40.0;
+        let mut line = |colour: egui::Color32, text: &str| {
+            swatch(
+                &painter,
+                egui::Pos2::new(legend.left() + 20.0, y),
+                colour,
+                text,
+            );
+            y += 30.0;
+        };
+        line(rgb(diverging(-1.0)), &format!("blue: faster in {first}"));
+        line(rgb(diverging(1.0)), &format!("red: faster in {second}"));
+        line(egui::Color32::WHITE, "white: equal, or reached by neither");
+        line(NO_VALUE, "grey (top maps): axis not reached");
+        if shown.iter().any(|(_, c)| {
+            c.coverage_rad_s
+                .iter()
+                .zip(&c.unambiguous_rad_s)
+                .any(|(all, unambiguous)| *all > 0.0 && *unambiguous <= 0.0)
+        }) {
+            line(
+                rgb(pale(viridis(0.6))),
+                "pale (top maps): reached only by equilibria that are not unique",
             );
         }
     }
-    draw_colour_bar(
-        &mut canvas,
-        0.0,
-        f64::from(hi),
-        "LARGEST ANGULAR SPEED (RAD/S)",
-        860,
-        y + 290,
-        680,
-    );
-    canvas.fill(860, y + 390, 28, 28, ringsweep::figure::NO_VALUE);
-    canvas.text("AXIS NOT REACHED", 900, y + 394, TEXT_SCALE);
-    canvas
 }
 
 /// Runs `ringsweep compare`.
@@ -230,17 +213,18 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
     if args.presets.len() < 2 {
         bail!("compare needs at least two presets");
     }
+    let scale = check_scale(args.scale).map_err(anyhow::Error::msg)?;
     let cache = args.out.join("cache");
     std::fs::create_dir_all(&cache)
         .with_context(|| format!("cannot create folder {}", cache.display()))?;
     let choice = BackendChoice::from_name(&args.backend).context("--backend")?;
     let (backend, warning) = Backend::open(choice).context("--backend gpu")?;
-    if let Some(warning) = warning {
-        note!("{warning}");
-    }
+    super::note_backend_warning(warning);
     let mut results = Vec::new();
+    let mut text = PngText::new(FIGURE_TITLE);
     for name in &args.presets {
         let preset = Preset::resolve(name)?;
+        text = text.with_preset_named(&preset.name, &preset.text);
         let key = ringsweep::hash::fnv1a64_hex(
             format!("{}\n{}", env!("CARGO_PKG_VERSION"), preset.text).as_bytes(),
         );
@@ -303,10 +287,19 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
     }
     write_atomically(&args.out.join("compare.csv"), &csv_table(&csv))?;
     write_atomically(&args.out.join("compare.md"), md.as_bytes())?;
-    write_atomically(
+    let mut renderer = HeadlessRenderer::new().map_err(anyhow::Error::msg)?;
+    let output = FigureOutput {
+        scale,
+        text,
+        ..FigureOutput::new(figure_size_pt(&results), FIGURE_TITLE)
+    };
+    write_figure(
+        &mut renderer,
         &args.out.join("compare.png"),
-        &figure(&results).png_bytes()?,
-    )?;
+        &output,
+        |ui| draw_figure(ui, &results),
+    )
+    .map_err(anyhow::Error::msg)?;
     print!("{md}");
     for file in ["compare.csv", "compare.md", "compare.png"] {
         outln!("wrote {}", args.out.join(file).display());

@@ -8,7 +8,7 @@ use anyhow::{Context, bail};
 use clap::Args;
 
 use ringsweep::preset::Preset;
-use ringsweep::ui::headless::{HeadlessRenderer, render_view, write_png};
+use ringsweep::ui::headless::{HeadlessRenderer, PngText, render_view, write_png_with_text};
 use ringsweep::ui::jobs::SharedBackend;
 use ringsweep::ui::state::SweepState;
 use ringsweep::ui::window::{WindowOptions, run_window};
@@ -135,7 +135,9 @@ fn headless_default(startup: &Startup) -> anyhow::Result<()> {
         let path = out.join(format!("{}-{}.png", preset.output_name(), view.name()));
         let image = render_view(&mut renderer, &mut explorer.state, view, [1600, 1000], 1.0)
             .map_err(anyhow::Error::msg)?;
-        write_png(&image, &path).map_err(anyhow::Error::msg)?;
+        let text = PngText::new(&format!("ringsweep {} view, {}", view.name(), preset.name))
+            .with_preset(&preset.text);
+        write_png_with_text(&image, &path, &text).map_err(anyhow::Error::msg)?;
         written.push(path);
     }
     outln!("{results}");

@@ -17,6 +17,15 @@ mod sweep;
 
 use clap::{Parser, Subcommand};
 
+/// Prints the backend's fallback warning (no GPU adapter: the CPU twin), once; the figures'
+/// renderer then falls back to the CPU quietly.
+fn note_backend_warning(warning: Option<String>) {
+    if let Some(warning) = warning {
+        note!("{warning}");
+        ringsweep::gpu::context::mark_no_adapter_reported();
+    }
+}
+
 /// Motion model, sweeps and figures for Roller Rings active-surface hands.
 ///
 /// With no command: the explorer window on a bundled preset when a display exists,

@@ -6,11 +6,13 @@ use std::path::PathBuf;
 use anyhow::{Context, bail};
 use clap::Args;
 
-use ringsweep::figure::{Canvas, TEXT_SCALE, draw_colour_bar, draw_mollweide};
+use ringsweep::chart::ColourMap;
 use ringsweep::model::equilibrium::{SolverSettings, solve_dissipation, solve_paper};
 use ringsweep::preset::Preset;
 use ringsweep::sweep::healpix::pixel_centres;
-use ringsweep::sweep::output::write_atomically;
+use ringsweep::ui::coverage::SphereData;
+use ringsweep::ui::figures::{FigureOutput, check_scale, map_row, write_figure};
+use ringsweep::ui::headless::{HeadlessRenderer, PngText};
 
 /// Arguments of `ringsweep models`.
 #[derive(Debug, Args)]
@@ -20,6 +22,9 @@ pub struct ModelsArgs {
     /// Output folder (default: ringsweep-out/<preset>-models).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Pixels per point of models.png (2 or 3 for print).
+    #[arg(long, default_value_t = 1.0)]
+    scale: f32,
 }
 
 /// HEALPix nside of the speed-direction grid.
@@ -80,57 +85,44 @@ pub fn run(args: &ModelsArgs) -> anyhow::Result<()> {
         quantile(0.95),
         sorted.last().copied().unwrap_or(f32::NAN),
     );
-    let mut canvas = Canvas::new(1600, 800);
-    canvas.text_centred(
-        &format!("{}: DISSIPATION VS PAPER MODEL", preset.name.to_uppercase()),
-        800,
-        16,
-        TEXT_SCALE,
+    let title = format!(
+        "{}: least-power equilibrium against the paper's averaging model",
+        preset.name
     );
-    canvas.text_centred(
-        "ANGLE BETWEEN THE TWO ANSWERS OVER THE SPHERE OF BELT-SPEED DIRECTIONS",
-        800,
-        60,
-        2,
+    let subtitle = format!(
+        "Angle between the two answers' ω over the sphere of belt-speed directions (+x: {} speed, +y: {}, +z: {}). Mean {mean:.1}°, median {median:.1}°, 95th percentile {p95:.1}°, max {max:.1}°",
+        preset.labels[0], preset.labels[1], preset.labels[2]
     );
-    draw_mollweide(
-        &mut canvas,
-        &angles,
-        NSIDE,
-        0.0,
-        f64::from(max.max(1.0)),
-        320,
-        100,
-        960,
-        480,
-    );
-    canvas.text_centred(
-        &format!(
-            "AXES: SPEED OF {} (X), {} (Y), {} (Z)",
-            preset.labels[0], preset.labels[1], preset.labels[2]
-        )
-        .to_uppercase(),
-        800,
-        596,
-        2,
-    );
-    draw_colour_bar(
-        &mut canvas,
-        0.0,
-        f64::from(max.max(1.0)),
-        "ANGLE (DEG)",
-        300,
-        630,
-        1000,
-    );
-    canvas.text(
-        &format!("MEAN {mean:.1}°  MEDIAN {median:.1}°  P95 {p95:.1}°  MAX {max:.1}°"),
-        40,
-        760,
-        2,
-    );
+    let scale = check_scale(args.scale).map_err(anyhow::Error::msg)?;
+    let output = FigureOutput {
+        scale,
+        text: PngText::new(&title).with_preset(&preset.text),
+        ..FigureOutput::new([1600.0, 720.0], &title)
+    };
     let png = out.join("models.png");
-    write_atomically(&png, &canvas.png_bytes()?)?;
+    let mut renderer = HeadlessRenderer::new().map_err(anyhow::Error::msg)?;
+    write_figure(&mut renderer, &png, &output, |ui| {
+        map_row(
+            ui,
+            &title,
+            Some(&subtitle),
+            &[(
+                "Angle between the answers per belt-speed direction",
+                SphereData {
+                    values: &angles,
+                    nside: NSIDE,
+                    lo: 0.0,
+                    hi: f64::from(max.max(1.0)),
+                    label: "angle between ω (dissipation) and ω (paper) (°)",
+                    colour_map: ColourMap::Sequential,
+                    marker: None,
+                    unambiguous: None,
+                },
+            )],
+            "no rotation in one of the models (stall)",
+        )
+    })
+    .map_err(anyhow::Error::msg)?;
     outln!(
         "angle between dissipation and paper answers over {} speed directions: mean {mean:.2} deg, median {median:.2}, p95 {p95:.2}, max {max:.2}",
         sorted.len()

@@ -112,9 +112,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     let preset = Preset::resolve(&args.preset)?;
     let choice = BackendChoice::from_name(&args.backend).context("--backend")?;
     let (backend, warning) = Backend::open(choice).context("--backend gpu")?;
-    if let Some(warning) = warning {
-        note!("{warning}");
-    }
+    super::note_backend_warning(warning);
     // The preset's own setup: no tilt or contact variation.
     let (_, _, outcome) =
         own_setup(&preset, &backend).with_context(|| format!("preset {}", preset.origin))?;

@@ -7,8 +7,10 @@ use anyhow::{Context, bail};
 use clap::Args;
 
 use ringsweep::preset::Preset;
+use ringsweep::ui::figures::check_scale;
 use ringsweep::ui::headless::{
-    HeadlessRenderer, figure_pixels_per_point, render_explorer, render_view, write_png,
+    HeadlessRenderer, PngText, figure_pixels_per_point, render_explorer, render_view,
+    write_png_with_text,
 };
 use ringsweep::ui::jobs::SharedBackend;
 use ringsweep::ui::state::SweepState;
@@ -25,9 +27,13 @@ pub struct RenderArgs {
     /// Output PNG file.
     #[arg(long)]
     out: PathBuf,
-    /// Image size in pixels, WIDTHxHEIGHT.
+    /// Layout size WIDTHxHEIGHT in points (pixels at --scale 1).
     #[arg(long, default_value = "1600x1000")]
     size: String,
+    /// Pixels per point: the PNG is --size × scale pixels with the same layout (2 or 3 for
+    /// print).
+    #[arg(long, default_value_t = 1.0)]
+    scale: f32,
     /// Only the view, filling the image (a figure); default: the whole explorer window.
     #[arg(long)]
     figure: bool,
@@ -72,7 +78,17 @@ pub fn parse_startup_speeds(
 /// Runs `ringsweep render`.
 pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     let view = View::from_name(&args.view).context("--view")?;
-    let size = parse_size(&args.size).context("--size")?;
+    let layout = parse_size(&args.size).context("--size")?;
+    let scale = check_scale(args.scale).map_err(anyhow::Error::msg)?;
+    let size = layout.map(|v| (v as f32 * scale).round() as u32);
+    if size.iter().any(|&v| v > 8192) {
+        bail!(
+            "--size {} at --scale {scale} is {}x{} pixels, more than 8192 per side",
+            args.size,
+            size[0],
+            size[1]
+        );
+    }
     if args
         .out
         .extension()
@@ -110,20 +126,30 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
             &mut explorer.state,
             view,
             size,
-            figure_pixels_per_point(size[0]),
+            figure_pixels_per_point(layout[0]) * scale,
         )
     } else {
-        render_explorer(&mut renderer, &mut explorer, size, 1.0)
+        render_explorer(&mut renderer, &mut explorer, size, scale)
     }
     .map_err(anyhow::Error::msg)?;
-    write_png(&image, &args.out).map_err(anyhow::Error::msg)?;
+    let mut text = PngText::new(&format!(
+        "ringsweep {} {}, {}",
+        view.name(),
+        if args.figure { "figure" } else { "window" },
+        explorer.state.preset.name
+    ))
+    .with_preset(&explorer.state.preset.text);
+    if let Some(speeds) = &args.speeds {
+        text = text.with("ringsweep speeds_mm_s", speeds);
+    }
+    write_png_with_text(&image, &args.out, &text).map_err(anyhow::Error::msg)?;
     outln!(
         "wrote {} ({} x {} px, view {}, {})",
         args.out.display(),
         size[0],
         size[1],
         view.name(),
-        renderer.adapter()
+        renderer.describe()
     );
     Ok(())
 }

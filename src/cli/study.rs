@@ -9,10 +9,13 @@ use anyhow::Context;
 use clap::Args;
 
 use ringsweep::engine::{Backend, BackendChoice, detours_for_until, run_sweep};
-use ringsweep::figure::{Canvas, SERIES_COLOURS, Series, legend, line_plot};
 use ringsweep::preset::Preset;
 use ringsweep::sweep::output::write_atomically;
 use ringsweep::sweep::plan::SweepPlan;
+use ringsweep::ui::figures::{
+    FigureOutput, Panel, SERIES_COLOURS, Series, check_scale, plot_grid, write_figure,
+};
+use ringsweep::ui::headless::{HeadlessRenderer, PngText};
 
 use super::progress::Progress;
 
@@ -25,6 +28,9 @@ pub struct StudyArgs {
     /// Backend: gpu, cpu, or auto.
     #[arg(long, default_value = "auto", value_parser = ["auto", "gpu", "cpu"])]
     backend: String,
+    /// Pixels per point of study.png (2 or 3 for print).
+    #[arg(long, default_value_t = 1.0)]
+    scale: f32,
 }
 
 /// The bundled presets of the study, by ring count.
@@ -176,78 +182,78 @@ fn claims(rows: &[Row]) -> Vec<String> {
 /// A metric of a study row (`None`: not plotted).
 type Metric = Box<dyn Fn(&Row) -> Option<f64>>;
 
-fn figure(rows: &[Row]) -> Canvas {
-    let mut canvas = Canvas::new(1600, 1240);
-    canvas.text_centred(
-        "DESIGN STUDY: RINGS AROUND A 30 MM SPHERE, TILT SWEPT 0-90°",
-        800,
-        16,
-        3,
-    );
+/// The study's four panels: each metric against tilt, one series per ring count.
+fn panels(rows: &[Row]) -> Vec<Panel> {
     let series = |metric: &dyn Fn(&Row) -> Option<f64>| -> Vec<Series> {
         [2usize, 3, 4]
             .iter()
             .enumerate()
             .map(|(i, &rings)| Series {
-                label: format!("{rings} RINGS"),
+                label: format!("{rings} rings"),
                 colour: SERIES_COLOURS[i],
                 points: rows
                     .iter()
                     .filter(|r| r.rings == rings)
                     .map(|r| (r.tilt_deg, metric(r).unwrap_or(f64::NAN)))
                     .collect(),
+                joined: true,
             })
             .collect()
     };
-    let panels: [(&str, &str, Metric); 4] = [
+    let metrics: [(&str, &str, Metric); 4] = [
         (
-            "COVERAGE WITHIN 5°",
-            "AREA FRACTION",
-            Box::new(|r: &Row| Some(r.coverage_5deg)),
+            "Coverage within 5°",
+            "share of the sphere of axes (%)",
+            Box::new(|r: &Row| Some(100.0 * r.coverage_5deg)),
         ),
         (
-            "LARGEST GAP",
-            "MAX GAP (DEG)",
+            "Largest gap",
+            "angle to the nearest reachable axis (°)",
             Box::new(|r: &Row| r.max_gap_deg),
         ),
         (
-            "ORTHOGONALITY",
-            "MAX SIN(ANGLE)",
+            "Orthogonality",
+            "max sin(angle) between reachable axes",
             Box::new(|r: &Row| Some(r.orthogonality)),
         ),
         (
-            "MEAN DETOUR FACTOR",
-            "DETOUR FACTOR",
+            "Mean detour factor",
+            "turn time ÷ direct time",
             Box::new(|r: &Row| r.detour_mean),
         ),
     ];
-    for (i, (title, y_label, metric)) in panels.iter().enumerate() {
-        let (px, py) = (20 + (i as i64 % 2) * 790, 70 + (i as i64 / 2) * 560);
-        let lines = series(metric.as_ref());
-        line_plot(
-            &mut canvas,
-            px,
-            py,
-            770,
-            540,
-            title,
-            "RING TILT (DEG)",
-            y_label,
-            (0.0, 90.0),
-            &lines,
-        );
-    }
-    legend(
-        &mut canvas,
-        420,
-        1200,
-        &series(&|r: &Row| Some(r.coverage_5deg)),
+    metrics
+        .iter()
+        .map(|(title, y_label, metric)| Panel {
+            title: (*title).to_owned(),
+            x_label: "ring tilt α (°)".to_owned(),
+            y_label: (*y_label).to_owned(),
+            x_range: Some((0.0, 90.0)),
+            series: series(metric.as_ref()),
+        })
+        .collect()
+}
+
+/// Size of the study figure (points).
+const FIGURE_SIZE_PT: [f32; 2] = [1600.0, 1100.0];
+
+const FIGURE_TITLE: &str = "Design study: rings around a 30 mm sphere, tilt swept 0–90°";
+
+fn draw_figure(ui: &mut egui::Ui, panels: &[Panel]) {
+    plot_grid(
+        ui,
+        FIGURE_TITLE,
+        Some(
+            "Bundled presets study-2-rings, study-3-rings, study-4-rings; detours by value iteration over SO(3)",
+        ),
+        panels,
+        2,
     );
-    canvas
 }
 
 /// Runs `ringsweep study`.
 pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
+    let scale = check_scale(args.scale).map_err(anyhow::Error::msg)?;
     let out = args
         .out
         .clone()
@@ -256,9 +262,7 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
         .with_context(|| format!("cannot create folder {}", out.display()))?;
     let choice = BackendChoice::from_name(&args.backend).context("--backend")?;
     let (backend, warning) = Backend::open(choice).context("--backend gpu")?;
-    if let Some(warning) = warning {
-        note!("{warning}");
-    }
+    super::note_backend_warning(warning);
     let cancel = super::sweep::cancel_flag()?;
     let mut rows = Vec::new();
     for (rings, name) in STUDY_PRESETS {
@@ -345,7 +349,21 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
     }
     write_atomically(&out.join("study.csv"), csv.as_bytes())?;
     write_atomically(&out.join("study.md"), md.as_bytes())?;
-    write_atomically(&out.join("study.png"), &figure(&rows).png_bytes()?)?;
+    let mut renderer = HeadlessRenderer::new().map_err(anyhow::Error::msg)?;
+    let mut text = PngText::new(FIGURE_TITLE);
+    for (_, name) in STUDY_PRESETS {
+        text = text.with_preset_named(name, &Preset::bundled(name)?.text);
+    }
+    let output = FigureOutput {
+        scale,
+        text,
+        ..FigureOutput::new(FIGURE_SIZE_PT, FIGURE_TITLE)
+    };
+    let panels = panels(&rows);
+    write_figure(&mut renderer, &out.join("study.png"), &output, |ui| {
+        draw_figure(ui, &panels)
+    })
+    .map_err(anyhow::Error::msg)?;
     for s in &statements {
         outln!("{s}");
     }
@@ -398,13 +416,16 @@ mod tests {
     }
 
     #[test]
-    fn the_figure_is_drawn_at_paper_size() {
-        let canvas = figure(&rows());
-        assert_eq!(canvas.image.dimensions(), (1600, 1240));
-        let colours: std::collections::HashSet<[u8; 3]> =
-            canvas.image.pixels().map(|p| p.0).collect();
-        for c in &SERIES_COLOURS[..3] {
-            assert!(colours.contains(&c.0), "series colour {c:?} missing");
+    fn the_panels_plot_every_ring_count_against_tilt_with_units() {
+        let panels = panels(&rows());
+        assert_eq!(panels.len(), 4);
+        for panel in &panels {
+            assert_eq!(panel.x_label, "ring tilt α (°)");
+            assert!(!panel.y_label.is_empty());
+            assert_eq!(panel.series.len(), 3);
+            assert!(panel.series.iter().all(|s| s.points.len() == 19));
         }
+        // Coverage in percent.
+        assert!((panels[0].series[0].points[0].1 - 20.0).abs() < 1e-9);
     }
 }

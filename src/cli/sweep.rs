@@ -34,6 +34,9 @@ pub struct SweepArgs {
     /// job array; `ringsweep merge` joins the shards' folders into one sweep.
     #[arg(long, value_name = "K/N")]
     shard: Option<String>,
+    /// Pixels per point of the detour and translation figures (2 or 3 for print).
+    #[arg(long, default_value_t = 1.0)]
+    scale: f32,
 }
 
 /// Parses `--shard K/N`.
@@ -85,6 +88,7 @@ pub fn cancel_flag() -> anyhow::Result<Arc<AtomicBool>> {
 /// Runs `ringsweep sweep`.
 pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     let preset = Preset::resolve(&args.preset)?;
+    let scale = ringsweep::ui::figures::check_scale(args.scale).map_err(anyhow::Error::msg)?;
     let model = match &args.model {
         Some(name) => EquilibriumModel::from_name(name).context("--model")?,
         None => preset.equilibrium,
@@ -101,9 +105,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     }
     let choice = BackendChoice::from_name(&args.backend).context("--backend")?;
     let (backend, warning) = Backend::open(choice).context("--backend gpu")?;
-    if let Some(warning) = warning {
-        note!("{warning}");
-    }
+    super::note_backend_warning(warning);
     let out = args.out.clone().unwrap_or_else(|| {
         let name = match shard {
             Some(s) => format!("{}-shard-{}-of-{}", preset.output_name(), s.index, s.count),
@@ -183,7 +185,11 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         plan.pixel_count() as usize,
         map_pixels,
         twist,
-    )?;
+    )?
+    .with_figures(ringsweep::ui::figures::setup_figure_writer(
+        scale,
+        &preset.text,
+    ));
     let mut progress = Progress::new("solves");
     let mut shown = Vec::new();
     let status = run_sweep(

@@ -42,6 +42,22 @@ pub enum GpuError {
     },
 }
 
+/// Whether this process has already told its user that no GPU adapter opens.
+static NO_ADAPTER_REPORTED: std::sync::atomic::AtomicBool =
+    std::sync::atomic::AtomicBool::new(false);
+
+/// Records that the user has been told no GPU adapter opens (the backend's fallback
+/// warning was printed), so that later fallbacks (the figures' renderer) stay quiet.
+pub fn mark_no_adapter_reported() {
+    NO_ADAPTER_REPORTED.store(true, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// True the first time it is called unless [`mark_no_adapter_reported`] was: whether a
+/// fallback should print its own warning.
+pub fn first_no_adapter_report() -> bool {
+    !NO_ADAPTER_REPORTED.swap(true, std::sync::atomic::Ordering::Relaxed)
+}
+
 /// A device and queue with the adapter's description.
 pub struct GpuContext {
     /// The device.

@@ -174,7 +174,36 @@ pub struct SweepWriter {
     rows: u64,
     /// HEALPix nside of the coverage and translation maps.
     nside: u32,
+    /// Draws the setup figures; `None`: none are written.
+    figures: Option<FigureWriter>,
 }
+
+/// A figure of one setup in a sweep's output.
+pub enum SetupFigure<'a> {
+    /// ρ at 90° and 180° per axis.
+    Detour {
+        /// Figure title.
+        title: String,
+        /// ρ at 90° per map pixel (NaN: unreachable).
+        map_90: &'a [f32],
+        /// ρ at 180° per map pixel.
+        map_180: &'a [f32],
+        /// HEALPix nside of the maps.
+        nside: u32,
+    },
+    /// Twist mode: the fastest translation per direction.
+    Translation {
+        /// Figure title.
+        title: String,
+        /// |v| per map pixel (mm/s; 0: not reached).
+        speeds_mm_s: &'a [f32],
+        /// HEALPix nside of the map.
+        nside: u32,
+    },
+}
+
+/// Draws a [`SetupFigure`] into a PNG file (the app's egui figures, `ui::figures`).
+pub type FigureWriter = Box<dyn FnMut(&SetupFigure, &Path) -> Result<(), String> + Send>;
 
 /// A setup's detour numbers for the summary and the maps.
 pub struct DetourRow<'a> {
@@ -264,7 +293,25 @@ impl SweepWriter {
             labels: labels.to_vec(),
             rows: 0,
             nside: ((pixels / 12) as f64).sqrt().round() as u32,
+            figures: None,
         })
+    }
+
+    /// Draws the first setups' figures (detour and translation maps) with `figures`.
+    pub fn with_figures(mut self, figures: FigureWriter) -> Self {
+        self.figures = Some(figures);
+        self
+    }
+
+    fn write_figure(&mut self, figure: &SetupFigure, path: &Path) -> Result<(), OutputError> {
+        match &mut self.figures {
+            Some(write) => write(figure, path).map_err(|message| OutputError {
+                action: "cannot write",
+                path: path.display().to_string(),
+                source: std::io::Error::other(message),
+            }),
+            None => Ok(()),
+        }
     }
 
     /// Appends one setup's results (with its detours when the sweep computes them).
@@ -346,7 +393,7 @@ impl SweepWriter {
             }
             if result.setup.index < DETOUR_FIGURES {
                 let title = format!(
-                    "DETOUR FACTOR, SETUP {} (TILT {} DEG)",
+                    "Detour factor, setup {} (tilt {}°)",
                     result.setup.index,
                     result
                         .setup
@@ -356,15 +403,16 @@ impl SweepWriter {
                         .collect::<Vec<_>>()
                         .join("/")
                 );
-                let figure = crate::figure::detour_figure(&title, d.map_90, d.map_180, d.map_nside);
                 let path = self
                     .staging
                     .join(format!("detour_setup_{}.png", result.setup.index));
-                figure.save(&path).map_err(|e| OutputError {
-                    action: "cannot write",
-                    path: path.display().to_string(),
-                    source: std::io::Error::other(e.to_string()),
-                })?;
+                let figure = SetupFigure::Detour {
+                    title,
+                    map_90: d.map_90,
+                    map_180: d.map_180,
+                    nside: d.map_nside,
+                };
+                self.write_figure(&figure, &path)?;
             }
         }
         if let Some(t) = &m.translation {
@@ -380,16 +428,16 @@ impl SweepWriter {
         {
             writer.push_row(speeds)?;
             if result.setup.index < DETOUR_FIGURES {
-                let title = format!("TRANSLATION, SETUP {}", result.setup.index);
-                let figure = crate::figure::translation_figure(&title, speeds, self.nside);
+                let title = format!("Translation, setup {}", result.setup.index);
                 let path = self
                     .staging
                     .join(format!("translation_setup_{}.png", result.setup.index));
-                figure.save(&path).map_err(|e| OutputError {
-                    action: "cannot write",
-                    path: path.display().to_string(),
-                    source: std::io::Error::other(e.to_string()),
-                })?;
+                let figure = SetupFigure::Translation {
+                    title,
+                    speeds_mm_s: speeds,
+                    nside: self.nside,
+                };
+                self.write_figure(&figure, &path)?;
             }
         }
         let csv_path = self.staging.join("summary.csv");

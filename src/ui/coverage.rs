@@ -9,8 +9,8 @@ use egui::{
 use glam::DVec3;
 
 use super::camera::{Orbit, Projection};
-use super::draw::{self, INK, LABEL_PT, NO_VALUE, TITLE_PT, viridis};
-use crate::figure::{inverse_mollweide, mollweide};
+use super::draw::{self, INK, LABEL_PT, NO_VALUE, TITLE_PT};
+use crate::chart::{ColourMap, mollweide_direction, mollweide_fraction};
 use crate::sweep::healpix::vec_to_pixel_nest;
 
 /// Values over the sphere of directions and how to colour them.
@@ -26,6 +26,8 @@ pub struct SphereData<'a> {
     pub hi: f64,
     /// Colour bar label, with the unit.
     pub label: &'a str,
+    /// Colour map (and with it which values mean "no value").
+    pub colour_map: ColourMap,
     /// A direction to mark (the live ω), with its label.
     pub marker: Option<(DVec3, &'a str)>,
     /// The same map over unambiguous solves only (coverage maps): pixels that only
@@ -45,15 +47,10 @@ impl SphereData<'_> {
     fn colour(&self, d: DVec3) -> Color32 {
         let pixel = vec_to_pixel_nest(self.nside, d.as_vec3()) as usize;
         let v = self.values.get(pixel).copied().unwrap_or(f32::NAN);
-        if v.is_finite() && v > 0.0 {
-            let colour = viridis((f64::from(v) - self.lo) / (self.hi - self.lo).max(1e-12));
-            if self.ambiguous_only(pixel) {
-                pale(colour)
-            } else {
-                colour
-            }
-        } else {
-            NO_VALUE
+        match self.colour_map.colour(f64::from(v), self.lo, self.hi) {
+            Some(colour) if self.ambiguous_only(pixel) => draw::rgb(crate::chart::pale(colour)),
+            Some(colour) => draw::rgb(colour),
+            None => NO_VALUE,
         }
     }
 
@@ -73,12 +70,6 @@ impl SphereData<'_> {
     pub fn has_ambiguous_only(&self) -> bool {
         (0..self.values.len()).any(|p| self.ambiguous_only(p))
     }
-}
-
-/// `colour` washed out toward white, as in the CLI figures.
-fn pale(colour: Color32) -> Color32 {
-    let c = crate::figure::pale(image::Rgb([colour.r(), colour.g(), colour.b()]));
-    Color32::from_rgb(c.0[0], c.0[1], c.0[2])
 }
 
 /// Largest finite value of a map (0 when empty).
@@ -120,7 +111,15 @@ pub fn sphere_ui(ui: &mut Ui, rect: Rect, orbit: &mut Orbit, title: &str, data: 
     );
     let projection = Projection::fit(*orbit, sphere_rect.shrink(28.0), 1.25);
     draw_sphere(&painter, &projection, data);
-    draw::colour_bar_at_bottom(&painter, rect, 0.6, data.lo, data.hi, data.label);
+    draw::colour_bar_at_bottom(
+        &painter,
+        rect,
+        0.6,
+        data.lo,
+        data.hi,
+        data.label,
+        data.colour_map,
+    );
 }
 
 fn sphere_direction(i: usize, j: usize) -> DVec3 {
@@ -235,13 +234,14 @@ fn map_key(data: &SphereData, width: usize, height: usize) -> u64 {
 /// The Mollweide image of `data` at `width` × `height` pixels (outside the ellipse:
 /// transparent).
 pub fn mollweide_image(data: &SphereData, width: usize, height: usize) -> ColorImage {
-    let sqrt2 = std::f64::consts::SQRT_2;
     let mut image = ColorImage::filled([width, height], Color32::TRANSPARENT);
     for py in 0..height {
         for px in 0..width {
-            let mx = (px as f64 + 0.5) / width as f64 * 4.0 * sqrt2 - 2.0 * sqrt2;
-            let my = sqrt2 - (py as f64 + 0.5) / height as f64 * 2.0 * sqrt2;
-            if let Some(d) = inverse_mollweide(mx, my) {
+            let (u, v) = (
+                (px as f64 + 0.5) / width as f64,
+                (py as f64 + 0.5) / height as f64,
+            );
+            if let Some(d) = mollweide_direction(u, v) {
                 image.pixels[py * width + px] = data.colour(d);
             }
         }
@@ -330,26 +330,32 @@ pub fn map_ui(
         }
     }
     graticule(&painter, map_rect, data.marker);
-    draw::colour_bar_at_bottom(&painter, rect, 0.5, data.lo, data.hi, data.label);
+    draw::colour_bar_at_bottom(
+        &painter,
+        rect,
+        0.5,
+        data.lo,
+        data.hi,
+        data.label,
+        data.colour_map,
+    );
     map_rect
 }
 
 /// The direction under `pos` on a map drawn into `map_rect` (`None` outside the ellipse).
 pub fn map_direction(map_rect: Rect, pos: Pos2) -> Option<DVec3> {
-    let sqrt2 = std::f64::consts::SQRT_2;
-    let mx = f64::from((pos.x - map_rect.left()) / map_rect.width()) * 4.0 * sqrt2 - 2.0 * sqrt2;
-    let my = sqrt2 - f64::from((pos.y - map_rect.top()) / map_rect.height()) * 2.0 * sqrt2;
-    inverse_mollweide(mx, my)
+    mollweide_direction(
+        f64::from((pos.x - map_rect.left()) / map_rect.width()),
+        f64::from((pos.y - map_rect.top()) / map_rect.height()),
+    )
 }
 
 /// Screen position of direction `d` on the map in `rect`.
 fn map_point(rect: Rect, d: DVec3) -> Pos2 {
-    let sqrt2 = std::f64::consts::SQRT_2;
-    let d = d.normalize();
-    let (mx, my) = mollweide(d.y.atan2(d.x), d.z.clamp(-1.0, 1.0).asin());
+    let (u, v) = mollweide_fraction(d);
     Pos2::new(
-        rect.left() + ((mx + 2.0 * sqrt2) / (4.0 * sqrt2)) as f32 * rect.width(),
-        rect.top() + ((sqrt2 - my) / (2.0 * sqrt2)) as f32 * rect.height(),
+        rect.left() + u as f32 * rect.width(),
+        rect.top() + v as f32 * rect.height(),
     )
 }
 

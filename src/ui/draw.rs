@@ -3,16 +3,14 @@
 use egui::epaint::{Mesh, Vertex, WHITE_UV};
 use egui::{Align2, Color32, FontId, Painter, Pos2, Rect, Shape, Stroke, Vec2};
 
-use crate::figure;
+use crate::chart::{self, ColourMap};
+pub use crate::chart::{nice_ticks, tick_label};
 
 /// Ink for text and frames.
 pub const INK: Color32 = Color32::from_rgb(25, 25, 25);
 /// Colour of axes with no value (not reached).
-pub const NO_VALUE: Color32 = Color32::from_rgb(
-    figure::NO_VALUE.0[0],
-    figure::NO_VALUE.0[1],
-    figure::NO_VALUE.0[2],
-);
+pub const NO_VALUE: Color32 =
+    Color32::from_rgb(chart::NO_VALUE[0], chart::NO_VALUE[1], chart::NO_VALUE[2]);
 /// Ring colours, in ring order (cycled).
 pub const RING_COLOURS: [Color32; 6] = [
     Color32::from_rgb(31, 119, 180),
@@ -46,8 +44,12 @@ pub fn ring_colour(index: usize) -> Color32 {
 
 /// Viridis at t ∈ [0, 1], the colour map of every figure.
 pub fn viridis(t: f64) -> Color32 {
-    let c = figure::viridis(t);
-    Color32::from_rgb(c.0[0], c.0[1], c.0[2])
+    rgb(chart::viridis(t))
+}
+
+/// An egui colour from a [`chart::Rgb`].
+pub fn rgb([r, g, b]: chart::Rgb) -> Color32 {
+    Color32::from_rgb(r, g, b)
 }
 
 /// `colour` darkened by `shade` ∈ [0, 1].
@@ -212,55 +214,16 @@ pub fn fitted_text(
     }
 }
 
-/// About `target` round tick values covering [lo, hi].
-pub fn nice_ticks(lo: f64, hi: f64, target: usize) -> Vec<f64> {
-    let span = hi - lo;
-    if !(span.is_finite() && span > 0.0) {
-        return vec![lo];
-    }
-    let raw = span / target.max(1) as f64;
-    let magnitude = 10f64.powf(raw.log10().floor());
-    let step = [1.0, 2.0, 2.5, 5.0, 10.0]
-        .iter()
-        .map(|m| m * magnitude)
-        .find(|s| *s >= raw)
-        .unwrap_or(10.0 * magnitude);
-    let first = (lo / step).ceil() as i64;
-    let last = (hi / step + 1e-9).floor() as i64;
-    (first..=last).map(|k| k as f64 * step).collect()
-}
-
-/// A tick label with as many decimals as the tick spacing needs.
-pub fn tick_label(value: f64, step: f64) -> String {
-    // The fewest decimals that write the step exactly (0.25 needs 2, 20 needs 0).
-    let decimals = (0..=6)
-        .find(|&d| {
-            let scaled = step.abs() * 10f64.powi(d);
-            (scaled - scaled.round()).abs() < 1e-6 * scaled.max(1.0)
-        })
-        .unwrap_or(6) as usize;
-    let text = format!("{value:.decimals$}");
-    if text
-        .trim_start_matches('-')
-        .chars()
-        .all(|c| c == '0' || c == '.')
-    {
-        "0".to_owned()
-    } else {
-        text
-    }
-}
-
-/// A horizontal viridis colour bar for [lo, hi] in `rect` (the gradient takes the top
+/// A horizontal colour bar of `map` for [lo, hi] in `rect` (the gradient takes the top
 /// third; ticks and `label`, which should carry the unit, sit below it).
-pub fn colour_bar(painter: &Painter, rect: Rect, lo: f64, hi: f64, label: &str) {
+pub fn colour_bar(painter: &Painter, rect: Rect, lo: f64, hi: f64, label: &str, map: ColourMap) {
     let bar = Rect::from_min_size(rect.min, Vec2::new(rect.width(), 16.0));
     let mut mesh = Mesh::default();
     let steps = 64;
     for i in 0..steps {
         let x0 = bar.left() + bar.width() * i as f32 / steps as f32;
         let x1 = bar.left() + bar.width() * (i + 1) as f32 / steps as f32;
-        let colour = viridis((f64::from(i) + 0.5) / f64::from(steps));
+        let colour = rgb(map.at((f64::from(i) + 0.5) / f64::from(steps)));
         mesh.add_colored_rect(
             Rect::from_min_max(Pos2::new(x0, bar.top()), Pos2::new(x1 + 0.5, bar.bottom())),
             colour,
@@ -328,6 +291,7 @@ pub fn colour_bar_at_bottom(
     lo: f64,
     hi: f64,
     label: &str,
+    map: ColourMap,
 ) {
     let width = (rect.width() * width_share).min(420.0);
     let bar = Rect::from_min_size(
@@ -337,7 +301,7 @@ pub fn colour_bar_at_bottom(
         ),
         Vec2::new(width, COLOUR_BAR_HEIGHT),
     );
-    colour_bar(painter, bar, lo, hi, label);
+    colour_bar(painter, bar, lo, hi, label, map);
 }
 
 /// Height a view keeps free at its bottom for [`colour_bar_at_bottom`] (points).
@@ -345,21 +309,3 @@ pub const COLOUR_BAR_SPACE: f32 = COLOUR_BAR_HEIGHT + 8.0;
 
 /// Height a [`colour_bar`] needs (points).
 pub const COLOUR_BAR_HEIGHT: f32 = 16.0 + 8.0 + 2.0 * LABEL_PT + 12.0;
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn ticks_are_round_and_cover_the_range() {
-        assert_eq!(nice_ticks(0.0, 90.0, 6), vec![0.0, 20.0, 40.0, 60.0, 80.0]);
-        let t = nice_ticks(0.0, 1.23, 5);
-        assert_eq!(t.first(), Some(&0.0));
-        assert!(
-            t.windows(2).all(|w| ((w[1] - w[0]) - 0.25).abs() < 1e-12),
-            "{t:?}"
-        );
-        assert_eq!(tick_label(0.25, 0.25), "0.25");
-        assert_eq!(tick_label(40.0, 20.0), "40");
-    }
-}

@@ -1,12 +1,14 @@
 //! Drawing the explorer without a window: egui frames run on a plain `egui::Context`, the
 //! output is painted by egui-wgpu into an offscreen texture and read back (lavapipe is
-//! fine). `ringsweep render`, figure export and the snapshot tests all go through here.
+//! fine), or, where no adapter opens, by the CPU painter of [`super::cpu_render`].
+//! `ringsweep render`, every figure and the snapshot tests go through here.
 
 use std::path::Path;
 
 use egui::{Pos2, RawInput, Rect, Vec2, ViewportId, ViewportInfo};
 use image::RgbaImage;
 
+use super::cpu_render::CpuRenderer;
 use super::state::ViewState;
 use super::{Explorer, View, apply_style, view_ui};
 use crate::gpu::GpuContext;
@@ -19,13 +21,93 @@ pub const TARGET_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 /// passes and settles by the third.
 pub const SETTLE_FRAMES: usize = 3;
 
+/// `RINGSWEEP_RENDERER`: `cpu` or `wgpu` picks the painter; unset, wgpu where an adapter
+/// opens and the CPU painter otherwise.
+pub const RENDERER_VARIABLE: &str = "RINGSWEEP_RENDERER";
+
+/// The painter of headless frames: egui-wgpu on a device, or the CPU painter.
+pub enum HeadlessRenderer {
+    /// egui-wgpu on a GPU (or lavapipe) device.
+    Wgpu(Box<WgpuRenderer>),
+    /// The CPU painter ([`CpuRenderer`]).
+    Cpu(CpuRenderer),
+}
+
+impl HeadlessRenderer {
+    /// The painter `RINGSWEEP_RENDERER` asks for; unset, egui-wgpu where an adapter opens
+    /// and otherwise the CPU painter, announced by one warning line on stderr unless the
+    /// process has already said that no adapter opens.
+    pub fn new() -> Result<Self, String> {
+        match std::env::var(RENDERER_VARIABLE).as_deref() {
+            Ok("cpu") => return Ok(Self::Cpu(CpuRenderer::new())),
+            Ok("wgpu") => return Ok(Self::Wgpu(Box::new(WgpuRenderer::new()?))),
+            Ok("") | Err(std::env::VarError::NotPresent) => {}
+            Ok(other) => {
+                return Err(format!(
+                    "{RENDERER_VARIABLE}={other:?}: expected \"cpu\" or \"wgpu\""
+                ));
+            }
+            Err(e) => return Err(format!("{RENDERER_VARIABLE}: {e}")),
+        }
+        match WgpuRenderer::new() {
+            Ok(renderer) => Ok(Self::Wgpu(Box::new(renderer))),
+            Err(reason) => {
+                if crate::gpu::context::first_no_adapter_report() {
+                    eprintln!("warning: {reason}; drawing with the CPU renderer instead");
+                }
+                Ok(Self::Cpu(CpuRenderer::new()))
+            }
+        }
+    }
+
+    /// What paints, for reports.
+    pub fn describe(&self) -> String {
+        match self {
+            Self::Wgpu(r) => format!("egui-wgpu on {}", r.adapter()),
+            Self::Cpu(_) => "the CPU renderer".to_owned(),
+        }
+    }
+
+    /// Applies the texture uploads of one frame (call for every frame, in order).
+    pub fn set_textures(&mut self, delta: &egui::TexturesDelta) {
+        match self {
+            Self::Wgpu(r) => r.set_textures(delta),
+            Self::Cpu(r) => r.set_textures(delta),
+        }
+    }
+
+    /// Frees the textures a frame released (after painting it).
+    pub fn free_textures(&mut self, delta: &egui::TexturesDelta) {
+        match self {
+            Self::Wgpu(r) => r.free_textures(delta),
+            Self::Cpu(r) => r.free_textures(delta),
+        }
+    }
+
+    /// Paints `output` of `ctx` at `size_px`.
+    pub fn paint(
+        &mut self,
+        ctx: &egui::Context,
+        output: &egui::FullOutput,
+        size_px: [u32; 2],
+    ) -> Result<RgbaImage, String> {
+        match self {
+            Self::Wgpu(r) => r.paint(ctx, output, size_px),
+            Self::Cpu(r) => {
+                let primitives = ctx.tessellate(output.shapes.clone(), output.pixels_per_point);
+                Ok(r.paint(&primitives, output.pixels_per_point, size_px))
+            }
+        }
+    }
+}
+
 /// An egui-wgpu renderer on its own device.
-pub struct HeadlessRenderer {
+pub struct WgpuRenderer {
     gpu: GpuContext,
     renderer: egui_wgpu::Renderer,
 }
 
-impl HeadlessRenderer {
+impl WgpuRenderer {
     /// Opens a device (the same adapter choice as the sweeps) and an egui renderer on it.
     pub fn new() -> Result<Self, String> {
         let gpu = GpuContext::new()
@@ -235,7 +317,8 @@ pub fn figure_pixels_per_point(width_px: u32) -> f32 {
     (width_px as f32 / 1600.0).max(1.0)
 }
 
-/// Renders `view` of `state` and writes it as PNG to `path` (atomically).
+/// Renders `view` of `state` and writes it as PNG to `path` (atomically), with the
+/// preset's hash and the version in its text.
 pub fn render_view_png(
     state: &mut ViewState,
     view: View,
@@ -250,21 +333,111 @@ pub fn render_view_png(
         size_px,
         figure_pixels_per_point(size_px[0]),
     )?;
-    write_png(&image, path)
+    let text = PngText::new(&format!(
+        "ringsweep {} view, {}",
+        view.name(),
+        state.preset.name
+    ))
+    .with_preset(&state.preset.text);
+    write_png_with_text(&image, path, &text)
 }
 
-/// Encodes `image` as PNG and writes it atomically (no half-written file on failure).
-pub fn write_png(image: &RgbaImage, path: &Path) -> Result<(), String> {
-    let mut bytes = Vec::new();
-    image
-        .write_to(
-            &mut std::io::Cursor::new(&mut bytes),
-            image::ImageFormat::Png,
-        )
-        .map_err(|e| format!("cannot encode {}: {e}", path.display()))?;
+/// The text chunks of a PNG the tool writes (iTXt, UTF-8): what it shows, the software
+/// and its version, and the hash of the preset it was computed from.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PngText {
+    /// (keyword, text) in order.
+    pub entries: Vec<(String, String)>,
+}
+
+/// The PNG keyword of the preset's hash (FNV-1a 64 of the preset file's text, as in a
+/// sweep's manifest).
+pub const PRESET_HASH_KEYWORD: &str = "ringsweep preset_hash_fnv1a64";
+
+impl PngText {
+    /// `Title` and `Software` (ringsweep and its version).
+    pub fn new(title: &str) -> Self {
+        Self {
+            entries: vec![
+                ("Title".to_owned(), title.to_owned()),
+                (
+                    "Software".to_owned(),
+                    format!("ringsweep {}", env!("CARGO_PKG_VERSION")),
+                ),
+            ],
+        }
+    }
+
+    /// Adds the hash of a preset's text under [`PRESET_HASH_KEYWORD`].
+    pub fn with_preset(mut self, preset_text: &str) -> Self {
+        self.entries.push((
+            PRESET_HASH_KEYWORD.to_owned(),
+            crate::hash::fnv1a64_hex(preset_text.as_bytes()),
+        ));
+        self
+    }
+
+    /// Adds the hash of preset `name`'s text (figures of several presets), under
+    /// "[`PRESET_HASH_KEYWORD`] name".
+    pub fn with_preset_named(mut self, name: &str, preset_text: &str) -> Self {
+        self.entries.push((
+            format!("{PRESET_HASH_KEYWORD} {name}"),
+            crate::hash::fnv1a64_hex(preset_text.as_bytes()),
+        ));
+        self
+    }
+
+    /// Adds one more entry.
+    pub fn with(mut self, keyword: &str, text: &str) -> Self {
+        self.entries.push((keyword.to_owned(), text.to_owned()));
+        self
+    }
+}
+
+/// Encodes `image` as PNG (RGBA, 8 bits) with `text` and writes it atomically: no
+/// half-written file on failure.
+pub fn write_png_with_text(image: &RgbaImage, path: &Path, text: &PngText) -> Result<(), String> {
+    let encode = || -> Result<Vec<u8>, png::EncodingError> {
+        let mut bytes = Vec::new();
+        let mut encoder = png::Encoder::new(&mut bytes, image.width(), image.height());
+        encoder.set_color(png::ColorType::Rgba);
+        encoder.set_depth(png::BitDepth::Eight);
+        for (keyword, value) in &text.entries {
+            encoder.add_itxt_chunk(keyword.clone(), value.clone())?;
+        }
+        let mut writer = encoder.write_header()?;
+        writer.write_image_data(image.as_raw())?;
+        writer.finish()?;
+        Ok(bytes)
+    };
+    let bytes = encode().map_err(|e| format!("cannot encode {}: {e}", path.display()))?;
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)
             .map_err(|e| format!("cannot create folder {}: {e}", parent.display()))?;
     }
     crate::sweep::output::write_atomically(path, &bytes).map_err(|e| crate::error_chain(&e))
+}
+
+/// The text chunks (tEXt, zTXt, iTXt) of the PNG file at `path`, for tests and checks.
+pub fn read_png_text(path: &Path) -> Result<Vec<(String, String)>, String> {
+    let file =
+        std::fs::File::open(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+    decoder.set_ignore_text_chunk(false);
+    let reader = decoder
+        .read_info()
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let info = reader.info();
+    let mut out: Vec<(String, String)> = info
+        .uncompressed_latin1_text
+        .iter()
+        .map(|t| (t.keyword.clone(), t.text.clone()))
+        .collect();
+    for t in &info.utf8_text {
+        let text = t
+            .get_text()
+            .map_err(|e| format!("{}: iTXt {}: {e}", path.display(), t.keyword))?;
+        out.push((t.keyword.clone(), text));
+    }
+    Ok(out)
 }

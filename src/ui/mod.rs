@@ -6,7 +6,9 @@
 pub mod camera;
 pub mod controls;
 pub mod coverage;
+pub mod cpu_render;
 pub mod draw;
+pub mod figures;
 pub mod headless;
 pub mod jobs;
 pub mod plots;
@@ -18,6 +20,7 @@ use std::sync::Arc;
 
 use egui::{Align2, Color32, Rect, Ui, Vec2};
 
+use crate::chart::ColourMap;
 use crate::engine::own_setup_preset;
 use crate::preset::Preset;
 use crate::sweep::plan::{SetupResult, SweepPlan};
@@ -823,6 +826,7 @@ fn coverage_sphere_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
         lo: 0.0,
         hi: map_max(&result).max(1e-9),
         label: COVERAGE_LABEL,
+        colour_map: ColourMap::Magnitude,
         marker: omega_marker(state),
         unambiguous: Some(&unambiguous),
     };
@@ -841,6 +845,7 @@ fn coverage_map_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
                 lo: 0.0,
                 hi: map_max(&result.map_speed_rad_s).max(1e-9),
                 label: COVERAGE_LABEL,
+                colour_map: ColourMap::Magnitude,
                 marker: omega_marker(state),
                 unambiguous: Some(&result.unambiguous_speed_rad_s),
             };
@@ -868,6 +873,7 @@ fn translation_map_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
                 lo: 0.0,
                 hi: map_max(&values).max(1e-9),
                 label: TRANSLATION_LABEL,
+                colour_map: ColourMap::Magnitude,
                 marker,
                 unambiguous: None,
             };
@@ -958,6 +964,7 @@ fn detour_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
             lo: 1.0,
             hi,
             label: DETOUR_LABEL,
+            colour_map: ColourMap::Magnitude,
             marker: marker.filter(|_| {
                 state
                     .plan
@@ -1124,6 +1131,7 @@ fn compare_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
                     lo: 0.0,
                     hi,
                     label: COVERAGE_LABEL,
+                    colour_map: ColourMap::Magnitude,
                     marker: None,
                     unambiguous: Some(&result.unambiguous_speed_rad_s),
                 };
@@ -1158,7 +1166,8 @@ pub fn export_results(state: &ViewState, dir: &std::path::Path) -> Result<String
     let twist = matches!(state.preset.motion, crate::model::Motion::Twist(_));
     let mut writer =
         crate::sweep::output::SweepWriter::create(&out, &state.preset.labels, pixels, None, twist)
-            .map_err(|e| crate::error_chain(&e))?;
+            .map_err(|e| crate::error_chain(&e))?
+            .with_figures(figures::setup_figure_writer(1.0, &state.preset.text));
     for result in state.results.iter() {
         let mut full = (**result).clone();
         if full.map_speed_rad_s.len() != pixels {

@@ -1,9 +1,10 @@
 //! Metrics against ring tilt for tilt sweeps: one small plot per metric, every setup a
 //! dot, the mean at each tilt joined by a line, axes labelled with units.
 
-use egui::{Align2, Color32, Painter, Pos2, Rect, Shape as EguiShape, Stroke, Vec2};
+use egui::{Painter, Rect, Vec2};
 
-use super::draw::{self, INK, LABEL_PT, TITLE_PT, nice_ticks, tick_label};
+use super::draw::{self, TITLE_PT};
+use super::figures::{self, Panel, Series};
 use crate::sweep::plan::SetupResult;
 
 /// One plotted metric: its title (with unit) and how to read it from a result.
@@ -127,7 +128,7 @@ pub fn tilt_plots(
     }
 }
 
-/// One metric against tilt in `rect`.
+/// One metric against tilt in `rect`: every setup a dot, the mean at each tilt joined.
 fn line_plot(
     painter: &Painter,
     rect: Rect,
@@ -139,93 +140,6 @@ fn line_plot(
         .filter_map(|r| (metric.value)(r).map(|v| (setup_tilt_deg(r), v)))
         .filter(|(_, v)| v.is_finite())
         .collect();
-    let plot = Rect::from_min_max(
-        rect.min + Vec2::new(LABEL_PT * 3.6, LABEL_PT + 10.0),
-        rect.max - Vec2::new(10.0, 2.0 * LABEL_PT + 14.0),
-    );
-    draw::fitted_text(
-        painter,
-        Pos2::new(rect.left(), rect.top()),
-        Align2::LEFT_TOP,
-        metric.title,
-        LABEL_PT,
-        rect.width(),
-        INK,
-    );
-    painter.rect_stroke(plot, 0.0, Stroke::new(1.0, INK), egui::StrokeKind::Middle);
-    painter.text(
-        Pos2::new(plot.center().x, rect.bottom()),
-        Align2::CENTER_BOTTOM,
-        "ring tilt α (°)",
-        draw::font(LABEL_PT),
-        INK,
-    );
-    if points.is_empty() {
-        painter.text(
-            plot.center(),
-            Align2::CENTER_CENTER,
-            "no values",
-            draw::font(LABEL_PT),
-            INK,
-        );
-        return;
-    }
-    let (x_lo, x_hi) = range(points.iter().map(|p| p.0));
-    let (mut y_lo, mut y_hi) = range(points.iter().map(|p| p.1));
-    if y_hi - y_lo < 1e-9 {
-        y_lo -= 0.5_f64.max(y_lo.abs() * 0.1);
-        y_hi += 0.5_f64.max(y_hi.abs() * 0.1);
-    }
-    let pad = 0.06 * (y_hi - y_lo);
-    let (y_lo, y_hi) = (
-        (y_lo - pad).min(if y_lo >= 0.0 { 0.0 } else { y_lo }),
-        y_hi + pad,
-    );
-    let (x_lo, x_hi) = if x_hi - x_lo < 1e-9 {
-        (x_lo - 1.0, x_hi + 1.0)
-    } else {
-        (x_lo, x_hi)
-    };
-    let to_screen = |x: f64, y: f64| {
-        Pos2::new(
-            plot.left() + ((x - x_lo) / (x_hi - x_lo)) as f32 * plot.width(),
-            plot.bottom() - ((y - y_lo) / (y_hi - y_lo)) as f32 * plot.height(),
-        )
-    };
-    let grid = Stroke::new(1.0, Color32::from_gray(225));
-    let x_ticks = nice_ticks(x_lo, x_hi, ((plot.width() / 35.0) as usize).max(2));
-    let x_step = x_ticks.get(1).map(|t| t - x_ticks[0]).unwrap_or(1.0);
-    for x in &x_ticks {
-        let p = to_screen(*x, y_lo);
-        painter.line_segment(
-            [Pos2::new(p.x, plot.top()), Pos2::new(p.x, plot.bottom())],
-            grid,
-        );
-        painter.text(
-            Pos2::new(p.x, plot.bottom() + 3.0),
-            Align2::CENTER_TOP,
-            tick_label(*x, x_step),
-            draw::font(LABEL_PT),
-            INK,
-        );
-    }
-    let y_ticks = nice_ticks(y_lo, y_hi, ((plot.height() / 45.0) as usize).max(2));
-    let y_step = y_ticks.get(1).map(|t| t - y_ticks[0]).unwrap_or(1.0);
-    for y in &y_ticks {
-        let p = to_screen(x_lo, *y);
-        painter.line_segment(
-            [Pos2::new(plot.left(), p.y), Pos2::new(plot.right(), p.y)],
-            grid,
-        );
-        painter.text(
-            Pos2::new(plot.left() - 4.0, p.y),
-            Align2::RIGHT_CENTER,
-            tick_label(*y, y_step),
-            draw::font(LABEL_PT),
-            INK,
-        );
-    }
-    // Mean at each distinct tilt, joined.
     let mut by_tilt: Vec<(f64, f64, usize)> = Vec::new();
     for &(x, y) in &points {
         match by_tilt.iter_mut().find(|(t, _, _)| (t - x).abs() < 1e-9) {
@@ -238,18 +152,28 @@ fn line_plot(
     }
     by_tilt.sort_by(|a, b| a.0.total_cmp(&b.0));
     let colour = draw::ring_colour(0);
-    let line: Vec<Pos2> = by_tilt
-        .iter()
-        .map(|&(x, sum, n)| to_screen(x, sum / n as f64))
-        .collect();
-    painter.add(EguiShape::line(line, Stroke::new(2.0, colour)));
-    for &(x, y) in &points {
-        painter.circle_filled(to_screen(x, y), 3.0, colour);
-    }
-}
-
-fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-        (lo.min(v), hi.max(v))
-    })
+    let panel = Panel {
+        title: metric.title.to_owned(),
+        x_label: "ring tilt α (°)".to_owned(),
+        y_label: String::new(),
+        x_range: None,
+        series: vec![
+            Series {
+                label: String::new(),
+                colour,
+                points: by_tilt
+                    .iter()
+                    .map(|&(x, sum, n)| (x, sum / n as f64))
+                    .collect(),
+                joined: true,
+            },
+            Series {
+                label: String::new(),
+                colour,
+                points,
+                joined: false,
+            },
+        ],
+    };
+    figures::line_plot(painter, rect, &panel);
 }

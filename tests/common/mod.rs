@@ -45,9 +45,38 @@ pub fn random_shape(rng: &mut SplitMix64) -> Shape {
     }
 }
 
-/// The GPU backend, or `None` with a loud line when no adapter opens and
-/// RINGSWEEP_ALLOW_NO_GPU=1 is set; without that variable a missing adapter fails the
-/// test (CI installs lavapipe, so GPU tests must really run there).
+/// Set to 1, a test that needs a GPU adapter (or a display) fails without one instead of
+/// skipping. `.ci/run` sets both, so CI runs every test for real.
+pub const REQUIRE_GPU: &str = "RINGSWEEP_REQUIRE_GPU";
+/// See [`REQUIRE_GPU`]: the same for Xvfb and xwd (the window test).
+pub const REQUIRE_DISPLAY: &str = "RINGSWEEP_REQUIRE_DISPLAY";
+
+/// The running test's name (the harness names each test's thread after it).
+pub fn test_name() -> String {
+    std::thread::current()
+        .name()
+        .unwrap_or("this test")
+        .to_owned()
+}
+
+/// Skips the running test with a loud SKIPPED line naming `what` is missing and how to
+/// enable it, or fails it when `require` (an environment variable) is 1.
+pub fn skip_or_fail(require: &str, what: &str, enable: &str) {
+    let test = test_name();
+    if std::env::var(require).as_deref() == Ok("1") {
+        panic!("{test}: {what}, and {require}=1 requires it ({enable})");
+    }
+    // Straight to the process's stderr: the test harness captures eprintln! of passing
+    // tests, and a skip must be seen.
+    use std::io::Write as _;
+    let _ = writeln!(
+        std::io::stderr(),
+        "\n!!!! SKIPPED {test}: {what}. To run it: {enable}. Set {require}=1 to fail instead of skipping. !!!!\n"
+    );
+}
+
+/// The GPU backend, or `None` after a loud SKIPPED line when no adapter opens (a failure
+/// with RINGSWEEP_REQUIRE_GPU=1, as in CI, which installs lavapipe).
 pub fn gpu_backend() -> Option<Backend> {
     match Backend::open(BackendChoice::Gpu) {
         Ok((backend, _)) => {
@@ -55,16 +84,12 @@ pub fn gpu_backend() -> Option<Backend> {
             Some(backend)
         }
         Err(error) => {
-            if std::env::var("RINGSWEEP_ALLOW_NO_GPU").as_deref() == Ok("1") {
-                eprintln!(
-                    "!!!! SKIPPING GPU TEST: no adapter ({error}) and RINGSWEEP_ALLOW_NO_GPU=1 !!!!"
-                );
-                None
-            } else {
-                panic!(
-                    "no GPU adapter: {error} (install mesa-vulkan-drivers, or set RINGSWEEP_ALLOW_NO_GPU=1 to skip loudly)"
-                );
-            }
+            skip_or_fail(
+                REQUIRE_GPU,
+                &format!("no GPU adapter opens ({error})"),
+                "install a Vulkan driver, e.g. Debian's mesa-vulkan-drivers (lavapipe)",
+            );
+            None
         }
     }
 }
