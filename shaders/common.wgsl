@@ -46,6 +46,15 @@ struct Params {
     free_dirs: array<vec4<f32>, 3>,
 }
 
+// The metric stage's step (cover: pass 0 or 1; gap: the flooding round) and grid; twin:
+// sweep::kernel_types::GpuCoverParams.
+struct CoverParams {
+    step: u32,
+    target_nside: u32,
+    pad0: u32,
+    pad1: u32,
+}
+
 struct Eval {
     axis: vec3<f32>,
     speed_rad_s: f32,

@@ -1,12 +1,25 @@
 // metrics: one workgroup per setup of the batch reduces its target bests (coverage
-// counts within 2°, 5°, 10° and the worst target) and its coverage map (pixels reached,
-// largest and summed |ω|). CPU twin: sweep::coverage::metrics. The output words follow
-// struct GpuMetrics in src/sweep/kernel_types.rs.
+// counts within 2°, 5°, 10°), the flooded nearest axes (the worst target) and its coverage
+// map (pixels reached, largest and summed |ω|). CPU twin: sweep::coverage::metrics. The
+// output words follow struct GpuMetrics in src/sweep/kernel_types.rs.
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> target_best: array<u32>;
 @group(0) @binding(2) var<storage, read> map_bits: array<u32>;
 @group(0) @binding(3) var<storage, read_write> metrics_out: array<u32>;
+@group(0) @binding(4) var<storage, read> flooded: array<u32>;
+@group(0) @binding(5) var<storage, read> target_dirs: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> seed_centres: array<vec4<f32>>;
+
+// Twin: sweep::cover::key_within.
+fn key_within(key: u32, code: u32) -> bool {
+    return key != 0u && 65535u - (key >> 16u) <= code;
+}
+
+// Twin: sweep::cover::key_cos.
+fn key_cos(key: u32) -> f32 {
+    return select(1.0 - f32(65535u - (key >> 16u)) / KEY_SCALE, 0.0, key == 0u);
+}
 
 var<workgroup> count2: array<u32, METRICS_WORKGROUP_SIZE>;
 var<workgroup> count5: array<u32, METRICS_WORKGROUP_SIZE>;
@@ -24,11 +37,16 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
     var c10 = 0u;
     var w = 1.0;
     for (var t = lid; t < params.target_count; t = t + METRICS_WORKGROUP_SIZE) {
-        let best = bitcast<f32>(target_best[setup_local * params.target_count + t]);
-        c2 = c2 + select(0u, 1u, best >= COS_2DEG);
-        c5 = c5 + select(0u, 1u, best >= COS_5DEG);
-        c10 = c10 + select(0u, 1u, best >= COS_10DEG);
-        w = min(w, best);
+        let key = target_best[setup_local * params.target_count + t];
+        c2 = c2 + select(0u, 1u, key_within(key, CODE_2DEG));
+        c5 = c5 + select(0u, 1u, key_within(key, CODE_5DEG));
+        c10 = c10 + select(0u, 1u, key_within(key, CODE_10DEG));
+        let seed = flooded[setup_local * params.target_count + t];
+        var far = 0.0;
+        if (seed > 0u) {
+            far = abs(dot(seed_centres[seed - 1u].xyz, target_dirs[t].xyz));
+        }
+        w = min(w, max(key_cos(key), far));
     }
     var r = 0u;
     var m = 0.0;

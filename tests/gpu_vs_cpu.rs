@@ -59,13 +59,13 @@ fn input_for(layouts: &[Layout], model: u32, samples_per_setup: u32) -> BatchInp
             batch_setups: layouts.len() as u32,
             nside: 8,
             pixel_count: 768,
-            target_count: 0,
+            target_count: 12,
             ..Default::default()
         },
         setups: Vec::new(),
         samples: Vec::new(),
         max_speeds_mm_s: Vec::new(),
-        targets: Vec::new(),
+        cover: std::sync::Arc::new(ringsweep::sweep::cover::CoverTables::new(1)),
     };
     for (i, layout) in layouts.iter().enumerate() {
         let (mut setup, samples, speeds) = gpu_setup_data(layout, i as u32, 1e-3);
@@ -347,8 +347,8 @@ fn gpu_and_cpu_ambiguous_fractions_agree() {
             .cloned()
             .collect();
         let mut input = input_for(&group, MODEL_DISSIPATION, 1024);
-        input.targets = ringsweep::sweep::coverage::target_grid(4);
-        input.params.target_count = input.targets.len() as u32;
+        input.cover = std::sync::Arc::new(ringsweep::sweep::cover::CoverTables::new(4));
+        input.params.target_count = input.cover.target_count() as u32;
         let cpu = ringsweep::sweep::coverage::run_batch_cpu(&input);
         let gpu = match kernels
             .run_batch(&ctx, &input, &AtomicBool::new(false), &mut |_| {})

@@ -132,7 +132,10 @@ fn gpu_and_cpu_twin_sweeps_agree() {
                     edge_pixels += 1;
                 }
                 let (gm, cm) = (&g.metrics, &c.metrics);
-                let allowed = (edge_pixels as f64 + 1.0) / 3072.0;
+                // Map pixels on a bin edge, and up to three targets whose distance lies
+                // within an f32 rounding of a threshold's key code (the GPU's dot may
+                // round differently, and a key step is 0.001° at 2°).
+                let allowed = (edge_pixels as f64 + 3.0) / 3072.0;
                 assert!(
                     (gm.coverage_2deg - cm.coverage_2deg).abs() <= allowed,
                     "{gm:?} vs {cm:?}"

@@ -8,7 +8,7 @@ use clap::Args;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use ringsweep::engine::{Backend, BackendChoice};
+use ringsweep::engine::{Backend, BackendChoice, run_sweep};
 use ringsweep::model::{ContactModel, Layout};
 use ringsweep::preset::Preset;
 use ringsweep::sweep::coverage::BatchInput;
@@ -19,6 +19,7 @@ use ringsweep::sweep::kernel_types::{
     DISSIPATION_MAX_ITERATIONS, GpuParams, LINE_SEARCH_HALVINGS, MODEL_DISSIPATION, STEP_TOLERANCE,
     gpu_setup_data,
 };
+use ringsweep::sweep::plan::SweepPlan;
 use ringsweep::sweep::solve::evaluate;
 
 use super::progress::compact;
@@ -35,6 +36,9 @@ pub struct BenchArgs {
     /// Solves per CPU measurement with all threads (one thread does a quarter).
     #[arg(long, default_value_t = 1 << 17)]
     cpu_solves: u32,
+    /// Speed samples per setup of the whole-sweep measurement (19 setups).
+    #[arg(long, default_value_t = 1 << 16)]
+    sweep_samples: u32,
     /// Backend for the GPU rows: auto skips them with a warning when no adapter opens.
     #[arg(long, default_value = "auto", value_parser = ["auto", "gpu"])]
     backend: String,
@@ -87,6 +91,68 @@ fn bench_detours(backend: &Backend, threads: usize) -> anyhow::Result<DetourBenc
     })
 }
 
+/// One whole sweep: what a user waits for (solves, metric stage, readback), beside the
+/// solve kernel's rate on the same contact model in the same run.
+#[derive(Debug, Serialize)]
+struct SweepBench {
+    backend: &'static str,
+    preset: &'static str,
+    contact: &'static str,
+    setups: u64,
+    speed_samples: u32,
+    solves: u64,
+    seconds: f64,
+    solves_per_s: f64,
+    /// The point-solve kernel's rate of this backend in this run.
+    kernel_solves_per_s: f64,
+    /// solves_per_s / kernel_solves_per_s.
+    ratio: f64,
+    adapter: String,
+}
+
+/// The standard sweep: the bundled tilt sweep (19 tilts of three rings) with point
+/// contacts and `speed_samples` samples per setup, no detours.
+const SWEEP_PRESET: &str = "three-rings-tilt-sweep";
+
+fn bench_sweep(
+    backend: &Backend,
+    speed_samples: u32,
+    kernel_solves_per_s: f64,
+) -> anyhow::Result<SweepBench> {
+    let mut preset = Preset::bundled(SWEEP_PRESET)?;
+    preset.layout.contact = ContactModel::Point;
+    preset.sweep.speed_samples = speed_samples;
+    let plan = SweepPlan::new(&preset, preset.equilibrium)?;
+    let never = std::sync::atomic::AtomicBool::new(false);
+    let mut setups = 0u64;
+    let started = Instant::now();
+    let status = run_sweep(&plan, backend, &never, &mut |_, _| {}, &mut |result| {
+        setups += 1;
+        std::hint::black_box(result.metrics.coverage_5deg);
+        Ok(())
+    })?;
+    let seconds = started.elapsed().as_secs_f64();
+    anyhow::ensure!(
+        matches!(status, ringsweep::engine::SweepStatus::Completed { .. }),
+        "the benchmark sweep did not complete"
+    );
+    let solves = plan.total_solves();
+    let solves_per_s = solves as f64 / seconds;
+    Ok(SweepBench {
+        backend: backend.name(),
+        preset: SWEEP_PRESET,
+        contact: "point",
+        setups,
+        speed_samples: plan.samples_per_setup,
+        solves,
+        seconds,
+        solves_per_s,
+        kernel_solves_per_s,
+        ratio: solves_per_s / kernel_solves_per_s,
+        adapter: backend.adapter(),
+    })
+}
+
 /// One measurement.
 #[derive(Debug, Serialize)]
 struct BenchResult {
@@ -113,13 +179,13 @@ fn input_for(layout: &Layout, solves: u32) -> BatchInput {
             batch_setups: 1,
             nside: NSIDE,
             pixel_count: pixel_count(NSIDE),
-            target_count: 0,
+            target_count: 12,
             ..Default::default()
         },
         setups: vec![setup],
         samples,
         max_speeds_mm_s: speeds,
-        targets: Vec::new(),
+        cover: std::sync::Arc::new(ringsweep::sweep::cover::CoverTables::new(1)),
     }
 }
 
@@ -206,6 +272,25 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             }
         }
     }
+    let kernel_rate = |name: &str, threads: Option<usize>| {
+        results
+            .iter()
+            .find(|r| r.backend == name && r.contact == "point" && r.threads == threads)
+            .map_or(f64::NAN, |r| r.solves_per_s)
+    };
+    let mut sweeps = Vec::new();
+    if matches!(backend, Backend::Gpu { .. }) {
+        sweeps.push(bench_sweep(
+            &backend,
+            args.sweep_samples,
+            kernel_rate("gpu", None),
+        )?);
+    }
+    sweeps.push(bench_sweep(
+        &Backend::Cpu { threads },
+        (args.sweep_samples / 16).max(64),
+        kernel_rate("cpu", Some(threads)),
+    )?);
     let mut detours = Vec::new();
     if matches!(backend, Backend::Gpu { .. }) {
         detours.push(bench_detours(&backend, threads)?);
@@ -215,7 +300,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         outln!(
             "{}",
             serde_json::to_string_pretty(
-                &serde_json::json!({ "results": results, "value_iteration": detours })
+                &serde_json::json!({ "results": results, "sweep": sweeps, "value_iteration": detours })
             )?
         );
     } else {
@@ -240,6 +325,35 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
                 r.seconds,
                 compact(r.solves_per_s),
                 r.adapter
+            );
+        }
+        outln!();
+        outln!(
+            "whole sweep ({SWEEP_PRESET}, point contacts, no detours: solves, metric stage, readback) beside the point-solve kernel"
+        );
+        outln!(
+            "{:<8} {:>7} {:>8} {:>10} {:>9} {:>12} {:>12} {:>7}  adapter",
+            "backend",
+            "setups",
+            "samples",
+            "solves",
+            "seconds",
+            "solves/s",
+            "kernel/s",
+            "ratio"
+        );
+        for w in &sweeps {
+            outln!(
+                "{:<8} {:>7} {:>8} {:>10} {:>9.3} {:>12} {:>12} {:>7.2}  {}",
+                w.backend,
+                w.setups,
+                w.speed_samples,
+                w.solves,
+                w.seconds,
+                compact(w.solves_per_s),
+                compact(w.kernel_solves_per_s),
+                w.ratio,
+                w.adapter
             );
         }
         outln!();

@@ -156,7 +156,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         plan.pixel_count(),
         pixel_spacing_deg(plan.coverage.nside),
         plan.coverage.target_nside,
-        plan.targets.len(),
+        plan.cover.target_count(),
         pixel_spacing_deg(plan.coverage.target_nside),
         backend.name(),
         backend.adapter()
@@ -271,7 +271,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         "nside": plan.coverage.nside,
         "pixels": plan.pixel_count(),
         "target_nside": plan.coverage.target_nside,
-        "targets": plan.targets.len(),
+        "targets": plan.cover.target_count(),
         "stall_rel": plan.coverage.stall_rel,
         "batch_setups": plan.batch_setups,
         "detour": detour.enabled.then(|| serde_json::json!({

@@ -1,6 +1,7 @@
 //! The WGSL kernels, assembled exactly as the app runs them: generated constants, then
 //! `shaders/common.wgsl`, then the kernel. The naga test validates these same strings.
 
+use crate::sweep::cover::wgsl_cover_constants;
 use crate::sweep::coverage::wgsl_coverage_constants;
 use crate::sweep::detour::DETOUR_WORKGROUP_SIZE;
 use crate::sweep::kernel_types::wgsl_constants;
@@ -12,7 +13,8 @@ pub const COMMON: &str = include_str!("../../shaders/common.wgsl");
 pub const KERNELS: &[(&str, &str)] = &[
     ("solve", include_str!("../../shaders/solve.wgsl")),
     ("select", include_str!("../../shaders/select.wgsl")),
-    ("targets", include_str!("../../shaders/targets.wgsl")),
+    ("cover", include_str!("../../shaders/cover.wgsl")),
+    ("gap", include_str!("../../shaders/gap.wgsl")),
     ("pairs", include_str!("../../shaders/pairs.wgsl")),
     ("metrics", include_str!("../../shaders/metrics.wgsl")),
     ("detour", include_str!("../../shaders/detour.wgsl")),
@@ -41,9 +43,10 @@ impl Specialisation {
 pub fn assemble(name: &str, spec: Specialisation) -> Option<String> {
     KERNELS.iter().find(|(n, _)| *n == name).map(|(_, kernel)| {
         format!(
-            "{}{}const SAMPLE_COUNT: u32 = {}u;\nconst TWIST: bool = {};\nconst DETOUR_WORKGROUP_SIZE: u32 = {DETOUR_WORKGROUP_SIZE}u;\n{COMMON}\n{kernel}",
+            "{}{}{}const SAMPLE_COUNT: u32 = {}u;\nconst TWIST: bool = {};\nconst DETOUR_WORKGROUP_SIZE: u32 = {DETOUR_WORKGROUP_SIZE}u;\n{COMMON}\n{kernel}",
             wgsl_constants(),
             wgsl_coverage_constants(),
+            wgsl_cover_constants(),
             spec.sample_count.max(1),
             spec.twist
         )

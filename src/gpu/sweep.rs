@@ -9,20 +9,20 @@ use wgpu::util::DeviceExt;
 use super::context::{GpuContext, GpuError};
 use super::shaders::{Specialisation, assemble};
 use crate::sweep::coverage::{BatchInput, BatchOutput, EVALS_PER_CHUNK};
-/// Targets per invocation of targets.wgsl (keep in sync with TARGETS_PER_INVOCATION there).
-const TARGETS_PER_INVOCATION: u32 = 8;
 /// Axes per invocation of pairs.wgsl (keep in sync with AXES_PER_INVOCATION there).
 const AXES_PER_INVOCATION: u32 = 8;
 
+use crate::sweep::cover::JUMP_STEPS;
 use crate::sweep::kernel_types::{
-    GpuEval, GpuMetrics, GpuParams, METRIC_WORDS, STATS_PER_SETUP, WORKGROUP_SIZE,
+    GpuCoverParams, GpuEval, GpuMetrics, GpuParams, METRIC_WORDS, STATS_PER_SETUP, WORKGROUP_SIZE,
 };
 
-/// The five compiled kernels (solve once per samples-per-setup count, on demand).
+/// The compiled kernels (solve once per samples-per-setup count, on demand).
 pub struct SweepKernels {
     solve: std::sync::Mutex<std::collections::HashMap<Specialisation, wgpu::ComputePipeline>>,
     select: wgpu::ComputePipeline,
-    targets: wgpu::ComputePipeline,
+    cover: wgpu::ComputePipeline,
+    gap: wgpu::ComputePipeline,
     pairs: wgpu::ComputePipeline,
     metrics: wgpu::ComputePipeline,
     /// Evaluations per dispatch on this device.
@@ -373,7 +373,8 @@ impl SweepKernels {
         Ok(Self {
             solve: Default::default(),
             select: build("select")?,
-            targets: build("targets")?,
+            cover: build("cover")?,
+            gap: build("gap")?,
             pairs: build("pairs")?,
             metrics: build("metrics")?,
             chunk_evals: EVALS_PER_CHUNK.min(by_dispatch).min(by_binding),
@@ -413,9 +414,38 @@ impl SweepKernels {
 
         let buffers = SolveBuffers::new(ctx, input, chunk);
         let (evals_buf, map_bits, stats) = (&buffers.evals, &buffers.map_bits, &buffers.stats);
-        let targets_buf = storage(ctx, "targets", bytemuck::cast_slice(&input.targets));
+        let cover = &input.cover;
+        let targets_buf = storage(ctx, "targets", bytemuck::cast_slice(&cover.targets));
+        let near_offsets = storage(
+            ctx,
+            "near_offsets",
+            bytemuck::cast_slice(&cover.near_offsets),
+        );
+        let near = storage(ctx, "near", bytemuck::cast_slice(&cover.near));
+        let jumps = storage(ctx, "jumps", bytemuck::cast_slice(&cover.jumps));
         let map_winner = zeroed(ctx, "map_winner", map_words);
         let target_best = zeroed(ctx, "target_best", target_words);
+        let seed_centres = storage(
+            ctx,
+            "seed_centres",
+            bytemuck::cast_slice(&cover.seed_centres),
+        );
+        let flood = [
+            zeroed(ctx, "flood_a", target_words),
+            zeroed(ctx, "flood_b", target_words),
+        ];
+        let cover_uniform = |step: u32| {
+            ctx.device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("cover_params"),
+                    contents: bytemuck::bytes_of(&GpuCoverParams {
+                        step,
+                        target_nside: cover.target_nside,
+                        pad: [0; 2],
+                    }),
+                    usage: wgpu::BufferUsages::UNIFORM,
+                })
+        };
         let metrics = zeroed(ctx, "metrics", setups * u64::from(METRIC_WORDS));
         let params_buf = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("params"),
@@ -431,16 +461,56 @@ impl SweepKernels {
             &self.select,
             &[&params_buf, evals_buf, map_bits, &map_winner],
         );
-        let targets_bind = bind(
+        let cover_bind = bind(
             ctx,
-            &self.targets,
-            &[&params_buf, evals_buf, &targets_buf, &target_best],
+            &self.cover,
+            &[
+                &params_buf,
+                evals_buf,
+                &targets_buf,
+                &near_offsets,
+                &near,
+                &target_best,
+            ],
         );
+        // Round r reads the seeds of round r − 1 (round 0: the targets' keys) and writes
+        // the other flood buffer; the last round's are the final ones.
+        let gap_rounds: Vec<wgpu::BindGroup> = (0..JUMP_STEPS.len())
+            .map(|round| {
+                let from = if round == 0 {
+                    &target_best
+                } else {
+                    &flood[(round - 1) % 2]
+                };
+                bind(
+                    ctx,
+                    &self.gap,
+                    &[
+                        &params_buf,
+                        &cover_uniform(round as u32),
+                        &targets_buf,
+                        &jumps,
+                        &seed_centres,
+                        from,
+                        &flood[round % 2],
+                    ],
+                )
+            })
+            .collect();
+        let flooded = &flood[(JUMP_STEPS.len() - 1) % 2];
         let pairs_bind = bind(ctx, &self.pairs, &[&params_buf, evals_buf, stats]);
         let metrics_bind = bind(
             ctx,
             &self.metrics,
-            &[&params_buf, &target_best, map_bits, &metrics],
+            &[
+                &params_buf,
+                &target_best,
+                map_bits,
+                &metrics,
+                flooded,
+                &targets_buf,
+                &seed_centres,
+            ],
         );
 
         let n = u64::from(p.setup_stride);
@@ -469,9 +539,6 @@ impl SweepKernels {
             ctx.queue
                 .write_buffer(&params_buf, 0, bytemuck::bytes_of(&params));
             let groups = count.div_ceil(u64::from(WORKGROUP_SIZE)) as u32;
-            let first_setup = start / n;
-            let last_setup = (start + count - 1) / n;
-            let chunk_setups = (last_setup - first_setup + 1) as u32;
             let mut encoder = ctx.device.create_command_encoder(&Default::default());
             {
                 let mut pass = encoder.begin_compute_pass(&Default::default());
@@ -487,14 +554,9 @@ impl SweepKernels {
             }
             {
                 let mut pass = encoder.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&self.targets);
-                pass.set_bind_group(0, &targets_bind, &[]);
-                pass.dispatch_workgroups(
-                    p.target_count
-                        .div_ceil(WORKGROUP_SIZE * TARGETS_PER_INVOCATION),
-                    chunk_setups,
-                    1,
-                );
+                pass.set_pipeline(&self.cover);
+                pass.set_bind_group(0, &cover_bind, &[]);
+                pass.dispatch_workgroups(groups, 1, 1);
             }
             {
                 let mut pass = encoder.begin_compute_pass(&Default::default());
@@ -521,6 +583,12 @@ impl SweepKernels {
         ctx.queue
             .write_buffer(&params_buf, 0, bytemuck::bytes_of(&p));
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        for group in &gap_rounds {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&self.gap);
+            pass.set_bind_group(0, group, &[]);
+            pass.dispatch_workgroups(p.target_count.div_ceil(WORKGROUP_SIZE), setups as u32, 1);
+        }
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
             pass.set_pipeline(&self.metrics);

@@ -146,6 +146,8 @@ pub const MAX_SETUPS: u64 = 1 << 24;
 pub const MAX_SPEED_SAMPLES: i64 = 1 << 28;
 /// Largest coverage / target nside accepted.
 pub const MAX_COVERAGE_NSIDE: i64 = 256;
+/// Largest `[coverage] target_nside`.
+pub const MAX_TARGET_NSIDE: u32 = 32;
 
 /// Evenly spaced tilts `from..=to` in `steps` values (one value, `from`, when steps = 1).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -398,6 +400,15 @@ pub fn read_coverage(coverage: Option<TableReader>) -> Result<CoverageConfig, Pr
             }
             *slot = n as u32;
         }
+    }
+    if config.target_nside > MAX_TARGET_NSIDE {
+        return Err(coverage.error(
+            "target_nside",
+            format!(
+                "at most {MAX_TARGET_NSIDE}, found {}: every reached axis visits each target within 10° of it, about 30 × (target_nside / 16)² of them",
+                config.target_nside
+            ),
+        ));
     }
     if let Some(stall) = coverage.positive("stall_rel")? {
         if stall >= 1.0 {

@@ -1,11 +1,11 @@
 //! Coverage maps and metrics (MODEL.md §4): the batch a backend computes, the CPU twins of
-//! `select.wgsl`, `targets.wgsl`, `pairs.wgsl` and `metrics.wgsl`, and the per-setup
-//! metrics both backends report.
+//! `select.wgsl`, `pairs.wgsl` and `metrics.wgsl` (the metric stage's distances are in
+//! [`super::cover`]), and the per-setup metrics both backends report.
 
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::healpix::{pixel_centres, vec_to_pixel_nest};
+use super::healpix::vec_to_pixel_nest;
 use super::kernel_types::*;
 use super::solve::evaluate;
 
@@ -15,8 +15,10 @@ use super::solve::evaluate;
 pub const EVALS_PER_CHUNK: u32 = 1 << 20;
 /// Bytes a batch's coverage maps may take (speed bits, winners, unambiguous speed bits).
 pub const MAP_BUDGET_BYTES: u64 = 32 << 20;
-/// Bytes a batch's target bests may take.
+/// Bytes a batch's per-target nearest axes may take (best cos, axis, flooded axis).
 pub const TARGET_BUDGET_BYTES: u64 = 32 << 20;
+/// Bytes of per-target state per setup: the key (4) and two flooding buffers (4 + 4).
+pub const TARGET_BYTES: u64 = 12;
 
 /// cos of the coverage tolerances 2°, 5°, 10° in f32, shared with the shader.
 pub fn coverage_cos() -> [f32; 3] {
@@ -43,8 +45,8 @@ pub struct BatchInput {
     pub samples: Vec<GpuSample>,
     /// Max belt speed of every ring of every setup (mm/s).
     pub max_speeds_mm_s: Vec<f32>,
-    /// Target grid directions (unit, w = 0).
-    pub targets: Vec<[f32; 4]>,
+    /// The target grid and the metric stage's tables.
+    pub cover: std::sync::Arc<super::cover::CoverTables>,
 }
 
 /// What a backend returns for a batch (the GPU reads back exactly this).
@@ -74,19 +76,8 @@ pub fn batch_setups(samples_per_setup: u32, pixel_count: u32, target_count: u32)
     let stride = samples_per_setup.max(1).div_ceil(WORKGROUP_SIZE) * WORKGROUP_SIZE;
     let by_chunk = (EVALS_PER_CHUNK / stride).max(1);
     let by_map = (MAP_BUDGET_BYTES / (u64::from(pixel_count) * 12)).max(1) as u32;
-    let by_targets = (TARGET_BUDGET_BYTES / (u64::from(target_count) * 4)).max(1) as u32;
+    let by_targets = (TARGET_BUDGET_BYTES / (u64::from(target_count) * TARGET_BYTES)).max(1) as u32;
     by_chunk.min(by_map).min(by_targets).clamp(1, 65_535)
-}
-
-/// Target grid: HEALPix pixel centres at `target_nside`, as f32.
-pub fn target_grid(target_nside: u32) -> Vec<[f32; 4]> {
-    pixel_centres(target_nside)
-        .iter()
-        .map(|c| {
-            let v = c.as_vec3();
-            [v.x, v.y, v.z, 0.0]
-        })
-        .collect()
 }
 
 /// Twin of `select.wgsl` (with the binning half of `solve.wgsl`): the largest |ω| per
@@ -116,21 +107,6 @@ pub fn select(
     }
 }
 
-/// Twin of `targets.wgsl`: per target, the largest |cos| to any reached axis (±).
-pub fn targets(evals: &[GpuEval], target_grid: &[[f32; 4]], best_cos: &mut [f32]) {
-    best_cos
-        .par_iter_mut()
-        .zip(target_grid)
-        .for_each(|(best, t)| {
-            let t = Vec3::new(t[0], t[1], t[2]);
-            for eval in evals {
-                if eval.speed_rad_s > 0.0 {
-                    *best = best.max(Vec3::from_array(eval.axis).dot(t).abs());
-                }
-            }
-        });
-}
-
 /// Twin of `pairs.wgsl`: the largest sin(angle) between a reached axis of the chunk and a
 /// reached axis among the chunk's evaluations of samples below PAIR_PARTNERS.
 /// `sample_offset` is the sample index of `evals[0]`.
@@ -153,18 +129,21 @@ pub fn pairs(evals: &[GpuEval], sample_offset: u32) -> f32 {
         .reduce(|| 0.0, f32::max)
 }
 
-/// Twin of `metrics.wgsl`: counts and extremes over targets and pixels of one setup.
-pub fn metrics(best_cos: &[f32], map_bits: &[u32]) -> GpuMetrics {
-    let [c2, c5, c10] = coverage_cos();
+/// Twin of `metrics.wgsl`: coverage counts from the targets' keys (exact up to NEAR_DEG,
+/// [`super::cover`]), the worst target from their nearest cos, and extremes over the
+/// pixels of one setup.
+pub fn metrics(keys: &[u32], nearest_cos: &[f32], map_bits: &[u32]) -> GpuMetrics {
+    use super::cover::{key_within, quantise};
+    let [c2, c5, c10] = coverage_cos().map(quantise);
     let mut m = GpuMetrics {
         worst_target_cos: 1.0,
         ..Default::default()
     };
-    for &best in best_cos {
-        m.targets_within_2deg += u32::from(best >= c2);
-        m.targets_within_5deg += u32::from(best >= c5);
-        m.targets_within_10deg += u32::from(best >= c10);
-        m.worst_target_cos = m.worst_target_cos.min(best);
+    for (&key, &nearest) in keys.iter().zip(nearest_cos) {
+        m.targets_within_2deg += u32::from(key_within(key, c2));
+        m.targets_within_5deg += u32::from(key_within(key, c5));
+        m.targets_within_10deg += u32::from(key_within(key, c10));
+        m.worst_target_cos = m.worst_target_cos.min(nearest);
     }
     for &bits in map_bits {
         if bits > 0 {
@@ -238,7 +217,8 @@ pub fn run_batch_cpu_until(
                 [setup.ring_start as usize..(setup.ring_start + setup.ring_count) as usize];
             let mut bits = vec![0u32; pixels];
             let mut winner = vec![0u32; pixels];
-            let mut best_cos = vec![0.0f32; input.targets.len()];
+            let targets = input.cover.target_count();
+            let mut keys = vec![0u32; targets];
             let mut stats = [0u32; 7];
             let mut unambiguous = vec![0u32; pixels];
             let twist = input.params.free_count > 0;
@@ -294,12 +274,14 @@ pub fn run_batch_cpu_until(
                     }
                 }
                 select(input.params.nside, &evals, offset, &mut bits, &mut winner);
-                targets(&evals, &input.targets, &mut best_cos);
+                input.cover.fold(&evals, &mut keys);
                 orthogonality = orthogonality.max(pairs(&evals, offset));
                 offset += count;
             }
             stats[3] = orthogonality.to_bits();
-            let m = metrics(&best_cos, &bits);
+            let flooded = input.cover.flood(&keys);
+            let nearest = input.cover.nearest_cos(&keys, &flooded);
+            let m = metrics(&keys, &nearest, &bits);
             Some((bits, winner, stats, m, translation, unambiguous))
         })
         .collect::<Option<Vec<_>>>()?;

@@ -207,6 +207,21 @@ pub struct GpuParams {
 }
 const _: () = assert!(std::mem::size_of::<GpuParams>() == 96);
 
+/// The metric stage's uniform (16 bytes): the cover pass (0: best cos, 1: its axis) or the
+/// gap flooding round, and the target grid's nside. Keep in sync with `struct
+/// CoverParams` in shaders/common.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuCoverParams {
+    /// Pass or round.
+    pub step: u32,
+    /// Target grid nside.
+    pub target_nside: u32,
+    /// Padding.
+    pub pad: [u32; 2],
+}
+const _: () = assert!(std::mem::size_of::<GpuCoverParams>() == 16);
+
 /// One evaluation's outcome in the chunk buffer (16 bytes): the unit axis and |ω|, or
 /// all zero for a stall. Keep in sync with `struct Eval` in shaders/common.wgsl.
 #[repr(C)]

@@ -1,6 +1,7 @@
 //! What a sweep is: setups (ring tilts × contact points), speed sampling, the coverage
 //! grid, results and metrics, and the CPU twins of the GPU kernels. No wgpu here.
 
+pub mod cover;
 pub mod coverage;
 pub mod detour;
 pub mod healpix;

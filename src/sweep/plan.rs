@@ -5,9 +5,7 @@ use crate::model::EquilibriumModel;
 use crate::preset::Preset;
 use crate::preset::sweep_tables::CoverageConfig;
 
-use super::coverage::{
-    BatchInput, BatchOutput, SetupMetrics, TranslationMetrics, batch_setups, target_grid,
-};
+use super::coverage::{BatchInput, BatchOutput, SetupMetrics, TranslationMetrics, batch_setups};
 use super::detour::ReachableAxis;
 use super::healpix::pixel_count;
 use super::kernel_types::{
@@ -56,8 +54,8 @@ pub struct SweepPlan {
     pub samples_per_setup: u32,
     /// Coverage settings.
     pub coverage: CoverageConfig,
-    /// Target grid directions.
-    pub targets: Vec<[f32; 4]>,
+    /// The target grid and the metric stage's tables.
+    pub cover: std::sync::Arc<super::cover::CoverTables>,
     /// Setups per batch.
     pub batch_setups: u32,
     /// Twist mode: orthonormal free translation directions (empty: rotation only).
@@ -179,18 +177,18 @@ impl SweepPlan {
             });
         }
         let coverage = preset.coverage;
-        let targets = target_grid(coverage.target_nside);
+        let cover = std::sync::Arc::new(super::cover::CoverTables::new(coverage.target_nside));
         let batch = batch_setups(
             preset.sweep.speed_samples,
             pixel_count(coverage.nside),
-            targets.len() as u32,
+            cover.target_count() as u32,
         );
         Ok(Self {
             model,
             seed: preset.sweep.seed,
             samples_per_setup: preset.sweep.speed_samples,
             coverage,
-            targets,
+            cover,
             batch_setups: batch,
             free_directions,
             setups: 0..space.count(),
@@ -238,7 +236,7 @@ impl SweepPlan {
             batch_setups,
             nside: self.coverage.nside,
             pixel_count: self.pixel_count(),
-            target_count: self.targets.len() as u32,
+            target_count: self.cover.target_count() as u32,
             ..Default::default()
         }
     }
@@ -251,7 +249,7 @@ impl SweepPlan {
             setups: Vec::new(),
             samples: Vec::new(),
             max_speeds_mm_s: Vec::new(),
-            targets: self.targets.clone(),
+            cover: self.cover.clone(),
         };
         for index in first..first + u64::from(count) {
             let setup = self.space.setup(index)?;
@@ -286,7 +284,7 @@ impl SweepPlan {
                     &output.metrics[i],
                     stats,
                     self.samples_per_setup,
-                    self.targets.len() as u32,
+                    self.cover.target_count() as u32,
                 );
                 let translation: Option<Vec<f32>> = (!self.free_directions.is_empty()).then(|| {
                     output.translation_bits[i * pixels..(i + 1) * pixels]

@@ -1,0 +1,391 @@
+//! The metric stage of a sweep (MODEL.md §4): the distance from every target direction to
+//! the reached axes, at a cost that grows with the reached axes times the size of a 10°
+//! cap, not with axes × targets. CPU twins of `shaders/cover.wgsl` and `shaders/gap.wgsl`.
+//!
+//! - **Near targets, exactly.** Each reached axis a (and −a) visits only the targets in
+//!   the neighbourhood list of its HEALPix pixel at [`LOOKUP_NSIDE`]: the targets whose
+//!   centres lie within [`NEAR_DEG`] + r of that pixel's centre, r the largest distance
+//!   from a pixel centre to a point of its pixel. Every target within NEAR_DEG of a is in
+//!   that list. Each target within NEAR_DEG of an axis keeps one 32-bit key: its smallest
+//!   distance to an axis, as
+//!   q = round((1 − cos) · [`KEY_SCALE`]) (0.001° steps at 2°, finer beyond), and the
+//!   pixel at [`SEED_NSIDE`] of the axis that attains it. One atomicMax of
+//!   ((65535 − q) << 16 | seed pixel) per visit keeps both. The coverage counts at 2°, 5°
+//!   and 10° compare q with the thresholds quantised the same way: exact for the axes
+//!   reached, up to that rounding.
+//! - **Far targets, by jump flooding.** `max_gap_deg` needs the nearest axis of targets
+//!   farther than NEAR_DEG from everything. Each target starts from its own seed pixel
+//!   (if any) and takes, over [`JUMP_STEPS`] rounds, the nearest (by its centre) of the
+//!   seeds its eight neighbours at distance k·spacing hold (k = 16, 8, 4, 2, 1, 1, 1: jump
+//!   flooding with extra unit rounds; Rong & Tan 2006). A seed centre is within 0.7° of
+//!   its axis; the flooding's own errors are rare and a fraction of the target spacing
+//!   (checked against brute force in tests).
+
+use glam::{DVec3, Vec3};
+
+use super::healpix::{pixel_centres, pixel_count, vec_to_pixel_nest};
+use super::kernel_types::GpuEval;
+
+/// Targets within this distance of a reached axis get their exact nearest distance.
+pub const NEAR_DEG: f64 = 10.0;
+/// The jump distances of the flooding rounds, in target spacings.
+pub const JUMP_STEPS: [u32; 7] = [16, 8, 4, 2, 1, 1, 1];
+/// HEALPix nside of the seed pixels a target's key names (49 152 pixels: 16 bits).
+pub const SEED_NSIDE: u32 = 64;
+/// HEALPix nside of the neighbourhood lists (a seed pixel's parent: pixel >> 2).
+pub const LOOKUP_NSIDE: u32 = SEED_NSIDE / 2;
+/// Distances are quantised on [0°, KEY_RANGE_DEG]; every list lies inside it.
+pub const KEY_RANGE_DEG: f64 = 16.0;
+/// q = round((1 − cos) · KEY_SCALE), KEY_SCALE = 65534 / (1 − cos KEY_RANGE_DEG).
+pub fn key_scale() -> f32 {
+    (65534.0 / (1.0 - KEY_RANGE_DEG.to_radians().cos())) as f32
+}
+
+/// The distance code of `cos`: 0 for 0°, 65534 for KEY_RANGE_DEG (as the shader computes
+/// it in f32).
+pub fn quantise(cos: f32) -> u32 {
+    ((1.0 - cos) * key_scale()).clamp(0.0, 65534.0).round() as u32
+}
+
+/// A target's key: larger is nearer; 0: no axis within its lists.
+pub fn key(cos: f32, seed_pixel: u32) -> u32 {
+    ((65535 - quantise(cos)) << 16) | seed_pixel
+}
+
+/// The cos a key stands for (0 for no key).
+pub fn key_cos(key: u32) -> f32 {
+    if key == 0 {
+        0.0
+    } else {
+        1.0 - (65535 - (key >> 16)) as f32 / key_scale()
+    }
+}
+
+/// Whether a key is within `cos_threshold`: its code is at most the threshold's.
+pub fn key_within(key: u32, threshold_code: u32) -> bool {
+    key != 0 && 65535 - (key >> 16) <= threshold_code
+}
+
+/// WGSL constants of the metric stage.
+pub fn wgsl_cover_constants() -> String {
+    let [c2, c5, c10] = super::coverage::coverage_cos();
+    format!(
+        "const KEY_SCALE: f32 = {:e};\nconst SEED_NSIDE: u32 = {SEED_NSIDE}u;\nconst CODE_2DEG: u32 = {}u;\nconst CODE_5DEG: u32 = {}u;\nconst CODE_10DEG: u32 = {}u;\n",
+        key_scale(),
+        quantise(c2),
+        quantise(c5),
+        quantise(c10)
+    )
+}
+
+/// The fixed tables of the metric stage for one target grid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CoverTables {
+    /// HEALPix nside of the target grid.
+    pub target_nside: u32,
+    /// Target directions (xyz, w = 0), nested order.
+    pub targets: Vec<[f32; 4]>,
+    /// CSR offsets into `near`: the list of pixel p at LOOKUP_NSIDE is
+    /// near[offsets[p]..offsets[p + 1]].
+    pub near_offsets: Vec<u32>,
+    /// The targets within NEAR_DEG + r of each lookup pixel's centre.
+    pub near: Vec<u32>,
+    /// Jump flooding neighbours: per round, per target, 8 target indices.
+    pub jumps: Vec<u32>,
+    /// Centres of the seed pixels at SEED_NSIDE (xyz, w = 0).
+    pub seed_centres: Vec<[f32; 4]>,
+    /// The neighbourhood radius NEAR_DEG + r (degrees).
+    pub near_radius_deg: f64,
+}
+
+/// The largest angle (degrees) from a HEALPix pixel centre to a point of its pixel at
+/// `nside`, measured on a dense grid of directions and widened by 5 % for the points
+/// between them.
+pub fn pixel_radius_deg(nside: u32) -> f64 {
+    let centres = pixel_centres(nside);
+    let probe = pixel_centres((nside * 16).min(super::healpix::MAX_NSIDE));
+    let mut worst = 0.0f64;
+    for d in &probe {
+        let c = centres[vec_to_pixel_nest(nside, d.as_vec3()) as usize];
+        worst = worst.max(d.angle_between(c));
+    }
+    (worst * 1.05).to_degrees()
+}
+
+/// A unit vector perpendicular to `d` (east on the sphere, or x at the poles).
+fn east(d: DVec3) -> DVec3 {
+    let e = DVec3::Z.cross(d);
+    if e.length() > 1e-9 {
+        e.normalize()
+    } else {
+        DVec3::X
+    }
+}
+
+impl CoverTables {
+    /// The tables of the target grid at `target_nside`.
+    pub fn new(target_nside: u32) -> Self {
+        let centres = pixel_centres(target_nside);
+        let n = centres.len();
+        let lookup = pixel_centres(LOOKUP_NSIDE);
+        let near_radius_deg = NEAR_DEG + pixel_radius_deg(LOOKUP_NSIDE);
+        debug_assert!(near_radius_deg < KEY_RANGE_DEG);
+        let cos_near = near_radius_deg.to_radians().cos();
+        let radius = near_radius_deg.to_radians();
+        // Candidates by z: a target within the radius of c has a polar angle within the
+        // radius of c's.
+        let mut by_z: Vec<u32> = (0..n as u32).collect();
+        by_z.sort_by(|&a, &b| centres[a as usize].z.total_cmp(&centres[b as usize].z));
+        let zs: Vec<f64> = by_z.iter().map(|&j| centres[j as usize].z).collect();
+        let mut near_offsets = Vec::with_capacity(lookup.len() + 1);
+        let mut near = Vec::new();
+        near_offsets.push(0);
+        for c in &lookup {
+            let polar = c.z.clamp(-1.0, 1.0).acos();
+            let z_lo = (polar + radius).min(std::f64::consts::PI).cos() - 1e-9;
+            let z_hi = (polar - radius).max(0.0).cos() + 1e-9;
+            let first = zs.partition_point(|&z| z < z_lo);
+            let last = zs.partition_point(|&z| z <= z_hi);
+            let mut list: Vec<u32> = by_z[first..last]
+                .iter()
+                .copied()
+                .filter(|&j| c.dot(centres[j as usize]) >= cos_near)
+                .collect();
+            list.sort_unstable();
+            near.extend(list);
+            near_offsets.push(near.len() as u32);
+        }
+        let spacing = super::healpix::pixel_spacing_deg(target_nside).to_radians();
+        let mut jumps = Vec::with_capacity(JUMP_STEPS.len() * n * 8);
+        for &k in &JUMP_STEPS {
+            let distance = (f64::from(k) * spacing).min(std::f64::consts::PI);
+            for c in &centres {
+                let e = east(*c);
+                let north = c.cross(e);
+                for q in 0..8 {
+                    let bearing = f64::from(q) * std::f64::consts::FRAC_PI_4;
+                    let along = e * bearing.cos() + north * bearing.sin();
+                    let d = *c * distance.cos() + along * distance.sin();
+                    jumps.push(vec_to_pixel_nest(target_nside, d.as_vec3()));
+                }
+            }
+        }
+        Self {
+            target_nside,
+            targets: centres
+                .iter()
+                .map(|c| {
+                    let v = c.as_vec3();
+                    [v.x, v.y, v.z, 0.0]
+                })
+                .collect(),
+            near_offsets,
+            near,
+            jumps,
+            seed_centres: pixel_centres(SEED_NSIDE)
+                .iter()
+                .map(|c| {
+                    let v = c.as_vec3();
+                    [v.x, v.y, v.z, 0.0]
+                })
+                .collect(),
+            near_radius_deg,
+        }
+    }
+
+    /// Number of targets.
+    pub fn target_count(&self) -> usize {
+        pixel_count(self.target_nside) as usize
+    }
+
+    fn target(&self, j: u32) -> Vec3 {
+        let t = self.targets[j as usize];
+        Vec3::new(t[0], t[1], t[2])
+    }
+
+    fn seed(&self, seed_pixel_plus_one: u32) -> Option<Vec3> {
+        (seed_pixel_plus_one > 0).then(|| {
+            let c = self.seed_centres[(seed_pixel_plus_one - 1) as usize];
+            Vec3::new(c[0], c[1], c[2])
+        })
+    }
+
+    /// Twin of `cover.wgsl`: folds the reached axes of `evals` into the targets' keys.
+    pub fn fold(&self, evals: &[GpuEval], keys: &mut [u32]) {
+        let cos_near = super::coverage::coverage_cos()[2];
+        for eval in evals.iter().filter(|e| e.speed_rad_s > 0.0) {
+            let axis = Vec3::from_array(eval.axis);
+            for a in [axis, -axis] {
+                let seed = vec_to_pixel_nest(SEED_NSIDE, a);
+                let p = (seed >> 2) as usize;
+                let list =
+                    &self.near[self.near_offsets[p] as usize..self.near_offsets[p + 1] as usize];
+                for &j in list {
+                    let c = a.dot(self.target(j));
+                    if c >= cos_near {
+                        let k = key(c, seed);
+                        if k > keys[j as usize] {
+                            keys[j as usize] = k;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Twin of `gap.wgsl`: jump flooding from the targets' keys; returns per target its
+    /// nearest seed pixel + 1 (0: no axis anywhere).
+    pub fn flood(&self, keys: &[u32]) -> Vec<u32> {
+        let mut current: Vec<u32> = keys
+            .iter()
+            .map(|&k| if k == 0 { 0 } else { (k & 0xffff) + 1 })
+            .collect();
+        let mut next = current.clone();
+        for round in 0..JUMP_STEPS.len() {
+            for (t, out) in next.iter_mut().enumerate() {
+                *out = self.flood_one(round, t, &current);
+            }
+            std::mem::swap(&mut current, &mut next);
+        }
+        current
+    }
+
+    fn flood_one(&self, round: usize, t: usize, current: &[u32]) -> u32 {
+        let target = self.target(t as u32);
+        let score = |seed: u32| self.seed(seed).map_or(-1.0, |c| c.dot(target).abs());
+        let mut best = current[t];
+        let mut best_score = score(best);
+        let n = self.target_count();
+        for q in 0..8 {
+            let j = self.jumps[(round * n + t) * 8 + q] as usize;
+            let s = score(current[j]);
+            if s > best_score {
+                best_score = s;
+                best = current[j];
+            }
+        }
+        best
+    }
+
+    /// Per target, the cos of the angle to the nearest reached axis: from its key where
+    /// it has one, else from the flooded seed (0 where none).
+    pub fn nearest_cos(&self, keys: &[u32], flooded: &[u32]) -> Vec<f32> {
+        keys.iter()
+            .zip(flooded)
+            .enumerate()
+            .map(|(t, (&k, &seed))| {
+                let far = self
+                    .seed(seed)
+                    .map_or(0.0, |c| c.dot(self.target(t as u32)).abs());
+                key_cos(k).max(far)
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+
+    /// Brute force: per target the largest |cos| to any of `axes` (±).
+    fn brute_force(tables: &CoverTables, axes: &[Vec3]) -> Vec<f32> {
+        (0..tables.target_count())
+            .map(|t| {
+                let target = tables.target(t as u32);
+                axes.iter()
+                    .map(|a| a.dot(target).abs())
+                    .fold(0.0f32, f32::max)
+            })
+            .collect()
+    }
+
+    fn evals(axes: &[Vec3]) -> Vec<GpuEval> {
+        axes.iter()
+            .map(|a| GpuEval {
+                axis: a.to_array(),
+                speed_rad_s: 1.0,
+            })
+            .collect()
+    }
+
+    /// Axes along a random great-circle arc and in a random cap: a curve and an area, as
+    /// two and three rings reach.
+    fn random_axes(rng: &mut SplitMix64, count: usize) -> Vec<Vec3> {
+        let centre = rng.unit_vector();
+        let other = rng.unit_vector().cross(centre).normalize();
+        let mut axes = Vec::new();
+        for k in 0..count {
+            if k % 2 == 0 {
+                let angle = rng.range(0.0, 2.0);
+                axes.push((centre * angle.cos() + other * angle.sin()).as_vec3());
+            } else {
+                let d = rng.unit_vector();
+                let near = (centre + 0.6 * d).normalize();
+                axes.push(near.as_vec3());
+            }
+        }
+        axes
+    }
+
+    #[test]
+    fn near_counts_are_exact_and_the_gap_is_within_a_degree_of_brute_force() {
+        let tables = CoverTables::new(16);
+        let mut rng = SplitMix64::new(7);
+        for case in 0..6 {
+            let axes = random_axes(&mut rng, [3, 20, 200, 1000, 4000, 9000][case]);
+            let mut keys = vec![0u32; tables.target_count()];
+            tables.fold(&evals(&axes), &mut keys);
+            let flooded = tables.flood(&keys);
+            let nearest = tables.nearest_cos(&keys, &flooded);
+            let exact = brute_force(&tables, &axes);
+            for (deg, code) in [2.0f32, 5.0, 10.0].map(|d: f32| (d, quantise(d.to_radians().cos())))
+            {
+                let ours = keys.iter().filter(|&&k| key_within(k, code)).count();
+                let truth = exact
+                    .iter()
+                    .filter(|&&c| c >= deg.to_radians().cos())
+                    .count();
+                // Only a target within the key's rounding (0.001°) of the threshold may
+                // differ.
+                assert!(
+                    ours.abs_diff(truth) <= 1,
+                    "case {case}, {deg}°: {ours} targets, brute force {truth}"
+                );
+            }
+            let gap = |cos: &[f32]| {
+                cos.iter()
+                    .fold(1.0f32, |m, &c| m.min(c))
+                    .clamp(0.0, 1.0)
+                    .acos()
+                    .to_degrees()
+            };
+            let (ours, truth) = (gap(&nearest), gap(&exact));
+            assert!(
+                (ours - truth).abs() <= 1.0,
+                "case {case}: max gap {ours:.2}°, brute force {truth:.2}°"
+            );
+        }
+    }
+
+    #[test]
+    fn every_target_near_an_axis_is_in_that_axis_list() {
+        let tables = CoverTables::new(16);
+        let cos_near = NEAR_DEG.to_radians().cos() as f32;
+        let mut rng = SplitMix64::new(3);
+        for _ in 0..2000 {
+            let a = rng.unit_vector().as_vec3();
+            let p = (vec_to_pixel_nest(SEED_NSIDE, a) >> 2) as usize;
+            let list =
+                &tables.near[tables.near_offsets[p] as usize..tables.near_offsets[p + 1] as usize];
+            for t in 0..tables.target_count() as u32 {
+                if a.dot(tables.target(t)) >= cos_near {
+                    assert!(
+                        list.contains(&t),
+                        "target {t} within 10° of {a} is not listed"
+                    );
+                }
+            }
+        }
+    }
+}
