@@ -44,6 +44,10 @@ struct Params {
     setup_stride: u32,
     free_count: u32,
     free_dirs: array<vec4<f32>, 3>,
+    grid_m: u32,
+    grid_max_level: u32,
+    list_mode: u32,
+    refine_cos: f32,
 }
 
 // The metric stage's step (cover: pass 0 or 1; gap: the flooding round) and grid; twin:
@@ -58,6 +62,52 @@ struct CoverParams {
 struct Eval {
     axis: vec3<f32>,
     speed_rad_s: f32,
+}
+
+// The speed grid (twin: sweep::speed_grid::SpeedGrid): cells of level L, 2R (m 2^L)^D.
+fn grid_count(rings: u32, m: u32, level: u32) -> u32 {
+    let resolution = m << level;
+    var c = 2u * rings;
+    for (var j = 1u; j < rings; j = j + 1u) {
+        c = c * resolution;
+    }
+    return c;
+}
+
+// Normalised speeds of grid sample `sample` (twin: SpeedGrid::unit_speeds).
+fn grid_unit_speeds(rings: u32, m: u32, max_level: u32, sample: u32) -> array<f32, MAX_RINGS> {
+    var level = 0u;
+    var first = 0u;
+    loop {
+        let next = first + grid_count(rings, m, level);
+        if (level >= max_level || sample < next) {
+            break;
+        }
+        first = next;
+        level = level + 1u;
+    }
+    let resolution = m << level;
+    var face_cells = 1u;
+    for (var j = 1u; j < rings; j = j + 1u) {
+        face_cells = face_cells * resolution;
+    }
+    let local = sample - first;
+    let face = local / face_cells;
+    var rest = local % face_cells;
+    let full = face / 2u;
+    var out: array<f32, MAX_RINGS>;
+    for (var ring = 0u; ring < MAX_RINGS; ring = ring + 1u) {
+        if (ring >= rings) {
+            out[ring] = 0.0;
+        } else if (ring == full) {
+            out[ring] = select(-1.0, 1.0, face % 2u == 0u);
+        } else {
+            let k = rest % resolution;
+            rest = rest / resolution;
+            out[ring] = -1.0 + (2.0 * f32(k) + 1.0) / f32(resolution);
+        }
+    }
+    return out;
 }
 
 // PCG hash; twin: sweep::solve::pcg_hash.

@@ -11,6 +11,7 @@
 @group(0) @binding(3) var<storage, read> near_offsets: array<u32>;
 @group(0) @binding(4) var<storage, read> near: array<u32>;
 @group(0) @binding(5) var<storage, read_write> target_keys: array<atomic<u32>>;
+@group(0) @binding(6) var<storage, read> level_list: array<u32>;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
@@ -22,7 +23,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (eval.speed_rad_s <= 0.0) {
         return;
     }
-    let setup_local = (params.eval_start + local) / params.setup_stride;
+    var setup_local = (params.eval_start + local) / params.setup_stride;
+    if (params.list_mode != 0u) {
+        setup_local = level_list[2u * (params.eval_start + local)];
+    }
     let base = setup_local * params.target_count;
     for (var s = 0u; s < 2u; s = s + 1u) {
         let a = select(eval.axis, -eval.axis, s == 1u);

@@ -1,5 +1,5 @@
 // pairs: for each reached axis of the chunk, the most nearly orthogonal reached axis among
-// the setup's first PAIR_PARTNERS samples in the chunk; the setup's orthogonality
+// the setup's partner samples in the chunk (every step-th sample, PAIR_PARTNERS of them); the setup's orthogonality
 // max sin(angle) is folded with atomicMax on the f32 bits. Each invocation takes
 // AXES_PER_INVOCATION consecutive evaluations of one setup (setups are padded to whole
 // workgroups, so a block never straddles two). CPU twin: sweep::coverage::pairs.
@@ -26,8 +26,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let n = params.setup_stride;
     let setup_local = (params.eval_start + first) / n;
-    let setup_begin = max(setup_local * n, params.eval_start);
-    let setup_end = min(min((setup_local + 1u) * n, setup_local * n + PAIR_PARTNERS), params.eval_start + params.eval_count);
+    // Partners: samples p · step, p < PAIR_PARTNERS (twin: coverage::pair_step), those
+    // of this chunk.
+    let step = max(params.samples_per_setup / PAIR_PARTNERS, 1u);
     var a: array<vec4<f32>, 8>;
     var any_reached = false;
     for (var k = 0u; k < AXES_PER_INVOCATION; k = k + 1u) {
@@ -39,7 +40,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     var smallest_lo = vec4<f32>(1.0);
     var smallest_hi = vec4<f32>(1.0);
-    for (var j = setup_begin; j < setup_end; j = j + 1u) {
+    for (var p = 0u; p < PAIR_PARTNERS; p = p + 1u) {
+        let partner = p * step;
+        let j = setup_local * n + partner;
+        if (partner >= params.samples_per_setup || j >= params.eval_start + params.eval_count) {
+            break;
+        }
+        if (j < params.eval_start) {
+            continue;
+        }
         let b = evals[j - params.eval_start];
         if (b.speed_rad_s > 0.0) {
             let x = b.axis;

@@ -7,6 +7,7 @@
 @group(0) @binding(1) var<storage, read> evals: array<Eval>;
 @group(0) @binding(2) var<storage, read> map_bits: array<u32>;
 @group(0) @binding(3) var<storage, read_write> map_winner: array<atomic<u32>>;
+@group(0) @binding(4) var<storage, read> level_list: array<u32>;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
@@ -19,8 +20,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let e = params.eval_start + local;
-    let setup_local = e / params.setup_stride;
-    let sample = e % params.setup_stride;
+    var setup_local = e / params.setup_stride;
+    var sample = e % params.setup_stride;
+    if (params.list_mode != 0u) {
+        setup_local = level_list[2u * e];
+        sample = level_list[2u * e + 1u];
+    }
     let bits = bitcast<u32>(eval.speed_rad_s);
     let base = setup_local * params.pixel_count;
     let plus = base + healpix_pixel(params.nside, eval.axis);

@@ -20,6 +20,9 @@
 // Per setup × pixel: the largest |ω| (f32 bits) reached by an unambiguous solve (one whose
 // equally good axes span at most AMBIGUOUS_SOLVE_DEG).
 @group(0) @binding(8) var<storage, read_write> unambiguous_bits: array<atomic<u32>>;
+// List mode: (setup of the batch, sample) per entry, each setup's entries padded to whole
+// workgroups with sample 0xffffffff (one word when not in list mode).
+@group(0) @binding(9) var<storage, read> level_list: array<u32>;
 
 // This invocation's contact samples: point q, normal n, belt velocity u = s û (its own
 // speeds), weight c, G = BᵀB (diagonal, off-diagonal), and the paper's r and ω_i.
@@ -45,21 +48,33 @@ struct Outcome {
 fn load_samples(setup: Setup, sample: u32) -> f32 {
     var speeds: array<f32, MAX_RINGS>;
     let rings = setup.ring_count;
-    let face = random_bits(params.seed_lo, params.seed_hi, setup.setup_index, sample, 0u) % (2u * rings);
     var max_speed = 0.0;
-    for (var i = 0u; i < MAX_RINGS; i = i + 1u) {
-        var speed = 0.0;
-        if (i < rings) {
-            let limit = max_speeds[setup.ring_start + i];
-            if (i == face / 2u) {
-                speed = select(-limit, limit, face % 2u == 0u);
-            } else {
-                let x = random_unit(random_bits(params.seed_lo, params.seed_hi, setup.setup_index, sample, i + 1u));
-                speed = (2.0 * x - 1.0) * limit;
+    if (params.grid_m > 0u) {
+        let unit = grid_unit_speeds(rings, params.grid_m, params.grid_max_level, sample);
+        for (var i = 0u; i < MAX_RINGS; i = i + 1u) {
+            var speed = 0.0;
+            if (i < rings) {
+                speed = unit[i] * max_speeds[setup.ring_start + i];
             }
+            speeds[i] = speed;
+            max_speed = max(max_speed, abs(speed));
         }
-        speeds[i] = speed;
-        max_speed = max(max_speed, abs(speed));
+    } else {
+        let face = random_bits(params.seed_lo, params.seed_hi, setup.setup_index, sample, 0u) % (2u * rings);
+        for (var i = 0u; i < MAX_RINGS; i = i + 1u) {
+            var speed = 0.0;
+            if (i < rings) {
+                let limit = max_speeds[setup.ring_start + i];
+                if (i == face / 2u) {
+                    speed = select(-limit, limit, face % 2u == 0u);
+                } else {
+                    let x = random_unit(random_bits(params.seed_lo, params.seed_hi, setup.setup_index, sample, i + 1u));
+                    speed = (2.0 * x - 1.0) * limit;
+                }
+            }
+            speeds[i] = speed;
+            max_speed = max(max_speed, abs(speed));
+        }
     }
     for (var j = 0u; j < SAMPLE_COUNT; j = j + 1u) {
         let s = samples[setup.sample_start + j];
@@ -593,11 +608,22 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
         return;
     }
     // The setup comes from the workgroup (uniform), the sample from the invocation.
-    let setup_local = (params.eval_start + wid.x * WORKGROUP_SIZE) / params.setup_stride;
-    let sample = (params.eval_start + local) % params.setup_stride;
-    if (sample >= params.samples_per_setup) {
-        evals[local] = Eval(vec3<f32>(0.0), 0.0);
-        return;
+    var setup_local: u32;
+    var sample: u32;
+    if (params.list_mode != 0u) {
+        setup_local = level_list[2u * (params.eval_start + wid.x * WORKGROUP_SIZE)];
+        sample = level_list[2u * (params.eval_start + local) + 1u];
+        if (sample == 0xffffffffu) {
+            evals[local] = Eval(vec3<f32>(0.0), 0.0);
+            return;
+        }
+    } else {
+        setup_local = (params.eval_start + wid.x * WORKGROUP_SIZE) / params.setup_stride;
+        sample = (params.eval_start + local) % params.setup_stride;
+        if (sample >= params.samples_per_setup) {
+            evals[local] = Eval(vec3<f32>(0.0), 0.0);
+            return;
+        }
     }
     let setup = setups[setup_local];
     let max_speed = load_samples(setup, sample);

@@ -66,6 +66,7 @@ fn input_for(layouts: &[Layout], model: u32, samples_per_setup: u32) -> BatchInp
         samples: Vec::new(),
         max_speeds_mm_s: Vec::new(),
         cover: std::sync::Arc::new(ringsweep::sweep::cover::CoverTables::new(1)),
+        refine: ringsweep::sweep::coverage::RefineRule::NONE,
     };
     for (i, layout) in layouts.iter().enumerate() {
         let (mut setup, samples, speeds) = gpu_setup_data(layout, i as u32, 1e-3);

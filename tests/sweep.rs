@@ -63,6 +63,10 @@ index = { cone_deg = 10.0, variants = 2 }
 [coverage]
 nside = 16
 target_nside = 16
+# Level 0 only: the maps are compared pixel by pixel, and a refinement flag that one
+# backend's rounding flips would add whole cells (tests/convergence.rs compares the
+# refined metrics).
+refine_levels = 0
 "#;
 
 /// Whether `axis` lies within `delta` radians of a pixel edge: some nearby direction bins
@@ -106,7 +110,7 @@ fn gpu_and_cpu_twin_sweeps_agree() {
                     preset.coverage.stall_rel,
                 );
                 let params = plan.params(1);
-                let axes: Vec<Vec3> = (0..preset.sweep.speed_samples)
+                let axes: Vec<Vec3> = (0..plan.samples_per_setup)
                     .map(|i| evaluate(&params, &setup, &samples, &speeds, i).0)
                     .filter(|e| e.speed_rad_s > 0.0)
                     .flat_map(|e| [Vec3::from_array(e.axis), -Vec3::from_array(e.axis)])
@@ -247,7 +251,10 @@ fn a_tilt_sweep_gives_smooth_metric_curves() {
     // and 85° too, where with belt patches the mean speed already falls steeply (0.18 rad/s
     // at 80°, 0.12 at 85°) on its way to the degenerate end.
     let interior = &results[1..results.len() - 2];
-    let curves: [(&str, Vec<f64>); 5] = [
+    // axis_speed_mean_rad_s is left out: it averages over the reached pixels, and the
+    // refinement reaches the slow fans around nearly stalling speed directions at some
+    // tilts and not at others.
+    let curves: [(&str, Vec<f64>); 4] = [
         (
             "coverage_2deg",
             interior.iter().map(|r| r.metrics.coverage_2deg).collect(),
@@ -265,13 +272,6 @@ fn a_tilt_sweep_gives_smooth_metric_curves() {
             interior
                 .iter()
                 .map(|r| r.metrics.max_gap_deg.unwrap())
-                .collect(),
-        ),
-        (
-            "axis_speed_mean_rad_s",
-            interior
-                .iter()
-                .map(|r| r.metrics.axis_speed_mean_rad_s)
                 .collect(),
         ),
     ];

@@ -125,9 +125,11 @@ fn bench_sweep(
     let plan = SweepPlan::new(&preset, preset.equilibrium)?;
     let never = std::sync::atomic::AtomicBool::new(false);
     let mut setups = 0u64;
+    let mut solves = 0u64;
     let started = Instant::now();
     let status = run_sweep(&plan, backend, &never, &mut |_, _| {}, &mut |result| {
         setups += 1;
+        solves += u64::from(result.metrics.refinement.speed_samples_used);
         std::hint::black_box(result.metrics.coverage_5deg);
         Ok(())
     })?;
@@ -136,7 +138,6 @@ fn bench_sweep(
         matches!(status, ringsweep::engine::SweepStatus::Completed { .. }),
         "the benchmark sweep did not complete"
     );
-    let solves = plan.total_solves();
     let solves_per_s = solves as f64 / seconds;
     Ok(SweepBench {
         backend: backend.name(),
@@ -186,6 +187,7 @@ fn input_for(layout: &Layout, solves: u32) -> BatchInput {
         samples,
         max_speeds_mm_s: speeds,
         cover: std::sync::Arc::new(ringsweep::sweep::cover::CoverTables::new(1)),
+        refine: ringsweep::sweep::coverage::RefineRule::NONE,
     }
 }
 
@@ -329,7 +331,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         }
         outln!();
         outln!(
-            "whole sweep ({SWEEP_PRESET}, point contacts, no detours: solves, metric stage, readback) beside the point-solve kernel"
+            "whole sweep ({SWEEP_PRESET}, point contacts, no detours: solves of every refinement level, metric stage, readback) beside the point-solve kernel"
         );
         outln!(
             "{:<8} {:>7} {:>8} {:>10} {:>9} {:>12} {:>12} {:>7}  adapter",

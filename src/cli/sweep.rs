@@ -192,12 +192,15 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     ));
     let mut progress = Progress::new("solves");
     let mut shown = Vec::new();
+    // Every solve, refinement levels included.
+    let mut solves = 0u64;
     let status = run_sweep(
         &plan,
         &backend,
         &cancel,
         &mut |done, total| progress.update(done, total),
         &mut |result| {
+            solves += u64::from(result.metrics.refinement.speed_samples_used);
             let outcome = if detour.enabled {
                 match detours_for_until(&plan, &backend, &result, &detour, &cancel)
                     .map_err(|e| ringsweep::error_chain(&e))?
@@ -283,7 +286,8 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
             "detour_npy": "detour_90.npy and detour_180.npy: float32, setups x map pixels (nested HEALPix at map_nside), the detour factor of a 90 / 180 degree turn about each pixel's axis; NaN where unreachable",
         })),
         "wall_time_s": seconds,
-        "solves_per_s": plan.total_solves() as f64 / seconds.max(1e-9),
+        "solves_run": solves,
+        "solves_per_s": solves as f64 / seconds.max(1e-9),
         "solves_per_s_includes_detours": detour.enabled,
         "coverage_npy": {
             "shape": [plan.setup_count(), plan.pixel_count()],
@@ -298,8 +302,9 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     });
     let files = writer.finish(&manifest)?;
     note!(
-        "done in {seconds:.2} s ({} solves/s{})",
-        compact(plan.total_solves() as f64 / seconds.max(1e-9)),
+        "done in {seconds:.2} s ({} solves, {} solves/s{})",
+        compact(solves as f64),
+        compact(solves as f64 / seconds.max(1e-9)),
         if detour.enabled {
             ", detour value iteration included"
         } else {

@@ -16,6 +16,7 @@ pub const KERNELS: &[(&str, &str)] = &[
     ("cover", include_str!("../../shaders/cover.wgsl")),
     ("gap", include_str!("../../shaders/gap.wgsl")),
     ("pairs", include_str!("../../shaders/pairs.wgsl")),
+    ("refine", include_str!("../../shaders/refine.wgsl")),
     ("metrics", include_str!("../../shaders/metrics.wgsl")),
     ("detour", include_str!("../../shaders/detour.wgsl")),
 ];

@@ -8,7 +8,10 @@ use wgpu::util::DeviceExt;
 
 use super::context::{GpuContext, GpuError};
 use super::shaders::{Specialisation, assemble};
-use crate::sweep::coverage::{BatchInput, BatchOutput, EVALS_PER_CHUNK};
+use crate::sweep::coverage::{
+    BatchInput, BatchOutput, CALM_LEVELS, EVALS_PER_CHUNK, Refinement, convergence_metrics,
+    refinement_list,
+};
 /// Axes per invocation of pairs.wgsl (keep in sync with AXES_PER_INVOCATION there).
 const AXES_PER_INVOCATION: u32 = 8;
 
@@ -23,6 +26,7 @@ pub struct SweepKernels {
     select: wgpu::ComputePipeline,
     cover: wgpu::ComputePipeline,
     gap: wgpu::ComputePipeline,
+    refine: wgpu::ComputePipeline,
     pairs: wgpu::ComputePipeline,
     metrics: wgpu::ComputePipeline,
     /// Evaluations per dispatch on this device.
@@ -119,12 +123,13 @@ impl SolveBuffers {
         }
     }
 
-    /// The solve kernel's bind group with parameters `params`.
+    /// The solve kernel's bind group with parameters `params` and the level's list.
     fn bind(
         &self,
         ctx: &GpuContext,
         solve: &wgpu::ComputePipeline,
         params: &wgpu::Buffer,
+        list: &wgpu::Buffer,
     ) -> wgpu::BindGroup {
         bind(
             ctx,
@@ -139,6 +144,7 @@ impl SolveBuffers {
                 &self.stats,
                 &self.translation,
                 &self.unambiguous_bits,
+                list,
             ],
         )
     }
@@ -267,6 +273,7 @@ impl SweepKernels {
         let chunk = u64::from(self.chunk_evals).min(total.max(1));
         let buffers = SolveBuffers::new(ctx, input, chunk);
         let solve = self.batch_solve_pipeline(ctx, input)?;
+        let no_list = storage(ctx, "level_list", bytemuck::bytes_of(&0u32));
         // One uniform per chunk, so that all chunks go in one submission.
         let chunks: Vec<GpuParams> = (0..total.div_ceil(chunk))
             .map(|i| GpuParams {
@@ -285,7 +292,7 @@ impl SweepKernels {
                         contents: bytemuck::bytes_of(params),
                         usage: wgpu::BufferUsages::UNIFORM,
                     });
-                let group = buffers.bind(ctx, &solve, &params_buf);
+                let group = buffers.bind(ctx, &solve, &params_buf, &no_list);
                 (group, params.eval_count.div_ceil(WORKGROUP_SIZE))
             })
             .collect();
@@ -340,7 +347,8 @@ impl SweepKernels {
             });
         let buffers = SolveBuffers::new(ctx, input, count);
         let solve = self.batch_solve_pipeline(ctx, input)?;
-        let solve_bind = buffers.bind(ctx, &solve, &params_buf);
+        let no_list = storage(ctx, "level_list", bytemuck::bytes_of(&0u32));
+        let solve_bind = buffers.bind(ctx, &solve, &params_buf, &no_list);
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
@@ -375,14 +383,17 @@ impl SweepKernels {
             select: build("select")?,
             cover: build("cover")?,
             gap: build("gap")?,
+            refine: build("refine")?,
             pairs: build("pairs")?,
             metrics: build("metrics")?,
             chunk_evals: EVALS_PER_CHUNK.min(by_dispatch).min(by_binding),
         })
     }
 
-    /// Runs one batch; calls `progress(evaluations done)` after each chunk and stops at
-    /// the next chunk boundary once `cancel` is set.
+    /// Runs one batch — level 0, then the refinement levels of the speed grid until every
+    /// setup converges (as the CPU twin decides it) — and calls `progress(evaluations
+    /// done)` after each level-0 chunk; stops at the next chunk boundary once `cancel` is
+    /// set.
     pub fn run_batch(
         &self,
         ctx: &GpuContext,
@@ -411,113 +422,33 @@ impl SweepKernels {
             });
         }
         let chunk = u64::from(self.chunk_evals).min(total_evals.max(1));
-
         let buffers = SolveBuffers::new(ctx, input, chunk);
-        let (evals_buf, map_bits, stats) = (&buffers.evals, &buffers.map_bits, &buffers.stats);
-        let cover = &input.cover;
-        let targets_buf = storage(ctx, "targets", bytemuck::cast_slice(&cover.targets));
-        let near_offsets = storage(
-            ctx,
-            "near_offsets",
-            bytemuck::cast_slice(&cover.near_offsets),
-        );
-        let near = storage(ctx, "near", bytemuck::cast_slice(&cover.near));
-        let jumps = storage(ctx, "jumps", bytemuck::cast_slice(&cover.jumps));
-        let map_winner = zeroed(ctx, "map_winner", map_words);
-        let target_best = zeroed(ctx, "target_best", target_words);
-        let seed_centres = storage(
-            ctx,
-            "seed_centres",
-            bytemuck::cast_slice(&cover.seed_centres),
-        );
-        let flood = [
-            zeroed(ctx, "flood_a", target_words),
-            zeroed(ctx, "flood_b", target_words),
-        ];
-        let cover_uniform = |step: u32| {
-            ctx.device
-                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("cover_params"),
-                    contents: bytemuck::bytes_of(&GpuCoverParams {
-                        step,
-                        target_nside: cover.target_nside,
-                        pad: [0; 2],
-                    }),
-                    usage: wgpu::BufferUsages::UNIFORM,
-                })
-        };
-        let metrics = zeroed(ctx, "metrics", setups * u64::from(METRIC_WORDS));
+        let stage = self.stage(ctx, input, &buffers, setups);
         let params_buf = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("params"),
             size: std::mem::size_of::<GpuParams>() as u64,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-
         let solve = self.batch_solve_pipeline(ctx, input)?;
-        let solve_bind = buffers.bind(ctx, &solve, &params_buf);
-        let select_bind = bind(
-            ctx,
-            &self.select,
-            &[&params_buf, evals_buf, map_bits, &map_winner],
-        );
-        let cover_bind = bind(
-            ctx,
-            &self.cover,
-            &[
-                &params_buf,
-                evals_buf,
-                &targets_buf,
-                &near_offsets,
-                &near,
-                &target_best,
-            ],
-        );
-        // Round r reads the seeds of round r − 1 (round 0: the targets' keys) and writes
-        // the other flood buffer; the last round's are the final ones.
-        let gap_rounds: Vec<wgpu::BindGroup> = (0..JUMP_STEPS.len())
-            .map(|round| {
-                let from = if round == 0 {
-                    &target_best
-                } else {
-                    &flood[(round - 1) % 2]
-                };
-                bind(
-                    ctx,
-                    &self.gap,
-                    &[
-                        &params_buf,
-                        &cover_uniform(round as u32),
-                        &targets_buf,
-                        &jumps,
-                        &seed_centres,
-                        from,
-                        &flood[round % 2],
-                    ],
-                )
-            })
-            .collect();
-        let flooded = &flood[(JUMP_STEPS.len() - 1) % 2];
-        let pairs_bind = bind(ctx, &self.pairs, &[&params_buf, evals_buf, stats]);
-        let metrics_bind = bind(
-            ctx,
-            &self.metrics,
-            &[
-                &params_buf,
-                &target_best,
-                map_bits,
-                &metrics,
-                flooded,
-                &targets_buf,
-                &seed_centres,
-            ],
-        );
+        let grid = input.grid();
+        let rule = input.refine;
+        let refining = grid.is_some() && rule.budget > p.samples_per_setup;
 
+        // Level 0: setup-major, in chunks of whole setups.
+        let no_list = storage(ctx, "level_list", bytemuck::bytes_of(&0u32));
+        let flag_words = |entries: u64| entries.div_ceil(32).max(1);
+        let level0_flags = zeroed(ctx, "flags", flag_words(total_evals));
+        let binds = self.level_binds(
+            ctx,
+            &solve,
+            &buffers,
+            &stage,
+            &params_buf,
+            &no_list,
+            &level0_flags,
+        );
         let n = u64::from(p.setup_stride);
-        // Chunks of whole setups (a setup larger than a chunk is cut at chunk boundaries,
-        // as the CPU twin cuts it), as many as take about CHUNK_TARGET_S: the interrupt is
-        // polled between chunks, so a slow device (lavapipe, patch contacts) still stops
-        // within a fraction of a second. The results do not depend on the count.
         let most_setups = (chunk / n).max(1);
         let mut chunk_setups_now = (CHUNK_START_EVALS / n).clamp(1, most_setups);
         let mut start = 0u64;
@@ -536,41 +467,7 @@ impl SweepKernels {
                 eval_count: count as u32,
                 ..p
             };
-            ctx.queue
-                .write_buffer(&params_buf, 0, bytemuck::bytes_of(&params));
-            let groups = count.div_ceil(u64::from(WORKGROUP_SIZE)) as u32;
-            let mut encoder = ctx.device.create_command_encoder(&Default::default());
-            {
-                let mut pass = encoder.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&solve);
-                pass.set_bind_group(0, &solve_bind, &[]);
-                pass.dispatch_workgroups(groups, 1, 1);
-            }
-            {
-                let mut pass = encoder.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&self.select);
-                pass.set_bind_group(0, &select_bind, &[]);
-                pass.dispatch_workgroups(groups, 1, 1);
-            }
-            {
-                let mut pass = encoder.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&self.cover);
-                pass.set_bind_group(0, &cover_bind, &[]);
-                pass.dispatch_workgroups(groups, 1, 1);
-            }
-            {
-                let mut pass = encoder.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&self.pairs);
-                pass.set_bind_group(0, &pairs_bind, &[]);
-                let blocks = count.div_ceil(u64::from(AXES_PER_INVOCATION));
-                pass.dispatch_workgroups(blocks.div_ceil(u64::from(WORKGROUP_SIZE)) as u32, 1, 1);
-            }
-            ctx.queue.submit([encoder.finish()]);
-            ctx.device
-                .poll(wgpu::PollType::wait_indefinitely())
-                .map_err(|e| GpuError::Readback {
-                    message: e.to_string(),
-                })?;
+            self.dispatch_chunk(ctx, &solve, &binds, &params_buf, &params, refining, true)?;
             start += count;
             progress(count);
             let seconds = chunk_started.elapsed().as_secs_f64();
@@ -580,29 +477,137 @@ impl SweepKernels {
                 chunk_setups_now = (chunk_setups_now / 2).max(1);
             }
         }
-        ctx.queue
-            .write_buffer(&params_buf, 0, bytemuck::bytes_of(&p));
-        let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        for group in &gap_rounds {
-            let mut pass = encoder.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&self.gap);
-            pass.set_bind_group(0, group, &[]);
-            pass.dispatch_workgroups(p.target_count.div_ceil(WORKGROUP_SIZE), setups as u32, 1);
+        let (mut metrics, flags) =
+            self.reduce(ctx, &stage, &p, setups, refining.then_some(&level0_flags))?;
+
+        // Refinement levels: each setup's flagged cells' children, as a list.
+        let mut refinement: Vec<Refinement> = (0..setups)
+            .map(|_| Refinement {
+                speed_samples_used: p.samples_per_setup,
+                converged: true,
+                ..Default::default()
+            })
+            .collect();
+        if let (Some(grid), true) = (grid, refining) {
+            let targets = p.target_count;
+            let mut calm = vec![0u32; setups as usize];
+            // Per setup: the samples of its last level and their flags.
+            let mut last: Vec<Option<Vec<u32>>> = (0..setups)
+                .map(|_| Some((0..p.samples_per_setup).collect()))
+                .collect();
+            let mut last_flags: Vec<Vec<bool>> = (0..setups as usize)
+                .map(|i| {
+                    (0..p.samples_per_setup as u64)
+                        .map(|s| bit(&flags, i as u64 * n + s))
+                        .collect()
+                })
+                .collect();
+            loop {
+                // The next list, per setup, padded to whole workgroups.
+                let mut entries: Vec<u32> = Vec::new();
+                let mut spans: Vec<Option<(usize, Vec<u32>)>> = Vec::new();
+                for i in 0..setups as usize {
+                    let Some(samples) = &last[i] else {
+                        spans.push(None);
+                        continue;
+                    };
+                    let list = refinement_list(&grid, samples, &last_flags[i]);
+                    let r = &mut refinement[i];
+                    if list.is_empty() {
+                        // Nothing left to refine, unless flagged cells are at the deepest
+                        // level.
+                        r.converged = !last_flags[i].contains(&true);
+                        spans.push(None);
+                        continue;
+                    }
+                    if r.speed_samples_used as usize + list.len() > rule.budget as usize {
+                        r.converged = false;
+                        spans.push(None);
+                        continue;
+                    }
+                    let at = entries.len() / 2;
+                    for &s in &list {
+                        entries.extend([i as u32, s]);
+                    }
+                    let padded =
+                        list.len().div_ceil(WORKGROUP_SIZE as usize) * WORKGROUP_SIZE as usize;
+                    for _ in list.len()..padded {
+                        entries.extend([i as u32, u32::MAX]);
+                    }
+                    spans.push(Some((at, list)));
+                }
+                if spans.iter().all(Option::is_none) {
+                    break;
+                }
+                if cancel.load(Ordering::Relaxed) {
+                    return Ok(BatchRun::Cancelled);
+                }
+                let total = (entries.len() / 2) as u64;
+                let list_buf = storage(ctx, "level_list", bytemuck::cast_slice(&entries));
+                let level_flags = zeroed(ctx, "flags", flag_words(total));
+                let binds = self.level_binds(
+                    ctx,
+                    &solve,
+                    &buffers,
+                    &stage,
+                    &params_buf,
+                    &list_buf,
+                    &level_flags,
+                );
+                let list_chunk =
+                    (chunk / u64::from(WORKGROUP_SIZE)).max(1) * u64::from(WORKGROUP_SIZE);
+                let mut start = 0u64;
+                while start < total {
+                    if cancel.load(Ordering::Relaxed) {
+                        return Ok(BatchRun::Cancelled);
+                    }
+                    let count = list_chunk.min(total - start);
+                    let params = GpuParams {
+                        eval_start: start as u32,
+                        eval_count: count as u32,
+                        list_mode: 1,
+                        ..p
+                    };
+                    self.dispatch_chunk(ctx, &solve, &binds, &params_buf, &params, true, false)?;
+                    start += count;
+                }
+                let (now, flags) = self.reduce(ctx, &stage, &p, setups, Some(&level_flags))?;
+                for (i, span) in spans.into_iter().enumerate() {
+                    let Some((at, list)) = span else {
+                        last[i] = None;
+                        continue;
+                    };
+                    let r = &mut refinement[i];
+                    r.speed_samples_used += list.len() as u32;
+                    r.levels += 1;
+                    let (done, coverage, gap) = rule.converged(
+                        convergence_metrics(&metrics[i], targets),
+                        convergence_metrics(&now[i], targets),
+                    );
+                    r.coverage_change = coverage;
+                    r.max_gap_change_deg = gap;
+                    calm[i] = if done { calm[i] + 1 } else { 0 };
+                    r.converged = calm[i] >= CALM_LEVELS;
+                    if r.converged {
+                        last[i] = None;
+                    } else {
+                        last_flags[i] = (0..list.len())
+                            .map(|k| bit(&flags, (at + k) as u64))
+                            .collect();
+                        last[i] = Some(list);
+                    }
+                }
+                // Setups that stopped keep the metrics of their last level: later levels
+                // add nothing to them.
+                metrics = now;
+            }
         }
-        {
-            let mut pass = encoder.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&self.metrics);
-            pass.set_bind_group(0, &metrics_bind, &[]);
-            pass.dispatch_workgroups(setups as u32, 1, 1);
-        }
-        ctx.queue.submit([encoder.finish()]);
         let mut words = read_back(
             ctx,
             &[
-                map_bits,
-                &map_winner,
-                stats,
-                &metrics,
+                &buffers.map_bits,
+                &stage.map_winner,
+                &buffers.stats,
                 &buffers.unambiguous_bits,
             ],
         )?
@@ -611,8 +616,6 @@ impl SweepKernels {
         let map_speed_bits = next();
         let map_winner = next();
         let stats = next();
-        let metric_words = next();
-        let metrics: Vec<GpuMetrics> = bytemuck::cast_slice(&metric_words).to_vec();
         let unambiguous_speed_bits = next();
         let translation_bits = if p.free_count > 0 {
             read_back(ctx, &[&buffers.translation])?
@@ -628,6 +631,261 @@ impl SweepKernels {
             metrics,
             translation_bits,
             unambiguous_speed_bits,
+            refinement,
         }))
     }
+
+    /// The metric stage's buffers and reduction bind groups of a batch.
+    fn stage(
+        &self,
+        ctx: &GpuContext,
+        input: &BatchInput,
+        buffers: &SolveBuffers,
+        setups: u64,
+    ) -> Stage {
+        let p = input.params;
+        let cover = &input.cover;
+        let map_words = setups * u64::from(p.pixel_count);
+        let target_words = setups * u64::from(p.target_count);
+        let targets = storage(ctx, "targets", bytemuck::cast_slice(&cover.targets));
+        let near_offsets = storage(
+            ctx,
+            "near_offsets",
+            bytemuck::cast_slice(&cover.near_offsets),
+        );
+        let near = storage(ctx, "near", bytemuck::cast_slice(&cover.near));
+        let jumps = storage(ctx, "jumps", bytemuck::cast_slice(&cover.jumps));
+        let seed_centres = storage(
+            ctx,
+            "seed_centres",
+            bytemuck::cast_slice(&cover.seed_centres),
+        );
+        let keys = zeroed(ctx, "target_keys", target_words);
+        let flood = [
+            zeroed(ctx, "flood_a", target_words),
+            zeroed(ctx, "flood_b", target_words),
+        ];
+        let metrics = zeroed(ctx, "metrics", setups * u64::from(METRIC_WORDS));
+        let params_buf = ctx
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("reduce_params"),
+                contents: bytemuck::bytes_of(&with_stride(p)),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+        let cover_uniform = |step: u32| {
+            ctx.device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("cover_params"),
+                    contents: bytemuck::bytes_of(&GpuCoverParams {
+                        step,
+                        target_nside: cover.target_nside,
+                        pad: [0; 2],
+                    }),
+                    usage: wgpu::BufferUsages::UNIFORM,
+                })
+        };
+        // Round r reads the seeds of round r − 1 (round 0: the targets' keys) and writes
+        // the other flood buffer; the last round's are the final ones.
+        let gap_rounds: Vec<wgpu::BindGroup> = (0..JUMP_STEPS.len())
+            .map(|round| {
+                let from = if round == 0 {
+                    &keys
+                } else {
+                    &flood[(round - 1) % 2]
+                };
+                bind(
+                    ctx,
+                    &self.gap,
+                    &[
+                        &params_buf,
+                        &cover_uniform(round as u32),
+                        &targets,
+                        &jumps,
+                        &seed_centres,
+                        from,
+                        &flood[round % 2],
+                    ],
+                )
+            })
+            .collect();
+        let flooded = &flood[(JUMP_STEPS.len() - 1) % 2];
+        let metrics_bind = bind(
+            ctx,
+            &self.metrics,
+            &[
+                &params_buf,
+                &keys,
+                &buffers.map_bits,
+                &metrics,
+                flooded,
+                &targets,
+                &seed_centres,
+            ],
+        );
+        Stage {
+            targets,
+            near_offsets,
+            near,
+            keys,
+            map_winner: zeroed(ctx, "map_winner", map_words),
+            metrics,
+            gap_rounds,
+            metrics_bind,
+        }
+    }
+
+    /// The bind groups of one level (its list, or the one-word stand-in, and its flags).
+    #[allow(clippy::too_many_arguments)]
+    fn level_binds(
+        &self,
+        ctx: &GpuContext,
+        solve: &wgpu::ComputePipeline,
+        buffers: &SolveBuffers,
+        stage: &Stage,
+        params_buf: &wgpu::Buffer,
+        list: &wgpu::Buffer,
+        flags: &wgpu::Buffer,
+    ) -> LevelBinds {
+        LevelBinds {
+            solve: buffers.bind(ctx, solve, params_buf, list),
+            select: bind(
+                ctx,
+                &self.select,
+                &[
+                    params_buf,
+                    &buffers.evals,
+                    &buffers.map_bits,
+                    &stage.map_winner,
+                    list,
+                ],
+            ),
+            cover: bind(
+                ctx,
+                &self.cover,
+                &[
+                    params_buf,
+                    &buffers.evals,
+                    &stage.targets,
+                    &stage.near_offsets,
+                    &stage.near,
+                    &stage.keys,
+                    list,
+                ],
+            ),
+            pairs: bind(
+                ctx,
+                &self.pairs,
+                &[params_buf, &buffers.evals, &buffers.stats],
+            ),
+            refine: bind(
+                ctx,
+                &self.refine,
+                &[params_buf, &buffers.evals, &buffers.setups, list, flags],
+            ),
+        }
+    }
+
+    /// Solve, select, cover, and (level 0) pairs, and (refining) the refinement flags of
+    /// one chunk; waits for it.
+    #[allow(clippy::too_many_arguments)]
+    fn dispatch_chunk(
+        &self,
+        ctx: &GpuContext,
+        solve: &wgpu::ComputePipeline,
+        binds: &LevelBinds,
+        params_buf: &wgpu::Buffer,
+        params: &GpuParams,
+        refining: bool,
+        level0: bool,
+    ) -> Result<(), GpuError> {
+        ctx.queue
+            .write_buffer(params_buf, 0, bytemuck::bytes_of(params));
+        let groups = params.eval_count.div_ceil(WORKGROUP_SIZE);
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        let mut run = |pipeline: &wgpu::ComputePipeline, group: &wgpu::BindGroup, x: u32| {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, group, &[]);
+            pass.dispatch_workgroups(x, 1, 1);
+        };
+        run(solve, &binds.solve, groups);
+        run(&self.select, &binds.select, groups);
+        run(&self.cover, &binds.cover, groups);
+        if level0 {
+            let blocks = params.eval_count.div_ceil(AXES_PER_INVOCATION);
+            run(&self.pairs, &binds.pairs, blocks.div_ceil(WORKGROUP_SIZE));
+        }
+        if refining {
+            run(&self.refine, &binds.refine, groups);
+        }
+        ctx.queue.submit([encoder.finish()]);
+        ctx.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map(|_| ())
+            .map_err(|e| GpuError::Readback {
+                message: e.to_string(),
+            })
+    }
+
+    /// The metric reduction now (gap flooding, then metrics), read back with `flags`.
+    fn reduce(
+        &self,
+        ctx: &GpuContext,
+        stage: &Stage,
+        p: &GpuParams,
+        setups: u64,
+        flags: Option<&wgpu::Buffer>,
+    ) -> Result<(Vec<GpuMetrics>, Vec<u32>), GpuError> {
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        for group in &stage.gap_rounds {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&self.gap);
+            pass.set_bind_group(0, group, &[]);
+            pass.dispatch_workgroups(p.target_count.div_ceil(WORKGROUP_SIZE), setups as u32, 1);
+        }
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&self.metrics);
+            pass.set_bind_group(0, &stage.metrics_bind, &[]);
+            pass.dispatch_workgroups(setups as u32, 1, 1);
+        }
+        ctx.queue.submit([encoder.finish()]);
+        let mut buffers = vec![&stage.metrics];
+        buffers.extend(flags);
+        let mut words = read_back(ctx, &buffers)?.into_iter();
+        let metric_words = words.next().unwrap_or_default();
+        Ok((
+            bytemuck::cast_slice(&metric_words).to_vec(),
+            words.next().unwrap_or_default(),
+        ))
+    }
+}
+
+/// Bit `index` of a bit array.
+fn bit(words: &[u32], index: u64) -> bool {
+    words
+        .get((index / 32) as usize)
+        .is_some_and(|w| (w >> (index % 32)) & 1 == 1)
+}
+
+/// The bind groups of a level.
+struct LevelBinds {
+    solve: wgpu::BindGroup,
+    select: wgpu::BindGroup,
+    cover: wgpu::BindGroup,
+    pairs: wgpu::BindGroup,
+    refine: wgpu::BindGroup,
+}
+
+/// The metric stage's buffers of a batch and its reduction's bind groups.
+struct Stage {
+    targets: wgpu::Buffer,
+    near_offsets: wgpu::Buffer,
+    near: wgpu::Buffer,
+    keys: wgpu::Buffer,
+    map_winner: wgpu::Buffer,
+    metrics: wgpu::Buffer,
+    gap_rounds: Vec<wgpu::BindGroup>,
+    metrics_bind: wgpu::BindGroup,
 }

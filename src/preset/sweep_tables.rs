@@ -17,6 +17,19 @@ pub mod defaults {
     pub const TARGET_NSIDE: u32 = 16;
     /// `[coverage] stall_rel`: |ω| below this fraction of max speed / max radius is a stall.
     pub const STALL_REL: f64 = 1e-3;
+    /// `[coverage] tolerance`: refinement stops when coverage_5deg and coverage_10deg
+    /// change by less than this between levels.
+    pub const TOLERANCE: f64 = 0.005;
+    /// `[coverage] gap_tolerance_deg`: … and max_gap_deg by less than this (degrees).
+    pub const GAP_TOLERANCE_DEG: f64 = 1.0;
+    /// `[coverage] refine_levels`: deepest refinement of the speed grid (0: level 0 only).
+    pub const REFINE_LEVELS: u32 = 10;
+    /// `[coverage] refine_budget`: most samples per setup, as a multiple of level 0's.
+    pub const REFINE_BUDGET: u32 = 64;
+    /// `[coverage] refine_deg`: a cell refines when a neighbour's ω is further than this
+    /// (degrees). 8°: any direction between two samples 8° apart is within 4° of one of
+    /// them, inside the 5° and 10° circles the tolerance is about.
+    pub const REFINE_DEG: f64 = 8.0;
 }
 
 /// Defaults of the `[detour]` keys.
@@ -221,6 +234,16 @@ pub struct CoverageConfig {
     pub target_nside: u32,
     /// Stall floor as a fraction of max belt speed / max contact radius (rad/s).
     pub stall_rel: f64,
+    /// Refinement stops when coverage_5deg and coverage_10deg change by less than this.
+    pub tolerance: f64,
+    /// … and max_gap_deg by less than this (degrees).
+    pub gap_tolerance_deg: f64,
+    /// Deepest refinement level of the speed grid (0: the uniform level 0 only).
+    pub refine_levels: u32,
+    /// Most samples per setup, as a multiple of level 0's.
+    pub refine_budget: u32,
+    /// A cell refines when a neighbour's ω is further than this (degrees).
+    pub refine_deg: f64,
 }
 
 impl Default for CoverageConfig {
@@ -229,6 +252,11 @@ impl Default for CoverageConfig {
             nside: defaults::NSIDE,
             target_nside: defaults::TARGET_NSIDE,
             stall_rel: defaults::STALL_REL,
+            tolerance: defaults::TOLERANCE,
+            gap_tolerance_deg: defaults::GAP_TOLERANCE_DEG,
+            refine_levels: defaults::REFINE_LEVELS,
+            refine_budget: defaults::REFINE_BUDGET,
+            refine_deg: defaults::REFINE_DEG,
         }
     }
 }
@@ -389,7 +417,16 @@ pub fn read_coverage(coverage: Option<TableReader>) -> Result<CoverageConfig, Pr
     let Some(coverage) = coverage else {
         return Ok(config);
     };
-    coverage.deny_unknown(&["nside", "target_nside", "stall_rel"])?;
+    coverage.deny_unknown(&[
+        "nside",
+        "target_nside",
+        "stall_rel",
+        "tolerance",
+        "gap_tolerance_deg",
+        "refine_levels",
+        "refine_budget",
+        "refine_deg",
+    ])?;
     for (key, slot) in [
         ("nside", &mut config.nside),
         ("target_nside", &mut config.target_nside),
@@ -415,6 +452,36 @@ pub fn read_coverage(coverage: Option<TableReader>) -> Result<CoverageConfig, Pr
             return Err(coverage.error("stall_rel", format!("must be below 1, found {stall}")));
         }
         config.stall_rel = stall;
+    }
+    if let Some(tolerance) = coverage.positive("tolerance")? {
+        if tolerance >= 1.0 {
+            return Err(coverage.error(
+                "tolerance",
+                format!("a share of the sphere below 1, found {tolerance}"),
+            ));
+        }
+        config.tolerance = tolerance;
+    }
+    if let Some(gap) = coverage.positive("gap_tolerance_deg")? {
+        config.gap_tolerance_deg = gap;
+    }
+    if let Some(levels) = coverage.integer_in(
+        "refine_levels",
+        0..=i64::from(crate::sweep::speed_grid::MAX_LEVEL),
+    )? {
+        config.refine_levels = levels as u32;
+    }
+    if let Some(budget) = coverage.integer_in("refine_budget", 1..=1024)? {
+        config.refine_budget = budget as u32;
+    }
+    if let Some(deg) = coverage.positive("refine_deg")? {
+        if deg >= 90.0 {
+            return Err(coverage.error(
+                "refine_deg",
+                format!("an angle below 90 degrees, found {deg}"),
+            ));
+        }
+        config.refine_deg = deg;
     }
     Ok(config)
 }

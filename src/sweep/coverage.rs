@@ -47,6 +47,21 @@ pub struct BatchInput {
     pub max_speeds_mm_s: Vec<f32>,
     /// The target grid and the metric stage's tables.
     pub cover: std::sync::Arc<super::cover::CoverTables>,
+    /// When refinement of the speed grid stops.
+    pub refine: RefineRule,
+}
+
+impl BatchInput {
+    /// The batch's speed grid (`None`: random samples, no refinement). Every setup of a
+    /// batch has the same ring count.
+    pub fn grid(&self) -> Option<super::speed_grid::SpeedGrid> {
+        let rings = self.setups.first()?.ring_count;
+        (self.params.grid_m > 0).then_some(super::speed_grid::SpeedGrid {
+            rings,
+            m: self.params.grid_m,
+            max_level: self.params.grid_max_level,
+        })
+    }
 }
 
 /// What a backend returns for a batch (the GPU reads back exactly this).
@@ -68,34 +83,126 @@ pub struct BatchOutput {
     /// equally good motions within AMBIGUOUS_SOLVE_DEG); 0: reached only through ambiguous
     /// solves, or not at all.
     pub unambiguous_speed_bits: Vec<u32>,
+    /// Per setup: how the speed grid was refined.
+    pub refinement: Vec<Refinement>,
+}
+
+/// How far one setup's speed grid was refined, and why it stopped.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Refinement {
+    /// Speed samples solved, every level included.
+    pub speed_samples_used: u32,
+    /// Refinement levels run after level 0.
+    pub levels: u32,
+    /// The last CALM_LEVELS levels each changed coverage_5deg and coverage_10deg by less
+    /// than `[coverage] tolerance` and max_gap_deg by less than `gap_tolerance_deg`, or no
+    /// cell was left to refine. False: stopped at the deepest level or the sample budget.
+    pub converged: bool,
+    /// The last level's largest change of coverage_5deg or coverage_10deg (0 without
+    /// refinement).
+    pub coverage_change: f64,
+    /// The last level's change of max_gap_deg (degrees).
+    pub max_gap_change_deg: f64,
+}
+
+/// Refinement stops after this many consecutive levels that each changed the metrics by
+/// less than the tolerance: one calm level can come before a level that finds new ground
+/// (a small set of speed directions that sweeps a wide set of axes).
+pub const CALM_LEVELS: u32 = 2;
+
+/// What decides a setup's refinement, from the batch parameters and the preset.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RefineRule {
+    /// `[coverage] tolerance`.
+    pub tolerance: f64,
+    /// `[coverage] gap_tolerance_deg`.
+    pub gap_tolerance_deg: f64,
+    /// Most samples per setup, every level included.
+    pub budget: u32,
+}
+
+impl RefineRule {
+    /// No refinement.
+    pub const NONE: Self = Self {
+        tolerance: 1.0,
+        gap_tolerance_deg: 180.0,
+        budget: 0,
+    };
+
+    /// Whether going from `before` to `after` (coverage_5deg, coverage_10deg, max_gap_deg)
+    /// has converged; returns (converged, coverage change, gap change).
+    pub fn converged(&self, before: [f64; 3], after: [f64; 3]) -> (bool, f64, f64) {
+        let coverage = (after[0] - before[0])
+            .abs()
+            .max((after[1] - before[1]).abs());
+        let gap = (after[2] - before[2]).abs();
+        (
+            coverage < self.tolerance && gap < self.gap_tolerance_deg,
+            coverage,
+            gap,
+        )
+    }
+}
+
+/// coverage_5deg, coverage_10deg and max_gap_deg (90 when nothing turns) of a reduction.
+pub fn convergence_metrics(m: &GpuMetrics, targets: u32) -> [f64; 3] {
+    let t = f64::from(targets.max(1));
+    let gap = if m.reached_pixels > 0 {
+        f64::from(m.worst_target_cos)
+            .clamp(0.0, 1.0)
+            .acos()
+            .to_degrees()
+    } else {
+        90.0
+    };
+    [
+        f64::from(m.targets_within_5deg) / t,
+        f64::from(m.targets_within_10deg) / t,
+        gap,
+    ]
 }
 
 /// The largest batch (in setups) that fits the chunk and memory budgets.
-pub fn batch_setups(samples_per_setup: u32, pixel_count: u32, target_count: u32) -> u32 {
+pub fn batch_setups(
+    samples_per_setup: u32,
+    pixel_count: u32,
+    target_count: u32,
+    refine_budget: u32,
+) -> u32 {
     // The GPU pads each setup to whole workgroups (GpuParams::setup_stride).
     let stride = samples_per_setup.max(1).div_ceil(WORKGROUP_SIZE) * WORKGROUP_SIZE;
     let by_chunk = (EVALS_PER_CHUNK / stride).max(1);
     let by_map = (MAP_BUDGET_BYTES / (u64::from(pixel_count) * 12)).max(1) as u32;
     let by_targets = (TARGET_BUDGET_BYTES / (u64::from(target_count) * TARGET_BYTES)).max(1) as u32;
-    by_chunk.min(by_map).min(by_targets).clamp(1, 65_535)
+    // A refinement level's list holds at most refine_budget samples per setup, 8 bytes
+    // each.
+    let by_list = (LIST_BUDGET_BYTES / (u64::from(refine_budget.max(1)) * 8)).max(1) as u32;
+    by_chunk
+        .min(by_map)
+        .min(by_targets)
+        .min(by_list)
+        .clamp(1, 65_535)
 }
+
+/// Bytes a batch's refinement list may take.
+pub const LIST_BUDGET_BYTES: u64 = 64 << 20;
 
 /// Twin of `select.wgsl` (with the binning half of `solve.wgsl`): the largest |ω| per
 /// pixel for ±axis, and its winner — the largest encoded sample among equal maxima.
+/// `samples[i]` is the sample index of `evals[i]`.
 pub fn select(
     nside: u32,
     evals: &[GpuEval],
-    sample_offset: u32,
+    samples: &[u32],
     bits: &mut [u32],
     winner: &mut [u32],
 ) {
-    for (i, eval) in evals.iter().enumerate() {
+    for (eval, &sample) in evals.iter().zip(samples) {
         if eval.speed_rad_s <= 0.0 {
             continue;
         }
         let axis = Vec3::from_array(eval.axis);
         let value = eval.speed_rad_s.to_bits();
-        let sample = sample_offset + i as u32;
         for (sign, direction) in [(0u32, axis), (1u32, -axis)] {
             let pixel = vec_to_pixel_nest(nside, direction) as usize;
             let code = 1 + 2 * sample + sign;
@@ -107,19 +214,29 @@ pub fn select(
     }
 }
 
+/// The orthogonality partners' spacing: every `pair_step`-th sample of a setup, the
+/// first PAIR_PARTNERS of them (spread over all faces of the speed grid).
+pub fn pair_step(samples_per_setup: u32) -> u32 {
+    (samples_per_setup / PAIR_PARTNERS).max(1)
+}
+
 /// Twin of `pairs.wgsl`: the largest sin(angle) between a reached axis of the chunk and a
-/// reached axis among the chunk's evaluations of samples below PAIR_PARTNERS.
-/// `sample_offset` is the sample index of `evals[0]`.
-pub fn pairs(evals: &[GpuEval], sample_offset: u32) -> f32 {
-    let partners =
-        &evals[..(PAIR_PARTNERS.saturating_sub(sample_offset) as usize).min(evals.len())];
+/// reached axis among the chunk's evaluations of the partner samples (p · pair_step for
+/// p < PAIR_PARTNERS). `sample_offset` is the sample index of `evals[0]`.
+pub fn pairs(evals: &[GpuEval], sample_offset: u32, samples_per_setup: u32) -> f32 {
+    let step = pair_step(samples_per_setup);
+    let partners: Vec<&GpuEval> = (0..PAIR_PARTNERS)
+        .map(|p| p * step)
+        .filter(|&s| s < samples_per_setup && s >= sample_offset)
+        .filter_map(|s| evals.get((s - sample_offset) as usize))
+        .collect();
     evals
         .par_iter()
         .filter(|e| e.speed_rad_s > 0.0)
         .map(|a| {
             let a_axis = Vec3::from_array(a.axis);
             let mut smallest_cos = 1.0f32;
-            for b in partners {
+            for b in &partners {
                 if b.speed_rad_s > 0.0 {
                     smallest_cos = smallest_cos.min(a_axis.dot(Vec3::from_array(b.axis)).abs());
                 }
@@ -156,9 +273,6 @@ pub fn metrics(keys: &[u32], nearest_cos: &[f32], map_bits: &[u32]) -> GpuMetric
     m
 }
 
-/// One setup's share of a [`BatchOutput`]: map bits, winners, stats, metrics.
-type SetupOutput = (Vec<u32>, Vec<u32>, [u32; 7], GpuMetrics, Vec<u32>, Vec<u32>);
-
 /// Twin of `record_translation` in solve.wgsl: bins ±v̂ by |v| into the translation map
 /// and counts pure translations (|ω| max|q| ≤ PURE_TRANSLATION_REL |v|, |v| at least the
 /// floor stall_rel · max belt speed).
@@ -191,11 +305,127 @@ pub fn record_translation(
 /// milliseconds of work).
 pub const CPU_POLL_EVALS: u32 = 1 << 14;
 
-/// The CPU twin of a whole batch: solve, select, targets, pairs and metrics per setup,
-/// chunked exactly like the GPU (rayon over setups and samples).
+/// The CPU twin of a whole batch: solve, select, cover, pairs, refinement and metrics per
+/// setup, as the GPU does them (rayon over setups and samples).
 pub fn run_batch_cpu(input: &BatchInput) -> BatchOutput {
     let never = std::sync::atomic::AtomicBool::new(false);
     run_batch_cpu_until(input, &never).unwrap_or_default()
+}
+
+/// One setup's accumulating results in the CPU twin.
+struct SetupState {
+    bits: Vec<u32>,
+    winner: Vec<u32>,
+    keys: Vec<u32>,
+    stats: [u32; 7],
+    unambiguous: Vec<u32>,
+    translation: Vec<u32>,
+}
+
+impl SetupState {
+    fn new(input: &BatchInput) -> Self {
+        let pixels = input.params.pixel_count as usize;
+        Self {
+            bits: vec![0; pixels],
+            winner: vec![0; pixels],
+            keys: vec![0; input.cover.target_count()],
+            stats: [0; 7],
+            unambiguous: vec![0; pixels],
+            translation: if input.params.free_count > 0 {
+                vec![0; pixels]
+            } else {
+                Vec::new()
+            },
+        }
+    }
+
+    /// Folds solved samples (`samples[i]` solved as `results[i]`) into the maps, keys and
+    /// counters: the binning of solve.wgsl, select.wgsl and cover.wgsl.
+    fn fold(
+        &mut self,
+        input: &BatchInput,
+        setup: &GpuSetup,
+        samples: &[u32],
+        results: &[(GpuEval, super::solve::SolveOutcome)],
+    ) -> Vec<GpuEval> {
+        let nside = input.params.nside;
+        for (eval, outcome) in results {
+            self.stats[0] += u32::from(eval.speed_rad_s == 0.0);
+            self.stats[1] += u32::from(!outcome.converged);
+            self.stats[2] = self.stats[2].max(outcome.iterations);
+            let ambiguous = outcome.ambiguity_deg > AMBIGUOUS_SOLVE_DEG;
+            self.stats[6] += u32::from(ambiguous);
+            if !ambiguous && eval.speed_rad_s > 0.0 {
+                let axis = Vec3::from_array(eval.axis);
+                let bits = eval.speed_rad_s.to_bits();
+                for direction in [axis, -axis] {
+                    let pixel = vec_to_pixel_nest(nside, direction) as usize;
+                    self.unambiguous[pixel] = self.unambiguous[pixel].max(bits);
+                }
+            }
+            if input.params.free_count > 0 {
+                record_translation(
+                    setup,
+                    outcome.omega_rad_s,
+                    outcome.velocity_mm_s,
+                    nside,
+                    &mut self.translation,
+                    &mut self.stats,
+                );
+            }
+        }
+        let evals: Vec<GpuEval> = results.iter().map(|(e, _)| *e).collect();
+        select(nside, &evals, samples, &mut self.bits, &mut self.winner);
+        input.cover.fold(&evals, &mut self.keys);
+        evals
+    }
+
+    /// The metric reduction now (the gap flooded afresh).
+    fn metrics(&self, input: &BatchInput) -> GpuMetrics {
+        let flooded = input.cover.flood(&self.keys);
+        let nearest = input.cover.nearest_cos(&self.keys, &flooded);
+        metrics(&self.keys, &nearest, &self.bits)
+    }
+}
+
+/// Solves `samples` of `setup` (rayon), polling `cancel` every CPU_POLL_EVALS.
+fn solve_samples(
+    input: &BatchInput,
+    setup: &GpuSetup,
+    samples: &[u32],
+    cancel: &std::sync::atomic::AtomicBool,
+) -> Option<Vec<(GpuEval, super::solve::SolveOutcome)>> {
+    let contact = &input.samples
+        [setup.sample_start as usize..(setup.sample_start + setup.sample_count) as usize];
+    let max_speeds = &input.max_speeds_mm_s
+        [setup.ring_start as usize..(setup.ring_start + setup.ring_count) as usize];
+    let mut results = Vec::with_capacity(samples.len());
+    for piece in samples.chunks(CPU_POLL_EVALS as usize) {
+        if cancel.load(std::sync::atomic::Ordering::Relaxed) {
+            return None;
+        }
+        results.par_extend(
+            piece
+                .par_iter()
+                .map(|&sample| evaluate(&input.params, setup, contact, max_speeds, sample)),
+        );
+    }
+    Some(results)
+}
+
+/// The children of the flagged samples, in order (the refinement list of one setup).
+pub fn refinement_list(
+    grid: &super::speed_grid::SpeedGrid,
+    samples: &[u32],
+    flags: &[bool],
+) -> Vec<u32> {
+    samples
+        .iter()
+        .zip(flags)
+        .filter(|(_, flagged)| **flagged)
+        .filter_map(|(&s, _)| grid.children(s))
+        .flatten()
+        .collect()
 }
 
 /// [`run_batch_cpu`], polling `cancel` every [`CPU_POLL_EVALS`] evaluations of a setup:
@@ -204,95 +434,83 @@ pub fn run_batch_cpu_until(
     input: &BatchInput,
     cancel: &std::sync::atomic::AtomicBool,
 ) -> Option<BatchOutput> {
-    let cancelled = || cancel.load(std::sync::atomic::Ordering::Relaxed);
-    let pixels = input.params.pixel_count as usize;
     let n = input.params.samples_per_setup;
-    let per_setup: Vec<SetupOutput> = input
+    let grid = input.grid();
+    let rule = input.refine;
+    let targets = input.cover.target_count() as u32;
+    let per_setup: Vec<(SetupState, GpuMetrics, Refinement)> = input
         .setups
         .par_iter()
         .map(|setup| {
-            let samples = &input.samples
-                [setup.sample_start as usize..(setup.sample_start + setup.sample_count) as usize];
-            let max_speeds = &input.max_speeds_mm_s
-                [setup.ring_start as usize..(setup.ring_start + setup.ring_count) as usize];
-            let mut bits = vec![0u32; pixels];
-            let mut winner = vec![0u32; pixels];
-            let targets = input.cover.target_count();
-            let mut keys = vec![0u32; targets];
-            let mut stats = [0u32; 7];
-            let mut unambiguous = vec![0u32; pixels];
-            let twist = input.params.free_count > 0;
-            let mut translation = if twist {
-                vec![0u32; pixels]
-            } else {
-                Vec::new()
-            };
+            let mut state = SetupState::new(input);
+            // Level 0, in chunks as the GPU cuts it (orthogonality pairs within a chunk).
+            let mut level0 = Vec::with_capacity(n as usize);
             let mut orthogonality = 0.0f32;
             let mut offset = 0;
             while offset < n {
                 let count = EVALS_PER_CHUNK.min(n - offset);
-                let mut results: Vec<(GpuEval, super::solve::SolveOutcome)> =
-                    Vec::with_capacity(count as usize);
-                let mut piece = offset;
-                while piece < offset + count {
-                    if cancelled() {
-                        return None;
-                    }
-                    let end = (piece + CPU_POLL_EVALS).min(offset + count);
-                    results.par_extend(
-                        (piece..end).into_par_iter().map(|sample| {
-                            evaluate(&input.params, setup, samples, max_speeds, sample)
-                        }),
-                    );
-                    piece = end;
-                }
-                let evals: Vec<GpuEval> = results.iter().map(|(e, _)| *e).collect();
-                for (eval, outcome) in &results {
-                    stats[0] += u32::from(eval.speed_rad_s == 0.0);
-                    stats[1] += u32::from(!outcome.converged);
-                    stats[2] = stats[2].max(outcome.iterations);
-                    let ambiguous = outcome.ambiguity_deg > AMBIGUOUS_SOLVE_DEG;
-                    stats[6] += u32::from(ambiguous);
-                    if !ambiguous && eval.speed_rad_s > 0.0 {
-                        let axis = Vec3::from_array(eval.axis);
-                        let bits = eval.speed_rad_s.to_bits();
-                        for direction in [axis, -axis] {
-                            let pixel = vec_to_pixel_nest(input.params.nside, direction) as usize;
-                            unambiguous[pixel] = unambiguous[pixel].max(bits);
-                        }
-                    }
-                    if twist {
-                        let nside = input.params.nside;
-                        record_translation(
-                            setup,
-                            outcome.omega_rad_s,
-                            outcome.velocity_mm_s,
-                            nside,
-                            &mut translation,
-                            &mut stats,
-                        );
-                    }
-                }
-                select(input.params.nside, &evals, offset, &mut bits, &mut winner);
-                input.cover.fold(&evals, &mut keys);
-                orthogonality = orthogonality.max(pairs(&evals, offset));
+                let samples: Vec<u32> = (offset..offset + count).collect();
+                let results = solve_samples(input, setup, &samples, cancel)?;
+                let evals = state.fold(input, setup, &samples, &results);
+                orthogonality = orthogonality.max(pairs(&evals, offset, n));
+                level0.extend(evals);
                 offset += count;
             }
-            stats[3] = orthogonality.to_bits();
-            let flooded = input.cover.flood(&keys);
-            let nearest = input.cover.nearest_cos(&keys, &flooded);
-            let m = metrics(&keys, &nearest, &bits);
-            Some((bits, winner, stats, m, translation, unambiguous))
+            state.stats[3] = orthogonality.to_bits();
+            let mut m = state.metrics(input);
+            let mut refinement = Refinement {
+                speed_samples_used: n,
+                converged: true,
+                ..Default::default()
+            };
+            if let Some(grid) = grid.filter(|_| rule.budget > n) {
+                let refine_cos = input.params.refine_cos;
+                let mut samples: Vec<u32> = (0..n).collect();
+                let mut flags = super::speed_grid::level0_flags(&grid, &level0, refine_cos);
+                let mut calm = 0;
+                loop {
+                    let list = refinement_list(&grid, &samples, &flags);
+                    if list.is_empty() {
+                        // Nothing left to refine, unless flagged cells are at the deepest
+                        // level.
+                        refinement.converged = !flags.contains(&true);
+                        break;
+                    }
+                    if refinement.speed_samples_used as usize + list.len() > rule.budget as usize {
+                        refinement.converged = false;
+                        break;
+                    }
+                    let results = solve_samples(input, setup, &list, cancel)?;
+                    let evals = state.fold(input, setup, &list, &results);
+                    refinement.speed_samples_used += list.len() as u32;
+                    refinement.levels += 1;
+                    let before = convergence_metrics(&m, targets);
+                    m = state.metrics(input);
+                    let (done, coverage, gap) =
+                        rule.converged(before, convergence_metrics(&m, targets));
+                    refinement.coverage_change = coverage;
+                    refinement.max_gap_change_deg = gap;
+                    calm = if done { calm + 1 } else { 0 };
+                    refinement.converged = calm >= CALM_LEVELS;
+                    if refinement.converged {
+                        break;
+                    }
+                    flags = super::speed_grid::sibling_flags(&grid, &evals, refine_cos);
+                    samples = list;
+                }
+            }
+            Some((state, m, refinement))
         })
         .collect::<Option<Vec<_>>>()?;
     let mut out = BatchOutput::default();
-    for (bits, winner, stats, m, translation, unambiguous) in per_setup {
-        out.unambiguous_speed_bits.extend(unambiguous);
-        out.map_speed_bits.extend(bits);
-        out.map_winner.extend(winner);
-        out.stats.extend(stats);
+    for (state, m, refinement) in per_setup {
+        out.unambiguous_speed_bits.extend(state.unambiguous);
+        out.map_speed_bits.extend(state.bits);
+        out.map_winner.extend(state.winner);
+        out.stats.extend(state.stats);
         out.metrics.push(m);
-        out.translation_bits.extend(translation);
+        out.translation_bits.extend(state.translation);
+        out.refinement.push(refinement);
     }
     Some(out)
 }
@@ -331,6 +549,8 @@ pub struct SetupMetrics {
     pub ambiguous_only_pixels: u32,
     /// Twist mode: translation results (`None` in rotation mode).
     pub translation: Option<TranslationMetrics>,
+    /// How the speed grid was refined for these metrics.
+    pub refinement: Refinement,
 }
 
 /// Twist-mode results of a setup (MODEL.md §6).
@@ -377,6 +597,7 @@ impl SetupMetrics {
             ambiguous_fraction: f64::from(stats[6]) / n,
             ambiguous_only_pixels: 0,
             translation: None,
+            refinement: Refinement::default(),
         }
     }
 }

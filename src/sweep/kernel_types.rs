@@ -171,7 +171,7 @@ pub struct GpuSetup {
 }
 const _: () = assert!(std::mem::size_of::<GpuSetup>() == 32);
 
-/// Per-dispatch parameters (uniform, 96 bytes).
+/// Per-dispatch parameters (uniform, 112 bytes).
 /// Keep in sync with `struct Params` in shaders/common.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -204,8 +204,19 @@ pub struct GpuParams {
     pub free_count: u32,
     /// Orthonormal free translation directions (xyz, w unused), the first `free_count`.
     pub free_dirs: [[f32; 4]; 3],
+    /// Level-0 grid cells per free dimension of the speed grid (`sweep::speed_grid`);
+    /// 0: random samples on the box surface.
+    pub grid_m: u32,
+    /// Deepest level of the speed grid.
+    pub grid_max_level: u32,
+    /// 1: the chunk's evaluations are the (setup, sample) pairs of a refinement list,
+    /// padded per setup to whole workgroups; 0: setup-major, `setup_stride` slots each.
+    pub list_mode: u32,
+    /// A cell refines when a neighbour's ω is more than the map resolution away:
+    /// cos of that angle.
+    pub refine_cos: f32,
 }
-const _: () = assert!(std::mem::size_of::<GpuParams>() == 96);
+const _: () = assert!(std::mem::size_of::<GpuParams>() == 112);
 
 /// The metric stage's uniform (16 bytes): the cover pass (0: best cos, 1: its axis) or the
 /// gap flooding round, and the target grid's nside. Keep in sync with `struct

@@ -11,3 +11,4 @@ pub mod plan;
 pub mod refine;
 pub mod setup;
 pub mod solve;
+pub mod speed_grid;

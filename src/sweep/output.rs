@@ -339,6 +339,11 @@ impl SweepWriter {
             "reached_pixels": m.reached_pixels,
             "ambiguous_fraction": m.ambiguous_fraction,
             "ambiguous_only_pixels": m.ambiguous_only_pixels,
+            "speed_samples_used": m.refinement.speed_samples_used,
+            "refine_levels": m.refinement.levels,
+            "converged": m.refinement.converged,
+            "coverage_change": m.refinement.coverage_change,
+            "max_gap_change_deg": m.refinement.max_gap_change_deg,
         });
         if let (Some(d), Some(map)) = (&detour, object.as_object_mut())
             && let Ok(serde_json::Value::Object(stats)) = serde_json::to_value(d.stats)
@@ -372,6 +377,11 @@ impl SweepWriter {
             m.reached_pixels.to_string(),
             fmt_f64(m.ambiguous_fraction),
             m.ambiguous_only_pixels.to_string(),
+            m.refinement.speed_samples_used.to_string(),
+            m.refinement.levels.to_string(),
+            m.refinement.converged.to_string(),
+            fmt_f64(m.refinement.coverage_change),
+            fmt_f64(m.refinement.max_gap_change_deg),
         ]);
         if let Some(d) = &detour {
             let opt = |x: Option<f64>| x.map(fmt_f64).unwrap_or_default();
@@ -629,7 +639,7 @@ pub const DETOUR_COLUMNS: [&str; 9] = [
 ];
 
 /// Metric columns of summary.csv (after setup, tilts and directions).
-pub const METRIC_COLUMNS: [&str; 13] = [
+pub const METRIC_COLUMNS: [&str; 18] = [
     "coverage_2deg",
     "coverage_5deg",
     "coverage_10deg",
@@ -643,4 +653,9 @@ pub const METRIC_COLUMNS: [&str; 13] = [
     "reached_pixels",
     "ambiguous_fraction",
     "ambiguous_only_pixels",
+    "speed_samples_used",
+    "refine_levels",
+    "converged",
+    "coverage_change",
+    "max_gap_change_deg",
 ];

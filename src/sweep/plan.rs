@@ -5,7 +5,9 @@ use crate::model::EquilibriumModel;
 use crate::preset::Preset;
 use crate::preset::sweep_tables::CoverageConfig;
 
-use super::coverage::{BatchInput, BatchOutput, SetupMetrics, TranslationMetrics, batch_setups};
+use super::coverage::{
+    BatchInput, BatchOutput, RefineRule, Refinement, SetupMetrics, TranslationMetrics, batch_setups,
+};
 use super::detour::ReachableAxis;
 use super::healpix::pixel_count;
 use super::kernel_types::{
@@ -50,8 +52,10 @@ pub struct SweepPlan {
     pub model: EquilibriumModel,
     /// Seed.
     pub seed: u64,
-    /// Speed samples per setup.
+    /// Speed samples per setup at level 0.
     pub samples_per_setup: u32,
+    /// The speed grid of the samples (`None`: random samples, no refinement).
+    pub grid: Option<super::speed_grid::SpeedGrid>,
     /// Coverage settings.
     pub coverage: CoverageConfig,
     /// The target grid and the metric stage's tables.
@@ -178,15 +182,31 @@ impl SweepPlan {
         }
         let coverage = preset.coverage;
         let cover = std::sync::Arc::new(super::cover::CoverTables::new(coverage.target_nside));
-        let batch = batch_setups(
+        let grid = Some(super::speed_grid::SpeedGrid::new(
+            rings as u32,
             preset.sweep.speed_samples,
+        ))
+        .filter(|g| g.is_grid())
+        .map(|g| super::speed_grid::SpeedGrid {
+            max_level: g.max_level.min(coverage.refine_levels),
+            ..g
+        });
+        let samples_per_setup = grid.map_or(preset.sweep.speed_samples, |g| g.level0_count());
+        let refine_budget = match grid {
+            Some(g) if g.max_level > 0 => samples_per_setup.saturating_mul(coverage.refine_budget),
+            _ => samples_per_setup,
+        };
+        let batch = batch_setups(
+            samples_per_setup,
             pixel_count(coverage.nside),
             cover.target_count() as u32,
+            refine_budget,
         );
         Ok(Self {
             model,
             seed: preset.sweep.seed,
-            samples_per_setup: preset.sweep.speed_samples,
+            samples_per_setup,
+            grid,
             coverage,
             cover,
             batch_setups: batch,
@@ -237,7 +257,24 @@ impl SweepPlan {
             nside: self.coverage.nside,
             pixel_count: self.pixel_count(),
             target_count: self.cover.target_count() as u32,
+            grid_m: self.grid.map_or(0, |g| g.m),
+            grid_max_level: self.grid.map_or(0, |g| g.max_level),
+            refine_cos: self.coverage.refine_deg.to_radians().cos() as f32,
             ..Default::default()
+        }
+    }
+
+    /// When a setup's refinement stops.
+    pub fn refine_rule(&self) -> RefineRule {
+        match self.grid {
+            Some(grid) if grid.max_level > 0 => RefineRule {
+                tolerance: self.coverage.tolerance,
+                gap_tolerance_deg: self.coverage.gap_tolerance_deg,
+                budget: self
+                    .samples_per_setup
+                    .saturating_mul(self.coverage.refine_budget),
+            },
+            _ => RefineRule::NONE,
         }
     }
 
@@ -250,6 +287,7 @@ impl SweepPlan {
             samples: Vec::new(),
             max_speeds_mm_s: Vec::new(),
             cover: self.cover.clone(),
+            refine: self.refine_rule(),
         };
         for index in first..first + u64::from(count) {
             let setup = self.space.setup(index)?;
@@ -280,12 +318,18 @@ impl SweepPlan {
                     .collect();
                 let words = STATS_PER_SETUP as usize;
                 let stats = &output.stats[i * words..(i + 1) * words];
+                let refinement = output.refinement.get(i).copied().unwrap_or(Refinement {
+                    speed_samples_used: self.samples_per_setup,
+                    converged: true,
+                    ..Default::default()
+                });
                 let mut metrics = SetupMetrics::from_reduction(
                     &output.metrics[i],
                     stats,
-                    self.samples_per_setup,
+                    refinement.speed_samples_used,
                     self.cover.target_count() as u32,
                 );
+                metrics.refinement = refinement;
                 let translation: Option<Vec<f32>> = (!self.free_directions.is_empty()).then(|| {
                     output.translation_bits[i * pixels..(i + 1) * pixels]
                         .iter()
@@ -300,7 +344,7 @@ impl SweepPlan {
                 if let Some(map) = &translation {
                     metrics.translation = Some(TranslationMetrics {
                         pure_translation_fraction: f64::from(stats[4])
-                            / f64::from(self.samples_per_setup.max(1)),
+                            / f64::from(refinement.speed_samples_used.max(1)),
                         pure_translation_speed_max_mm_s: f64::from(f32::from_bits(stats[5])),
                         translation_speed_max_mm_s: f64::from(
                             map.iter().cloned().fold(0.0, f32::max),

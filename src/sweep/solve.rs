@@ -27,8 +27,10 @@ pub fn random_unit(bits: u32) -> f32 {
 }
 
 /// Belt speeds of speed sample `sample` of a setup: a point on the surface of the box
-/// |s_i| ≤ max_i, uniform over its 2R faces in normalised coordinates: one ring (chosen
-/// with its sign) at full speed, every other ring uniform in [−max_i, max_i).
+/// |s_i| ≤ max_i. With a speed grid (`params.grid_m` > 0) the centre of grid cell
+/// `sample` ([`super::speed_grid`]); otherwise uniform over the 2R faces in normalised
+/// coordinates: one ring (chosen with its sign) at full speed, every other ring uniform
+/// in [−max_i, max_i).
 pub fn speed_vector(
     params: &GpuParams,
     setup: &GpuSetup,
@@ -37,6 +39,18 @@ pub fn speed_vector(
 ) -> [f32; MAX_RINGS] {
     let rings = setup.ring_count;
     let mut speeds = [0.0f32; MAX_RINGS];
+    if params.grid_m > 0 {
+        let grid = super::speed_grid::SpeedGrid {
+            rings,
+            m: params.grid_m,
+            max_level: params.grid_max_level,
+        };
+        let unit = grid.unit_speeds(sample);
+        for i in 0..rings as usize {
+            speeds[i] = unit[i] * max_speeds_mm_s[i];
+        }
+        return speeds;
+    }
     let face = random_bits(params, setup.setup_index, sample, 0) % (2 * rings);
     for i in 0..rings {
         let max = max_speeds_mm_s[i as usize];

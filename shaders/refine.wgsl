@@ -1,0 +1,73 @@
+// refine: which cells of the speed grid refine, one invocation per evaluation of the
+// chunk. A cell refines when it and a neighbour both turn and their ω are more than the
+// angle of params.refine_cos apart. Level 0
+// (setup-major layout): the neighbours are the cells ±1 in one coordinate on the same
+// face, sample s ± m^j. A refinement list (list mode): the neighbours are the siblings
+// whose rank differs in one bit, in the same block of 2^D entries. The flag of entry e
+// is bit e of `flags`. CPU twin: sweep::speed_grid::level0_flags and sibling_flags.
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> evals: array<Eval>;
+@group(0) @binding(2) var<storage, read> setups: array<Setup>;
+@group(0) @binding(3) var<storage, read> level_list: array<u32>;
+@group(0) @binding(4) var<storage, read_write> flags: array<atomic<u32>>;
+
+// Both turn and their ω are further apart than the refinement angle; twin:
+// sweep::speed_grid::differs.
+fn differs(a: Eval, b: Eval) -> bool {
+    return a.speed_rad_s > 0.0 && b.speed_rad_s > 0.0 && dot(a.axis, b.axis) < params.refine_cos;
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let local = gid.x;
+    if (local >= params.eval_count) {
+        return;
+    }
+    let entry = params.eval_start + local;
+    let eval = evals[local];
+    var flagged = false;
+    if (params.list_mode == 0u) {
+        let setup_local = entry / params.setup_stride;
+        let sample = entry % params.setup_stride;
+        if (sample >= params.samples_per_setup) {
+            return;
+        }
+        let dims = setups[setup_local].ring_count - 1u;
+        let m = params.grid_m;
+        var stride = 1u;
+        for (var j = 0u; j < dims; j = j + 1u) {
+            let k = (sample / stride) % m;
+            if (k > 0u) {
+                let n = entry - stride;
+                if (n >= params.eval_start && differs(eval, evals[n - params.eval_start])) {
+                    flagged = true;
+                }
+            }
+            if (k + 1u < m) {
+                let n = entry + stride;
+                if (n < params.eval_start + params.eval_count && differs(eval, evals[n - params.eval_start])) {
+                    flagged = true;
+                }
+            }
+            stride = stride * m;
+        }
+    } else {
+        if (level_list[2u * entry + 1u] == 0xffffffffu) {
+            return;
+        }
+        let setup_local = level_list[2u * entry];
+        let dims = setups[setup_local].ring_count - 1u;
+        let block = 1u << dims;
+        let rank = local % block;
+        let start = local - rank;
+        for (var j = 0u; j < dims; j = j + 1u) {
+            if (differs(eval, evals[start + (rank ^ (1u << j))])) {
+                flagged = true;
+            }
+        }
+    }
+    if (flagged) {
+        atomicOr(&flags[entry / 32u], 1u << (entry % 32u));
+    }
+}
