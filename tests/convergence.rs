@@ -166,7 +166,7 @@ fn beats_uniform(what: &str, preset: &Preset, refined: &SetupResult, truth: &Set
 #[test]
 fn every_bundled_preset_converges_on_cpu_and_gpu() {
     let cpu = common::cpu_backend();
-    let gpu = common::gpu_backend();
+    let gpu = common::gpu_backend_for_half();
     for (name, _) in ringsweep::preset::BUNDLED {
         let preset = Preset::bundled(name).unwrap();
         let truth = own(&reference(&preset), &cpu);
@@ -182,7 +182,7 @@ fn every_bundled_preset_converges_on_cpu_and_gpu() {
 #[test]
 fn random_layouts_converge() {
     let cpu = common::cpu_backend();
-    let gpu = common::gpu_backend();
+    let gpu = common::gpu_backend_for_half();
     let mut rng = SplitMix64::new(41);
     let base = skew();
     for case in 0..6 {

@@ -62,7 +62,12 @@ pub fn test_name() -> String {
 /// Skips the running test with a loud SKIPPED line naming `what` is missing and how to
 /// enable it, or fails it when `require` (an environment variable) is 1.
 pub fn skip_or_fail(require: &str, what: &str, enable: &str) {
-    let test = test_name();
+    skip_part_or_fail(&test_name(), require, what, enable);
+}
+
+/// [`skip_or_fail`] for `part`: the whole test, or a named part of it.
+pub fn skip_part_or_fail(part: &str, require: &str, what: &str, enable: &str) {
+    let test = part;
     if std::env::var(require).as_deref() == Ok("1") {
         panic!("{test}: {what}, and {require}=1 requires it ({enable})");
     }
@@ -85,6 +90,24 @@ pub fn gpu_backend() -> Option<Backend> {
         }
         Err(error) => {
             skip_or_fail(
+                REQUIRE_GPU,
+                &format!("no GPU adapter opens ({error})"),
+                "install a Vulkan driver, e.g. Debian's mesa-vulkan-drivers (lavapipe)",
+            );
+            None
+        }
+    }
+}
+
+/// The GPU backend for the GPU half of a test whose CPU half runs anyway: `None` after a
+/// loud "SKIPPED the GPU half of …" line when no adapter opens (a failure with
+/// RINGSWEEP_REQUIRE_GPU=1).
+pub fn gpu_backend_for_half() -> Option<Backend> {
+    match Backend::open(BackendChoice::Gpu) {
+        Ok((backend, _)) => Some(backend),
+        Err(error) => {
+            skip_part_or_fail(
+                &format!("the GPU half of {}", test_name()),
                 REQUIRE_GPU,
                 &format!("no GPU adapter opens ({error})"),
                 "install a Vulkan driver, e.g. Debian's mesa-vulkan-drivers (lavapipe)",
