@@ -309,11 +309,11 @@ pub fn own_setup_preset(preset: &Preset) -> Preset {
 }
 
 /// The preset's own setup (its tilts and directions, no `[sweep]` variation) swept on
-/// `backend`, with its detours: what `plan` and `compare` work from.
-pub fn own_setup(
+/// `backend`: its plan and result.
+pub fn sweep_own_setup(
     preset: &Preset,
     backend: &Backend,
-) -> Result<(SweepPlan, SetupResult, DetourOutcome), EngineError> {
+) -> Result<(SweepPlan, SetupResult), EngineError> {
     let own = own_setup_preset(preset);
     let plan = SweepPlan::new(&own, own.equilibrium)?;
     let mut result = None;
@@ -329,6 +329,15 @@ pub fn own_setup(
     )?;
     let result =
         result.ok_or_else(|| EngineError::Sink("the sweep returned no setup".to_owned()))?;
-    let detours = detours_for(&plan, backend, &result, &own.detour)?;
+    Ok((plan, result))
+}
+
+/// [`sweep_own_setup`] with its detours: what `plan` and `compare` work from.
+pub fn own_setup(
+    preset: &Preset,
+    backend: &Backend,
+) -> Result<(SweepPlan, SetupResult, DetourOutcome), EngineError> {
+    let (plan, result) = sweep_own_setup(preset, backend)?;
+    let detours = detours_for(&plan, backend, &result, &own_setup_preset(preset).detour)?;
     Ok((plan, result, detours))
 }

@@ -12,12 +12,10 @@
 
 mod common;
 
-use std::sync::atomic::AtomicBool;
-
-use ringsweep::engine::{Backend, own_setup_preset, run_sweep};
+use ringsweep::engine::{Backend, sweep_own_setup};
 use ringsweep::preset::Preset;
 use ringsweep::rng::SplitMix64;
-use ringsweep::sweep::plan::{SetupResult, SweepPlan};
+use ringsweep::sweep::plan::SetupResult;
 
 /// The reference: refined to 4° (half the default), budget 1000 × level 0.
 fn reference(preset: &Preset) -> Preset {
@@ -30,21 +28,7 @@ fn reference(preset: &Preset) -> Preset {
 
 /// The preset's own setup swept on `backend`.
 fn own(preset: &Preset, backend: &Backend) -> SetupResult {
-    let own = own_setup_preset(preset);
-    let plan = SweepPlan::new(&own, own.equilibrium).unwrap();
-    let mut out = None;
-    run_sweep(
-        &plan,
-        backend,
-        &AtomicBool::new(false),
-        &mut |_, _| {},
-        &mut |r| {
-            out = Some(r);
-            Ok(())
-        },
-    )
-    .unwrap();
-    out.unwrap()
+    sweep_own_setup(preset, backend).unwrap().1
 }
 
 #[track_caller]

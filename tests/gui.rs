@@ -58,17 +58,7 @@ fn backend() -> SharedBackend {
 /// An explorer on `preset` with its sweep (and comparison panes) finished, and the sweep's
 /// wall time fixed so that snapshots do not depend on the machine's speed.
 fn explorer(preset: &str, view: View, compare: &[&str]) -> Explorer {
-    let ctx = egui::Context::default();
-    let mut explorer = Explorer::new(Preset::bundled(preset).unwrap(), backend());
-    explorer.view = view;
-    if compare.is_empty() {
-        explorer.start_sweep(&ctx);
-    } else {
-        for name in compare {
-            explorer.add_compare(Preset::bundled(name).unwrap(), &ctx);
-        }
-    }
-    explorer.wait_for_jobs();
+    let mut explorer = common::swept_explorer(preset, view, compare);
     if matches!(explorer.state.sweep_state, SweepState::Completed { .. }) {
         explorer.state.sweep_state = SweepState::Completed {
             seconds: 0.0,

@@ -11,10 +11,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use ringsweep::preset::Preset;
+use ringsweep::ui::View;
 use ringsweep::ui::cpu_render::CpuRenderer;
 use ringsweep::ui::headless::{HeadlessRenderer, WgpuRenderer, read_png_text, render_view};
-use ringsweep::ui::jobs::SharedBackend;
-use ringsweep::ui::{Explorer, View};
 
 /// Share of pixels allowed to differ by more than [`LARGE_DIFFERENCE`] in some channel:
 /// rasterisation rules agree, but a few edge pixels of thin lines round the other way.
@@ -23,21 +22,6 @@ const LARGE_SHARE: f64 = 0.002;
 const LARGE_DIFFERENCE: u8 = 24;
 /// Largest mean absolute difference per channel (8-bit levels).
 const MEAN_DIFFERENCE: f64 = 0.5;
-
-fn explorer(preset: &str, compare: &[&str]) -> Explorer {
-    let ctx = egui::Context::default();
-    let backend = SharedBackend::from_backend(std::sync::Arc::new(common::cpu_backend()));
-    let mut explorer = Explorer::new(Preset::bundled(preset).unwrap(), backend);
-    if compare.is_empty() {
-        explorer.start_sweep(&ctx);
-    } else {
-        for name in compare {
-            explorer.add_compare(Preset::bundled(name).unwrap(), &ctx);
-        }
-    }
-    explorer.wait_for_jobs();
-    explorer
-}
 
 /// (share of pixels off by more than LARGE_DIFFERENCE, mean absolute difference).
 fn difference(a: &image::RgbaImage, b: &image::RgbaImage) -> (f64, f64) {
@@ -81,7 +65,8 @@ fn the_cpu_renderer_draws_every_view_as_egui_wgpu_does() {
             &[View::Compare][..],
         ),
     ] {
-        let mut explorer = explorer(preset, compare);
+        // Opened on the last view, which starts what it needs (the detours).
+        let mut explorer = common::swept_explorer(preset, views[views.len() - 1], compare);
         for &view in views {
             let size = [1200, 800];
             let a = render_view(&mut wgpu, &mut explorer.state, view, size, 1.0).unwrap();

@@ -288,11 +288,7 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
     write_atomically(&args.out.join("compare.csv"), &csv_table(&csv))?;
     write_atomically(&args.out.join("compare.md"), md.as_bytes())?;
     let mut renderer = HeadlessRenderer::new().map_err(anyhow::Error::msg)?;
-    let output = FigureOutput {
-        scale,
-        text,
-        ..FigureOutput::new(figure_size_pt(&results), FIGURE_TITLE)
-    };
+    let output = FigureOutput::new(figure_size_pt(&results), scale, text);
     write_figure(
         &mut renderer,
         &args.out.join("compare.png"),

@@ -94,11 +94,11 @@ pub fn run(args: &ModelsArgs) -> anyhow::Result<()> {
         preset.labels[0], preset.labels[1], preset.labels[2]
     );
     let scale = check_scale(args.scale).map_err(anyhow::Error::msg)?;
-    let output = FigureOutput {
+    let output = FigureOutput::new(
+        [1600.0, 720.0],
         scale,
-        text: PngText::new(&title).with_preset(&preset.text),
-        ..FigureOutput::new([1600.0, 720.0], &title)
-    };
+        PngText::new(&title).with_preset(&preset.text),
+    );
     let png = out.join("models.png");
     let mut renderer = HeadlessRenderer::new().map_err(anyhow::Error::msg)?;
     write_figure(&mut renderer, &png, &output, |ui| {

@@ -354,11 +354,7 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
     for (_, name) in STUDY_PRESETS {
         text = text.with_preset_named(name, &Preset::bundled(name)?.text);
     }
-    let output = FigureOutput {
-        scale,
-        text,
-        ..FigureOutput::new(FIGURE_SIZE_PT, FIGURE_TITLE)
-    };
+    let output = FigureOutput::new(FIGURE_SIZE_PT, scale, text);
     let panels = panels(&rows);
     write_figure(&mut renderer, &out.join("study.png"), &output, |ui| {
         draw_figure(ui, &panels)

@@ -428,12 +428,12 @@ pub struct FigureOutput {
 }
 
 impl FigureOutput {
-    /// A figure of `size_pt` at scale 1, with the software version in its text.
-    pub fn new(size_pt: [f32; 2], title: &str) -> Self {
+    /// A figure of `size_pt` points at `scale` pixels per point, with `text`.
+    pub fn new(size_pt: [f32; 2], scale: f32, text: PngText) -> Self {
         Self {
             size_pt,
-            scale: 1.0,
-            text: PngText::new(title),
+            scale,
+            text,
         }
     }
 
@@ -482,11 +482,11 @@ pub fn setup_figure_writer(scale: f32, preset_text: &str) -> FigureWriter {
         let title = match figure {
             SetupFigure::Detour { title, .. } | SetupFigure::Translation { title, .. } => title,
         };
-        let output = FigureOutput {
+        let output = FigureOutput::new(
+            [1600.0, 640.0],
             scale,
-            text: PngText::new(title).with_preset(&preset_text),
-            ..FigureOutput::new([1600.0, 640.0], title)
-        };
+            PngText::new(title).with_preset(&preset_text),
+        );
         write_figure(renderer, path, &output, |ui| match figure {
             SetupFigure::Detour {
                 title,

@@ -117,6 +117,31 @@ pub fn gpu_backend_for_half() -> Option<Backend> {
     }
 }
 
+/// An explorer on bundled `preset`, opened on `view`, with its sweep finished on the CPU
+/// twin (or, with `compare` presets, their comparison panes) and what the view starts
+/// (the detours of the Detours view), so that the maps are the same on every machine.
+pub fn swept_explorer(
+    preset: &str,
+    view: ringsweep::ui::View,
+    compare: &[&str],
+) -> ringsweep::ui::Explorer {
+    use ringsweep::preset::Preset;
+    let ctx = egui::Context::default();
+    let backend =
+        ringsweep::ui::jobs::SharedBackend::from_backend(std::sync::Arc::new(cpu_backend()));
+    let mut explorer = ringsweep::ui::Explorer::new(Preset::bundled(preset).unwrap(), backend);
+    explorer.view = view;
+    if compare.is_empty() {
+        explorer.start_sweep(&ctx);
+    } else {
+        for name in compare {
+            explorer.add_compare(Preset::bundled(name).unwrap(), &ctx);
+        }
+    }
+    explorer.wait_for_jobs();
+    explorer
+}
+
 /// The CPU twin backend.
 pub fn cpu_backend() -> Backend {
     Backend::open(BackendChoice::Cpu).unwrap().0
