@@ -62,6 +62,17 @@ struct CoverParams {
 struct Eval {
     axis: vec3<f32>,
     speed_rad_s: f32,
+    // P/|ω| (mJ/rad), zero for a stall.
+    energy_mj_per_rad: f32,
+    pad0: f32,
+    pad1: f32,
+    pad2: f32,
+}
+
+// Energy-map word (twin: kernel_types::energy_key): the complement of the f32 bits, so
+// atomicMax on zeroed words keeps the least energy and 0 means "not reached".
+fn energy_key(energy_mj_per_rad: f32) -> u32 {
+    return ~bitcast<u32>(energy_mj_per_rad);
 }
 
 // The speed grid (twin: sweep::speed_grid::SpeedGrid): cells of level L, 2R (m 2^L)^D.

@@ -23,6 +23,9 @@
 // List mode: (setup of the batch, sample) per entry, each setup's entries padded to whole
 // workgroups with sample 0xffffffff (one word when not in list mode).
 @group(0) @binding(9) var<storage, read> level_list: array<u32>;
+// Per setup × pixel: the least energy per radian (energy_key words) over the solves
+// whose axis lies in the pixel (MODEL.md §8).
+@group(0) @binding(10) var<storage, read_write> energy_keys: array<atomic<u32>>;
 
 // This invocation's contact samples: point q, normal n, belt velocity u = s û (its own
 // speeds), weight c, G = BᵀB (diagonal, off-diagonal), and the paper's r and ω_i.
@@ -93,6 +96,17 @@ fn load_samples(setup: Setup, sample: u32) -> f32 {
 fn slip(j: u32, omega: vec3<f32>) -> vec3<f32> {
     let relative = u[j] - cross(omega, q[j]);
     return relative - n[j] * dot(relative, n[j]);
+}
+
+// The frictional power Σ c |σ| (hard Coulomb friction, N·mm/s = mW) of the motion
+// (ω, v): v = 0 outside twist mode (twin: sweep::solve::frictional_power).
+fn frictional_power(omega: vec3<f32>, v: vec3<f32>) -> f32 {
+    var total = 0.0;
+    for (var j = 0u; j < SAMPLE_COUNT; j = j + 1u) {
+        let relative = (u[j] - v) - cross(omega, q[j]);
+        total = total + c[j] * length(relative - n[j] * dot(relative, n[j]));
+    }
+    return total;
 }
 
 fn smoothed_power(omega: vec3<f32>, eps: f32) -> f32 {
@@ -614,41 +628,47 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
         setup_local = level_list[2u * (params.eval_start + wid.x * WORKGROUP_SIZE)];
         sample = level_list[2u * (params.eval_start + local) + 1u];
         if (sample == 0xffffffffu) {
-            evals[local] = Eval(vec3<f32>(0.0), 0.0);
+            evals[local] = Eval(vec3<f32>(0.0), 0.0, 0.0, 0.0, 0.0, 0.0);
             return;
         }
     } else {
         setup_local = (params.eval_start + wid.x * WORKGROUP_SIZE) / params.setup_stride;
         sample = (params.eval_start + local) % params.setup_stride;
         if (sample >= params.samples_per_setup) {
-            evals[local] = Eval(vec3<f32>(0.0), 0.0);
+            evals[local] = Eval(vec3<f32>(0.0), 0.0, 0.0, 0.0, 0.0, 0.0);
             return;
         }
     }
     let setup = setups[setup_local];
     let max_speed = load_samples(setup, sample);
     var outcome: Outcome;
+    var velocity = vec3<f32>(0.0);
     if (params.model == MODEL_PAPER) {
         outcome = solve_paper(setup, max_speed);
     } else if (TWIST) {
         let twist = solve_twist(setup, max_speed);
         outcome = Outcome(twist.omega, twist.iterations, twist.converged, 0.0);
+        velocity = twist.velocity;
         record_translation(setup_local, setup, twist.omega, twist.velocity);
     } else {
         outcome = solve_dissipation(setup, max_speed);
     }
     let speed = length(outcome.omega);
-    var eval = Eval(vec3<f32>(0.0), 0.0);
+    var eval = Eval(vec3<f32>(0.0), 0.0, 0.0, 0.0, 0.0, 0.0);
     let stat = setup_local * STATS_PER_SETUP;
     if (speed >= setup.stall_rad_s && speed > 0.0) {
         let axis = outcome.omega / speed;
-        eval = Eval(axis, speed);
+        let energy = frictional_power(outcome.omega, velocity) / speed;
+        eval = Eval(axis, speed, energy, 0.0, 0.0, 0.0);
         let bits = bitcast<u32>(speed);
         let base = setup_local * params.pixel_count;
         let pixel_plus = base + healpix_pixel(params.nside, axis);
         let pixel_minus = base + healpix_pixel(params.nside, -axis);
         atomicMax(&map_bits[pixel_plus], bits);
         atomicMax(&map_bits[pixel_minus], bits);
+        let key = energy_key(energy);
+        atomicMax(&energy_keys[pixel_plus], key);
+        atomicMax(&energy_keys[pixel_minus], key);
         if (outcome.ambiguity_deg <= AMBIGUOUS_SOLVE_DEG) {
             atomicMax(&unambiguous_bits[pixel_plus], bits);
             atomicMax(&unambiguous_bits[pixel_minus], bits);

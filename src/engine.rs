@@ -10,8 +10,8 @@ use crate::gpu::{GpuContext, GpuError};
 use crate::preset::{DetourConfig, DirectionVariation, Preset, TiltSweep};
 use crate::sweep::coverage::run_batch_cpu_until;
 use crate::sweep::detour::{
-    DetourField, DetourProblem, DetourSetup, DetourStats, ReachableAxis, So3Grid, detour_map,
-    detour_stats, solve_detours_cpu, solve_detours_cpu_until,
+    CostWeights, DetourField, DetourProblem, DetourSetup, DetourStats, ReachableAxis, So3Grid,
+    detour_map, detour_stats, solve_detours_cpu, solve_detours_cpu_until,
 };
 use crate::sweep::plan::{PlanError, SetupResult, SweepPlan};
 
@@ -250,16 +250,10 @@ pub fn detours_for_until(
     config: &DetourConfig,
     cancel: &AtomicBool,
 ) -> Result<Option<DetourOutcome>, GpuError> {
-    let axes = plan.reachable_axes(result, config.axis_nside);
-    let field = match DetourProblem::setup(So3Grid::new(config.grid_deg), &axes, config.cost) {
-        DetourSetup::Nothing => None,
-        DetourSetup::SingleAxis(field) => Some(field),
-        DetourSetup::Relax(problem) => {
-            match backend.solve_detours_until(&problem, config.max_sweeps, cancel)? {
-                Some(field) => Some(field),
-                None => return Ok(None),
-            }
-        }
+    let Some((axes, field)) =
+        detour_field_until(plan, backend, result, config, config.cost.into(), cancel)?
+    else {
+        return Ok(None);
     };
     let pixels = crate::sweep::healpix::pixel_count(config.map_nside) as usize;
     let (mut stats, map_90, map_180) = match &field {
@@ -285,6 +279,31 @@ pub fn detours_for_until(
         map_90,
         map_180,
     }))
+}
+
+/// The reachable axes of a swept setup as actions under `cost` and the value function of
+/// plans with them (`None`: nothing is reachable), polling `cancel` during the value
+/// iteration: the outer `None` when it was set.
+pub fn detour_field_until(
+    plan: &SweepPlan,
+    backend: &Backend,
+    result: &SetupResult,
+    config: &DetourConfig,
+    cost: CostWeights,
+    cancel: &AtomicBool,
+) -> Result<Option<(Vec<ReachableAxis>, Option<DetourField>)>, GpuError> {
+    let axes = plan.reachable_axes(result, config.axis_nside, cost.axis_choice());
+    let field = match DetourProblem::setup(So3Grid::new(config.grid_deg), &axes, cost) {
+        DetourSetup::Nothing => None,
+        DetourSetup::SingleAxis(field) => Some(field),
+        DetourSetup::Relax(problem) => {
+            match backend.solve_detours_until(&problem, config.max_sweeps, cancel)? {
+                Some(field) => Some(field),
+                None => return Ok(None),
+            }
+        }
+    };
+    Ok(Some((axes, field)))
 }
 
 /// The outcome when nothing is reachable (also what a cancelled run would report, which

@@ -310,9 +310,39 @@ fn sweep_writes_summary_coverage_detours_and_manifest() {
             "detour_max",
             "direct_fraction",
             "unreachable_fraction",
+            "energy_per_rad_mean_mj",
+            "energy_per_rad_median_mj",
         ] {
             assert!(setups[0].get(key).is_some(), "summary.json has no {key}");
         }
+        // The least energy per radian over reached axes: positive, and energy.npy holds
+        // the same pixels with the same mean.
+        let (mean, median) = (
+            setups[0]["energy_per_rad_mean_mj"].as_f64().unwrap(),
+            setups[0]["energy_per_rad_median_mj"].as_f64().unwrap(),
+        );
+        assert!(median > 0.0 && mean > 0.0, "mean {mean} median {median}");
+        let energy = std::fs::read(results.join("energy.npy")).unwrap();
+        assert_eq!(npy_shape(&energy), (3, 12 * 32 * 32));
+        let row0: Vec<f32> = energy[ringsweep::sweep::output::NPY_HEADER_BYTES..]
+            .chunks_exact(4)
+            .take(12 * 32 * 32)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect();
+        let reached: Vec<f64> = row0
+            .iter()
+            .filter(|e| !e.is_nan())
+            .map(|&e| f64::from(e))
+            .collect();
+        assert_eq!(
+            reached.len() as u64,
+            setups[0]["reached_pixels"].as_u64().unwrap()
+        );
+        let npy_mean = reached.iter().sum::<f64>() / reached.len() as f64;
+        assert!(
+            (npy_mean - mean).abs() <= 1e-6 * mean,
+            "energy.npy mean {npy_mean} summary {mean}"
+        );
         assert_eq!(setups[1]["tilt_deg"], serde_json::json!([45.0, 45.0]));
         assert_eq!(
             setups[1]["unreachable_fraction"], 0.0,
@@ -358,6 +388,7 @@ fn sweep_writes_summary_coverage_detours_and_manifest() {
                 "detour_setup_0.png",
                 "detour_setup_1.png",
                 "detour_setup_2.png",
+                "energy.npy",
                 "manifest.json",
                 "summary.csv",
                 "summary.json"

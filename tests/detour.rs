@@ -13,6 +13,8 @@ fn axes(directions: &[DVec3], speed: f64) -> Vec<ReachableAxis> {
             speed_rad_s: speed,
             speeds_mm_s: vec![1.0],
             ambiguous: false,
+            power_mw: 0.0,
+            energy_per_rad_mj: 0.0,
         })
         .collect()
 }
@@ -182,10 +184,12 @@ fn the_angle_only_variant_ignores_speeds() {
             speed_rad_s: if i % 2 == 0 { 1.0 } else { 0.1 },
             speeds_mm_s: vec![1.0],
             ambiguous: false,
+            power_mw: 0.0,
+            energy_per_rad_mj: 0.0,
         })
         .collect();
     let grid = So3Grid::new(15.0);
-    let solve = |cost| match DetourProblem::setup(grid, &mixed, cost) {
+    let solve = |cost: DetourCost| match DetourProblem::setup(grid, &mixed, cost) {
         DetourSetup::Relax(problem) => solve_detours_cpu(&problem, 400),
         _ => panic!("48 axes need value iteration"),
     };

@@ -131,6 +131,7 @@ fn cpu_twin_matches_the_f64_reference() {
         let mut worst = (0.0f64, 0.0f64);
         let mut loose = 0;
         let mut total = 0;
+        let (mut energy_loose, mut energy_total) = (0, 0);
         for (setup, layout) in input.setups.iter().zip(&layouts) {
             let (samples, max_speeds) = setup_data(&input, setup);
             for sample in 0..64 {
@@ -143,10 +144,24 @@ fn cpu_twin_matches_the_f64_reference() {
                 if reference.underdetermined || !reference.converged {
                     continue;
                 }
-                let (_, outcome) = evaluate(&input.params, setup, samples, max_speeds, sample);
+                let (eval, outcome) = evaluate(&input.params, setup, samples, max_speeds, sample);
                 let (angle, speed) =
                     difference(outcome.omega_rad_s.as_dvec3(), reference.omega_rad_s);
                 worst = (worst.0.max(angle), worst.1.max(speed));
+                // Energy per radian, against the f64 power at the f64 equilibrium.
+                if eval.speed_rad_s > 0.0 {
+                    let contact = layout.samples(&speeds64);
+                    let energy = equilibrium::frictional_power(&contact, reference.omega_rad_s)
+                        / reference.omega_rad_s.length();
+                    let scale: f64 = contact.iter().map(|c| c.weight_n).sum::<f64>()
+                        * speeds64.iter().fold(0.0f64, |m, s| m.max(s.abs()))
+                        / reference.omega_rad_s.length();
+                    let error = (f64::from(eval.energy_mj_per_rad) - energy).abs();
+                    energy_total += 1;
+                    if error > 5e-3 * energy + 1e-4 * scale {
+                        energy_loose += 1;
+                    }
+                }
                 if angle > 1.0 && std::env::var("DEBUG_TWIN").is_ok() {
                     eprintln!(
                         "twin {} it {} conv {} | ref {} it {} | rings {} contact {:?}",
@@ -171,10 +186,18 @@ fn cpu_twin_matches_the_f64_reference() {
             worst.0,
             worst.1
         );
+        eprintln!(
+            "{}: energy per radian {energy_loose}/{energy_total} beyond 0.5 % of the f64 power / |omega|",
+            model.name()
+        );
         assert!(total > 2000);
         assert!(
             loose * 100 <= total,
             "{loose} of {total} beyond 0.05 deg / 0.1 %"
+        );
+        assert!(
+            energy_loose * 100 <= energy_total,
+            "energy: {energy_loose} of {energy_total} beyond 0.5 %"
         );
         assert!(worst.0 < 1.0 && worst.1 < 0.02, "worst {worst:?}");
     }
@@ -214,7 +237,9 @@ fn gpu_matches_the_cpu_twin_per_evaluation() {
                 let b = glam::Vec3::from_array(gpu.axis).as_dvec3() * f64::from(gpu.speed_rad_s);
                 let (angle, speed) = difference(a, b);
                 worst = (worst.0.max(angle), worst.1.max(speed));
-                if angle > 0.01 || speed > 1e-4 {
+                let energy = (cpu.energy_mj_per_rad - gpu.energy_mj_per_rad).abs()
+                    / cpu.energy_mj_per_rad.max(gpu.energy_mj_per_rad).max(1e-12);
+                if angle > 0.01 || speed > 1e-4 || energy > 1e-3 {
                     loose += 1;
                 }
             }
@@ -384,4 +409,98 @@ fn gpu_and_cpu_ambiguous_fractions_agree() {
             );
         }
     }
+}
+
+/// The energy map (least P/|ω| per pixel, MODEL.md §8) and its winners: the GPU agrees
+/// with the CPU twin, and both with a brute-force minimum over every evaluation of the
+/// setup (solved one by one, binned here).
+#[test]
+fn energy_maps_agree_with_brute_force() {
+    use ringsweep::sweep::healpix::vec_to_pixel_nest;
+    use ringsweep::sweep::kernel_types::energy_from_key;
+    use std::sync::atomic::AtomicBool;
+    let Some((ctx, kernels)) = gpu() else { return };
+    let mut rng = SplitMix64::new(31);
+    let layouts: Vec<Layout> = (0..12).map(|_| random_layout(&mut rng)).collect();
+    let samples_per_setup = 2048u32;
+    let mut compared = 0;
+    for layout in &layouts {
+        let input = input_for(
+            std::slice::from_ref(layout),
+            MODEL_DISSIPATION,
+            samples_per_setup,
+        );
+        let cpu = ringsweep::sweep::coverage::run_batch_cpu(&input);
+        let gpu = match kernels
+            .run_batch(&ctx, &input, &AtomicBool::new(false), &mut |_| {})
+            .unwrap()
+        {
+            ringsweep::gpu::sweep::BatchRun::Done(output) => output,
+            ringsweep::gpu::sweep::BatchRun::Cancelled => unreachable!("not cancelled"),
+        };
+        let setup = &input.setups[0];
+        let (samples, max_speeds) = setup_data(&input, setup);
+        let pixels = input.params.pixel_count as usize;
+        let mut brute = vec![f32::NAN; pixels];
+        for sample in 0..samples_per_setup {
+            let (eval, _) = evaluate(&input.params, setup, samples, max_speeds, sample);
+            if eval.speed_rad_s <= 0.0 {
+                continue;
+            }
+            let axis = glam::Vec3::from_array(eval.axis);
+            for direction in [axis, -axis] {
+                let pixel = vec_to_pixel_nest(input.params.nside, direction) as usize;
+                if !(brute[pixel] <= eval.energy_mj_per_rad) {
+                    brute[pixel] = eval.energy_mj_per_rad;
+                }
+            }
+        }
+        let cpu_map: Vec<f32> = cpu
+            .energy_keys
+            .iter()
+            .map(|&k| energy_from_key(k))
+            .collect();
+        let gpu_map: Vec<f32> = gpu
+            .energy_keys
+            .iter()
+            .map(|&k| energy_from_key(k))
+            .collect();
+        // The CPU twin is the same binning as the brute force: exactly equal.
+        for pixel in 0..pixels {
+            assert!(
+                cpu_map[pixel] == brute[pixel]
+                    || (cpu_map[pixel].is_nan() && brute[pixel].is_nan()),
+                "pixel {pixel}: twin {} brute force {}",
+                cpu_map[pixel],
+                brute[pixel]
+            );
+            // Its winner is a sample with that energy.
+            let winner = cpu.energy_winner[pixel];
+            assert_eq!(winner == 0, brute[pixel].is_nan(), "pixel {pixel}");
+            if winner > 0 {
+                let (eval, _) =
+                    evaluate(&input.params, setup, samples, max_speeds, (winner - 1) / 2);
+                assert_eq!(eval.energy_mj_per_rad, brute[pixel], "pixel {pixel} winner");
+            }
+        }
+        // The GPU rounds differently: reached pixels within 1 %, energies within 0.1 %.
+        let reached = brute.iter().filter(|e| !e.is_nan()).count();
+        let mismatched = (0..pixels)
+            .filter(|&p| cpu_map[p].is_nan() != gpu_map[p].is_nan())
+            .count();
+        let off = (0..pixels)
+            .filter(|&p| !cpu_map[p].is_nan() && !gpu_map[p].is_nan())
+            .filter(|&p| (cpu_map[p] - gpu_map[p]).abs() > 1e-3 * cpu_map[p].abs().max(1e-6))
+            .count();
+        eprintln!(
+            "{reached} pixels reached: {mismatched} reached by one backend only, {off} energies beyond 0.1 %"
+        );
+        assert!(
+            mismatched * 100 <= reached.max(1),
+            "{mismatched} of {reached}"
+        );
+        assert!(off * 100 <= reached.max(1), "{off} of {reached}");
+        compared += reached;
+    }
+    assert!(compared > 1000, "only {compared} pixels compared");
 }

@@ -66,6 +66,8 @@ fn bench_detours(backend: &Backend, threads: usize) -> anyhow::Result<DetourBenc
             speed_rad_s: 0.5,
             speeds_mm_s: Vec::new(),
             ambiguous: false,
+            power_mw: 0.0,
+            energy_per_rad_mj: 0.0,
         })
         .collect();
     let DetourSetup::Relax(problem) =

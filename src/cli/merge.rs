@@ -25,9 +25,10 @@ pub struct MergeArgs {
 }
 
 /// The .npy files a sweep may write, one row per setup.
-const NPY_FILES: [&str; 5] = [
+const NPY_FILES: [&str; 6] = [
     "coverage.npy",
     "coverage_unambiguous.npy",
+    "energy.npy",
     "detour_90.npy",
     "detour_180.npy",
     "translation.npy",
@@ -270,7 +271,7 @@ pub fn run(args: &MergeArgs) -> anyhow::Result<()> {
                     .collect::<Vec<_>>()
                     .into(),
             );
-            for key in ["coverage_npy", "coverage_unambiguous_npy"] {
+            for key in ["coverage_npy", "coverage_unambiguous_npy", "energy_npy"] {
                 if let Some(shape) = object.get_mut(key).and_then(|v| v.get_mut("shape")) {
                     shape[0] = setups.into();
                 }

@@ -169,10 +169,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
             detour.grid_deg,
             detour.axis_nside,
             detour.targets,
-            match detour.cost {
-                ringsweep::preset::DetourCost::Time => "time",
-                ringsweep::preset::DetourCost::Angle => "angle",
-            }
+            detour.cost.name()
         );
     }
     let map_pixels = detour
@@ -298,6 +295,11 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
             "shape": [plan.setup_count(), plan.pixel_count()],
             "dtype": "float32",
             "meaning": "as coverage.npy, over the solves whose equilibrium is unique (equally good axes at most 1 degree apart); 0 where only ambiguous solves, or none, reach the axis",
+        },
+        "energy_npy": {
+            "shape": [plan.setup_count(), plan.pixel_count()],
+            "dtype": "float32",
+            "meaning": "least frictional energy per radian turned, P/|omega| (mJ/rad), over the speed samples whose axis lies in the pixel, per setup (rows) and nested HEALPix pixel (columns); NaN where no axis reached",
         },
     });
     let files = writer.finish(&manifest)?;

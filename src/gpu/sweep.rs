@@ -85,6 +85,8 @@ struct SolveBuffers {
     translation: wgpu::Buffer,
     /// Per setup × pixel: bits of the largest |ω| reached by an unambiguous solve.
     unambiguous_bits: wgpu::Buffer,
+    /// Per setup × pixel: the least energy per radian (`energy_key` words).
+    energy_keys: wgpu::Buffer,
 }
 
 impl SolveBuffers {
@@ -99,7 +101,11 @@ impl SolveBuffers {
                 "max_speeds",
                 bytemuck::cast_slice(&input.max_speeds_mm_s),
             ),
-            evals: zeroed(ctx, "evals", eval_slots * 4),
+            evals: zeroed(
+                ctx,
+                "evals",
+                eval_slots * (std::mem::size_of::<GpuEval>() / 4) as u64,
+            ),
             map_bits: zeroed(
                 ctx,
                 "map_bits",
@@ -109,6 +115,11 @@ impl SolveBuffers {
             unambiguous_bits: zeroed(
                 ctx,
                 "unambiguous_bits",
+                setups * u64::from(input.params.pixel_count),
+            ),
+            energy_keys: zeroed(
+                ctx,
+                "energy_keys",
                 setups * u64::from(input.params.pixel_count),
             ),
             translation: zeroed(
@@ -145,6 +156,7 @@ impl SolveBuffers {
                 &self.translation,
                 &self.unambiguous_bits,
                 list,
+                &self.energy_keys,
             ],
         )
     }
@@ -609,6 +621,8 @@ impl SweepKernels {
                 &stage.map_winner,
                 &buffers.stats,
                 &buffers.unambiguous_bits,
+                &buffers.energy_keys,
+                &stage.energy_winner,
             ],
         )?
         .into_iter();
@@ -617,6 +631,8 @@ impl SweepKernels {
         let map_winner = next();
         let stats = next();
         let unambiguous_speed_bits = next();
+        let energy_keys = next();
+        let energy_winner = next();
         let translation_bits = if p.free_count > 0 {
             read_back(ctx, &[&buffers.translation])?
                 .pop()
@@ -631,6 +647,8 @@ impl SweepKernels {
             metrics,
             translation_bits,
             unambiguous_speed_bits,
+            energy_keys,
+            energy_winner,
             refinement,
         }))
     }
@@ -729,6 +747,7 @@ impl SweepKernels {
             near,
             keys,
             map_winner: zeroed(ctx, "map_winner", map_words),
+            energy_winner: zeroed(ctx, "energy_winner", map_words),
             metrics,
             gap_rounds,
             metrics_bind,
@@ -758,6 +777,8 @@ impl SweepKernels {
                     &buffers.map_bits,
                     &stage.map_winner,
                     list,
+                    &buffers.energy_keys,
+                    &stage.energy_winner,
                 ],
             ),
             cover: bind(
@@ -885,6 +906,7 @@ struct Stage {
     near: wgpu::Buffer,
     keys: wgpu::Buffer,
     map_winner: wgpu::Buffer,
+    energy_winner: wgpu::Buffer,
     metrics: wgpu::Buffer,
     gap_rounds: Vec<wgpu::BindGroup>,
     metrics_bind: wgpu::BindGroup,

@@ -54,6 +54,20 @@ pub enum DetourCost {
     Time,
     /// Radians turned, every axis at unit speed.
     Angle,
+    /// Millijoules of frictional energy (MODEL.md §8), every axis at the speeds of the
+    /// map's fastest or least-energy solve for it.
+    Energy,
+}
+
+impl DetourCost {
+    /// The name used in presets and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            DetourCost::Time => "time",
+            DetourCost::Angle => "angle",
+            DetourCost::Energy => "energy",
+        }
+    }
 }
 
 /// The `[detour]` table (MODEL.md §5).
@@ -143,10 +157,11 @@ pub fn read_detour(
     config.cost = match detour.string("cost")?.as_deref() {
         None | Some("time") => DetourCost::Time,
         Some("angle") => DetourCost::Angle,
+        Some("energy") => DetourCost::Energy,
         Some(other) => {
             return Err(detour.error(
                 "cost",
-                format!("unknown cost `{other}`; expected time or angle"),
+                format!("unknown cost `{other}`; expected time, angle or energy"),
             ));
         }
     };

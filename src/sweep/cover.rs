@@ -305,6 +305,7 @@ mod tests {
             .map(|a| GpuEval {
                 axis: a.to_array(),
                 speed_rad_s: 1.0,
+                ..Default::default()
             })
             .collect()
     }

@@ -13,8 +13,11 @@ use super::solve::evaluate;
 /// is searched over pairs within a chunk; a setup of at most this many samples is one
 /// chunk, so its search is exhaustive).
 pub const EVALS_PER_CHUNK: u32 = 1 << 20;
-/// Bytes a batch's coverage maps may take (speed bits, winners, unambiguous speed bits).
+/// Bytes a batch's coverage maps may take.
 pub const MAP_BUDGET_BYTES: u64 = 32 << 20;
+/// Map bytes per pixel of a setup: speed bits and winner, unambiguous speed bits, energy
+/// key and winner.
+pub const MAP_BYTES_PER_PIXEL: u64 = 20;
 /// Bytes a batch's per-target nearest axes may take (best cos, axis, flooded axis).
 pub const TARGET_BUDGET_BYTES: u64 = 32 << 20;
 /// Bytes of per-target state per setup: the key (4) and two flooding buffers (4 + 4).
@@ -83,6 +86,11 @@ pub struct BatchOutput {
     /// equally good motions within AMBIGUOUS_SOLVE_DEG); 0: reached only through ambiguous
     /// solves, or not at all.
     pub unambiguous_speed_bits: Vec<u32>,
+    /// Per setup × pixel: the least energy per radian over the solves reaching the pixel,
+    /// as [`energy_key`](super::kernel_types::energy_key) words (0: not reached).
+    pub energy_keys: Vec<u32>,
+    /// Per setup × pixel: the winner of the energy map, coded as `map_winner`.
+    pub energy_winner: Vec<u32>,
     /// Per setup: how the speed grid was refined.
     pub refinement: Vec<Refinement>,
 }
@@ -172,7 +180,7 @@ pub fn batch_setups(
     // The GPU pads each setup to whole workgroups (GpuParams::setup_stride).
     let stride = samples_per_setup.max(1).div_ceil(WORKGROUP_SIZE) * WORKGROUP_SIZE;
     let by_chunk = (EVALS_PER_CHUNK / stride).max(1);
-    let by_map = (MAP_BUDGET_BYTES / (u64::from(pixel_count) * 12)).max(1) as u32;
+    let by_map = (MAP_BUDGET_BYTES / (u64::from(pixel_count) * MAP_BYTES_PER_PIXEL)).max(1) as u32;
     let by_targets = (TARGET_BUDGET_BYTES / (u64::from(target_count) * TARGET_BYTES)).max(1) as u32;
     // A refinement level's list holds at most refine_budget samples per setup, 8 bytes
     // each.
@@ -187,29 +195,48 @@ pub fn batch_setups(
 /// Bytes a batch's refinement list may take.
 pub const LIST_BUDGET_BYTES: u64 = 64 << 20;
 
+/// One map a batch keeps per pixel and its winners: the largest word wins, and among
+/// equal words the largest code 1 + 2·sample + sign.
+pub struct WinnerMap<'a> {
+    /// The map's words (|ω| bits, or energy keys).
+    pub words: &'a mut [u32],
+    /// Its winners.
+    pub winner: &'a mut [u32],
+}
+
+impl WinnerMap<'_> {
+    fn offer(&mut self, pixel: usize, word: u32, code: u32) {
+        let (w, c) = (&mut self.words[pixel], &mut self.winner[pixel]);
+        if word > *w || (word == *w && code > *c) {
+            *w = word;
+            *c = code;
+        }
+    }
+}
+
 /// Twin of `select.wgsl` (with the binning half of `solve.wgsl`): the largest |ω| per
-/// pixel for ±axis, and its winner — the largest encoded sample among equal maxima.
-/// `samples[i]` is the sample index of `evals[i]`.
+/// pixel for ±axis and its winner, the least energy per radian and its winner — the
+/// largest encoded sample among equal values. `samples[i]` is the sample index of
+/// `evals[i]`.
 pub fn select(
     nside: u32,
     evals: &[GpuEval],
     samples: &[u32],
-    bits: &mut [u32],
-    winner: &mut [u32],
+    speed: &mut WinnerMap,
+    energy: &mut WinnerMap,
 ) {
     for (eval, &sample) in evals.iter().zip(samples) {
         if eval.speed_rad_s <= 0.0 {
             continue;
         }
         let axis = Vec3::from_array(eval.axis);
-        let value = eval.speed_rad_s.to_bits();
+        let speed_bits = eval.speed_rad_s.to_bits();
+        let key = energy_key(eval.energy_mj_per_rad);
         for (sign, direction) in [(0u32, axis), (1u32, -axis)] {
             let pixel = vec_to_pixel_nest(nside, direction) as usize;
             let code = 1 + 2 * sample + sign;
-            if value > bits[pixel] || (value == bits[pixel] && code > winner[pixel]) {
-                bits[pixel] = value;
-                winner[pixel] = code;
-            }
+            speed.offer(pixel, speed_bits, code);
+            energy.offer(pixel, key, code);
         }
     }
 }
@@ -320,6 +347,8 @@ struct SetupState {
     stats: [u32; 7],
     unambiguous: Vec<u32>,
     translation: Vec<u32>,
+    energy_keys: Vec<u32>,
+    energy_winner: Vec<u32>,
 }
 
 impl SetupState {
@@ -331,6 +360,8 @@ impl SetupState {
             keys: vec![0; input.cover.target_count()],
             stats: [0; 7],
             unambiguous: vec![0; pixels],
+            energy_keys: vec![0; pixels],
+            energy_winner: vec![0; pixels],
             translation: if input.params.free_count > 0 {
                 vec![0; pixels]
             } else {
@@ -375,7 +406,19 @@ impl SetupState {
             }
         }
         let evals: Vec<GpuEval> = results.iter().map(|(e, _)| *e).collect();
-        select(nside, &evals, samples, &mut self.bits, &mut self.winner);
+        select(
+            nside,
+            &evals,
+            samples,
+            &mut WinnerMap {
+                words: &mut self.bits,
+                winner: &mut self.winner,
+            },
+            &mut WinnerMap {
+                words: &mut self.energy_keys,
+                winner: &mut self.energy_winner,
+            },
+        );
         input.cover.fold(&evals, &mut self.keys);
         evals
     }
@@ -507,6 +550,8 @@ pub fn run_batch_cpu_until(
         out.unambiguous_speed_bits.extend(state.unambiguous);
         out.map_speed_bits.extend(state.bits);
         out.map_winner.extend(state.winner);
+        out.energy_keys.extend(state.energy_keys);
+        out.energy_winner.extend(state.energy_winner);
         out.stats.extend(state.stats);
         out.metrics.push(m);
         out.translation_bits.extend(state.translation);
@@ -547,6 +592,11 @@ pub struct SetupMetrics {
     pub ambiguous_fraction: f64,
     /// Reached pixels that only ambiguous solves reach.
     pub ambiguous_only_pixels: u32,
+    /// Mean over reached pixels of the least frictional energy per radian that turns the
+    /// object about the pixel's axis (mJ/rad, MODEL.md §8); `None` when nothing is reached.
+    pub energy_per_rad_mean_mj: Option<f64>,
+    /// The median of the same.
+    pub energy_per_rad_median_mj: Option<f64>,
     /// Twist mode: translation results (`None` in rotation mode).
     pub translation: Option<TranslationMetrics>,
     /// How the speed grid was refined for these metrics.
@@ -565,6 +615,30 @@ pub struct TranslationMetrics {
     pub translation_speed_max_mm_s: f64,
     /// Translation-direction pixels reached (of the coverage grid).
     pub translation_pixels: u32,
+}
+
+/// Mean and median of the energies per radian of the reached pixels (NaN: not reached);
+/// `None` when no pixel is reached. The median of an even count is the mean of the two
+/// middle values.
+pub fn energy_statistics(energy_mj_per_rad: &[f32]) -> (Option<f64>, Option<f64>) {
+    let mut reached: Vec<f64> = energy_mj_per_rad
+        .iter()
+        .filter(|e| !e.is_nan())
+        .map(|&e| f64::from(e))
+        .collect();
+    if reached.is_empty() {
+        return (None, None);
+    }
+    let mean = reached.iter().sum::<f64>() / reached.len() as f64;
+    let (count, half) = (reached.len(), reached.len() / 2);
+    let (below, &mut upper, _) = reached.select_nth_unstable_by(half, f64::total_cmp);
+    let median = if count % 2 == 1 {
+        upper
+    } else {
+        let lower = below.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        0.5 * (lower + upper)
+    };
+    (Some(mean), Some(median))
 }
 
 impl SetupMetrics {
@@ -596,6 +670,8 @@ impl SetupMetrics {
             reached_pixels: m.reached_pixels,
             ambiguous_fraction: f64::from(stats[6]) / n,
             ambiguous_only_pixels: 0,
+            energy_per_rad_mean_mj: None,
+            energy_per_rad_median_mj: None,
             translation: None,
             refinement: Refinement::default(),
         }

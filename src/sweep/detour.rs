@@ -51,6 +51,63 @@ pub struct ReachableAxis {
     /// The equilibrium at those speeds is not unique (equally good axes span more than
     /// AMBIGUOUS_SOLVE_DEG): the model does not promise this axis.
     pub ambiguous: bool,
+    /// Frictional power at those speeds (mW = N·mm/s, MODEL.md §8).
+    pub power_mw: f64,
+    /// Energy per radian turned, P/|ω| (mJ/rad).
+    pub energy_per_rad_mj: f64,
+}
+
+/// Which winners of a coverage map become plan actions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AxisChoice {
+    /// Per axis pixel the fastest speeds.
+    Fastest,
+    /// Per axis pixel the fastest speeds and those with the least energy per radian.
+    FastestAndLeastEnergy,
+}
+
+/// What a plan minimises per radian about an axis: `per_s / ω + per_mj · P/ω + per_rad`
+/// (seconds, millijoules and radians weighted; MODEL.md §5 and §8).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CostWeights {
+    /// Weight of a second.
+    pub per_s: f64,
+    /// Weight of a millijoule of frictional energy.
+    pub per_mj: f64,
+    /// Weight of a radian turned.
+    pub per_rad: f64,
+}
+
+impl From<DetourCost> for CostWeights {
+    fn from(cost: DetourCost) -> Self {
+        let (per_s, per_mj, per_rad) = match cost {
+            DetourCost::Time => (1.0, 0.0, 0.0),
+            DetourCost::Energy => (0.0, 1.0, 0.0),
+            DetourCost::Angle => (0.0, 0.0, 1.0),
+        };
+        Self {
+            per_s,
+            per_mj,
+            per_rad,
+        }
+    }
+}
+
+impl CostWeights {
+    /// Cost of turning one radian about `axis` at its speeds.
+    pub fn per_rad_of(&self, axis: &ReachableAxis) -> f64 {
+        self.per_s / axis.speed_rad_s + self.per_mj * axis.energy_per_rad_mj + self.per_rad
+    }
+
+    /// The actions these weights need: the least-energy speeds matter only when energy
+    /// does.
+    pub fn axis_choice(&self) -> AxisChoice {
+        if self.per_mj > 0.0 {
+            AxisChoice::FastestAndLeastEnergy
+        } else {
+            AxisChoice::Fastest
+        }
+    }
 }
 
 /// The SO(3) grid.
@@ -173,14 +230,18 @@ pub enum DetourSetup {
 impl DetourProblem {
     /// Sets up value iteration for `axes` under `cost`, or decides reachability exactly
     /// when the axes cannot reach all of SO(3).
-    pub fn setup(grid: So3Grid, axes: &[ReachableAxis], cost: DetourCost) -> DetourSetup {
+    pub fn setup(
+        grid: So3Grid,
+        axes: &[ReachableAxis],
+        cost: impl Into<CostWeights>,
+    ) -> DetourSetup {
         let Some(first) = axes.first() else {
             return DetourSetup::Nothing;
         };
         let spans = axes
             .iter()
             .any(|a| a.axis.cross(first.axis).length() > PARALLEL_SIN);
-        match Self::new(grid, axes, cost) {
+        match Self::new(grid, axes, cost.into()) {
             None => DetourSetup::Nothing,
             Some(problem) if spans => DetourSetup::Relax(problem),
             Some(problem) => DetourSetup::SingleAxis(DetourField {
@@ -196,22 +257,23 @@ impl DetourProblem {
     }
 
     /// Sets up value iteration for `axes` under `cost`; `None` if no axis turns.
-    fn new(grid: So3Grid, axes: &[ReachableAxis], cost: DetourCost) -> Option<Self> {
+    fn new(grid: So3Grid, axes: &[ReachableAxis], cost: CostWeights) -> Option<Self> {
         let fastest = axes.iter().map(|a| a.speed_rad_s).fold(0.0, f64::max);
         if fastest <= 0.0 {
             return None;
         }
-        let per_rad = |speed: f64| match cost {
-            DetourCost::Time => (1.0 / speed) as f32,
-            DetourCost::Angle => 1.0,
-        };
+        let best = axes
+            .iter()
+            .filter(|a| a.speed_rad_s > 0.0)
+            .map(|a| cost.per_rad_of(a))
+            .fold(f64::INFINITY, f64::min);
         let kernel_axes = axes
             .iter()
             .map(|a| {
                 let step_back = quat_from_rotation_vector(-a.axis.as_vec3() * grid.spacing_rad);
                 GpuDetourAxis {
                     step_back: step_back.to_array(),
-                    step_cost: grid.spacing_rad * per_rad(a.speed_rad_s),
+                    step_cost: grid.spacing_rad * cost.per_rad_of(a) as f32,
                     _pad: [0.0; 3],
                 }
             })
@@ -219,7 +281,7 @@ impl DetourProblem {
         Some(Self {
             grid,
             axes: kernel_axes,
-            best_cost_per_rad: per_rad(fastest),
+            best_cost_per_rad: best as f32,
         })
     }
 
@@ -523,15 +585,13 @@ pub const TERMINAL_STEPS: usize = 4;
 pub fn extract_plan(
     field: &DetourField,
     axes: &[ReachableAxis],
-    cost: DetourCost,
+    cost: impl Into<CostWeights>,
     target: glam::DQuat,
 ) -> Option<Vec<PlanSegment>> {
+    let cost = cost.into();
     let delta = f64::from(field.grid.spacing_rad);
     let radius = f64::from(TERMINAL_RADIUS_CELLS * field.grid.spacing_rad);
-    let step_cost = |a: &ReachableAxis| match cost {
-        DetourCost::Time => delta / a.speed_rad_s,
-        DetourCost::Angle => delta,
-    };
+    let step_cost = |a: &ReachableAxis| delta * cost.per_rad_of(a);
     let as_vec4 = |q: glam::DQuat| Vec4::new(q.x as f32, q.y as f32, q.z as f32, q.w as f32);
     field.value(as_vec4(target))?;
     // Found last-executed first: (axis index, angle).

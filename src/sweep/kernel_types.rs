@@ -233,8 +233,9 @@ pub struct GpuCoverParams {
 }
 const _: () = assert!(std::mem::size_of::<GpuCoverParams>() == 16);
 
-/// One evaluation's outcome in the chunk buffer (16 bytes): the unit axis and |ω|, or
-/// all zero for a stall. Keep in sync with `struct Eval` in shaders/common.wgsl.
+/// One evaluation's outcome in the chunk buffer (32 bytes): the unit axis, |ω| and the
+/// energy per radian, or all zero for a stall. Keep in sync with `struct Eval` in
+/// shaders/common.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuEval {
@@ -242,8 +243,29 @@ pub struct GpuEval {
     pub axis: [f32; 3],
     /// |ω| (rad/s), zero for a stall.
     pub speed_rad_s: f32,
+    /// Frictional energy per radian turned, P/|ω| (N·mm/s ÷ rad/s = mJ/rad; MODEL.md §8),
+    /// zero for a stall.
+    pub energy_mj_per_rad: f32,
+    /// Padding.
+    pub _pad: [f32; 3],
 }
-const _: () = assert!(std::mem::size_of::<GpuEval>() == 16);
+const _: () = assert!(std::mem::size_of::<GpuEval>() == 32);
+
+/// The energy map's word for an energy per radian: the complement of its f32 bits, so
+/// that `atomicMax` on zero-initialised words keeps the least energy (positive f32 bits
+/// order as u32) and 0 means "not reached". Twin of `energy_key` in common.wgsl.
+pub fn energy_key(energy_mj_per_rad: f32) -> u32 {
+    !energy_mj_per_rad.to_bits()
+}
+
+/// The energy per radian an energy-map word holds (NaN for 0: not reached).
+pub fn energy_from_key(key: u32) -> f32 {
+    if key == 0 {
+        f32::NAN
+    } else {
+        f32::from_bits(!key)
+    }
+}
 
 /// Per-setup reduction written by the metrics kernel (8 words).
 /// Keep in sync with `metrics.wgsl`.

@@ -166,6 +166,8 @@ pub struct SweepWriter {
     coverage: NpyWriter,
     /// Per setup × pixel: the largest |ω| an unambiguous solve reaches.
     coverage_unambiguous: NpyWriter,
+    /// Per setup × pixel: the least energy per radian (mJ/rad, NaN: not reached).
+    energy: NpyWriter,
     /// Detour maps at 90° and 180°, when detours are computed.
     detour_maps: Option<[NpyWriter; 2]>,
     /// Twist mode: the translation map.
@@ -250,6 +252,7 @@ impl SweepWriter {
         let coverage = NpyWriter::create(&staging.join("coverage.npy"), pixels)?;
         let coverage_unambiguous =
             NpyWriter::create(&staging.join("coverage_unambiguous.npy"), pixels)?;
+        let energy = NpyWriter::create(&staging.join("energy.npy"), pixels)?;
         let json_path = staging.join("summary.json");
         json.write_all(b"{\"setups\": [")
             .map_err(io_error("cannot write", &json_path))?;
@@ -288,6 +291,7 @@ impl SweepWriter {
             csv,
             coverage,
             coverage_unambiguous,
+            energy,
             detour_maps,
             translation,
             labels: labels.to_vec(),
@@ -344,6 +348,8 @@ impl SweepWriter {
             "converged": m.refinement.converged,
             "coverage_change": m.refinement.coverage_change,
             "max_gap_change_deg": m.refinement.max_gap_change_deg,
+            "energy_per_rad_mean_mj": m.energy_per_rad_mean_mj,
+            "energy_per_rad_median_mj": m.energy_per_rad_median_mj,
         });
         if let (Some(d), Some(map)) = (&detour, object.as_object_mut())
             && let Ok(serde_json::Value::Object(stats)) = serde_json::to_value(d.stats)
@@ -382,6 +388,8 @@ impl SweepWriter {
             m.refinement.converged.to_string(),
             fmt_f64(m.refinement.coverage_change),
             fmt_f64(m.refinement.max_gap_change_deg),
+            m.energy_per_rad_mean_mj.map(fmt_f64).unwrap_or_default(),
+            m.energy_per_rad_median_mj.map(fmt_f64).unwrap_or_default(),
         ]);
         if let Some(d) = &detour {
             let opt = |x: Option<f64>| x.map(fmt_f64).unwrap_or_default();
@@ -455,6 +463,7 @@ impl SweepWriter {
         self.coverage.push_row(&result.map_speed_rad_s)?;
         self.coverage_unambiguous
             .push_row(&result.unambiguous_speed_rad_s)?;
+        self.energy.push_row(&result.energy_per_rad_mj)?;
         self.rows += 1;
         Ok(())
     }
@@ -472,6 +481,7 @@ impl SweepWriter {
             .map_err(io_error("cannot write", &csv_path))?;
         self.coverage.finish()?;
         self.coverage_unambiguous.finish()?;
+        self.energy.finish()?;
         if let Some([m90, m180]) = self.detour_maps.take() {
             m90.finish()?;
             m180.finish()?;
@@ -599,11 +609,12 @@ pub fn csv_table(rows: &[Vec<String>]) -> Vec<u8> {
 
 /// Whether `name` is a file a sweep writes into its output folder.
 pub fn is_sweep_output(name: &str) -> bool {
-    const FIXED: [&str; 8] = [
+    const FIXED: [&str; 9] = [
         "summary.json",
         "summary.csv",
         "coverage.npy",
         "coverage_unambiguous.npy",
+        "energy.npy",
         "detour_90.npy",
         "detour_180.npy",
         "translation.npy",
@@ -639,7 +650,7 @@ pub const DETOUR_COLUMNS: [&str; 9] = [
 ];
 
 /// Metric columns of summary.csv (after setup, tilts and directions).
-pub const METRIC_COLUMNS: [&str; 18] = [
+pub const METRIC_COLUMNS: [&str; 20] = [
     "coverage_2deg",
     "coverage_5deg",
     "coverage_10deg",
@@ -658,4 +669,6 @@ pub const METRIC_COLUMNS: [&str; 18] = [
     "converged",
     "coverage_change",
     "max_gap_change_deg",
+    "energy_per_rad_mean_mj",
+    "energy_per_rad_median_mj",
 ];

@@ -6,13 +6,14 @@ use crate::preset::Preset;
 use crate::preset::sweep_tables::CoverageConfig;
 
 use super::coverage::{
-    BatchInput, BatchOutput, RefineRule, Refinement, SetupMetrics, TranslationMetrics, batch_setups,
+    BatchInput, BatchOutput, RefineRule, Refinement, SetupMetrics, TranslationMetrics,
+    batch_setups, energy_statistics,
 };
-use super::detour::ReachableAxis;
+use super::detour::{AxisChoice, ReachableAxis};
 use super::healpix::pixel_count;
 use super::kernel_types::{
     AMBIGUOUS_SOLVE_DEG, GpuParams, MAX_RINGS, MAX_SAMPLES_PER_SETUP, MODEL_DISSIPATION,
-    MODEL_PAPER, STATS_PER_SETUP, gpu_setup_data,
+    MODEL_PAPER, STATS_PER_SETUP, energy_from_key, gpu_setup_data,
 };
 use super::setup::{Setup, SetupError, SetupSpace};
 use super::solve::{evaluate, speed_vector};
@@ -103,50 +104,80 @@ pub struct SetupResult {
     /// Largest |ω| per pixel reached by an unambiguous solve (rad/s), 0 where only
     /// ambiguous solves (or none) reach it.
     pub unambiguous_speed_rad_s: Vec<f32>,
+    /// Least frictional energy per radian per pixel (mJ/rad) over the solves whose axis
+    /// lies in it, NaN where not reached (MODEL.md §8).
+    pub energy_per_rad_mj: Vec<f32>,
+    /// Winner of the energy map per pixel, coded as `map_winner`.
+    pub energy_winner: Vec<u32>,
 }
 
 impl SweepPlan {
     /// The reachable axes of a setup's coverage map, coarsened to HEALPix `axis_nside`:
-    /// per coarse pixel the fastest winner of its fine pixels, with the exact axis and
-    /// belt speeds of that winning sample (regenerated and re-solved, as the kernel did).
-    pub fn reachable_axes(&self, result: &SetupResult, axis_nside: u32) -> Vec<ReachableAxis> {
+    /// per coarse pixel the fastest winner of its fine pixels and, with
+    /// [`AxisChoice::FastestAndLeastEnergy`], also the winner of the energy map with the
+    /// least energy per radian (when it is another sample), each with the exact axis, belt
+    /// speeds and power of that sample (regenerated and re-solved, as the kernel did).
+    pub fn reachable_axes(
+        &self,
+        result: &SetupResult,
+        axis_nside: u32,
+        choice: AxisChoice,
+    ) -> Vec<ReachableAxis> {
         let fine = self.coverage.nside;
         let shift = 2 * (fine.trailing_zeros() - axis_nside.min(fine).trailing_zeros());
-        let mut best: std::collections::BTreeMap<u32, (f32, u32)> = Default::default();
-        for (pixel, (&speed, &winner)) in result
-            .map_speed_rad_s
-            .iter()
-            .zip(&result.map_winner)
-            .enumerate()
-        {
-            if speed > 0.0 && winner > 0 {
-                let coarse = (pixel as u32) >> shift;
-                let entry = best.entry(coarse).or_insert((0.0, 0));
-                if speed > entry.0 {
-                    *entry = (speed, winner);
-                }
+        // Per coarse pixel: (fastest speed, its winner), (least energy, its winner).
+        let mut best: std::collections::BTreeMap<u32, ((f32, u32), (f32, u32))> =
+            Default::default();
+        for pixel in 0..result.map_winner.len() {
+            let (speed, winner) = (result.map_speed_rad_s[pixel], result.map_winner[pixel]);
+            if !(speed > 0.0 && winner > 0) {
+                continue;
+            }
+            let coarse = (pixel as u32) >> shift;
+            let entry = best.entry(coarse).or_insert(((0.0, 0), (f32::INFINITY, 0)));
+            if speed > entry.0.0 {
+                entry.0 = (speed, winner);
+            }
+            let (energy, energy_winner) =
+                (result.energy_per_rad_mj[pixel], result.energy_winner[pixel]);
+            if energy_winner > 0 && energy < entry.1.0 {
+                entry.1 = (energy, energy_winner);
             }
         }
+        let winners: Vec<u32> = best
+            .values()
+            .flat_map(|&((_, fastest), (_, least_energy))| {
+                let extra = choice == AxisChoice::FastestAndLeastEnergy
+                    && least_energy > 0
+                    && least_energy != fastest;
+                std::iter::once(fastest).chain(extra.then_some(least_energy))
+            })
+            .collect();
         let (setup, samples, max_speeds) = gpu_setup_data(
             &result.setup.layout,
             result.setup.index as u32,
             self.coverage.stall_rel,
         );
         let params = self.params(1);
-        best.values()
-            .map(|&(_, winner)| {
+        winners
+            .into_iter()
+            .map(|winner| {
                 let sample = (winner - 1) / 2;
                 let sign = if (winner - 1) % 2 == 1 { -1.0 } else { 1.0 };
                 let (eval, outcome) = evaluate(&params, &setup, &samples, &max_speeds, sample);
                 let speeds = speed_vector(&params, &setup, &max_speeds, sample);
+                let speed_rad_s = f64::from(eval.speed_rad_s);
+                let energy_per_rad_mj = f64::from(eval.energy_mj_per_rad);
                 ReachableAxis {
                     axis: glam::Vec3::from_array(eval.axis).as_dvec3() * sign,
-                    speed_rad_s: f64::from(eval.speed_rad_s),
+                    speed_rad_s,
                     speeds_mm_s: speeds[..setup.ring_count as usize]
                         .iter()
                         .map(|s| f64::from(*s) * sign)
                         .collect(),
                     ambiguous: outcome.ambiguity_deg > AMBIGUOUS_SOLVE_DEG,
+                    power_mw: energy_per_rad_mj * speed_rad_s,
+                    energy_per_rad_mj,
                 }
             })
             .collect()
@@ -336,6 +367,14 @@ impl SweepPlan {
                         .map(|b| f32::from_bits(*b))
                         .collect()
                 });
+                let energy: Vec<f32> = output.energy_keys[i * pixels..(i + 1) * pixels]
+                    .iter()
+                    .map(|&key| energy_from_key(key))
+                    .collect();
+                (
+                    metrics.energy_per_rad_mean_mj,
+                    metrics.energy_per_rad_median_mj,
+                ) = energy_statistics(&energy);
                 metrics.ambiguous_only_pixels = bits
                     .iter()
                     .zip(&unambiguous)
@@ -358,6 +397,8 @@ impl SweepPlan {
                     map_speed_rad_s: bits.iter().map(|b| f32::from_bits(*b)).collect(),
                     map_winner: output.map_winner[i * pixels..(i + 1) * pixels].to_vec(),
                     unambiguous_speed_rad_s: unambiguous,
+                    energy_per_rad_mj: energy,
+                    energy_winner: output.energy_winner[i * pixels..(i + 1) * pixels].to_vec(),
                     setup,
                 }
             })

@@ -94,6 +94,22 @@ fn slip(sample: &GpuSample, u: Vec3, omega: Vec3) -> Vec3 {
     relative - n * relative.dot(n)
 }
 
+/// The frictional power Σ c |σ| (hard Coulomb friction, N·mm/s = mW; MODEL.md §8) of the
+/// motion (ω, v), v = 0 outside twist mode. Twin of `frictional_power` in solve.wgsl.
+pub fn frictional_power(
+    samples: &[GpuSample],
+    speeds: &[f32; MAX_RINGS],
+    omega: Vec3,
+    velocity_mm_s: Vec3,
+) -> f32 {
+    let mut total = 0.0;
+    for s in samples {
+        let sigma = slip(s, belt_velocity(s, speeds) - velocity_mm_s, omega);
+        total += s.weight_n * sigma.length();
+    }
+    total
+}
+
 fn smoothed_power(samples: &[GpuSample], speeds: &[f32; MAX_RINGS], omega: Vec3, eps: f32) -> f32 {
     let mut total = 0.0;
     for s in samples {
@@ -637,9 +653,13 @@ pub fn evaluate(
     };
     let speed = outcome.omega_rad_s.length();
     let eval = if speed >= setup.stall_rad_s && speed > 0.0 {
+        let power_mw =
+            frictional_power(samples, &speeds, outcome.omega_rad_s, outcome.velocity_mm_s);
         GpuEval {
             axis: (outcome.omega_rad_s / speed).to_array(),
             speed_rad_s: speed,
+            energy_mj_per_rad: power_mw / speed,
+            _pad: [0.0; 3],
         }
     } else {
         GpuEval::default()
