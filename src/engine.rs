@@ -188,7 +188,7 @@ pub fn run_sweep(
                     progress(done, total);
                 };
                 match kernels.run_batch(ctx, &input, cancel, &mut report)? {
-                    BatchRun::Done(output) => output,
+                    BatchRun::Done(output) => *output,
                     BatchRun::Cancelled => return Ok(SweepStatus::Cancelled),
                 }
             }
@@ -250,7 +250,7 @@ pub fn detours_for_until(
     config: &DetourConfig,
     cancel: &AtomicBool,
 ) -> Result<Option<DetourOutcome>, GpuError> {
-    let Some((axes, field)) =
+    let Some(DetourActions { axes, field }) =
         detour_field_until(plan, backend, result, config, config.cost.into(), cancel)?
     else {
         return Ok(None);
@@ -291,7 +291,7 @@ pub fn detour_field_until(
     config: &DetourConfig,
     cost: CostWeights,
     cancel: &AtomicBool,
-) -> Result<Option<(Vec<ReachableAxis>, Option<DetourField>)>, GpuError> {
+) -> Result<Option<DetourActions>, GpuError> {
     let axes = plan.reachable_axes(result, config.axis_nside, cost.axis_choice());
     let field = match DetourProblem::setup(So3Grid::new(config.grid_deg), &axes, cost) {
         DetourSetup::Nothing => None,
@@ -303,7 +303,15 @@ pub fn detour_field_until(
             }
         }
     };
-    Ok(Some((axes, field)))
+    Ok(Some(DetourActions { axes, field }))
+}
+
+/// A setup's plan actions and the value function over them.
+pub struct DetourActions {
+    /// The reachable axes (actions), from the coverage and energy maps.
+    pub axes: Vec<ReachableAxis>,
+    /// The value function, `None` when nothing is reachable.
+    pub field: Option<DetourField>,
 }
 
 /// The outcome when nothing is reachable (also what a cancelled run would report, which

@@ -450,7 +450,7 @@ fn energy_maps_agree_with_brute_force() {
             let axis = glam::Vec3::from_array(eval.axis);
             for direction in [axis, -axis] {
                 let pixel = vec_to_pixel_nest(input.params.nside, direction) as usize;
-                if !(brute[pixel] <= eval.energy_mj_per_rad) {
+                if brute[pixel].is_nan() || eval.energy_mj_per_rad < brute[pixel] {
                     brute[pixel] = eval.energy_mj_per_rad;
                 }
             }

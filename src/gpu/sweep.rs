@@ -41,7 +41,7 @@ const CHUNK_START_EVALS: u64 = 1 << 16;
 /// What a batch run ended with.
 pub enum BatchRun {
     /// The batch completed.
-    Done(BatchOutput),
+    Done(Box<BatchOutput>),
     /// `cancel` was set; nothing of the batch is returned.
     Cancelled,
 }
@@ -640,7 +640,7 @@ impl SweepKernels {
         } else {
             Vec::new()
         };
-        Ok(BatchRun::Done(BatchOutput {
+        Ok(BatchRun::Done(Box::new(BatchOutput {
             map_speed_bits,
             map_winner,
             stats,
@@ -650,7 +650,7 @@ impl SweepKernels {
             energy_keys,
             energy_winner,
             refinement,
-        }))
+        })))
     }
 
     /// The metric stage's buffers and reduction bind groups of a batch.

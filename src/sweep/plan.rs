@@ -126,8 +126,8 @@ impl SweepPlan {
         let fine = self.coverage.nside;
         let shift = 2 * (fine.trailing_zeros() - axis_nside.min(fine).trailing_zeros());
         // Per coarse pixel: (fastest speed, its winner), (least energy, its winner).
-        let mut best: std::collections::BTreeMap<u32, ((f32, u32), (f32, u32))> =
-            Default::default();
+        type Best = (f32, u32);
+        let mut best: std::collections::BTreeMap<u32, (Best, Best)> = Default::default();
         for pixel in 0..result.map_winner.len() {
             let (speed, winner) = (result.map_speed_rad_s[pixel], result.map_winner[pixel]);
             if !(speed > 0.0 && winner > 0) {
