@@ -6,11 +6,18 @@ use clap::Args;
 use glam::{DQuat, DVec3};
 use serde::Serialize;
 
-use ringsweep::engine::{Backend, BackendChoice, own_setup};
-use ringsweep::model::equilibrium::{SolverSettings, solve_dissipation};
+use std::sync::atomic::AtomicBool;
+
+use ringsweep::engine::{
+    Backend, BackendChoice, DetourActions, detour_field_until, sweep_own_setup,
+};
+use ringsweep::model::equilibrium::{SolverSettings, frictional_power, solve_dissipation};
 use ringsweep::preset::{Preset, fmt_vec};
-use ringsweep::sweep::detour::{PlanSegment, extract_plan};
-use ringsweep::sweep::refine::{RefineSettings, refine_plan, replay, rotation_angle_deg};
+use ringsweep::sweep::detour::{AxisChoice, CostWeights, DetourCost, PlanSegment, extract_plan};
+use ringsweep::sweep::plan::{SetupResult, SweepPlan};
+use ringsweep::sweep::refine::{
+    RefineSettings, refine_plan, replay, replay_energy_mj, rotation_angle_deg,
+};
 
 /// Arguments of `ringsweep plan`.
 #[derive(Debug, Args)]
@@ -20,6 +27,14 @@ pub struct PlanArgs {
     /// Target rotation X,Y,Z,ANGLE_DEG: ANGLE_DEG about the hand-frame axis (X, Y, Z).
     #[arg(long, allow_hyphen_values = true)]
     target: String,
+    /// What the plan minimises: its time (s) or the frictional energy the belts lose (mJ).
+    #[arg(long, default_value = "time", value_parser = ["time", "energy"])]
+    cost: String,
+    /// Print the non-dominated (time, energy) plans instead of one: value iteration on
+    /// time and energy weighted over a range of weights, each plan refined and replayed,
+    /// sorted by time.
+    #[arg(long, conflicts_with = "cost")]
+    pareto: bool,
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
@@ -35,6 +50,17 @@ pub struct PlanArgs {
     strict: bool,
 }
 
+/// One segment of a reported plan, with its frictional power and energy (f64 model).
+#[derive(Debug, Serialize)]
+struct SegmentReport {
+    #[serde(flatten)]
+    segment: PlanSegment,
+    /// Frictional power at the segment's belt speeds (mW = N·mm/s).
+    power_mw: f64,
+    /// power_mw × duration_s (mJ).
+    energy_mj: f64,
+}
+
 #[derive(Debug, Serialize)]
 struct PlanReport {
     preset: String,
@@ -42,8 +68,19 @@ struct PlanReport {
     target_angle_deg: f64,
     /// The same rotation with its angle in (−180°, 180°] (what the plan turns).
     turn_angle_deg: f64,
-    segments: Vec<PlanSegment>,
+    /// What the plan minimises (time, energy, or weighted for Pareto plans).
+    cost: String,
+    /// What the value iteration that found it minimised: `plan --cost` refines and
+    /// replays the time and the energy plans and keeps the better one in its cost.
+    value_iteration_cost: String,
+    /// Pareto plans: the weight of energy in the cost (0: time only, 1: energy only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    energy_weight: Option<f64>,
+    segments: Vec<SegmentReport>,
     total_time_s: f64,
+    /// Frictional energy the belts lose over the plan, integrated segment by segment in
+    /// the replay (mJ; MODEL.md §8).
+    energy_mj: f64,
     direct_time_s: f64,
     detour_factor: f64,
     final_error_deg: f64,
@@ -65,6 +102,19 @@ struct PlanReport {
     ambiguous_segments: Vec<usize>,
     /// The widest spread of equally good axes over the segments (degrees).
     segment_ambiguity_max_deg: f64,
+}
+
+/// `plan --pareto`: the non-dominated plans, fastest first.
+#[derive(Debug, Serialize)]
+struct ParetoReport {
+    preset: String,
+    target_axis: [f64; 3],
+    target_angle_deg: f64,
+    /// Energy weights tried (value iterations run).
+    energy_weights: Vec<f64>,
+    /// Plans that landed within the tolerance and that no other such plan beats in both
+    /// time and energy, sorted by total_time_s (so energy_mj falls).
+    plans: Vec<PlanReport>,
 }
 
 fn parse_target(text: &str) -> anyhow::Result<(DVec3, f64)> {
@@ -100,6 +150,211 @@ pub fn reduced_angle_deg(angle_deg: f64) -> f64 {
     }
 }
 
+/// Energy weights λ of `plan --pareto`: per radian the cost is
+/// (1 − λ)·(ω_max/ω) + λ·(E/E_min), time and energy each relative to the best action.
+pub const PARETO_ENERGY_WEIGHTS: [f64; 9] = [0.0, 0.05, 0.2, 0.4, 0.6, 0.8, 0.95, 0.99, 1.0];
+
+/// Everything a plan needs: the preset, its swept setup, the target and the settings.
+struct Planner<'a> {
+    preset: &'a Preset,
+    backend: &'a Backend,
+    plan: SweepPlan,
+    result: SetupResult,
+    axis: DVec3,
+    angle_deg: f64,
+    tolerance_deg: f64,
+}
+
+impl Planner<'_> {
+    /// The cost weights of energy weight `lambda` (see [`PARETO_ENERGY_WEIGHTS`]), scaled
+    /// by the fastest speed and the least energy per radian of the map's actions.
+    fn blended(&self, lambda: f64) -> CostWeights {
+        let axes = self.plan.reachable_axes(
+            &self.result,
+            self.preset.detour.axis_nside,
+            AxisChoice::FastestAndLeastEnergy,
+        );
+        let fastest = axes.iter().map(|a| a.speed_rad_s).fold(0.0, f64::max);
+        let least_energy = axes
+            .iter()
+            .map(|a| a.energy_per_rad_mj)
+            .filter(|e| *e > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        CostWeights {
+            per_s: (1.0 - lambda) * fastest,
+            per_mj: if least_energy.is_finite() {
+                lambda / least_energy
+            } else {
+                lambda
+            },
+            per_rad: 0.0,
+        }
+    }
+
+    /// The best plan under `cost`: value iteration, the grid plan, its refinement against
+    /// the f64 model, and the replay of orientation and energy.
+    fn plan(&self, cost_name: &str, cost: CostWeights) -> anyhow::Result<PlanReport> {
+        let config = self.preset.detour;
+        let never = AtomicBool::new(false);
+        let Some(DetourActions { axes, field }) = detour_field_until(
+            &self.plan,
+            self.backend,
+            &self.result,
+            &config,
+            cost,
+            &never,
+        )?
+        else {
+            bail!("the value iteration was cancelled");
+        };
+        let preset = self.preset;
+        let (axis, angle_deg) = (self.axis, self.angle_deg);
+        let turn_deg = reduced_angle_deg(angle_deg);
+        let target = DQuat::from_axis_angle(axis, turn_deg.to_radians());
+        let Some(field) = &field else {
+            bail!(
+                "no rotation is reachable with preset {}: every speed sample stalls",
+                preset.name
+            );
+        };
+        // Near a half turn the rotation sits on the edge of the grid of rotation vectors,
+        // which may hold only one of its two equal forms (about the axis or its opposite)
+        // or neither: then the grid plans a slightly smaller turn (in quarter grid steps)
+        // and the refinement below lands the exact one.
+        let planned = if turn_deg == 0.0 {
+            Some(Vec::new())
+        } else {
+            let near_half_turn = 180.0 - turn_deg.abs() < config.grid_deg;
+            let shortfalls = if near_half_turn { 0..=4 } else { 0..=0 };
+            shortfalls
+                .flat_map(|k| {
+                    let angle = turn_deg.abs() - f64::from(k) * config.grid_deg / 4.0;
+                    let sign = turn_deg.signum();
+                    [axis * sign, -axis * sign]
+                        .map(|a| DQuat::from_axis_angle(a, angle.to_radians()))
+                })
+                .find_map(|grid_target| extract_plan(field, &axes, cost, grid_target))
+        };
+        let Some(grid_segments) = planned else {
+            bail!(
+                "turning {angle_deg} deg about {} is unreachable with preset {} ({} reachable axis directions)",
+                fmt_vec(axis),
+                preset.name,
+                axes.len()
+            );
+        };
+        // Refine against the f64 model until the replayed plan lands (docs/model.md).
+        let settings = SolverSettings::default();
+        let solve_at =
+            |speeds: &[f64]| solve_dissipation(&preset.layout.samples(speeds), &settings);
+        let omega_of = |speeds: &[f64]| solve_at(speeds).omega_rad_s;
+        let power_of = |speeds: &[f64]| {
+            frictional_power(&preset.layout.samples(speeds), solve_at(speeds).omega_rad_s)
+        };
+        let max_speeds: Vec<f64> = preset
+            .layout
+            .rings
+            .iter()
+            .map(|r| r.max_speed_mm_s)
+            .collect();
+        let started = std::time::Instant::now();
+        let refined = refine_plan(
+            &grid_segments,
+            target,
+            &omega_of,
+            &max_speeds,
+            &RefineSettings {
+                tolerance_deg: self.tolerance_deg,
+                ..RefineSettings::default()
+            },
+        );
+        let refinement_ms = started.elapsed().as_secs_f64() * 1e3;
+        let grid_total_time_s: f64 = grid_segments.iter().map(|s| s.duration_s).sum();
+        let segments = refined.segments;
+        let fastest = axes.iter().map(|a| a.speed_rad_s).fold(0.0, f64::max);
+        let total_time_s: f64 = segments.iter().map(|s| s.duration_s).sum();
+        let direct_time_s = turn_deg.to_radians().abs() / fastest;
+        let reached = replay(&segments, &omega_of);
+        let energy_mj = replay_energy_mj(&segments, &power_of);
+        let ambiguities: Vec<_> = segments
+            .iter()
+            .map(|s| solve_at(&s.speeds_mm_s).ambiguity)
+            .collect();
+        let ambiguous_segments: Vec<usize> = ambiguities
+            .iter()
+            .enumerate()
+            .filter(|(_, a)| a.is_ambiguous())
+            .map(|(i, _)| i + 1)
+            .collect();
+        let segment_ambiguity_max_deg = ambiguities
+            .iter()
+            .map(|a| a.ambiguity_deg)
+            .fold(0.0, f64::max);
+        let error = reached * target.inverse();
+        Ok(PlanReport {
+            preset: preset.name.clone(),
+            target_axis: axis.to_array(),
+            target_angle_deg: angle_deg,
+            turn_angle_deg: turn_deg,
+            cost: cost_name.to_owned(),
+            value_iteration_cost: cost_name.to_owned(),
+            energy_weight: None,
+            total_time_s,
+            energy_mj,
+            direct_time_s,
+            // No plan turns faster than the direct rotation at the fastest speed: a factor
+            // below 1 could only be rounding in the grid.
+            detour_factor: if direct_time_s > 0.0 {
+                (total_time_s / direct_time_s).max(1.0)
+            } else {
+                1.0
+            },
+            final_error_deg: rotation_angle_deg(error),
+            within_tolerance: rotation_angle_deg(error) <= self.tolerance_deg,
+            tolerance_deg: self.tolerance_deg,
+            grid_final_error_deg: refined.start_error_deg,
+            grid_total_time_s,
+            refinement_steps: refined.steps,
+            refinement_ms,
+            grid_deg: config.grid_deg,
+            value_iteration_sweeps: field.sweeps,
+            backend: self.backend.name().to_owned(),
+            segments: segments
+                .into_iter()
+                .map(|segment| {
+                    let power_mw = power_of(&segment.speeds_mm_s);
+                    SegmentReport {
+                        energy_mj: power_mw * segment.duration_s,
+                        power_mw,
+                        segment,
+                    }
+                })
+                .collect(),
+            ambiguous_segments,
+            segment_ambiguity_max_deg,
+        })
+    }
+}
+
+/// The plans no other plan beats in both time and energy (ties kept once), sorted by
+/// time.
+fn non_dominated(mut plans: Vec<PlanReport>) -> Vec<PlanReport> {
+    plans.sort_by(|a, b| {
+        a.total_time_s
+            .total_cmp(&b.total_time_s)
+            .then(a.energy_mj.total_cmp(&b.energy_mj))
+    });
+    let mut kept: Vec<PlanReport> = Vec::new();
+    for plan in plans {
+        // Sorted by time: a plan is dominated exactly when an earlier one (no slower)
+        // uses no more energy.
+        if kept.iter().all(|k| plan.energy_mj < k.energy_mj) {
+            kept.push(plan);
+        }
+    }
+    kept
+}
+
 /// Runs `ringsweep plan`.
 pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     let (axis, angle_deg) = parse_target(&args.target)?;
@@ -114,117 +369,39 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     let (backend, warning) = Backend::open(choice).context("--backend gpu")?;
     super::note_backend_warning(warning);
     // The preset's own setup: no tilt or contact variation.
-    let (_, _, outcome) =
-        own_setup(&preset, &backend).with_context(|| format!("preset {}", preset.origin))?;
-    let config = preset.detour;
-    let turn_deg = reduced_angle_deg(angle_deg);
-    let target = DQuat::from_axis_angle(axis, turn_deg.to_radians());
-    let Some(field) = &outcome.field else {
-        bail!(
-            "no rotation is reachable with preset {}: every speed sample stalls",
-            preset.name
-        );
-    };
-    // Near a half turn the rotation sits on the edge of the grid of rotation vectors,
-    // which may hold only one of its two equal forms (about the axis or its opposite) or
-    // neither: then the grid plans a slightly smaller turn (in quarter grid steps) and the
-    // refinement below lands the exact one.
-    let planned = if turn_deg == 0.0 {
-        Some(Vec::new())
-    } else {
-        let near_half_turn = 180.0 - turn_deg.abs() < config.grid_deg;
-        let shortfalls = if near_half_turn { 0..=4 } else { 0..=0 };
-        shortfalls
-            .flat_map(|k| {
-                let angle = turn_deg.abs() - f64::from(k) * config.grid_deg / 4.0;
-                let sign = turn_deg.signum();
-                [axis * sign, -axis * sign].map(|a| DQuat::from_axis_angle(a, angle.to_radians()))
-            })
-            .find_map(|grid_target| extract_plan(field, &outcome.axes, config.cost, grid_target))
-    };
-    let Some(grid_segments) = planned else {
-        bail!(
-            "turning {angle_deg} deg about {} is unreachable with preset {} ({} reachable axis directions)",
-            fmt_vec(axis),
-            preset.name,
-            outcome.axes.len()
-        );
-    };
-    // Refine against the f64 model until the replayed plan lands (docs/model.md).
-    let settings = SolverSettings::default();
-    let omega_of =
-        |speeds: &[f64]| solve_dissipation(&preset.layout.samples(speeds), &settings).omega_rad_s;
-    let max_speeds: Vec<f64> = preset
-        .layout
-        .rings
-        .iter()
-        .map(|r| r.max_speed_mm_s)
-        .collect();
-    let started = std::time::Instant::now();
-    let refined = refine_plan(
-        &grid_segments,
-        target,
-        &omega_of,
-        &max_speeds,
-        &RefineSettings {
-            tolerance_deg: args.tolerance_deg,
-            ..RefineSettings::default()
-        },
-    );
-    let refinement_ms = started.elapsed().as_secs_f64() * 1e3;
-    let grid_total_time_s: f64 = grid_segments.iter().map(|s| s.duration_s).sum();
-    let segments = refined.segments;
-    let fastest = outcome
-        .axes
-        .iter()
-        .map(|a| a.speed_rad_s)
-        .fold(0.0, f64::max);
-    let total_time_s: f64 = segments.iter().map(|s| s.duration_s).sum();
-    let direct_time_s = turn_deg.to_radians().abs() / fastest;
-    let reached = replay(&segments, &omega_of);
-    let ambiguities: Vec<_> = segments
-        .iter()
-        .map(|s| solve_dissipation(&preset.layout.samples(&s.speeds_mm_s), &settings).ambiguity)
-        .collect();
-    let ambiguous_segments: Vec<usize> = ambiguities
-        .iter()
-        .enumerate()
-        .filter(|(_, a)| a.is_ambiguous())
-        .map(|(i, _)| i + 1)
-        .collect();
-    let segment_ambiguity_max_deg = ambiguities
-        .iter()
-        .map(|a| a.ambiguity_deg)
-        .fold(0.0, f64::max);
-    let error = reached * target.inverse();
-    let report = PlanReport {
-        preset: preset.name.clone(),
-        target_axis: axis.to_array(),
-        target_angle_deg: angle_deg,
-        turn_angle_deg: turn_deg,
-        total_time_s,
-        direct_time_s,
-        // No plan turns faster than the direct rotation at the fastest speed: a factor
-        // below 1 could only be rounding in the grid.
-        detour_factor: if direct_time_s > 0.0 {
-            (total_time_s / direct_time_s).max(1.0)
-        } else {
-            1.0
-        },
-        final_error_deg: rotation_angle_deg(error),
-        within_tolerance: rotation_angle_deg(error) <= args.tolerance_deg,
+    let (plan, result) =
+        sweep_own_setup(&preset, &backend).with_context(|| format!("preset {}", preset.origin))?;
+    let planner = Planner {
+        preset: &preset,
+        backend: &backend,
+        plan,
+        result,
+        axis,
+        angle_deg,
         tolerance_deg: args.tolerance_deg,
-        grid_final_error_deg: refined.start_error_deg,
-        grid_total_time_s,
-        refinement_steps: refined.steps,
-        refinement_ms,
-        grid_deg: config.grid_deg,
-        value_iteration_sweeps: field.sweeps,
-        backend: backend.name().to_owned(),
-        segments,
-        ambiguous_segments,
-        segment_ambiguity_max_deg,
     };
+    if args.pareto {
+        return run_pareto(args, &planner);
+    }
+    // The grid's values only approximate the refined, replayed plans: of the plans that
+    // value iteration on time and on energy find, the one better in the asked cost wins
+    // (preferring plans that land), so the time plan is never slower than the energy plan
+    // and the energy plan never uses more energy.
+    let energy = args.cost == "energy";
+    let mut candidates = Vec::new();
+    for cost in [DetourCost::Time, DetourCost::Energy] {
+        candidates.push(planner.plan(cost.name(), cost.into())?);
+    }
+    let key = |r: &PlanReport| {
+        let value = if energy { r.energy_mj } else { r.total_time_s };
+        (!r.within_tolerance, value)
+    };
+    candidates.sort_by(|a, b| {
+        let (x, y) = (key(a), key(b));
+        x.0.cmp(&y.0).then(x.1.total_cmp(&y.1))
+    });
+    let mut report = candidates.swap_remove(0);
+    report.cost = args.cost.clone();
     if !report.ambiguous_segments.is_empty() {
         let list: Vec<String> = report
             .ambiguous_segments
@@ -249,7 +426,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     if args.json {
         outln!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        print_text(&report, angle_deg, axis, turn_deg)?;
+        print_text(&report)?;
     }
     match missed {
         Some(missed) if args.strict => bail!("--strict: {missed}"),
@@ -257,13 +434,69 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     }
 }
 
+/// `plan --pareto`: a plan per energy weight, the non-dominated ones that land.
+fn run_pareto(args: &PlanArgs, planner: &Planner) -> anyhow::Result<()> {
+    let mut landed = Vec::new();
+    for lambda in PARETO_ENERGY_WEIGHTS {
+        let mut report = planner.plan("weighted", planner.blended(lambda))?;
+        report.energy_weight = Some(lambda);
+        if report.within_tolerance {
+            landed.push(report);
+        } else {
+            note!(
+                "warning: the plan for energy weight {lambda} ends {:.3} deg from the target; left out",
+                report.final_error_deg
+            );
+        }
+    }
+    if landed.is_empty() {
+        bail!(
+            "no plan for any energy weight lands within --tolerance-deg {}",
+            args.tolerance_deg
+        );
+    }
+    let report = ParetoReport {
+        preset: planner.preset.name.clone(),
+        target_axis: planner.axis.to_array(),
+        target_angle_deg: planner.angle_deg,
+        energy_weights: PARETO_ENERGY_WEIGHTS.to_vec(),
+        plans: non_dominated(landed),
+    };
+    if args.json {
+        outln!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    outln!(
+        "non-dominated plans for {} deg about {} with preset {} (fastest first)",
+        report.target_angle_deg,
+        fmt_vec(planner.axis),
+        report.preset
+    );
+    outln!(
+        "{:>13} {:>9} {:>13} {:>10} {:>15}",
+        "energy_weight",
+        "segments",
+        "total_time_s",
+        "energy_mj",
+        "final_error_deg"
+    );
+    for p in &report.plans {
+        outln!(
+            "{:>13} {:>9} {:>13.3} {:>10.2} {:>15.3}",
+            p.energy_weight.unwrap_or_default(),
+            p.segments.len(),
+            p.total_time_s,
+            p.energy_mj,
+            p.final_error_deg
+        );
+    }
+    Ok(())
+}
+
 /// The plan as a table.
-fn print_text(
-    report: &PlanReport,
-    angle_deg: f64,
-    axis: DVec3,
-    turn_deg: f64,
-) -> anyhow::Result<()> {
+fn print_text(report: &PlanReport) -> anyhow::Result<()> {
+    let (angle_deg, turn_deg) = (report.target_angle_deg, report.turn_angle_deg);
+    let axis = DVec3::from_array(report.target_axis);
     outln!(
         "plan for {} deg about {} with preset {} ({} segments){}",
         angle_deg,
@@ -279,25 +512,37 @@ fn print_text(
         }
     );
     outln!(
-        "{:>3}  {:<32} {:<24} {:>10} {:>10}",
+        "{:>3}  {:<32} {:<24} {:>10} {:>10} {:>9}",
         "#",
         "speeds_mm_s",
         "axis",
         "angle_deg",
-        "duration_s"
+        "duration_s",
+        "power_mw"
     );
-    for (i, s) in report.segments.iter().enumerate() {
+    for (i, r) in report.segments.iter().enumerate() {
+        let s = &r.segment;
         let speeds: Vec<String> = s.speeds_mm_s.iter().map(|v| format!("{v:.3}")).collect();
         outln!(
-            "{:>3}  {:<32} {:<24} {:>10.2} {:>10.3}",
+            "{:>3}  {:<32} {:<24} {:>10.2} {:>10.3} {:>9.3}",
             i + 1,
             speeds.join(","),
             fmt_vec(DVec3::from_array(s.axis)),
             s.angle_deg,
-            s.duration_s
+            s.duration_s,
+            r.power_mw
         );
     }
+    outln!(
+        "cost             {} (what the plan minimises; found by value iteration on {})",
+        report.cost,
+        report.value_iteration_cost
+    );
     outln!("total_time_s     {:.3}", report.total_time_s);
+    outln!(
+        "energy_mj        {:.3} (frictional energy the belts lose, integrated over the replay)",
+        report.energy_mj
+    );
     outln!(
         "direct_time_s    {:.3} (the angle at the fastest reachable speed)",
         report.direct_time_s

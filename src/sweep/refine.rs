@@ -61,6 +61,16 @@ pub fn replay(segments: &[PlanSegment], omega_of: &dyn Fn(&[f64]) -> DVec3) -> D
     })
 }
 
+/// Integrates a plan's frictional energy from the start: each segment loses
+/// `power_of(its belt speeds)` (mW) for its duration, Σ P_k · duration_k (mJ; MODEL.md §8).
+/// On a sphere the contacts stay put as it turns, so each segment's power is constant.
+pub fn replay_energy_mj(segments: &[PlanSegment], power_of: &dyn Fn(&[f64]) -> f64) -> f64 {
+    segments
+        .iter()
+        .map(|segment| power_of(&segment.speeds_mm_s) * segment.duration_s)
+        .sum()
+}
+
 /// The error rotation vector log(R R_target⁻¹) (radians, hand frame).
 fn error_vector(reached: DQuat, target: DQuat) -> DVec3 {
     let mut e = reached * target.inverse();
