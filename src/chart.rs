@@ -56,6 +56,9 @@ pub enum ColourMap {
     /// Blue–white–red, white halfway between `lo` and `hi`, for signed differences: only
     /// NaN is "no value".
     Diverging,
+    /// Viridis on log₁₀ of the value from `lo` to `hi` (both > 0), for positive values
+    /// that span decades (energies per radian): NaN or a value ≤ 0 is "no value".
+    Logarithmic,
 }
 
 impl ColourMap {
@@ -66,13 +69,37 @@ impl ColourMap {
             Self::Magnitude => (value.is_finite() && value > 0.0).then(|| viridis(t)),
             Self::Sequential => value.is_finite().then(|| viridis(t)),
             Self::Diverging => value.is_finite().then(|| diverging(2.0 * t - 1.0)),
+            Self::Logarithmic => {
+                (value.is_finite() && value > 0.0).then(|| viridis(self.position(value, lo, hi)))
+            }
+        }
+    }
+
+    /// Where `value` sits along a colour bar from `lo` to `hi` (0 to 1; logarithmic for
+    /// [`ColourMap::Logarithmic`]).
+    pub fn position(self, value: f64, lo: f64, hi: f64) -> f64 {
+        match self {
+            Self::Logarithmic => {
+                let (lo, hi) = (lo.max(f64::MIN_POSITIVE), hi.max(f64::MIN_POSITIVE));
+                (value / lo).ln() / (hi / lo).ln().max(1e-12)
+            }
+            _ => (value - lo) / (hi - lo).max(1e-12),
+        }
+    }
+
+    /// Tick values for a colour bar from `lo` to `hi`: 1-2-5 steps, or on a logarithmic
+    /// bar the decades (with 2× and 5× when fewer than three decades fit).
+    pub fn ticks(self, lo: f64, hi: f64) -> Vec<f64> {
+        match self {
+            Self::Logarithmic => log_ticks(lo, hi),
+            _ => nice_ticks(lo, hi, 5),
         }
     }
 
     /// The colour at position t ∈ [0, 1] along a colour bar.
     pub fn at(self, t: f64) -> Rgb {
         match self {
-            Self::Magnitude | Self::Sequential => viridis(t),
+            Self::Magnitude | Self::Sequential | Self::Logarithmic => viridis(t),
             Self::Diverging => diverging(2.0 * t - 1.0),
         }
     }
@@ -160,6 +187,27 @@ pub fn nice_ticks(lo: f64, hi: f64, target: usize) -> Vec<f64> {
     (first..=last).map(|k| k as f64 * step).collect()
 }
 
+/// Ticks of a logarithmic axis from `lo` to `hi` (> 0): the powers of ten within, with
+/// their 2× and 5× multiples when fewer than three powers fit.
+pub fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    if !(lo > 0.0 && hi > lo && hi.is_finite()) {
+        return vec![lo];
+    }
+    let (first, last) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+    let within = |v: &f64| *v >= lo * (1.0 - 1e-9) && *v <= hi * (1.0 + 1e-9);
+    let decades: Vec<f64> = (first..=last)
+        .map(|k| 10f64.powi(k))
+        .filter(within)
+        .collect();
+    if decades.len() >= 3 {
+        return decades;
+    }
+    (first..=last)
+        .flat_map(|k| [1.0, 2.0, 5.0].map(|m| m * 10f64.powi(k)))
+        .filter(within)
+        .collect()
+}
+
 /// The 1-2-5 step nearest to `raw` (on a log scale).
 pub fn tick_step(raw: f64) -> f64 {
     let magnitude = 10f64.powf(raw.log10().floor());
@@ -194,6 +242,19 @@ pub fn tick_label(value: f64, step: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn log_ticks_are_decades_or_1_2_5_within_the_range() {
+        assert_eq!(
+            log_ticks(3.0, 20_000.0),
+            vec![10.0, 100.0, 1000.0, 10_000.0]
+        );
+        assert_eq!(log_ticks(30.0, 900.0), vec![50.0, 100.0, 200.0, 500.0]);
+        let map = ColourMap::Logarithmic;
+        assert!((map.position(100.0, 10.0, 1000.0) - 0.5).abs() < 1e-12);
+        assert_eq!(map.colour(0.0, 10.0, 1000.0), None);
+        assert_eq!(map.colour(f64::NAN, 10.0, 1000.0), None);
+    }
 
     #[test]
     fn ticks_are_round_1_2_5_steps_covering_the_range() {

@@ -231,15 +231,20 @@ pub fn colour_bar(painter: &Painter, rect: Rect, lo: f64, hi: f64, label: &str, 
     }
     painter.add(Shape::mesh(mesh));
     painter.rect_stroke(bar, 0.0, Stroke::new(1.0, INK), egui::StrokeKind::Outside);
-    let ticks = nice_ticks(lo, hi, 5);
+    let ticks = map.ticks(lo, hi);
     let step = if ticks.len() > 1 {
         ticks[1] - ticks[0]
     } else {
         hi - lo
     };
-    let span = (hi - lo).max(1e-12);
     for value in ticks {
-        let x = bar.left() + (((value - lo) / span) as f32) * bar.width();
+        let x = bar.left() + (map.position(value, lo, hi) as f32) * bar.width();
+        // A logarithmic bar's ticks each need their own decimals (0.2, 1, 10).
+        let step = if map == ColourMap::Logarithmic {
+            value
+        } else {
+            step
+        };
         painter.line_segment(
             [Pos2::new(x, bar.bottom()), Pos2::new(x, bar.bottom() + 5.0)],
             Stroke::new(1.0, INK),

@@ -45,19 +45,22 @@ pub enum View {
     Translation,
     /// Detour costs of turns the layout cannot make directly.
     Detours,
+    /// The least frictional energy per radian about each axis.
+    Energy,
     /// Presets side by side.
     Compare,
 }
 
 impl View {
     /// Every view, in tab order.
-    pub const ALL: [View; 8] = [
+    pub const ALL: [View; 9] = [
         View::Dashboard,
         View::Scene,
         View::Coverage,
         View::Map,
         View::Plots,
         View::Detours,
+        View::Energy,
         View::Translation,
         View::Compare,
     ];
@@ -72,6 +75,7 @@ impl View {
             View::Plots => "plots",
             View::Translation => "translation",
             View::Detours => "detours",
+            View::Energy => "energy",
             View::Compare => "compare",
         }
     }
@@ -90,6 +94,7 @@ impl View {
             View::Plots => "Tilt plots",
             View::Translation => "Translation",
             View::Detours => "Detours",
+            View::Energy => "Energy",
             View::Compare => "Compare",
         }
     }
@@ -643,6 +648,8 @@ fn push_result(state: &mut ViewState, mut result: SetupResult) {
         result.map_speed_rad_s = Vec::new();
         result.map_winner = Vec::new();
         result.unambiguous_speed_rad_s = Vec::new();
+        result.energy_per_rad_mj = Vec::new();
+        result.energy_winner = Vec::new();
         result.translation_speed_mm_s = None;
     }
     // Show the preset's own setup (its tilts and directions) when the sweep contains it.
@@ -719,6 +726,7 @@ pub fn apply_style(ctx: &egui::Context) {
 /// The colour range and label of the coverage views.
 const COVERAGE_LABEL: &str = "largest |ω| reached about the axis (rad/s)";
 const TRANSLATION_LABEL: &str = "largest |v| reached along the direction (mm/s)";
+const ENERGY_LABEL: &str = "least energy per radian about the axis, P/|ω| (mJ/rad)";
 
 /// Draws `view` into `rect`. Returns Ok(true) when the user moved a ring.
 pub fn view_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState, view: View) -> Result<bool, String> {
@@ -730,6 +738,7 @@ pub fn view_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState, view: View) -> Re
         View::Translation => translation_map_ui(ui, rect, state),
         View::Compare => compare_ui(ui, rect, state),
         View::Detours => detour_ui(ui, rect, state),
+        View::Energy => energy_map_ui(ui, rect, state),
         View::Dashboard => return dashboard_ui(ui, rect, state),
     }
     Ok(false)
@@ -853,6 +862,55 @@ fn coverage_map_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
         }
         None => placeholder_ui(ui, rect, &title, &waiting_text(state)),
     }
+}
+
+/// The colour range of an energy map on its logarithmic scale: its least positive value
+/// to its largest (`None`: nothing reached).
+pub fn energy_range(energy_mj_per_rad: &[f32]) -> Option<(f64, f64)> {
+    let reached = energy_mj_per_rad
+        .iter()
+        .filter(|e| e.is_finite() && **e > 0.0)
+        .map(|&e| f64::from(e));
+    let (lo, hi) = reached.fold((f64::INFINITY, 0.0f64), |(lo, hi), e| {
+        (lo.min(e), hi.max(e))
+    });
+    (hi > 0.0).then(|| (lo, hi.max(lo * 1.01)))
+}
+
+fn energy_map_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
+    let title = setup_title(state, "Least frictional energy per radian, equal-area map");
+    let Some(result) = state.selected().filter(|r| !r.energy_per_rad_mj.is_empty()) else {
+        placeholder_ui(ui, rect, &title, &waiting_text(state));
+        return;
+    };
+    let Some((lo, hi)) = energy_range(&result.energy_per_rad_mj) else {
+        placeholder_ui(
+            ui,
+            rect,
+            &title,
+            "no axis is reached: every speed sample stalls",
+        );
+        return;
+    };
+    let m = &result.metrics;
+    let summary = match (m.energy_per_rad_mean_mj, m.energy_per_rad_median_mj) {
+        (Some(mean), Some(median)) => Some(format!(
+            "Over {} reached axis pixels: median {median:.1} mJ/rad, mean {mean:.1} mJ/rad, from {lo:.1} to {hi:.0} mJ/rad (logarithmic colours)",
+            m.reached_pixels,
+        )),
+        _ => None,
+    };
+    let data = SphereData {
+        values: &result.energy_per_rad_mj,
+        nside: state.nside(),
+        lo,
+        hi,
+        label: ENERGY_LABEL,
+        colour_map: ColourMap::Logarithmic,
+        marker: omega_marker(state),
+        unambiguous: None,
+    };
+    let _ = map_ui(ui, rect, &title, summary.as_deref(), &data);
 }
 
 fn translation_map_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
@@ -1175,6 +1233,9 @@ pub fn export_results(state: &ViewState, dir: &std::path::Path) -> Result<String
         }
         if full.unambiguous_speed_rad_s.len() != pixels {
             full.unambiguous_speed_rad_s = vec![0.0; pixels];
+        }
+        if full.energy_per_rad_mj.len() != pixels {
+            full.energy_per_rad_mj = vec![f32::NAN; pixels];
         }
         if twist
             && full
