@@ -8,8 +8,9 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
-use ringsweep::engine::{Backend, BackendChoice, detours_for_until, run_sweep};
+use ringsweep::engine::{Backend, BackendChoice, detour_field_until, detours_for_until, run_sweep};
 use ringsweep::preset::Preset;
+use ringsweep::sweep::detour::{CostWeights, DetourCost, mean_cost};
 use ringsweep::sweep::output::write_atomically;
 use ringsweep::sweep::plan::SweepPlan;
 use ringsweep::ui::figures::{
@@ -52,6 +53,12 @@ struct Row {
     unreachable_fraction: f64,
     /// Share of solves whose equilibrium is not unique (MODEL.md §2).
     ambiguous_fraction: f64,
+    /// Median over reached axes of the least energy per radian (mJ/rad, MODEL.md §8).
+    energy_per_rad_median_mj: Option<f64>,
+    /// Mean over the random targets of the least time of a plan to them (s).
+    turn_time_mean_s: Option<f64>,
+    /// Mean over the random targets of the least frictional energy of a plan to them (mJ).
+    turn_energy_mean_mj: Option<f64>,
 }
 
 fn opt(x: Option<f64>, digits: usize) -> String {
@@ -176,6 +183,56 @@ fn claims(rows: &[Row]) -> Vec<String> {
             worst.rings
         ));
     }
+    out.extend(energy_claims(rows));
+    out
+}
+
+/// The paper's open trade-off (Limitations, "Friction"): per ring count, the tilt with the
+/// least energy per turn against the tilt with the fastest turns, and what each choice
+/// costs in the other quantity, over tilts where every target is reachable.
+fn energy_claims(rows: &[Row]) -> Vec<String> {
+    let mut out = Vec::new();
+    for rings in [2, 3, 4] {
+        let family: Vec<&Row> = rows
+            .iter()
+            .filter(|r| {
+                r.rings == rings
+                    && r.unreachable_fraction == 0.0
+                    && r.turn_time_mean_s.is_some()
+                    && r.turn_energy_mean_mj.is_some()
+            })
+            .collect();
+        let least = |key: &dyn Fn(&Row) -> f64| {
+            family
+                .iter()
+                .min_by(|a, b| key(a).total_cmp(&key(b)))
+                .copied()
+        };
+        let time = |r: &Row| r.turn_time_mean_s.unwrap_or(f64::INFINITY);
+        let energy = |r: &Row| r.turn_energy_mean_mj.unwrap_or(f64::INFINITY);
+        let (Some(frugal), Some(fast)) = (least(&energy), least(&time)) else {
+            continue;
+        };
+        let at30 = row_at(rows, rings, 30.0);
+        out.push(format!(
+            "(f) Friction energy, {rings} rings: turns to random targets cost the least energy at {:.0} deg ({:.1} mJ on average; the fastest turns there take {:.2} s) and the least time at {:.0} deg ({:.2} s; the least-energy turns there cost {:.1} mJ){}; the median least energy per radian about an axis is {} mJ/rad at {:.0} deg and {} mJ/rad at {:.0} deg.",
+            frugal.tilt_deg,
+            energy(frugal),
+            time(frugal),
+            fast.tilt_deg,
+            time(fast),
+            energy(fast),
+            at30.map_or(String::new(), |r| format!(
+                "; the paper's 30 deg: {} s, {} mJ",
+                opt(r.turn_time_mean_s, 2),
+                opt(r.turn_energy_mean_mj, 1)
+            )),
+            opt(frugal.energy_per_rad_median_mj, 1),
+            frugal.tilt_deg,
+            opt(fast.energy_per_rad_median_mj, 1),
+            fast.tilt_deg,
+        ));
+    }
     out
 }
 
@@ -200,7 +257,7 @@ fn panels(rows: &[Row]) -> Vec<Panel> {
             })
             .collect()
     };
-    let metrics: [(&str, &str, Metric); 4] = [
+    let metrics: [(&str, &str, Metric); 6] = [
         (
             "Coverage within 5°",
             "share of the sphere of axes (%)",
@@ -221,6 +278,16 @@ fn panels(rows: &[Row]) -> Vec<Panel> {
             "turn time ÷ direct time",
             Box::new(|r: &Row| r.detour_mean),
         ),
+        (
+            "Energy per radian (median over axes)",
+            "least P/|ω| about an axis (mJ/rad)",
+            Box::new(|r: &Row| r.energy_per_rad_median_mj),
+        ),
+        (
+            "Least energy of a turn",
+            "mean over random targets (mJ)",
+            Box::new(|r: &Row| r.turn_energy_mean_mj),
+        ),
     ];
     metrics
         .iter()
@@ -235,7 +302,7 @@ fn panels(rows: &[Row]) -> Vec<Panel> {
 }
 
 /// Size of the study figure (points).
-const FIGURE_SIZE_PT: [f32; 2] = [1600.0, 1100.0];
+const FIGURE_SIZE_PT: [f32; 2] = [1600.0, 1500.0];
 
 const FIGURE_TITLE: &str = "Design study: rings around a 30 mm sphere, tilt swept 0–90°";
 
@@ -244,7 +311,7 @@ fn draw_figure(ui: &mut egui::Ui, panels: &[Panel]) {
         ui,
         FIGURE_TITLE,
         Some(
-            "Bundled presets study-2-rings, study-3-rings, study-4-rings; detours by value iteration over SO(3)",
+            "Bundled presets study-2-rings, study-3-rings, study-4-rings; detours and least-energy turns by value iteration over SO(3)",
         ),
         panels,
         2,
@@ -288,6 +355,20 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
                     // Interrupted: the sweep reports itself cancelled.
                     return Ok(());
                 };
+                let energy_cost = CostWeights::from(DetourCost::Energy);
+                let Some(energy) = detour_field_until(
+                    &plan,
+                    &backend,
+                    &result,
+                    &preset.detour,
+                    energy_cost,
+                    &cancel,
+                )
+                .map_err(|e| ringsweep::error_chain(&e))?
+                else {
+                    return Ok(());
+                };
+                let (targets, seed) = (preset.detour.targets, plan.seed);
                 let m = result.metrics;
                 rows.push(Row {
                     rings,
@@ -298,6 +379,15 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
                     detour_mean: detours.stats.detour_mean,
                     unreachable_fraction: detours.stats.unreachable_fraction,
                     ambiguous_fraction: m.ambiguous_fraction,
+                    energy_per_rad_median_mj: m.energy_per_rad_median_mj,
+                    turn_time_mean_s: detours
+                        .field
+                        .as_ref()
+                        .and_then(|f| mean_cost(f, targets, seed)),
+                    turn_energy_mean_mj: energy
+                        .field
+                        .as_ref()
+                        .and_then(|f| mean_cost(f, targets, seed)),
                 });
                 Ok(())
             },
@@ -311,27 +401,31 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
         }
     }
     let mut csv = String::from(
-        "rings,tilt_deg,coverage_5deg,max_gap_deg,orthogonality,detour_mean,unreachable_fraction,ambiguous_fraction\n",
+        "rings,tilt_deg,coverage_5deg,max_gap_deg,orthogonality,detour_mean,unreachable_fraction,ambiguous_fraction,energy_per_rad_median_mj,turn_time_mean_s,turn_energy_mean_mj\n",
     );
     let mut md = String::from(
-        "| rings | tilt (deg) | coverage_5deg | max_gap_deg | orthogonality | detour_mean | unreachable | ambiguous |\n|---|---|---|---|---|---|---|---|\n",
+        "| rings | tilt (deg) | coverage_5deg | max_gap_deg | orthogonality | detour_mean | unreachable | ambiguous | energy/rad median (mJ/rad) | turn time mean (s) | turn energy mean (mJ) |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
+    let text = |x: Option<f64>| x.map(|v| v.to_string()).unwrap_or_default();
     for r in &rows {
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{}",
             r.rings,
             r.tilt_deg,
             r.coverage_5deg,
-            r.max_gap_deg.map(|v| v.to_string()).unwrap_or_default(),
+            text(r.max_gap_deg),
             r.orthogonality,
-            r.detour_mean.map(|v| v.to_string()).unwrap_or_default(),
+            text(r.detour_mean),
             r.unreachable_fraction,
-            r.ambiguous_fraction
+            r.ambiguous_fraction,
+            text(r.energy_per_rad_median_mj),
+            text(r.turn_time_mean_s),
+            text(r.turn_energy_mean_mj),
         );
         let _ = writeln!(
             md,
-            "| {} | {:.0} | {:.3} | {} | {:.3} | {} | {:.3} | {:.3} |",
+            "| {} | {:.0} | {:.3} | {} | {:.3} | {} | {:.3} | {:.3} | {} | {} | {} |",
             r.rings,
             r.tilt_deg,
             r.coverage_5deg,
@@ -339,7 +433,10 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
             r.orthogonality,
             opt(r.detour_mean, 2),
             r.unreachable_fraction,
-            r.ambiguous_fraction
+            r.ambiguous_fraction,
+            opt(r.energy_per_rad_median_mj, 1),
+            opt(r.turn_time_mean_s, 2),
+            opt(r.turn_energy_mean_mj, 1),
         );
     }
     let statements = claims(&rows);
@@ -387,6 +484,9 @@ mod tests {
                     detour_mean: Some(1.0 + 3.0 / rings as f64 + (tilt - 45.0).abs() / 450.0),
                     unreachable_fraction: 0.0,
                     ambiguous_fraction: 0.0,
+                    energy_per_rad_median_mj: Some(60.0 + (tilt - 20.0).abs()),
+                    turn_time_mean_s: Some(5.0 + tilt / 30.0),
+                    turn_energy_mean_mj: Some(80.0 + (tilt - 20.0).abs()),
                 });
             }
         }
@@ -396,7 +496,16 @@ mod tests {
     #[test]
     fn claims_state_each_check_with_its_numbers() {
         let statements = claims(&rows());
-        assert_eq!(statements.len(), 7, "{statements:#?}");
+        assert_eq!(statements.len(), 10, "{statements:#?}");
+        // The trade-off per ring count: least energy at 20 deg, least time at 0 deg in the
+        // made-up rows.
+        assert!(
+            statements[7].starts_with("(f) Friction energy, 2 rings")
+                && statements[7].contains("least energy at 20 deg")
+                && statements[7].contains("least time at 0 deg"),
+            "{}",
+            statements[7]
+        );
         assert!(statements[6].starts_with("(e)") && statements[6].contains("single answers"));
         assert!(
             statements[0].starts_with("(a)")
@@ -414,7 +523,7 @@ mod tests {
     #[test]
     fn the_panels_plot_every_ring_count_against_tilt_with_units() {
         let panels = panels(&rows());
-        assert_eq!(panels.len(), 4);
+        assert_eq!(panels.len(), 6);
         for panel in &panels {
             assert_eq!(panel.x_label, "ring tilt α (°)");
             assert!(!panel.y_label.is_empty());

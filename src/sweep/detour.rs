@@ -549,6 +549,18 @@ pub fn detour_stats(field: &DetourField, targets: u32, seed: u64) -> DetourStats
     }
 }
 
+/// The mean least cost D over the reachable ones of `targets` random rotations drawn from
+/// `seed` (the targets of [`detour_stats`]): seconds under the time cost, millijoules
+/// under the energy cost; `None` when none is reachable.
+pub fn mean_cost(field: &DetourField, targets: u32, seed: u64) -> Option<f64> {
+    let mut rng = SplitMix64::new(seed ^ 0x5DEE_CE66_D1CE_4E5B);
+    let costs: Vec<f64> = (0..targets)
+        .filter_map(|_| field.value(random_rotation(&mut rng)))
+        .map(f64::from)
+        .collect();
+    (!costs.is_empty()).then(|| costs.iter().sum::<f64>() / costs.len() as f64)
+}
+
 /// ρ at rotations by `angle_deg` about every centre of a HEALPix grid (NaN: unreachable).
 pub fn detour_map(field: &DetourField, nside: u32, angle_deg: f64) -> Vec<f32> {
     super::healpix::pixel_centres(nside)
