@@ -125,6 +125,11 @@ fn snapshot_detours() {
 }
 
 #[test]
+fn snapshot_energy() {
+    snapshot("energy", "three-rings-sphere", View::Energy, &[]);
+}
+
+#[test]
 fn snapshot_translation() {
     snapshot("translation", "tube-translate", View::Translation, &[]);
 }
