@@ -162,7 +162,9 @@ pub enum SweepStatus {
 }
 
 /// Runs `plan` on `backend`. `progress(solves done, total)` is called after every chunk;
-/// `on_setup` receives results in setup order.
+/// `on_setup` receives results in setup order. The total starts as the level-0 solves;
+/// the refinement adds solves, so after every batch it is projected from the solves per
+/// setup so far (never below what is done).
 pub fn run_sweep(
     plan: &SweepPlan,
     backend: &Backend,
@@ -171,7 +173,8 @@ pub fn run_sweep(
     on_setup: &mut dyn FnMut(SetupResult) -> Result<(), String>,
 ) -> Result<SweepStatus, EngineError> {
     let started = Instant::now();
-    let total = plan.total_solves();
+    let mut total = plan.total_solves();
+    let setup_total = plan.setups.end - plan.setups.start;
     let mut done = 0u64;
     let mut first = plan.setups.start;
     progress(0, total);
@@ -185,7 +188,7 @@ pub fn run_sweep(
             Backend::Gpu { ctx, kernels, .. } => {
                 let mut report = |n: u64| {
                     done += n;
-                    progress(done, total);
+                    progress(done, total.max(done));
                 };
                 match kernels.run_batch(ctx, &input, cancel, &mut report)? {
                     BatchRun::Done(output) => *output,
@@ -196,8 +199,16 @@ pub fn run_sweep(
                 let Some(output) = run_batch_cpu_until(&input, cancel) else {
                     return Ok(SweepStatus::Cancelled);
                 };
-                done += u64::from(count) * u64::from(plan.samples_per_setup);
-                progress(done, total);
+                done += if output.refinement.is_empty() {
+                    u64::from(count) * u64::from(plan.samples_per_setup)
+                } else {
+                    output
+                        .refinement
+                        .iter()
+                        .map(|r| u64::from(r.speed_samples_used))
+                        .sum()
+                };
+                progress(done, total.max(done));
                 output
             }
         };
@@ -205,6 +216,9 @@ pub fn run_sweep(
             on_setup(result).map_err(EngineError::Sink)?;
         }
         first += u64::from(count);
+        let setups_done = first - plan.setups.start;
+        total = total.max((done as f64 / setups_done as f64 * setup_total as f64).round() as u64);
+        progress(done, total.max(done));
     }
     // An interrupt during the last batch's results (its detours) still cancels.
     if cancel.load(Ordering::Relaxed) {

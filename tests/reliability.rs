@@ -236,6 +236,7 @@ fn a_sweep_leaves_exactly_its_own_files() {
         [
             "coverage.npy",
             "coverage_unambiguous.npy",
+            "energy.npy",
             "manifest.json",
             "notes.txt",
             "summary.csv",

@@ -62,7 +62,7 @@ impl Progress {
             0.0
         };
         let eta = if rate > 0.0 {
-            (total - done) as f64 / rate
+            total.saturating_sub(done) as f64 / rate
         } else {
             f64::INFINITY
         };

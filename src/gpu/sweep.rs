@@ -583,6 +583,13 @@ impl SweepKernels {
                     self.dispatch_chunk(ctx, &solve, &binds, &params_buf, &params, true, false)?;
                     start += count;
                 }
+                progress(
+                    spans
+                        .iter()
+                        .flatten()
+                        .map(|(_, list)| list.len() as u64)
+                        .sum(),
+                );
                 let (now, flags) = self.reduce(ctx, &stage, &p, setups, Some(&level_flags))?;
                 for (i, span) in spans.into_iter().enumerate() {
                     let Some((at, list)) = span else {

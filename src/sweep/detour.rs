@@ -64,6 +64,8 @@ pub enum AxisChoice {
     Fastest,
     /// Per axis pixel the fastest speeds and those with the least energy per radian.
     FastestAndLeastEnergy,
+    /// Per axis pixel the speeds with the least energy per radian.
+    LeastEnergy,
 }
 
 /// What a plan minimises per radian about an axis: `per_s / ω + per_mj · P/ω + per_rad`
@@ -100,12 +102,13 @@ impl CostWeights {
     }
 
     /// The actions these weights need: the least-energy speeds matter only when energy
-    /// does.
+    /// does, and the fastest only when time does (in an axis pixel the least-energy
+    /// speeds cost no more energy than the fastest).
     pub fn axis_choice(&self) -> AxisChoice {
-        if self.per_mj > 0.0 {
-            AxisChoice::FastestAndLeastEnergy
-        } else {
-            AxisChoice::Fastest
+        match (self.per_mj > 0.0, self.per_s > 0.0) {
+            (false, _) => AxisChoice::Fastest,
+            (true, true) => AxisChoice::FastestAndLeastEnergy,
+            (true, false) => AxisChoice::LeastEnergy,
         }
     }
 }

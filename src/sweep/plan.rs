@@ -113,9 +113,8 @@ pub struct SetupResult {
 
 impl SweepPlan {
     /// The reachable axes of a setup's coverage map, coarsened to HEALPix `axis_nside`:
-    /// per coarse pixel the fastest winner of its fine pixels and, with
-    /// [`AxisChoice::FastestAndLeastEnergy`], also the winner of the energy map with the
-    /// least energy per radian (when it is another sample), each with the exact axis, belt
+    /// per coarse pixel the fastest winner of its fine pixels, or the winner of the energy
+    /// map with the least energy per radian, or both (`choice`), each with the exact axis, belt
     /// speeds and power of that sample (regenerated and re-solved, as the kernel did).
     pub fn reachable_axes(
         &self,
@@ -147,10 +146,16 @@ impl SweepPlan {
         let winners: Vec<u32> = best
             .values()
             .flat_map(|&((_, fastest), (_, least_energy))| {
-                let extra = choice == AxisChoice::FastestAndLeastEnergy
-                    && least_energy > 0
-                    && least_energy != fastest;
-                std::iter::once(fastest).chain(extra.then_some(least_energy))
+                let (first, second) = match choice {
+                    AxisChoice::Fastest => (fastest, None),
+                    AxisChoice::LeastEnergy if least_energy > 0 => (least_energy, None),
+                    AxisChoice::LeastEnergy => (fastest, None),
+                    AxisChoice::FastestAndLeastEnergy => (
+                        fastest,
+                        (least_energy > 0 && least_energy != fastest).then_some(least_energy),
+                    ),
+                };
+                std::iter::once(first).chain(second)
             })
             .collect();
         let (setup, samples, max_speeds) = gpu_setup_data(
