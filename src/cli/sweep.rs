@@ -314,7 +314,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         }
     );
     let mut header = format!(
-        "{:<20} {:>8} {:>8} {:>9} {:>8} {:>7} {:>9} {:>10} {:>6}",
+        "{:<20} {:>8} {:>8} {:>9} {:>8} {:>7} {:>9} {:>10} {:>6} {:>10}",
         "tilt_deg",
         "cov_2deg",
         "cov_5deg",
@@ -323,7 +323,8 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         "orthog",
         "speed_max",
         "speed_mean",
-        "stall"
+        "stall",
+        "mJ/rad_med"
     );
     if detour.enabled {
         header += &format!(
@@ -339,7 +340,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     for (tilts, m, stats) in &shown {
         let tilts: Vec<String> = tilts.iter().map(|t| format!("{t:.1}")).collect();
         let mut line = format!(
-            "{:<20} {:>8.4} {:>8.4} {:>9.4} {:>8} {:>7.4} {:>9.4} {:>10.4} {:>6.4}",
+            "{:<20} {:>8.4} {:>8.4} {:>9.4} {:>8} {:>7.4} {:>9.4} {:>10.4} {:>6.4} {:>10}",
             tilts.join("/"),
             m.coverage_2deg,
             m.coverage_5deg,
@@ -350,7 +351,10 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
             m.orthogonality,
             m.axis_speed_max_rad_s,
             m.axis_speed_mean_rad_s,
-            m.stall_fraction
+            m.stall_fraction,
+            m.energy_per_rad_median_mj
+                .map(|e| format!("{e:.2}"))
+                .unwrap_or_else(|| "-".to_owned())
         );
         if let Some(s) = stats {
             line += &format!(
