@@ -102,13 +102,13 @@ impl CostWeights {
     }
 
     /// The actions these weights need: the least-energy speeds matter only when energy
-    /// does, and the fastest only when time does (in an axis pixel the least-energy
-    /// speeds cost no more energy than the fastest).
+    /// does. Then the fastest stay too: their axes lie elsewhere in the axis pixel, and
+    /// the richer set of axes gives plans with less energy as well.
     pub fn axis_choice(&self) -> AxisChoice {
-        match (self.per_mj > 0.0, self.per_s > 0.0) {
-            (false, _) => AxisChoice::Fastest,
-            (true, true) => AxisChoice::FastestAndLeastEnergy,
-            (true, false) => AxisChoice::LeastEnergy,
+        if self.per_mj > 0.0 {
+            AxisChoice::FastestAndLeastEnergy
+        } else {
+            AxisChoice::Fastest
         }
     }
 }
