@@ -4,6 +4,7 @@
 pub mod streams;
 
 mod bench;
+mod command;
 mod compare;
 pub mod gui;
 mod merge;
@@ -16,6 +17,16 @@ mod study;
 mod sweep;
 
 use clap::{Parser, Subcommand};
+
+/// Parses comma-separated finite numbers given to `flag`.
+fn parse_finite_list(flag: &str, text: &str) -> anyhow::Result<Vec<f64>> {
+    text.split(',')
+        .map(|item| match item.trim().parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            _ => anyhow::bail!("{flag}: `{}` is not a finite number", item.trim()),
+        })
+        .collect()
+}
 
 /// Prints the backend's fallback warning (no GPU adapter: the CPU twin), once; the figures'
 /// renderer then falls back to the CPU quietly.
@@ -51,6 +62,8 @@ enum Command {
     Bench(bench::BenchArgs),
     /// The best plan found to turn the object about a hand-frame axis, with belt commands.
     Plan(plan::PlanArgs),
+    /// The fastest belt speeds that turn the object about a hand-frame axis.
+    Command(command::CommandArgs),
     /// The design study: metrics and detours against tilt for 2, 3 and 4 rings.
     Study(study::StudyArgs),
     /// Presets side by side: a metrics table and a figure of their coverage maps.
@@ -76,6 +89,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Merge(args) => merge::run(&args),
         Command::Bench(args) => bench::run(&args),
         Command::Plan(args) => plan::run(&args),
+        Command::Command(args) => command::run(&args),
         Command::Study(args) => study::run(&args),
         Command::Compare(args) => compare::run(&args),
         Command::Models(args) => models::run(&args),

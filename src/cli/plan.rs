@@ -118,13 +118,7 @@ struct ParetoReport {
 }
 
 fn parse_target(text: &str) -> anyhow::Result<(DVec3, f64)> {
-    let values = text
-        .split(',')
-        .map(|item| match item.trim().parse::<f64>() {
-            Ok(x) if x.is_finite() => Ok(x),
-            _ => bail!("--target: `{}` is not a finite number", item.trim()),
-        })
-        .collect::<anyhow::Result<Vec<f64>>>()?;
+    let values = super::parse_finite_list("--target", text)?;
     let [x, y, z, angle] = values[..] else {
         bail!(
             "--target takes X,Y,Z,ANGLE_DEG (4 numbers), got {}",

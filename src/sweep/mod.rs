@@ -5,6 +5,7 @@ pub mod cover;
 pub mod coverage;
 pub mod detour;
 pub mod healpix;
+pub mod inverse;
 pub mod kernel_types;
 pub mod output;
 pub mod plan;
