@@ -349,7 +349,7 @@ impl<'a> Problem<'a> {
             .map(|(g, c)| g + c)
             .collect();
         let norm = direction.iter().map(|d| d * d).sum::<f64>().sqrt();
-        if !(norm > 0.0) {
+        if norm.is_nan() || norm <= 0.0 {
             return None;
         }
         let scale = step_size * self.max_speeds_mm_s.iter().fold(0.0, |m: f64, s| m.max(*s)) / norm;
