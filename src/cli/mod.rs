@@ -64,7 +64,7 @@ enum Command {
     Plan(plan::PlanArgs),
     /// The fastest belt speeds that turn the object about a hand-frame axis.
     #[command(name = "command")]
-    AxisCommand(command::CommandArgs),
+    Inverse(command::CommandArgs),
     /// The design study: metrics and detours against tilt for 2, 3 and 4 rings.
     Study(study::StudyArgs),
     /// Presets side by side: a metrics table and a figure of their coverage maps.
@@ -90,7 +90,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Merge(args) => merge::run(&args),
         Command::Bench(args) => bench::run(&args),
         Command::Plan(args) => plan::run(&args),
-        Command::AxisCommand(args) => command::run(&args),
+        Command::Inverse(args) => command::run(&args),
         Command::Study(args) => study::run(&args),
         Command::Compare(args) => compare::run(&args),
         Command::Models(args) => models::run(&args),
