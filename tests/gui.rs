@@ -646,3 +646,52 @@ fn a_plan_picked_on_the_detour_maps_lands_and_the_scene_plays_it() {
     );
     assert!(shown.iter().any(|(t, _, _)| t == "z'"));
 }
+
+/// Clicking an axis on the coverage map commands its fastest belt speeds (the inverse
+/// command): they go to the sliders, ω is re-solved about the clicked axis, and the map
+/// says what the command gave.
+#[test]
+fn clicking_the_coverage_map_commands_the_fastest_speeds_for_that_axis() {
+    let mut explorer = explorer("three-rings-sphere", View::Map, &[]);
+    explorer.show_controls = false;
+    let result = explorer.state.selected().unwrap().clone();
+    let nside = explorer.state.nside();
+    // The fastest reached pixel: an axis the layout surely reaches.
+    let (pixel, _) = result
+        .map_speed_rad_s
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .unwrap();
+    let axis = ringsweep::sweep::healpix::pixel_to_vec_nest(nside, pixel as u32);
+    let speeds_before = explorer.state.speeds_mm_s.clone();
+    let mut harness = harness(explorer, VIEW_SNAPSHOT_SIZE);
+    harness.run();
+    let rect = harness.state().state.map_rect.expect("the map was drawn");
+    let pos = ringsweep::ui::coverage::map_point(rect, axis);
+    harness.hover_at(pos);
+    harness.drag_at(pos);
+    harness.run();
+    harness.drop_at(pos);
+    harness.run();
+    let state = &harness.state().state;
+    let (clicked, command) = state.command.clone().expect("the click made no command");
+    assert!(
+        clicked.angle_between(axis).to_degrees() < 1.0,
+        "clicked {clicked} for {axis}"
+    );
+    assert!(command.reaches(), "{command:?}");
+    assert_ne!(state.speeds_mm_s, speeds_before);
+    assert_eq!(state.speeds_mm_s, command.speeds_mm_s);
+    let omega = state.solution.omega_rad_s;
+    assert!(
+        omega.angle_between(clicked).to_degrees() < 0.1,
+        "ω {omega} for the clicked axis {clicked}"
+    );
+    let mut explorer = harness.into_state();
+    let shown = texts(&frame_output([720, 450], 1.0, |ui| explorer.ui(ui)));
+    assert!(
+        shown.iter().any(|(t, _, _)| t.starts_with("Command for")),
+        "the map does not say what the command gave"
+    );
+}

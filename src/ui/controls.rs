@@ -430,3 +430,12 @@ pub fn tilt_list(tilts: &[f64]) -> String {
             .join(", "),
     }
 }
+
+/// Belt speeds as "−10.0, 9.6, 3.2" (mm/s, one decimal, true minus signs).
+pub fn speed_list(speeds_mm_s: &[f64]) -> String {
+    speeds_mm_s
+        .iter()
+        .map(|s| format!("{s:.1}").replace('-', "−"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}

@@ -351,7 +351,7 @@ pub fn map_direction(map_rect: Rect, pos: Pos2) -> Option<DVec3> {
 }
 
 /// Screen position of direction `d` on the map in `rect`.
-fn map_point(rect: Rect, d: DVec3) -> Pos2 {
+pub fn map_point(rect: Rect, d: DVec3) -> Pos2 {
     let (u, v) = mollweide_fraction(d);
     Pos2::new(
         rect.left() + u as f32 * rect.width(),

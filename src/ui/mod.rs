@@ -844,23 +844,55 @@ fn coverage_sphere_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
     state.sphere_orbit = orbit;
 }
 
-fn coverage_map_ui(ui: &mut Ui, rect: Rect, state: &ViewState) {
+fn coverage_map_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
     let title = setup_title(state, "Axis coverage, equal-area map");
-    match state.selected().filter(|r| !r.map_speed_rad_s.is_empty()) {
-        Some(result) => {
-            let data = SphereData {
-                values: &result.map_speed_rad_s,
-                nside: state.nside(),
-                lo: 0.0,
-                hi: map_max(&result.map_speed_rad_s).max(1e-9),
-                label: COVERAGE_LABEL,
-                colour_map: ColourMap::Magnitude,
-                marker: omega_marker(state),
-                unambiguous: Some(&result.unambiguous_speed_rad_s),
-            };
-            let _ = map_ui(ui, rect, &title, None, &data);
-        }
-        None => placeholder_ui(ui, rect, &title, &waiting_text(state)),
+    let Some(result) = state
+        .selected()
+        .filter(|r| !r.map_speed_rad_s.is_empty())
+        .cloned()
+    else {
+        placeholder_ui(ui, rect, &title, &waiting_text(state));
+        return;
+    };
+    let subtitle = match &state.command {
+        Some((axis, c)) => format!(
+            "Command for {}: belts {} mm/s turn at {:.3} rad/s, {:.3}° off{}",
+            crate::preset::fmt_vec(*axis),
+            controls::speed_list(&c.speeds_mm_s),
+            c.omega_rad_s.length(),
+            c.angle_error_deg,
+            if c.reaches() {
+                ""
+            } else {
+                " (not reachable: the nearest command found)"
+            }
+        ),
+        None => "Click an axis: its fastest belt speeds go to the sliders".to_owned(),
+    };
+    let data = SphereData {
+        values: &result.map_speed_rad_s,
+        nside: state.nside(),
+        lo: 0.0,
+        hi: map_max(&result.map_speed_rad_s).max(1e-9),
+        label: COVERAGE_LABEL,
+        colour_map: ColourMap::Magnitude,
+        marker: omega_marker(state),
+        unambiguous: Some(&result.unambiguous_speed_rad_s),
+    };
+    let map_rect = map_ui(ui, rect, &title, Some(&subtitle), &data);
+    state.map_rect = Some(map_rect);
+    let response = ui.interact(
+        map_rect,
+        egui::Id::unique("coverage-map-click"),
+        egui::Sense::click(),
+    );
+    if response.clicked()
+        && let Some(pos) = response.interact_pointer_pos()
+        && let Some(axis) = coverage::map_direction(map_rect, pos)
+        && let Err(error) = state.command_axis(axis)
+    {
+        state.command = None;
+        state.detour_error_note = Some(error);
     }
 }
 

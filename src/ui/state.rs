@@ -147,6 +147,10 @@ pub struct ViewState {
     pub plan: Option<PlanView>,
     /// Why the last picked plan could not be made.
     pub detour_error_note: Option<String>,
+    /// Where the coverage map view drew its map last (screen points), for clicks.
+    pub map_rect: Option<egui::Rect>,
+    /// The last command picked on the coverage map: the axis and what it gave.
+    pub command: Option<(DVec3, crate::sweep::inverse::BeltCommand)>,
 }
 
 /// One plan of the selected setup (MODEL.md §5): the grid plan for a turn, refined
@@ -208,6 +212,8 @@ impl ViewState {
             detour_error: None,
             plan: None,
             detour_error_note: None,
+            map_rect: None,
+            command: None,
         }
     }
 
@@ -269,6 +275,40 @@ impl ViewState {
             segments: refined.segments,
             started_s: now_s,
         })
+    }
+
+    /// The fastest belt speeds for `axis` (the inverse command, `sweep::inverse`): starts
+    /// from the selected setup's coverage map, refined on the live layout; the speeds go
+    /// to the sliders and ω is re-solved.
+    pub fn command_axis(
+        &mut self,
+        axis: DVec3,
+    ) -> Result<crate::sweep::inverse::BeltCommand, String> {
+        use crate::sweep::inverse::{command_for_axis, starts_from_map};
+        let result = self
+            .selected()
+            .filter(|r| !r.map_winner.is_empty())
+            .ok_or_else(|| {
+                "run a sweep first: the command starts from the coverage map".to_owned()
+            })?;
+        let plan = crate::sweep::plan::SweepPlan::new(&self.preset, self.preset.equilibrium)
+            .map_err(|e| crate::error_chain(&e))?;
+        let axis = axis.normalize();
+        let starts = starts_from_map(&plan, result, axis);
+        let stall_rad_s = self.solution.stall_rad_s;
+        let found = command_for_axis(
+            &self.preset.layout,
+            self.preset.equilibrium,
+            axis,
+            stall_rad_s,
+            &starts,
+        )
+        .ok_or_else(|| "no speeds turn the object: every speed sample stalls".to_owned())?;
+        self.speeds_mm_s = found.speeds_mm_s.clone();
+        self.plan = None;
+        self.resolve();
+        self.command = Some((axis, found.clone()));
+        Ok(found)
     }
 
     /// Re-solves for the current speeds (after any change of layout or speeds).
