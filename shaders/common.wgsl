@@ -145,7 +145,7 @@ fn spread_bits(v_in: u32) -> u32 {
     return v;
 }
 
-// Nested HEALPix pixel of direction v; twin: sweep::healpix::vec_to_pixel_nest.
+// Nested HEALPix pixel of direction v; twin: healpix::vec_to_pixel_nest.
 fn healpix_pixel(nside: u32, v_in: vec3<f32>) -> u32 {
     let v = normalize(v_in);
     let z = clamp(v.z, -1.0, 1.0);

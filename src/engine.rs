@@ -269,7 +269,7 @@ pub fn detours_for_until(
     else {
         return Ok(None);
     };
-    let pixels = crate::sweep::healpix::pixel_count(config.map_nside) as usize;
+    let pixels = crate::healpix::pixel_count(config.map_nside) as usize;
     let (mut stats, map_90, map_180) = match &field {
         Some(field) => (
             detour_stats(field, config.targets, plan.seed),
@@ -331,7 +331,7 @@ pub struct DetourActions {
 /// The outcome when nothing is reachable (also what a cancelled run would report, which
 /// only a set flag produces).
 fn nothing_reachable(axes: Vec<ReachableAxis>, config: &DetourConfig) -> DetourOutcome {
-    let pixels = crate::sweep::healpix::pixel_count(config.map_nside) as usize;
+    let pixels = crate::healpix::pixel_count(config.map_nside) as usize;
     DetourOutcome {
         axes,
         field: None,
@@ -356,7 +356,7 @@ pub fn sweep_own_setup(
     backend: &Backend,
 ) -> Result<(SweepPlan, SetupResult), EngineError> {
     let own = own_setup_preset(preset);
-    let plan = SweepPlan::new(&own, own.equilibrium)?;
+    let plan = own.sweep_plan(own.equilibrium)?;
     let mut result = None;
     run_sweep(
         &plan,

@@ -324,7 +324,7 @@ fn sweep_writes_summary_coverage_detours_and_manifest() {
         assert!(median > 0.0 && mean > 0.0, "mean {mean} median {median}");
         let energy = std::fs::read(results.join("energy.npy")).unwrap();
         assert_eq!(npy_shape(&energy), (3, 12 * 32 * 32));
-        let row0: Vec<f32> = energy[ringsweep::sweep::output::NPY_HEADER_BYTES..]
+        let row0: Vec<f32> = energy[ringsweep::output::NPY_HEADER_BYTES..]
             .chunks_exact(4)
             .take(12 * 32 * 32)
             .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))

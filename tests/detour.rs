@@ -2,8 +2,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use glam::{DQuat, DVec3};
+use ringsweep::healpix::pixel_centres;
 use ringsweep::sweep::detour::*;
-use ringsweep::sweep::healpix::pixel_centres;
 
 fn axes(directions: &[DVec3], speed: f64) -> Vec<ReachableAxis> {
     directions

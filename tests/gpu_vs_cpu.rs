@@ -416,7 +416,7 @@ fn gpu_and_cpu_ambiguous_fractions_agree() {
 /// setup (solved one by one, binned here).
 #[test]
 fn energy_maps_agree_with_brute_force() {
-    use ringsweep::sweep::healpix::vec_to_pixel_nest;
+    use ringsweep::healpix::vec_to_pixel_nest;
     use ringsweep::sweep::kernel_types::energy_from_key;
     use std::sync::atomic::AtomicBool;
     let Some((ctx, kernels)) = gpu() else { return };

@@ -369,7 +369,7 @@ fn presets_save_and_load_back_unchanged_and_with_edits() {
     for (name, _) in ringsweep::preset::BUNDLED {
         let preset = Preset::bundled(name).unwrap();
         let path = dir.join(format!("{name}.toml"));
-        ringsweep::preset::writer::save(&preset, &path).unwrap();
+        ringsweep::output::save_preset(&preset, &path).unwrap();
         let back = Preset::load(&path).unwrap();
         assert_eq!(back.layout, preset.layout, "{name}");
         assert_eq!(back.labels, preset.labels, "{name}");
@@ -393,12 +393,12 @@ fn presets_save_and_load_back_unchanged_and_with_edits() {
         )
         .unwrap();
     let path = dir.join("edited.toml");
-    ringsweep::preset::writer::save(&state.preset, &path).unwrap();
+    ringsweep::output::save_preset(&state.preset, &path).unwrap();
     let back = Preset::load(&path).unwrap();
     assert_eq!(back.layout, state.preset.layout);
     assert_eq!(back.layout.rings[1].tilt_deg, 55.0);
     // Nothing is written where there is no file name.
-    assert!(ringsweep::preset::writer::save(&state.preset, Path::new("")).is_err());
+    assert!(ringsweep::output::save_preset(&state.preset, Path::new("")).is_err());
 }
 
 #[test]
@@ -514,12 +514,12 @@ fn cancel_stops_a_large_sweep_and_keeps_the_setups_already_in() {
         cancelled.elapsed()
     );
     assert_eq!(explorer.state.sweep_state, SweepState::Cancelled);
-    let setups = ringsweep::sweep::plan::SweepPlan::new(
-        &explorer.state.preset,
-        explorer.state.preset.equilibrium,
-    )
-    .unwrap()
-    .setup_count();
+    let setups = explorer
+        .state
+        .preset
+        .sweep_plan(explorer.state.preset.equilibrium)
+        .unwrap()
+        .setup_count();
     assert!(
         (explorer.state.results.len() as u64) < setups,
         "nothing was cancelled"
@@ -663,7 +663,7 @@ fn clicking_the_coverage_map_commands_the_fastest_speeds_for_that_axis() {
         .enumerate()
         .max_by(|a, b| a.1.total_cmp(b.1))
         .unwrap();
-    let axis = ringsweep::sweep::healpix::pixel_to_vec_nest(nside, pixel as u32);
+    let axis = ringsweep::healpix::pixel_to_vec_nest(nside, pixel as u32);
     let speeds_before = explorer.state.speeds_mm_s.clone();
     let mut harness = harness(explorer, VIEW_SNAPSHOT_SIZE);
     harness.run();

@@ -359,7 +359,7 @@ fn sweep_tables_enumerate_setups() {
         "{VALID}\n[sweep]\nseed = 4\nspeed_samples = 100\n[sweep.ring_tilt_deg]\nthumb = {{ from = 0, to = 90, steps = 4 }}\n[sweep.directions]\nindex = {{ cone_deg = 10.0, variants = 3 }}\n"
     );
     let preset = load(&text).unwrap();
-    let space = ringsweep::sweep::setup::SetupSpace::new(&preset).unwrap();
+    let space = ringsweep::sweep::setup::SetupSpace::new(&preset.sweep_spec()).unwrap();
     assert_eq!(space.count(), 12);
     let nominal = preset.layout.rings[1].direction;
     for index in 0..12 {
@@ -381,7 +381,8 @@ fn sweep_tables_enumerate_setups() {
         );
     }
     // Same seed, same setups.
-    let again = ringsweep::sweep::setup::SetupSpace::new(&load(&text).unwrap()).unwrap();
+    let again =
+        ringsweep::sweep::setup::SetupSpace::new(&load(&text).unwrap().sweep_spec()).unwrap();
     assert_eq!(again.setup(5).unwrap(), space.setup(5).unwrap());
 }
 

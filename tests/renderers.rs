@@ -54,6 +54,7 @@ fn the_cpu_renderer_draws_every_view_as_egui_wgpu_does() {
                 View::Scene,
                 View::Coverage,
                 View::Map,
+                View::Energy,
                 View::Detours,
             ][..],
         ),

@@ -301,11 +301,9 @@ fn twist_sweep(
     preset: &Preset,
     backend: &ringsweep::engine::Backend,
 ) -> ringsweep::sweep::plan::SetupResult {
-    let plan = ringsweep::sweep::plan::SweepPlan::new(
-        preset,
-        ringsweep::model::EquilibriumModel::Dissipation,
-    )
-    .unwrap();
+    let plan = preset
+        .sweep_plan(ringsweep::model::EquilibriumModel::Dissipation)
+        .unwrap();
     let mut result = None;
     ringsweep::engine::run_sweep(
         &plan,
@@ -325,11 +323,9 @@ fn twist_sweep(
 fn the_f32_twist_twin_matches_the_f64_reference() {
     // Within 0.1° in axis and 0.5 % in speed and velocity for 99 % of evaluations.
     let preset = Preset::bundled("tube-translate").unwrap();
-    let plan = ringsweep::sweep::plan::SweepPlan::new(
-        &preset,
-        ringsweep::model::EquilibriumModel::Dissipation,
-    )
-    .unwrap();
+    let plan = preset
+        .sweep_plan(ringsweep::model::EquilibriumModel::Dissipation)
+        .unwrap();
     let params = plan.params(1);
     let (setup, samples, max_speeds) =
         ringsweep::sweep::kernel_types::gpu_setup_data(&preset.layout, 0, 1e-3);
@@ -371,7 +367,7 @@ fn a_tube_sweep_finds_pure_translations_along_its_axis_on_both_backends() {
     );
     // Only ±z is free: the translation map has just the polar pixels.
     let map = cpu.translation_speed_mm_s.as_ref().unwrap();
-    let centres = ringsweep::sweep::healpix::pixel_centres(preset.coverage.nside);
+    let centres = ringsweep::healpix::pixel_centres(preset.coverage.nside);
     for (centre, speed) in centres.iter().zip(map) {
         if *speed > 0.0 {
             assert!(centre.z.abs() > 0.99, "translation toward {centre}");

@@ -10,8 +10,8 @@ use serde::{Deserialize, Serialize};
 
 use ringsweep::chart::{ColourMap, diverging, pale, viridis};
 use ringsweep::engine::{Backend, BackendChoice, own_setup};
+use ringsweep::output::{METRIC_COLUMNS, csv_table, write_atomically};
 use ringsweep::preset::Preset;
-use ringsweep::sweep::output::{METRIC_COLUMNS, csv_table, write_atomically};
 use ringsweep::ui::coverage::{SphereData, map_ui};
 use ringsweep::ui::draw::{NO_VALUE, rgb};
 use ringsweep::ui::figures::{FigureOutput, check_scale, header, swatch, write_figure};

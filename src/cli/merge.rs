@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use clap::Args;
 
-use ringsweep::sweep::output::{
+use ringsweep::output::{
     NPY_HEADER_BYTES, create_staging, csv_table, discard_staging, npy_header_bytes, npy_shape,
     publish,
 };
@@ -241,7 +241,7 @@ pub fn run(args: &MergeArgs) -> anyhow::Result<()> {
                 .with_context(|| format!("cannot list {}", shard.dir.display()))?
             {
                 let name = entry?.file_name().to_string_lossy().into_owned();
-                if name.ends_with(".png") && ringsweep::sweep::output::is_sweep_output(&name) {
+                if name.ends_with(".png") && ringsweep::output::is_sweep_output(&name) {
                     std::fs::copy(shard.dir.join(&name), staging.join(&name))
                         .with_context(|| format!("cannot copy {name}"))?;
                 }

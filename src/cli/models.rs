@@ -7,9 +7,9 @@ use anyhow::{Context, bail};
 use clap::Args;
 
 use ringsweep::chart::ColourMap;
+use ringsweep::healpix::pixel_centres;
 use ringsweep::model::equilibrium::{SolverSettings, solve_dissipation, solve_paper};
 use ringsweep::preset::Preset;
-use ringsweep::sweep::healpix::pixel_centres;
 use ringsweep::ui::coverage::SphereData;
 use ringsweep::ui::figures::{FigureOutput, check_scale, map_row, write_figure};
 use ringsweep::ui::headless::{HeadlessRenderer, PngText};

@@ -9,10 +9,9 @@ use anyhow::Context;
 use clap::Args;
 
 use ringsweep::engine::{Backend, BackendChoice, detour_field_until, detours_for_until, run_sweep};
+use ringsweep::output::write_atomically;
 use ringsweep::preset::Preset;
 use ringsweep::sweep::detour::{CostWeights, DetourCost, mean_cost};
-use ringsweep::sweep::output::write_atomically;
-use ringsweep::sweep::plan::SweepPlan;
 use ringsweep::ui::figures::{
     FigureOutput, Panel, SERIES_COLOURS, Series, check_scale, plot_grid, write_figure,
 };
@@ -334,7 +333,7 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
     let mut rows = Vec::new();
     for (rings, name) in STUDY_PRESETS {
         let preset = Preset::bundled(name)?;
-        let plan = SweepPlan::new(&preset, preset.equilibrium)?;
+        let plan = preset.sweep_plan(preset.equilibrium)?;
         note!(
             "study: {name} ({} tilts x {} speed samples, detours on {}) ",
             plan.setup_count(),

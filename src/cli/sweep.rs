@@ -8,11 +8,11 @@ use anyhow::{Context, bail};
 use clap::Args;
 
 use ringsweep::engine::{Backend, BackendChoice, SweepStatus, detours_for_until, run_sweep};
+use ringsweep::healpix::pixel_spacing_deg;
 use ringsweep::model::EquilibriumModel;
+use ringsweep::output::{DetourRow, SweepWriter};
 use ringsweep::preset::Preset;
-use ringsweep::sweep::healpix::pixel_spacing_deg;
-use ringsweep::sweep::output::{DetourRow, SweepWriter};
-use ringsweep::sweep::plan::{Shard, SweepPlan};
+use ringsweep::sweep::plan::Shard;
 
 use super::progress::{Progress, compact};
 
@@ -76,7 +76,7 @@ pub fn cancel_flag() -> anyhow::Result<Arc<AtomicBool>> {
     ctrlc::set_handler(move || {
         if handler_flag.swap(true, Ordering::SeqCst) {
             // A second Ctrl-C: stop now, leaving nothing behind.
-            ringsweep::sweep::output::remove_open_staging();
+            ringsweep::output::remove_open_staging();
             std::process::exit(130);
         }
         note!("\ninterrupt: stopping within a second (interrupt again to quit now)");
@@ -93,8 +93,9 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         Some(name) => EquilibriumModel::from_name(name).context("--model")?,
         None => preset.equilibrium,
     };
-    let mut plan =
-        SweepPlan::new(&preset, model).with_context(|| format!("preset {}", preset.origin))?;
+    let mut plan = preset
+        .sweep_plan(model)
+        .with_context(|| format!("preset {}", preset.origin))?;
     let all_setups = plan.setup_count();
     let shard = match &args.shard {
         Some(text) => Some(parse_shard(text, all_setups)?),
@@ -174,7 +175,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     }
     let map_pixels = detour
         .enabled
-        .then(|| ringsweep::sweep::healpix::pixel_count(detour.map_nside) as usize);
+        .then(|| ringsweep::healpix::pixel_count(detour.map_nside) as usize);
     let twist = !plan.free_directions.is_empty();
     let mut writer = SweepWriter::create(
         &out,

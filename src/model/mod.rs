@@ -9,9 +9,26 @@ pub mod ring;
 pub mod shape;
 pub mod twist;
 
+use glam::DVec3;
+
 pub use equilibrium::{Equilibrium, EquilibriumModel, SolverSettings};
 pub use layout::{ContactSample, Layout, LayoutError};
 pub use minimiser_set::{Ambiguity, SetEnd};
 pub use ring::{ContactModel, RingGeometry, RingSpec};
 pub use shape::{Shape, SurfaceHit};
 pub use twist::{Motion, TwistEquilibrium};
+
+/// Formats a vector as `[x, y, z]` with short numbers.
+pub fn fmt_vec(v: DVec3) -> String {
+    format!("[{}, {}, {}]", short(v.x), short(v.y), short(v.z))
+}
+
+fn short(x: f64) -> String {
+    let s = format!("{x:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".to_owned()
+    } else {
+        s.to_owned()
+    }
+}

@@ -13,6 +13,7 @@ use glam::DVec3;
 use crate::model::{ContactModel, EquilibriumModel, Layout, Motion, RingSpec, Shape};
 use reader::TableReader;
 
+pub use crate::model::fmt_vec;
 pub use bundled::{BUNDLED, bundled_text};
 pub use sweep_tables::{
     CoverageConfig, DetourConfig, DetourCost, DirectionVariation, SweepConfig, TiltRange, TiltSweep,
@@ -151,6 +152,26 @@ pub fn path_component(name: &str) -> String {
 }
 
 impl Preset {
+    /// What its sweep is planned from (`SweepPlan::new`).
+    pub fn sweep_spec(&self) -> crate::sweep::config::SweepSpec<'_> {
+        crate::sweep::config::SweepSpec {
+            name: &self.name,
+            layout: &self.layout,
+            labels: &self.labels,
+            motion: &self.motion,
+            sweep: &self.sweep,
+            coverage: &self.coverage,
+        }
+    }
+
+    /// Its sweep planned with `model`.
+    pub fn sweep_plan(
+        &self,
+        model: EquilibriumModel,
+    ) -> Result<crate::sweep::plan::SweepPlan, crate::sweep::plan::PlanError> {
+        crate::sweep::plan::SweepPlan::new(&self.sweep_spec(), model)
+    }
+
     /// The preset's name as one safe path component ([`path_component`]): what default
     /// output paths under `ringsweep-out/` are named after.
     pub fn output_name(&self) -> String {
@@ -295,21 +316,6 @@ fn layout_direction(table: &toml::Table) -> DVec3 {
         .ok()
         .flatten()
         .unwrap_or(DVec3::ZERO)
-}
-
-/// Formats a vector as `[x, y, z]` with short numbers.
-pub fn fmt_vec(v: DVec3) -> String {
-    format!("[{}, {}, {}]", short(v.x), short(v.y), short(v.z))
-}
-
-fn short(x: f64) -> String {
-    let s = format!("{x:.4}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" {
-        "0".to_owned()
-    } else {
-        s.to_owned()
-    }
 }
 
 fn ring_prefix(index: usize, label: &str) -> String {

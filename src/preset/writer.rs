@@ -74,9 +74,9 @@ pub fn to_toml(preset: &Preset) -> Result<String, String> {
     ))
 }
 
-/// Writes the preset to `path` after checking that the text loads back to the same
-/// object and rings.
-pub fn save(preset: &Preset, path: &Path) -> Result<(), String> {
+/// The preset's TOML for `path`, checked to load back to the same object and rings (the
+/// output layer writes it: `output::save_preset`).
+pub fn checked_toml(preset: &Preset, path: &Path) -> Result<String, String> {
     if path.as_os_str().is_empty() {
         return Err("no file name given to save the preset to".to_owned());
     }
@@ -89,6 +89,5 @@ pub fn save(preset: &Preset, path: &Path) -> Result<(), String> {
             path.display()
         ));
     }
-    crate::sweep::output::write_atomically(path, text.as_bytes())
-        .map_err(|e| crate::error_chain(&e))
+    Ok(text)
 }

@@ -23,8 +23,8 @@
 
 use glam::{DVec3, Vec3};
 
-use super::healpix::{pixel_centres, pixel_count, vec_to_pixel_nest};
 use super::kernel_types::GpuEval;
+use crate::healpix::{pixel_centres, pixel_count, vec_to_pixel_nest};
 
 /// Targets within this distance of a reached axis get their exact nearest distance.
 pub const NEAR_DEG: f64 = 10.0;
@@ -103,7 +103,7 @@ pub struct CoverTables {
 /// between them.
 pub fn pixel_radius_deg(nside: u32) -> f64 {
     let centres = pixel_centres(nside);
-    let probe = pixel_centres((nside * 16).min(super::healpix::MAX_NSIDE));
+    let probe = pixel_centres((nside * 16).min(crate::healpix::MAX_NSIDE));
     let mut worst = 0.0f64;
     for d in &probe {
         let c = centres[vec_to_pixel_nest(nside, d.as_vec3()) as usize];
@@ -155,7 +155,7 @@ impl CoverTables {
             near.extend(list);
             near_offsets.push(near.len() as u32);
         }
-        let spacing = super::healpix::pixel_spacing_deg(target_nside).to_radians();
+        let spacing = crate::healpix::pixel_spacing_deg(target_nside).to_radians();
         let mut jumps = Vec::with_capacity(JUMP_STEPS.len() * n * 8);
         for &k in &JUMP_STEPS {
             let distance = (f64::from(k) * spacing).min(std::f64::consts::PI);

@@ -5,9 +5,9 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::healpix::vec_to_pixel_nest;
 use super::kernel_types::*;
 use super::solve::evaluate;
+use crate::healpix::vec_to_pixel_nest;
 
 /// Evaluations per chunk: the unit of GPU dispatch and of the pair search (orthogonality
 /// is searched over pairs within a chunk; a setup of at most this many samples is one

@@ -37,7 +37,7 @@ pub const DETOUR_WORKGROUP_SIZE: u32 = 64;
 /// ρ below this counts as a direct rotation.
 pub const DIRECT_DETOUR: f64 = 1.05;
 
-pub use crate::preset::DetourCost;
+pub use super::config::DetourCost;
 
 /// One reachable axis with the speed the coverage map gives it and the command for it.
 #[derive(Clone, Debug, PartialEq)]
@@ -566,7 +566,7 @@ pub fn mean_cost(field: &DetourField, targets: u32, seed: u64) -> Option<f64> {
 
 /// ρ at rotations by `angle_deg` about every centre of a HEALPix grid (NaN: unreachable).
 pub fn detour_map(field: &DetourField, nside: u32, angle_deg: f64) -> Vec<f32> {
-    super::healpix::pixel_centres(nside)
+    crate::healpix::pixel_centres(nside)
         .iter()
         .map(|axis| {
             let q = quat_from_rotation_vector(axis.as_vec3() * angle_deg.to_radians() as f32);

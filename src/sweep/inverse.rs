@@ -69,7 +69,7 @@ pub fn starts_from_map(plan: &SweepPlan, result: &SetupResult, axis: DVec3) -> V
         .enumerate()
         .filter(|(_, (winner, speed))| **winner > 0 && **speed > 0.0)
         .map(|(pixel, (&winner, &speed))| {
-            let centre = super::healpix::pixel_to_vec_nest(nside, pixel as u32);
+            let centre = crate::healpix::pixel_to_vec_nest(nside, pixel as u32);
             (centre.angle_between(axis).to_degrees(), speed, winner)
         })
         .collect();

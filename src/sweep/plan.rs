@@ -1,22 +1,21 @@
 //! A sweep plan: the setups of a preset, the speed sampling and coverage grids, cut into
 //! batches that both backends compute, and the per-setup results they yield.
 
+use super::config::{CoverageConfig, SweepSpec};
 use crate::model::EquilibriumModel;
-use crate::preset::Preset;
-use crate::preset::sweep_tables::CoverageConfig;
 
 use super::coverage::{
     BatchInput, BatchOutput, RefineRule, Refinement, SetupMetrics, TranslationMetrics,
     batch_setups, energy_statistics,
 };
 use super::detour::{AxisChoice, ReachableAxis};
-use super::healpix::pixel_count;
 use super::kernel_types::{
     AMBIGUOUS_SOLVE_DEG, GpuParams, MAX_RINGS, MAX_SAMPLES_PER_SETUP, MODEL_DISSIPATION,
     MODEL_PAPER, STATS_PER_SETUP, energy_from_key, gpu_setup_data,
 };
 use super::setup::{Setup, SetupError, SetupSpace};
 use super::solve::{evaluate, speed_vector};
+use crate::healpix::pixel_count;
 
 /// A preset that cannot be swept.
 #[derive(Debug, thiserror::Error)]
@@ -188,18 +187,18 @@ impl SweepPlan {
             .collect()
     }
 
-    /// Plans the sweep of `preset` with `model`.
-    pub fn new(preset: &Preset, model: EquilibriumModel) -> Result<Self, PlanError> {
-        let free_directions = match &preset.motion {
+    /// Plans the sweep of `spec` with `model`.
+    pub fn new(spec: &SweepSpec, model: EquilibriumModel) -> Result<Self, PlanError> {
+        let free_directions = match spec.motion {
             crate::model::Motion::Rotation => Vec::new(),
             crate::model::Motion::Twist(_) if model == EquilibriumModel::Paper => {
                 return Err(PlanError::Twist {
-                    preset: preset.name.clone(),
+                    preset: spec.name.to_owned(),
                 });
             }
             crate::model::Motion::Twist(basis) => basis.clone(),
         };
-        let space = SetupSpace::new(preset)?;
+        let space = SetupSpace::new(spec)?;
         let rings = space.ring_count();
         if rings > MAX_RINGS {
             return Err(PlanError::Limit {
@@ -208,7 +207,7 @@ impl SweepPlan {
                 max: MAX_RINGS,
             });
         }
-        let samples = rings * preset.layout.contact.samples_per_ring() as usize;
+        let samples = rings * spec.layout.contact.samples_per_ring() as usize;
         if samples > MAX_SAMPLES_PER_SETUP {
             return Err(PlanError::Limit {
                 what: "rings × patch samples",
@@ -216,18 +215,18 @@ impl SweepPlan {
                 max: MAX_SAMPLES_PER_SETUP,
             });
         }
-        let coverage = preset.coverage;
+        let coverage = *spec.coverage;
         let cover = std::sync::Arc::new(super::cover::CoverTables::new(coverage.target_nside));
         let grid = Some(super::speed_grid::SpeedGrid::new(
             rings as u32,
-            preset.sweep.speed_samples,
+            spec.sweep.speed_samples,
         ))
         .filter(|g| g.is_grid())
         .map(|g| super::speed_grid::SpeedGrid {
             max_level: g.max_level.min(coverage.refine_levels),
             ..g
         });
-        let samples_per_setup = grid.map_or(preset.sweep.speed_samples, |g| g.level0_count());
+        let samples_per_setup = grid.map_or(spec.sweep.speed_samples, |g| g.level0_count());
         let refine_budget = match grid {
             Some(g) if g.max_level > 0 => samples_per_setup.saturating_mul(coverage.refine_budget),
             _ => samples_per_setup,
@@ -240,7 +239,7 @@ impl SweepPlan {
         );
         Ok(Self {
             model,
-            seed: preset.sweep.seed,
+            seed: spec.sweep.seed,
             samples_per_setup,
             grid,
             coverage,

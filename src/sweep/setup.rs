@@ -4,9 +4,9 @@
 
 use glam::DVec3;
 
+use super::config::{DirectionVariation, MAX_SETUPS, SweepSpec, TiltSweep};
+use crate::model::fmt_vec;
 use crate::model::{Layout, LayoutError, RingSpec};
-use crate::preset::sweep_tables::MAX_SETUPS;
-use crate::preset::{DirectionVariation, Preset, TiltSweep, fmt_vec};
 use crate::rng::SplitMix64;
 
 /// A setup could not be built.
@@ -89,9 +89,9 @@ fn direction_in_cone(rng: &mut SplitMix64, axis: DVec3, half_angle_deg: f64) -> 
 }
 
 impl SetupSpace {
-    /// The setups of `preset`'s `[sweep]`.
-    pub fn new(preset: &Preset) -> Result<Self, SetupError> {
-        let sweep = &preset.sweep;
+    /// The setups of `spec`'s `[sweep]`.
+    pub fn new(spec: &SweepSpec) -> Result<Self, SetupError> {
+        let sweep = spec.sweep;
         let mut factors = Vec::new();
         match &sweep.tilt {
             TiltSweep::Fixed => {}
@@ -110,7 +110,7 @@ impl SetupSpace {
             }
         }
         for (ring, variation) in sweep.directions.iter().enumerate() {
-            let nominal = preset.layout.rings[ring].direction;
+            let nominal = spec.layout.rings[ring].direction;
             match variation {
                 DirectionVariation::Nominal => {}
                 DirectionVariation::Cone {
@@ -142,8 +142,8 @@ impl SetupSpace {
             });
         }
         Ok(Self {
-            base: preset.layout.clone(),
-            labels: preset.labels.clone(),
+            base: spec.layout.clone(),
+            labels: spec.labels.to_vec(),
             factors,
             count: count as u64,
         })

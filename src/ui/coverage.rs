@@ -11,7 +11,7 @@ use glam::DVec3;
 use super::camera::{Orbit, Projection};
 use super::draw::{self, INK, LABEL_PT, NO_VALUE, TITLE_PT};
 use crate::chart::{ColourMap, mollweide_direction, mollweide_fraction};
-use crate::sweep::healpix::vec_to_pixel_nest;
+use crate::healpix::vec_to_pixel_nest;
 
 /// Values over the sphere of directions and how to colour them.
 #[derive(Clone, Copy)]
@@ -290,11 +290,18 @@ pub fn map_ui(
     );
     // A little room around the ellipse for the marks at its poles and edges.
     let width = (area.width().min(area.height() * 2.0) - 16.0).max(8.0);
-    let map_rect = Rect::from_center_size(area.center(), Vec2::new(width, width / 2.0));
+    let centred = Rect::from_center_size(area.center(), Vec2::new(width, width / 2.0));
     let ppp = ui.ctx().pixels_per_point();
     let (w_px, h_px) = (
-        (map_rect.width() * ppp).round().max(2.0) as usize,
-        (map_rect.height() * ppp).round().max(1.0) as usize,
+        (centred.width() * ppp).round().max(2.0) as usize,
+        (centred.height() * ppp).round().max(1.0) as usize,
+    );
+    // On whole pixels, so that every texel lands on exactly one screen pixel (any
+    // renderer then draws the same picture).
+    let min_px = (centred.min.to_vec2() * ppp).round();
+    let map_rect = Rect::from_min_size(
+        (min_px / ppp).to_pos2(),
+        Vec2::new(w_px as f32, h_px as f32) / ppp,
     );
     let key = map_key(data, w_px, h_px);
     let id = egui::Id::unique(("map-texture", title));
@@ -323,7 +330,7 @@ pub fn map_ui(
         .collect();
     if reached.len() <= SPARSE_PIXELS {
         for pixel in reached {
-            let d = crate::sweep::healpix::pixel_to_vec_nest(data.nside, pixel as u32);
+            let d = crate::healpix::pixel_to_vec_nest(data.nside, pixel as u32);
             let colour = data.colour(d);
             let at = map_point(map_rect, d);
             painter.circle(at, 6.0, colour, Stroke::new(1.5, INK));

@@ -12,7 +12,7 @@ use super::coverage::{SphereData, map_ui};
 use super::draw::{self, INK, LABEL_PT, NO_VALUE, TITLE_PT};
 use super::headless::{HeadlessRenderer, PngText, render_frames, write_png_with_text};
 use crate::chart::{ColourMap, nice_ticks, tick_label};
-use crate::sweep::output::{FigureWriter, SetupFigure};
+use crate::output::{FigureWriter, SetupFigure};
 
 /// Colours of the series of a plot, in order (colour-blind safe: blue, orange, green,
 /// purple).

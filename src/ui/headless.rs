@@ -415,7 +415,7 @@ pub fn write_png_with_text(image: &RgbaImage, path: &Path, text: &PngText) -> Re
         std::fs::create_dir_all(parent)
             .map_err(|e| format!("cannot create folder {}: {e}", parent.display()))?;
     }
-    crate::sweep::output::write_atomically(path, &bytes).map_err(|e| crate::error_chain(&e))
+    crate::output::write_atomically(path, &bytes).map_err(|e| crate::error_chain(&e))
 }
 
 /// The text chunks (tEXt, zTXt, iTXt) of the PNG file at `path`, for tests and checks.

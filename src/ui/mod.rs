@@ -23,7 +23,7 @@ use egui::{Align2, Color32, Rect, Ui, Vec2};
 use crate::chart::ColourMap;
 use crate::engine::own_setup_preset;
 use crate::preset::Preset;
-use crate::sweep::plan::{SetupResult, SweepPlan};
+use crate::sweep::plan::SetupResult;
 use coverage::{SphereData, map_max, map_ui, sphere_ui};
 use jobs::{JobEvent, SharedBackend, SweepJob};
 use state::{ComparePane, SweepState, ViewState};
@@ -209,7 +209,7 @@ impl Explorer {
     /// Starts a sweep of the current preset (as edited) in the background.
     pub fn start_sweep(&mut self, ctx: &egui::Context) {
         self.abandon_sweep();
-        match SweepPlan::new(&self.state.preset, self.state.preset.equilibrium) {
+        match self.state.preset.sweep_plan(self.state.preset.equilibrium) {
             Ok(plan) => {
                 self.state.sweep_state = SweepState::Running {
                     done: 0,
@@ -261,7 +261,7 @@ impl Explorer {
             state: SweepState::NotRun,
         };
         self.state.compare.push(pane);
-        let job = match SweepPlan::new(&own, own.equilibrium) {
+        let job = match own.sweep_plan(own.equilibrium) {
             Ok(plan) => {
                 let ctx = ctx.clone();
                 if let Some(pane) = self.state.compare.last_mut() {
@@ -313,8 +313,9 @@ impl Explorer {
         std::thread::spawn(move || {
             let outcome = (|| {
                 let backend = backend.get()?;
-                let plan =
-                    SweepPlan::new(&preset, preset.equilibrium).map_err(|e| e.to_string())?;
+                let plan = preset
+                    .sweep_plan(preset.equilibrium)
+                    .map_err(|e| e.to_string())?;
                 crate::engine::detours_for(&plan, &backend, &result, &preset.detour)
                     .map(|d| (index, d))
                     .map_err(|e| e.to_string())
@@ -512,7 +513,7 @@ impl Explorer {
             }
             if ui.button("Save").clicked() {
                 let path = std::path::PathBuf::from(self.controls.path.trim());
-                match crate::preset::writer::save(&self.state.preset, &path) {
+                match crate::output::save_preset(&self.state.preset, &path) {
                     Ok(()) => self.set_info(format!("saved {}", path.display())),
                     Err(error) => self.set_error(error),
                 }
@@ -1252,10 +1253,10 @@ pub fn export_results(state: &ViewState, dir: &std::path::Path) -> Result<String
         return Err("nothing to export: run a sweep first".to_owned());
     }
     let out = dir.join(format!("{}-results", state.preset.output_name()));
-    let pixels = crate::sweep::healpix::pixel_count(state.nside()) as usize;
+    let pixels = crate::healpix::pixel_count(state.nside()) as usize;
     let twist = matches!(state.preset.motion, crate::model::Motion::Twist(_));
     let mut writer =
-        crate::sweep::output::SweepWriter::create(&out, &state.preset.labels, pixels, None, twist)
+        crate::output::SweepWriter::create(&out, &state.preset.labels, pixels, None, twist)
             .map_err(|e| crate::error_chain(&e))?
             .with_figures(figures::setup_figure_writer(1.0, &state.preset.text));
     for result in state.results.iter() {

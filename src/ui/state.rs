@@ -291,7 +291,9 @@ impl ViewState {
             .ok_or_else(|| {
                 "run a sweep first: the command starts from the coverage map".to_owned()
             })?;
-        let plan = crate::sweep::plan::SweepPlan::new(&self.preset, self.preset.equilibrium)
+        let plan = self
+            .preset
+            .sweep_plan(self.preset.equilibrium)
             .map_err(|e| crate::error_chain(&e))?;
         let axis = axis.normalize();
         let starts = starts_from_map(&plan, result, axis);

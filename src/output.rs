@@ -6,7 +6,8 @@ use std::fs::{self, File};
 use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
-use super::plan::SetupResult;
+use crate::preset::Preset;
+use crate::sweep::plan::SetupResult;
 
 /// Writing output failed. Its text names the action and the path; the OS error is its
 /// source (printed once by an error-chain printer, or by `crate::error_chain`).
@@ -210,7 +211,7 @@ pub type FigureWriter = Box<dyn FnMut(&SetupFigure, &Path) -> Result<(), String>
 /// A setup's detour numbers for the summary and the maps.
 pub struct DetourRow<'a> {
     /// Statistics.
-    pub stats: &'a super::detour::DetourStats,
+    pub stats: &'a crate::sweep::detour::DetourStats,
     /// ρ at 90° per map pixel.
     pub map_90: &'a [f32],
     /// ρ at 180° per map pixel.
@@ -672,3 +673,10 @@ pub const METRIC_COLUMNS: [&str; 20] = [
     "energy_per_rad_mean_mj",
     "energy_per_rad_median_mj",
 ];
+
+/// Writes `preset` to `path` as TOML, atomically, after checking that the text loads back
+/// to the same object and rings (`preset::writer::checked_toml`).
+pub fn save_preset(preset: &Preset, path: &Path) -> Result<(), String> {
+    let text = crate::preset::writer::checked_toml(preset, path)?;
+    write_atomically(path, text.as_bytes()).map_err(|e| crate::error_chain(&e))
+}
