@@ -439,6 +439,32 @@ fn export_writes_the_sweep_results_as_csv_and_json() {
         json["setups"][0]["coverage_5deg"].as_f64().unwrap(),
         first.coverage_5deg
     );
+    // A setup whose maps the explorer did not keep (past MAX_SETUP_MAPS) exports NaN
+    // rows, not zeros that would read as "not reached", and the manifest says so.
+    let mut state = explorer.state.clone();
+    let mut results: Vec<_> = state.results.iter().map(|r| (**r).clone()).collect();
+    let last = results.last_mut().unwrap();
+    last.map_speed_rad_s = Vec::new();
+    last.map_winner = Vec::new();
+    last.unambiguous_speed_rad_s = Vec::new();
+    last.energy_per_rad_mj = Vec::new();
+    last.energy_winner = Vec::new();
+    state.results = std::sync::Arc::new(results.into_iter().map(std::sync::Arc::new).collect());
+    let dropped_dir = dir.join("dropped");
+    ringsweep::ui::export_results(&state, &dropped_dir).unwrap();
+    let out = dropped_dir.join("three-rings-tilt-sweep-results");
+    let coverage = std::fs::read(out.join("coverage.npy")).unwrap();
+    let pixels = 12 * 32 * 32;
+    let values: Vec<f32> = coverage[ringsweep::output::NPY_HEADER_BYTES..]
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect();
+    assert_eq!(values.len(), 19 * pixels);
+    assert!(values[18 * pixels..].iter().all(|v| v.is_nan()));
+    assert!(values[..pixels].iter().all(|v| !v.is_nan()));
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["maps_dropped"], 1);
     // With nothing swept there is nothing to export, and nothing is written.
     let empty = Explorer::new(Preset::bundled("three-rings-sphere").unwrap(), backend());
     assert!(ringsweep::ui::export_results(&empty.state, &dir.join("none")).is_err());

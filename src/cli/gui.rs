@@ -25,9 +25,9 @@ pub struct GuiArgs {
     /// Presets (files or bundled names). The first is explored; with two or more, the
     /// Compare view shows them side by side.
     presets: Vec<String>,
-    /// The view shown first.
-    #[arg(long, default_value = "dashboard", value_parser = View::ALL.map(View::name))]
-    view: String,
+    /// The view shown first (default: dashboard, or compare with two or more presets).
+    #[arg(long, value_parser = View::ALL.map(View::name))]
+    view: Option<String>,
     /// Window size in pixels, WIDTHxHEIGHT.
     #[arg(long, default_value = "1600x1000")]
     size: String,
@@ -57,7 +57,10 @@ pub fn run(args: &GuiArgs) -> anyhow::Result<()> {
     } else {
         args.presets.clone()
     };
-    let view = View::from_name(&args.view).context("--view")?;
+    let view = match &args.view {
+        Some(name) => View::from_name(name).context("--view")?,
+        None => View::first_for(names.len()),
+    };
     let size_px = parse_size(&args.size).context("--size")?;
     let presets = names
         .iter()

@@ -80,6 +80,16 @@ impl View {
         }
     }
 
+    /// The view an explorer opens on when none is asked for: Compare for two or more
+    /// presets, else the Dashboard.
+    pub fn first_for(presets: usize) -> Self {
+        if presets > 1 {
+            View::Compare
+        } else {
+            View::Dashboard
+        }
+    }
+
     /// Parses a `--view` name.
     pub fn from_name(name: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|v| v.name() == name)
@@ -1259,13 +1269,17 @@ pub fn export_results(state: &ViewState, dir: &std::path::Path) -> Result<String
         crate::output::SweepWriter::create(&out, &state.preset.labels, pixels, None, twist)
             .map_err(|e| crate::error_chain(&e))?
             .with_figures(figures::setup_figure_writer(1.0, &state.preset.text));
+    // Setups past MAX_SETUP_MAPS kept their metrics only: their map rows are NaN ("not
+    // kept"), never 0, which would read as "not reached".
+    let mut maps_dropped = 0usize;
     for result in state.results.iter() {
         let mut full = (**result).clone();
         if full.map_speed_rad_s.len() != pixels {
-            full.map_speed_rad_s = vec![0.0; pixels];
+            full.map_speed_rad_s = vec![f32::NAN; pixels];
+            maps_dropped += 1;
         }
         if full.unambiguous_speed_rad_s.len() != pixels {
-            full.unambiguous_speed_rad_s = vec![0.0; pixels];
+            full.unambiguous_speed_rad_s = vec![f32::NAN; pixels];
         }
         if full.energy_per_rad_mj.len() != pixels {
             full.energy_per_rad_mj = vec![f32::NAN; pixels];
@@ -1276,7 +1290,7 @@ pub fn export_results(state: &ViewState, dir: &std::path::Path) -> Result<String
                 .as_ref()
                 .is_none_or(|t| t.len() != pixels)
         {
-            full.translation_speed_mm_s = Some(vec![0.0; pixels]);
+            full.translation_speed_mm_s = Some(vec![f32::NAN; pixels]);
         }
         if let Err(error) = writer.push(&full, None) {
             writer.abandon();
@@ -1289,6 +1303,8 @@ pub fn export_results(state: &ViewState, dir: &std::path::Path) -> Result<String
         "setups": state.results.len(),
         "complete": matches!(state.sweep_state, SweepState::Completed { .. }),
         "exported_by": "ringsweep gui",
+        "maps_dropped": maps_dropped,
+        "maps_dropped_meaning": format!("the explorer keeps the maps of the first {MAX_SETUP_MAPS} setups only: the .npy rows of the {maps_dropped} later setup(s) are NaN (not kept, not 'not reached'); run `ringsweep sweep` for every map"),
     });
     writer
         .finish(&manifest)
@@ -1298,4 +1314,16 @@ pub fn export_results(state: &ViewState, dir: &std::path::Path) -> Result<String
         state.results.len(),
         out.display()
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::View;
+
+    #[test]
+    fn two_or_more_presets_open_on_compare() {
+        assert_eq!(View::first_for(1), View::Dashboard);
+        assert_eq!(View::first_for(2), View::Compare);
+        assert_eq!(View::first_for(3), View::Compare);
+    }
 }
