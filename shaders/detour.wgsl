@@ -20,7 +20,6 @@ struct DetourAxis {
     _pad2: f32,
 }
 
-const DETOUR_UNREACHABLE: f32 = 1e30;
 
 @group(0) @binding(0) var<uniform> detour: DetourParams;
 @group(0) @binding(1) var<storage, read> detour_axes: array<DetourAxis>;

@@ -4,8 +4,6 @@
 // AXES_PER_INVOCATION consecutive evaluations of one setup (setups are padded to whole
 // workgroups, so a block never straddles two). CPU twin: sweep::coverage::pairs.
 
-const AXES_PER_INVOCATION: u32 = 8u;
-
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> evals: array<Eval>;
 @group(0) @binding(2) var<storage, read_write> stats: array<atomic<u32>>;
@@ -29,7 +27,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     // Partners: samples p · step, p < PAIR_PARTNERS (twin: coverage::pair_step), those
     // of this chunk.
     let step = max(params.samples_per_setup / PAIR_PARTNERS, 1u);
-    var a: array<vec4<f32>, 8>;
+    var a: array<vec4<f32>, AXES_PER_INVOCATION>;
     var any_reached = false;
     for (var k = 0u; k < AXES_PER_INVOCATION; k = k + 1u) {
         a[k] = axis_or_none(first + k);

@@ -3,7 +3,7 @@
 
 use crate::sweep::cover::wgsl_cover_constants;
 use crate::sweep::coverage::wgsl_coverage_constants;
-use crate::sweep::detour::DETOUR_WORKGROUP_SIZE;
+use crate::sweep::detour::{DETOUR_WORKGROUP_SIZE, UNREACHABLE};
 use crate::sweep::kernel_types::wgsl_constants;
 
 /// Code shared by every kernel.
@@ -44,7 +44,7 @@ impl Specialisation {
 pub fn assemble(name: &str, spec: Specialisation) -> Option<String> {
     KERNELS.iter().find(|(n, _)| *n == name).map(|(_, kernel)| {
         format!(
-            "{}{}{}const SAMPLE_COUNT: u32 = {}u;\nconst TWIST: bool = {};\nconst DETOUR_WORKGROUP_SIZE: u32 = {DETOUR_WORKGROUP_SIZE}u;\n{COMMON}\n{kernel}",
+            "{}{}{}const SAMPLE_COUNT: u32 = {}u;\nconst TWIST: bool = {};\nconst DETOUR_WORKGROUP_SIZE: u32 = {DETOUR_WORKGROUP_SIZE}u;\nconst DETOUR_UNREACHABLE: f32 = {UNREACHABLE:e};\n{COMMON}\n{kernel}",
             wgsl_constants(),
             wgsl_coverage_constants(),
             wgsl_cover_constants(),

@@ -12,8 +12,6 @@ use crate::sweep::coverage::{
     BatchInput, BatchOutput, CALM_LEVELS, EVALS_PER_CHUNK, Refinement, convergence_metrics,
     refinement_list,
 };
-/// Axes per invocation of pairs.wgsl (keep in sync with AXES_PER_INVOCATION there).
-const AXES_PER_INVOCATION: u32 = 8;
 
 use crate::sweep::cover::JUMP_STEPS;
 use crate::sweep::kernel_types::{
@@ -841,7 +839,9 @@ impl SweepKernels {
         run(&self.select, &binds.select, groups);
         run(&self.cover, &binds.cover, groups);
         if level0 {
-            let blocks = params.eval_count.div_ceil(AXES_PER_INVOCATION);
+            let blocks = params
+                .eval_count
+                .div_ceil(crate::sweep::kernel_types::AXES_PER_INVOCATION);
             run(&self.pairs, &binds.pairs, blocks.div_ceil(WORKGROUP_SIZE));
         }
         if refining {

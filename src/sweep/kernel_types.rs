@@ -78,6 +78,9 @@ pub const METRIC_WORDS: u32 = 8;
 pub const PAIR_PARTNERS: u32 = 512;
 /// Invocations per workgroup of the metrics reduction (one workgroup per setup).
 pub const METRICS_WORKGROUP_SIZE: u32 = 256;
+/// Axes per invocation of pairs.wgsl: 8, the two vec4 lanes of its smallest |cos|.
+pub const AXES_PER_INVOCATION: u32 = 8;
+const _: () = assert!(AXES_PER_INVOCATION == 8);
 
 /// WGSL `const` declarations of the constants above, prepended to every kernel.
 pub fn wgsl_constants() -> String {
@@ -111,7 +114,8 @@ pub fn wgsl_constants() -> String {
          const STATS_PER_SETUP: u32 = {STATS_PER_SETUP}u;\n\
          const METRIC_WORDS: u32 = {METRIC_WORDS}u;\n\
          const METRICS_WORKGROUP_SIZE: u32 = {METRICS_WORKGROUP_SIZE}u;\n\
-         const PAIR_PARTNERS: u32 = {PAIR_PARTNERS}u;\n"
+         const PAIR_PARTNERS: u32 = {PAIR_PARTNERS}u;\n\
+         const AXES_PER_INVOCATION: u32 = {AXES_PER_INVOCATION}u;\n"
     )
 }
 
