@@ -2,7 +2,7 @@
 
 use glam::{DMat3, DVec3};
 
-/// The cross-product matrix [q]×, with [q]× v = q × v.
+/// The cross-product matrix \[q\]×, with \[q\]× v = q × v.
 pub fn skew(q: DVec3) -> DMat3 {
     DMat3::from_cols(
         DVec3::new(0.0, q.z, -q.y),

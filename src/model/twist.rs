@@ -3,7 +3,7 @@
 //!
 //! Unknowns x = (ω, β) with v = Σ β_k t_k over an orthonormal basis t_k of the free
 //! subspace (1 to 3 directions). Slip σ = P(u − v − ω × q) = P u + J x with
-//! J = [P [q]×, −P t_1, …]. Solved like the rotation case (`equilibrium.rs`): Newton on the
+//! J = \[P \[q\]×, −P t_1, …\]. Solved like the rotation case (`equilibrium.rs`): Newton on the
 //! ε-smoothed power with continuation in ε, backtracking line search, λ·tr(A)
 //! regularisation for free motions, warm start from the paper's average for ω and v = 0.
 

@@ -8,7 +8,7 @@
 //!   from a pixel centre to a point of its pixel. Every target within NEAR_DEG of a is in
 //!   that list. Each target within NEAR_DEG of an axis keeps one 32-bit key: its smallest
 //!   distance to an axis, as
-//!   q = round((1 − cos) · [`KEY_SCALE`]) (0.001° steps at 2°, finer beyond), and the
+//!   q = round((1 − cos) · `KEY_SCALE`) (0.001° steps at 2°, finer beyond), and the
 //!   pixel at [`SEED_NSIDE`] of the axis that attains it. One atomicMax of
 //!   ((65535 − q) << 16 | seed pixel) per visit keeps both. The coverage counts at 2°, 5°
 //!   and 10° compare q with the thresholds quantised the same way: exact for the axes
@@ -86,7 +86,7 @@ pub struct CoverTables {
     /// Target directions (xyz, w = 0), nested order.
     pub targets: Vec<[f32; 4]>,
     /// CSR offsets into `near`: the list of pixel p at LOOKUP_NSIDE is
-    /// near[offsets[p]..offsets[p + 1]].
+    /// `near[offsets[p]..offsets[p + 1]]`.
     pub near_offsets: Vec<u32>,
     /// The targets within NEAR_DEG + r of each lookup pixel's centre.
     pub near: Vec<u32>,

@@ -87,7 +87,7 @@ pub struct BatchOutput {
     /// solves, or not at all.
     pub unambiguous_speed_bits: Vec<u32>,
     /// Per setup × pixel: the least energy per radian over the solves reaching the pixel,
-    /// as [`energy_key`](super::kernel_types::energy_key) words (0: not reached).
+    /// as [`energy_key`] words (0: not reached).
     pub energy_keys: Vec<u32>,
     /// Per setup × pixel: the winner of the energy map, coded as `map_winner`.
     pub energy_winner: Vec<u32>,

@@ -5,7 +5,7 @@
 //! inside the final grid cell, which a layout whose reachable axes form a curve (two
 //! rings) almost never has. This module closes that gap: it integrates the plan through
 //! the model (each segment turns the object about the hand-frame ω that the equilibrium
-//! solve gives for its belt speeds: R = exp([ω_m] t_m) ⋯ exp([ω_1] t_1)) and adjusts every
+//! solve gives for its belt speeds: R = exp(\[ω_m\] t_m) ⋯ exp(\[ω_1\] t_1)) and adjusts every
 //! segment's duration and belt speeds by damped Gauss–Newton (Levenberg–Marquardt) steps
 //! on the final orientation error, the minimum-norm step that removes the error, until it
 //! is below the tolerance or no step makes progress.
@@ -245,7 +245,7 @@ impl Plan<'_> {
 
 /// Refines `segments` so that, integrated through `omega_of`, they end at `target`:
 /// Gauss–Newton on every duration and belt speed, and when that stalls short of the
-/// tolerance, up to [`MAX_COMMUTATORS`] commutator manoeuvres appended to supply the
+/// tolerance, up to `MAX_COMMUTATORS` commutator manoeuvres appended to supply the
 /// missing direction. `max_speeds_mm_s` bounds each ring's belt speed.
 pub fn refine_plan(
     segments: &[PlanSegment],

@@ -175,7 +175,7 @@ pub struct PlanView {
 
 impl PlanView {
     /// The object's orientation `t` seconds into the plan (segments composed in the hand
-    /// frame, Ṙ = [ω]× R; after the end, the final orientation).
+    /// frame, Ṙ = \[ω\]× R; after the end, the final orientation).
     pub fn orientation_at(&self, t: f64) -> glam::DQuat {
         let mut rotation = glam::DQuat::IDENTITY;
         let mut left = t.max(0.0);
