@@ -608,25 +608,28 @@ pub fn csv_table(rows: &[Vec<String>]) -> Vec<u8> {
     bytes
 }
 
+/// The .npy files a sweep may write, one row per setup.
+pub const NPY_FILES: [&str; 6] = [
+    "coverage.npy",
+    "coverage_unambiguous.npy",
+    "energy.npy",
+    "detour_90.npy",
+    "detour_180.npy",
+    "translation.npy",
+];
+
 /// Whether `name` is a file a sweep writes into its output folder.
 pub fn is_sweep_output(name: &str) -> bool {
-    const FIXED: [&str; 9] = [
-        "summary.json",
-        "summary.csv",
-        "coverage.npy",
-        "coverage_unambiguous.npy",
-        "energy.npy",
-        "detour_90.npy",
-        "detour_180.npy",
-        "translation.npy",
-        "manifest.json",
-    ];
+    const TABLES: [&str; 3] = ["summary.json", "summary.csv", "manifest.json"];
     let numbered = |prefix: &str| {
         name.strip_prefix(prefix)
             .and_then(|rest| rest.strip_suffix(".png"))
             .is_some_and(|k| !k.is_empty() && k.bytes().all(|b| b.is_ascii_digit()))
     };
-    FIXED.contains(&name) || numbered("detour_setup_") || numbered("translation_setup_")
+    TABLES.contains(&name)
+        || NPY_FILES.contains(&name)
+        || numbered("detour_setup_")
+        || numbered("translation_setup_")
 }
 
 /// Twist-mode columns of summary.csv, after the detour columns.

@@ -2,26 +2,14 @@
 //! dense search over speed directions (f64 model) and replayed through `solve`.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::process::Command;
-
 use glam::DVec3;
 use ringsweep::model::equilibrium::{self, SolverSettings};
 use ringsweep::preset::Preset;
 use ringsweep::rng::SplitMix64;
 
-fn ringsweep(args: &[&str]) -> (bool, serde_json::Value, String) {
-    let dir = std::env::temp_dir().join(format!("ringsweep-command-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let output = Command::new(env!("CARGO_BIN_EXE_ringsweep"))
-        .current_dir(&dir)
-        .env("XDG_RUNTIME_DIR", &dir)
-        .args(args)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
-    let json = serde_json::from_slice(&output.stdout).unwrap_or(serde_json::Value::Null);
-    (output.status.success(), json, stderr)
-}
+mod common;
+
+use common::ringsweep_json as ringsweep;
 
 fn vec3(value: &serde_json::Value) -> DVec3 {
     let a: Vec<f64> = value

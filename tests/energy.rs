@@ -2,24 +2,13 @@
 //! Every number is checked against `ringsweep solve` run on each segment's belt speeds.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::process::Command;
+mod common;
 
+/// `ringsweep args`, which must succeed, as JSON.
 fn ringsweep(args: &[&str]) -> serde_json::Value {
-    let dir = std::env::temp_dir().join(format!("ringsweep-energy-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let output = Command::new(env!("CARGO_BIN_EXE_ringsweep"))
-        .current_dir(&dir)
-        .env("XDG_RUNTIME_DIR", &dir)
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "ringsweep {}: {}",
-        args.join(" "),
-        String::from_utf8_lossy(&output.stderr)
-    );
-    serde_json::from_slice(&output.stdout).unwrap()
+    let (ok, json, stderr) = common::ringsweep_json(args);
+    assert!(ok, "ringsweep {}: {stderr}", args.join(" "));
+    json
 }
 
 fn number(value: &serde_json::Value, key: &str) -> f64 {

@@ -79,6 +79,19 @@ fn input_for(layouts: &[Layout], model: u32, samples_per_setup: u32) -> BatchInp
     input
 }
 
+/// A whole batch on the GPU, uncancelled.
+fn gpu_batch(
+    ctx: &GpuContext,
+    kernels: &SweepKernels,
+    input: &BatchInput,
+) -> ringsweep::sweep::coverage::BatchOutput {
+    let never = std::sync::atomic::AtomicBool::new(false);
+    match kernels.run_batch(ctx, input, &never, &mut |_| {}).unwrap() {
+        ringsweep::gpu::sweep::BatchRun::Done(output) => *output,
+        ringsweep::gpu::sweep::BatchRun::Cancelled => unreachable!("not cancelled"),
+    }
+}
+
 /// A setup's contact samples and ring speed limits in the batch input.
 fn setup_data<'a>(input: &'a BatchInput, setup: &GpuSetup) -> (&'a [GpuSample], &'a [f32]) {
     let samples = &input.samples
@@ -361,7 +374,6 @@ fn cpu_twin_flags_ambiguity_like_the_f64_measure() {
 /// solves differ in at most 1 % of the reached pixels).
 #[test]
 fn gpu_and_cpu_ambiguous_fractions_agree() {
-    use std::sync::atomic::AtomicBool;
     let Some((ctx, kernels)) = gpu() else { return };
     let mut rng = SplitMix64::new(24);
     let layouts = ambiguity_layouts(&mut rng);
@@ -376,13 +388,7 @@ fn gpu_and_cpu_ambiguous_fractions_agree() {
         input.cover = std::sync::Arc::new(ringsweep::sweep::cover::CoverTables::new(4));
         input.params.target_count = input.cover.target_count() as u32;
         let cpu = ringsweep::sweep::coverage::run_batch_cpu(&input);
-        let gpu = match kernels
-            .run_batch(&ctx, &input, &AtomicBool::new(false), &mut |_| {})
-            .unwrap()
-        {
-            ringsweep::gpu::sweep::BatchRun::Done(output) => output,
-            ringsweep::gpu::sweep::BatchRun::Cancelled => unreachable!("not cancelled"),
-        };
+        let gpu = gpu_batch(&ctx, &kernels, &input);
         let words = ringsweep::sweep::kernel_types::STATS_PER_SETUP as usize;
         let pixels = input.params.pixel_count as usize;
         for i in 0..group.len() {
@@ -418,7 +424,6 @@ fn gpu_and_cpu_ambiguous_fractions_agree() {
 fn energy_maps_agree_with_brute_force() {
     use ringsweep::healpix::vec_to_pixel_nest;
     use ringsweep::sweep::kernel_types::energy_from_key;
-    use std::sync::atomic::AtomicBool;
     let Some((ctx, kernels)) = gpu() else { return };
     let mut rng = SplitMix64::new(31);
     let layouts: Vec<Layout> = (0..12).map(|_| random_layout(&mut rng)).collect();
@@ -431,13 +436,7 @@ fn energy_maps_agree_with_brute_force() {
             samples_per_setup,
         );
         let cpu = ringsweep::sweep::coverage::run_batch_cpu(&input);
-        let gpu = match kernels
-            .run_batch(&ctx, &input, &AtomicBool::new(false), &mut |_| {})
-            .unwrap()
-        {
-            ringsweep::gpu::sweep::BatchRun::Done(output) => output,
-            ringsweep::gpu::sweep::BatchRun::Cancelled => unreachable!("not cancelled"),
-        };
+        let gpu = gpu_batch(&ctx, &kernels, &input);
         let setup = &input.setups[0];
         let (samples, max_speeds) = setup_data(&input, setup);
         let pixels = input.params.pixel_count as usize;

@@ -7,8 +7,8 @@ use anyhow::{Context, bail};
 use clap::Args;
 
 use ringsweep::output::{
-    NPY_HEADER_BYTES, create_staging, csv_table, discard_staging, npy_header_bytes, npy_shape,
-    publish,
+    NPY_FILES, NPY_HEADER_BYTES, create_staging, csv_table, discard_staging, npy_header_bytes,
+    npy_shape, publish,
 };
 
 use super::sweep::sweep_identity;
@@ -23,16 +23,6 @@ pub struct MergeArgs {
     #[arg(long)]
     out: PathBuf,
 }
-
-/// The .npy files a sweep may write, one row per setup.
-const NPY_FILES: [&str; 6] = [
-    "coverage.npy",
-    "coverage_unambiguous.npy",
-    "energy.npy",
-    "detour_90.npy",
-    "detour_180.npy",
-    "translation.npy",
-];
 
 /// One shard folder and its manifest.
 struct ShardFolder {

@@ -160,28 +160,21 @@ struct Planner<'a> {
 }
 
 impl Planner<'_> {
-    /// The cost weights of energy weight `lambda` (see [`PARETO_ENERGY_WEIGHTS`]), scaled
-    /// by the fastest speed and the least energy per radian of the map's actions.
-    fn blended(&self, lambda: f64) -> CostWeights {
+    /// The scales of the Pareto costs: the fastest speed (rad/s) and the least positive
+    /// energy per radian (mJ/rad) among the map's actions.
+    fn pareto_scales(&self) -> ParetoScales {
         let axes = self.plan.reachable_axes(
             &self.result,
             self.preset.detour.axis_nside,
             AxisChoice::FastestAndLeastEnergy,
         );
-        let fastest = axes.iter().map(|a| a.speed_rad_s).fold(0.0, f64::max);
-        let least_energy = axes
-            .iter()
-            .map(|a| a.energy_per_rad_mj)
-            .filter(|e| *e > 0.0)
-            .fold(f64::INFINITY, f64::min);
-        CostWeights {
-            per_s: (1.0 - lambda) * fastest,
-            per_mj: if least_energy.is_finite() {
-                lambda / least_energy
-            } else {
-                lambda
-            },
-            per_rad: 0.0,
+        ParetoScales {
+            fastest_rad_s: axes.iter().map(|a| a.speed_rad_s).fold(0.0, f64::max),
+            least_energy_mj: axes
+                .iter()
+                .map(|a| a.energy_per_rad_mj)
+                .filter(|e| *e > 0.0)
+                .fold(f64::INFINITY, f64::min),
         }
     }
 
@@ -330,6 +323,28 @@ impl Planner<'_> {
     }
 }
 
+/// What the Pareto costs are relative to (see [`Planner::pareto_scales`]).
+struct ParetoScales {
+    fastest_rad_s: f64,
+    least_energy_mj: f64,
+}
+
+impl ParetoScales {
+    /// The cost weights of energy weight `lambda` (see [`PARETO_ENERGY_WEIGHTS`]): time
+    /// relative to the fastest action, energy relative to the least.
+    fn weights(&self, lambda: f64) -> CostWeights {
+        CostWeights {
+            per_s: (1.0 - lambda) * self.fastest_rad_s,
+            per_mj: if self.least_energy_mj.is_finite() {
+                lambda / self.least_energy_mj
+            } else {
+                lambda
+            },
+            per_rad: 0.0,
+        }
+    }
+}
+
 /// The plans no other plan beats in both time and energy (ties kept once), sorted by
 /// time.
 fn non_dominated(mut plans: Vec<PlanReport>) -> Vec<PlanReport> {
@@ -430,9 +445,10 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
 
 /// `plan --pareto`: a plan per energy weight, the non-dominated ones that land.
 fn run_pareto(args: &PlanArgs, planner: &Planner) -> anyhow::Result<()> {
+    let scales = planner.pareto_scales();
     let mut landed = Vec::new();
     for lambda in PARETO_ENERGY_WEIGHTS {
-        let mut report = planner.plan("weighted", planner.blended(lambda))?;
+        let mut report = planner.plan("weighted", scales.weights(lambda))?;
         report.energy_weight = Some(lambda);
         if report.within_tolerance {
             landed.push(report);

@@ -152,6 +152,8 @@ struct Problem<'a> {
     /// Two unit vectors perpendicular to the axis and each other.
     basis: [DVec3; 2],
     max_speeds_mm_s: Vec<f64>,
+    /// The largest top speed (mm/s): the scale of finite differences and ascent steps.
+    largest_speed_mm_s: f64,
     /// |ω| below this is no rotation (rad/s).
     stall_rad_s: f64,
     settings: SolverSettings,
@@ -161,12 +163,15 @@ impl<'a> Problem<'a> {
     fn new(layout: &'a Layout, model: EquilibriumModel, axis: DVec3, stall_rad_s: f64) -> Self {
         let axis = axis.normalize();
         let (e1, e2) = axis.any_orthonormal_pair();
+        let max_speeds_mm_s: Vec<f64> = layout.rings.iter().map(|r| r.max_speed_mm_s).collect();
+        let largest_speed_mm_s = max_speeds_mm_s.iter().fold(0.0, |m: f64, s| m.max(*s));
         Self {
             layout,
             model,
             axis,
             basis: [e1, e2],
-            max_speeds_mm_s: layout.rings.iter().map(|r| r.max_speed_mm_s).collect(),
+            max_speeds_mm_s,
+            largest_speed_mm_s,
             stall_rad_s,
             settings: SolverSettings::default(),
         }
@@ -206,7 +211,7 @@ impl<'a> Problem<'a> {
 
     /// ∂r/∂s (2 × rings) by forward differences, with r at `speeds`.
     fn jacobian(&self, speeds: &[f64], r: [f64; 2]) -> Option<Vec<[f64; 2]>> {
-        let h = 1e-5 * self.max_speeds_mm_s.iter().fold(0.0, |m: f64, s| m.max(*s));
+        let h = 1e-5 * self.largest_speed_mm_s;
         (0..speeds.len())
             .map(|i| {
                 let mut shifted = speeds.to_vec();
@@ -325,7 +330,7 @@ impl<'a> Problem<'a> {
     fn ascent_step(&self, speeds: &[f64], omega: DVec3, step_size: f64) -> Option<Vec<f64>> {
         let r = self.residual(omega)?;
         let j = self.jacobian(speeds, r)?;
-        let h = 1e-5 * self.max_speeds_mm_s.iter().fold(0.0, |m: f64, s| m.max(*s));
+        let h = 1e-5 * self.largest_speed_mm_s;
         let speed = omega.dot(self.axis);
         let gradient: Vec<f64> = (0..speeds.len())
             .map(|i| {
@@ -352,7 +357,7 @@ impl<'a> Problem<'a> {
         if norm.is_nan() || norm <= 0.0 {
             return None;
         }
-        let scale = step_size * self.max_speeds_mm_s.iter().fold(0.0, |m: f64, s| m.max(*s)) / norm;
+        let scale = step_size * self.largest_speed_mm_s / norm;
         Some(
             speeds
                 .iter()

@@ -146,3 +146,19 @@ pub fn swept_explorer(
 pub fn cpu_backend() -> Backend {
     Backend::open(BackendChoice::Cpu).unwrap().0
 }
+
+/// Runs the `ringsweep` binary with `args` in a scratch folder: whether it succeeded, its
+/// stdout as JSON (Null when it is not JSON) and its stderr.
+pub fn ringsweep_json(args: &[&str]) -> (bool, serde_json::Value, String) {
+    let dir = std::env::temp_dir().join(format!("ringsweep-run-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_ringsweep"))
+        .current_dir(&dir)
+        .env("XDG_RUNTIME_DIR", &dir)
+        .args(args)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+    let json = serde_json::from_slice(&output.stdout).unwrap_or(serde_json::Value::Null);
+    (output.status.success(), json, stderr)
+}
