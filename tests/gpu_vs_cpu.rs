@@ -7,7 +7,7 @@ use glam::DVec3;
 use ringsweep::gpu::GpuContext;
 use ringsweep::gpu::sweep::SweepKernels;
 use ringsweep::model::equilibrium::{self, EquilibriumModel, SolverSettings};
-use ringsweep::model::{ContactModel, Layout, RingSpec};
+use ringsweep::model::{ContactModel, Layout};
 use ringsweep::rng::SplitMix64;
 use ringsweep::sweep::coverage::BatchInput;
 use ringsweep::sweep::kernel_types::{
@@ -31,22 +31,11 @@ fn random_layout(rng: &mut SplitMix64) -> Layout {
     } else {
         ContactModel::Patch { samples: 5 }
     };
-    loop {
-        let rings = (0..2 + rng.below(3))
-            .map(|_| RingSpec {
-                direction: rng.unit_vector(),
-                finger_axis: rng.unit_vector(),
-                tilt_deg: rng.range(0.0, 90.0),
-                normal_force_n: rng.range(0.5, 2.0),
-                friction: rng.range(0.3, 1.2),
-                belt_width_mm: 18.0,
-                max_speed_mm_s: rng.range(5.0, 15.0),
-            })
-            .collect();
-        if let Ok(layout) = Layout::new(shape, rings, contact) {
-            return layout;
-        }
-    }
+    let draw = common::LayoutDraw {
+        max_speed_mm_s: Some((5.0, 15.0)),
+        ..Default::default()
+    };
+    common::random_layout(rng, shape, contact, draw)
 }
 
 fn input_for(layouts: &[Layout], model: u32, samples_per_setup: u32) -> BatchInput {

@@ -25,25 +25,14 @@ fn assert_vec_close(actual: DVec3, expected: DVec3, rel: f64, what: &str) {
     );
 }
 
-/// A random layout: 1–4 rings on a random shape, random tilts, forces and frictions.
+/// A random layout: 1–4 rings on `shape`, random tilts, forces, frictions and belt widths.
 fn random_layout(rng: &mut SplitMix64, shape: Shape, contact: ContactModel) -> Layout {
-    let count = 1 + rng.below(4);
-    loop {
-        let rings = (0..count)
-            .map(|_| RingSpec {
-                direction: rng.unit_vector(),
-                finger_axis: rng.unit_vector(),
-                tilt_deg: rng.range(0.0, 90.0),
-                normal_force_n: rng.range(0.5, 2.0),
-                friction: rng.range(0.3, 1.2),
-                belt_width_mm: rng.range(5.0, 20.0),
-                max_speed_mm_s: 10.0,
-            })
-            .collect();
-        if let Ok(layout) = Layout::new(shape, rings, contact) {
-            return layout;
-        }
-    }
+    let draw = common::LayoutDraw {
+        rings: (1, 4),
+        belt_width_mm: Some((5.0, 20.0)),
+        max_speed_mm_s: None,
+    };
+    common::random_layout(rng, shape, contact, draw)
 }
 
 fn random_speeds(rng: &mut SplitMix64, count: usize) -> Vec<f64> {

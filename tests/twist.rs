@@ -3,7 +3,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use glam::{DQuat, DVec3};
-use ringsweep::model::equilibrium::SolverSettings;
+use ringsweep::model::equilibrium::{SolverSettings, solve_dissipation};
 use ringsweep::model::twist::{TwistEquilibrium, solve_twist};
 use ringsweep::model::{ContactModel, ContactSample, Layout, RingSpec, Shape};
 use ringsweep::preset::Preset;
@@ -92,29 +92,15 @@ fn speeds_that_admit_a_zero_slip_screw_are_solved_to_zero_slip() {
 }
 
 fn random_twist_layout(rng: &mut SplitMix64) -> (Layout, Vec<DVec3>) {
-    loop {
-        let rings = (0..2 + rng.below(3))
-            .map(|_| RingSpec {
-                direction: rng.unit_vector(),
-                finger_axis: rng.unit_vector(),
-                tilt_deg: rng.range(0.0, 90.0),
-                normal_force_n: rng.range(0.5, 2.0),
-                friction: rng.range(0.3, 1.2),
-                belt_width_mm: 18.0,
-                max_speed_mm_s: 10.0,
-            })
-            .collect();
-        let contact = if rng.below(2) == 0 {
-            ContactModel::Point
-        } else {
-            ContactModel::Patch { samples: 4 }
-        };
-        let shape = Shape::Sphere { radius_mm: 30.0 };
-        if let Ok(layout) = Layout::new(shape, rings, contact) {
-            let free: Vec<DVec3> = (0..1 + rng.below(2)).map(|_| rng.unit_vector()).collect();
-            return (layout, free);
-        }
-    }
+    let contact = if rng.below(2) == 0 {
+        ContactModel::Point
+    } else {
+        ContactModel::Patch { samples: 4 }
+    };
+    let shape = Shape::Sphere { radius_mm: 30.0 };
+    let layout = common::random_layout(rng, shape, contact, common::LayoutDraw::default());
+    let free: Vec<DVec3> = (0..1 + rng.below(2)).map(|_| rng.unit_vector()).collect();
+    (layout, free)
 }
 
 /// Number of random layouts each invariant is checked on.
@@ -144,13 +130,24 @@ fn twist_solves_keep_the_rotation_mode_invariants() {
         let negated: Vec<f64> = speeds.iter().map(|s| -s).collect();
         let up = solve(&layout, &scaled, &free);
         let down = solve(&layout, &negated, &free);
-        let close = |a: DVec3, b: DVec3, scale: f64| (a - b).length() <= 1e-6 * scale.max(1e-9);
+        // Where the least-power motions form a (short) segment, answers agree up to its
+        // length: each is the midpoint as measured from its own solve.
+        let reach = match base.ambiguity.ends.as_slice() {
+            [a, b] => {
+                (a.omega_rad_s - b.omega_rad_s).length()
+                    + (a.velocity_mm_s - b.velocity_mm_s).length() / 30.0
+            }
+            _ => 0.0,
+        };
         let size = base.omega_rad_s.length() + base.velocity_mm_s.length() / 30.0;
-        assert!(close(
-            up.omega_rad_s,
-            base.omega_rad_s * scale,
-            size * scale
-        ));
+        let close = |a: DVec3, b: DVec3, scale: f64| {
+            (a - b).length() <= 1e-6 * scale.max(1e-9) + reach * scale / size.max(1e-9)
+        };
+        assert!(
+            close(up.omega_rad_s, base.omega_rad_s * scale, size * scale),
+            "{:?} {speeds:?} {free:?}\nbase {base:?}\nup {up:?}",
+            layout.rings
+        );
         assert!(close(
             up.velocity_mm_s,
             base.velocity_mm_s * scale,
@@ -203,6 +200,63 @@ fn twist_solves_keep_the_rotation_mode_invariants() {
                 .sum::<DVec3>();
         assert!(outside.length() < 1e-9 * base.velocity_mm_s.length().max(1.0));
     }
+}
+
+#[test]
+fn the_rotation_solve_and_twist_mode_are_one_minimum_power_core() {
+    let settings = SolverSettings::default();
+    let mut rng = SplitMix64::new(77);
+    let mut compared = 0;
+    for _ in 0..60 {
+        let (layout, free) = random_twist_layout(&mut rng);
+        let speeds: Vec<f64> = (0..layout.rings.len())
+            .map(|_| rng.range(-10.0, 10.0))
+            .collect();
+        let samples = layout.samples(&speeds);
+        // No free direction: twist mode is the rotation solve, to the last bit.
+        let rotation = solve_dissipation(&samples, &settings);
+        let still = solve_twist(&samples, &[], &settings);
+        assert_eq!(still.omega_rad_s, rotation.omega_rad_s);
+        assert_eq!(still.velocity_mm_s, DVec3::ZERO);
+        assert_eq!(still.iterations, rotation.iterations);
+        // With free directions: at the twist answer (ω, v), ω is the rotation answer of the
+        // belts as seen from the translating object (u − v), whenever that is unique.
+        let twist = solve_twist(&samples, &free, &settings);
+        let seen: Vec<ContactSample> = samples
+            .iter()
+            .map(|s| ContactSample {
+                belt_velocity_mm_s: s.belt_velocity_mm_s - twist.velocity_mm_s,
+                ..*s
+            })
+            .collect();
+        // The same smoothing ε in mm/s as the twist solve (ε scales with the largest belt
+        // speed, which differs between u and u − v).
+        let largest = |s: &[ContactSample]| {
+            s.iter()
+                .map(|s| s.belt_velocity_mm_s.length())
+                .fold(0.0, f64::max)
+        };
+        let same_smoothing = SolverSettings {
+            smoothing_rel: settings.smoothing_rel * largest(&samples) / largest(&seen),
+            ..settings
+        };
+        let fixed = solve_dissipation(&seen, &same_smoothing);
+        if twist.ambiguity.is_ambiguous() || fixed.underdetermined {
+            continue;
+        }
+        compared += 1;
+        let size = twist.omega_rad_s.length().max(1e-3);
+        assert!(
+            (fixed.omega_rad_s - twist.omega_rad_s).length() <= 1e-6 * size,
+            "rotation {} against twist {}",
+            fixed.omega_rad_s,
+            twist.omega_rad_s
+        );
+    }
+    assert!(
+        compared >= 40,
+        "only {compared} of 60 cases had unique answers"
+    );
 }
 
 #[test]

@@ -2,8 +2,8 @@
 //! implementation is checked against.
 //!
 //! - [`solve_dissipation`]: the object's angular velocity ω minimises the frictional power
-//!   P(ω) = Σ c |σ(ω)| (smoothed by ε), with the IRLS weights of MODEL.md §2 and Newton
-//!   steps.
+//!   P(ω) = Σ c |σ(ω)| (smoothed by ε): the minimum-power core (`min_power`) with no free
+//!   translation, the same core twist mode solves with.
 //! - [`solve_paper`]: the paper's averaging model ω* = Σ r k ω_i / Σ r k (Eq. 7, 9).
 //!
 //! Both take the same contact samples, so a patch contact is simply more samples.
@@ -11,8 +11,9 @@
 use glam::{DMat3, DVec3};
 
 use super::layout::ContactSample;
-use super::linalg::{skew, smallest_eigenvalue_symmetric, tangent_projector};
-use super::minimiser_set::{self, Ambiguity, POLISH_SMOOTHING_REL};
+use super::linalg::smallest_eigenvalue_symmetric;
+use super::min_power::{least_power_motion, slip_jacobian};
+use super::minimiser_set::Ambiguity;
 
 /// Which equilibrium model to solve.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -185,16 +186,6 @@ pub fn residual_torque_rel(
     }
 }
 
-/// B = P [q]×, so that σ = P u + B ω.
-fn slip_jacobian(sample: &ContactSample) -> DMat3 {
-    tangent_projector(sample.normal) * skew(sample.point_mm)
-}
-
-/// a bᵀ.
-fn outer(a: DVec3, b: DVec3) -> DMat3 {
-    DMat3::from_cols(a * b.x, a * b.y, a * b.z)
-}
-
 fn trace(m: DMat3) -> f64 {
     m.x_axis.x + m.y_axis.y + m.z_axis.z
 }
@@ -281,51 +272,22 @@ pub fn solve(
     }
 }
 
-/// The first smoothing stage's ε as a fraction of the largest belt speed; each stage
-/// divides it by 1/CONTINUATION_FACTOR until it reaches `smoothing_rel`.
-pub const CONTINUATION_START_REL: f64 = 1e-1;
-/// Ratio of successive smoothing stages.
-pub const CONTINUATION_FACTOR: f64 = 0.1;
-/// Step tolerance of the intermediate stages.
-pub const CONTINUATION_STAGE_TOLERANCE: f64 = 3e-2;
-/// Armijo constant of the backtracking line search.
-pub const LINE_SEARCH_ARMIJO: f64 = 1e-4;
-/// Relative size of rounding in the summed power (f64), below which the line search
-/// compares net torques instead.
-pub const POWER_ROUNDING_REL: f64 = 1e-12;
-/// Most halvings of the step in one line search.
-pub const LINE_SEARCH_HALVINGS: u32 = 40;
-
-/// Minimum-dissipation equilibrium (MODEL.md §2), from ω = 0.
+/// Minimum-dissipation equilibrium (MODEL.md §2): Newton on the ε-smoothed power with
+/// continuation in ε from the paper's average (`min_power`, whose module docs give the
+/// iteration), over ω alone.
 ///
-/// With the IRLS weights k = c / s, s = sqrt(|σ|² + ε²), the gradient of the smoothed
-/// power is g = Σ k Bᵀσ (= − net friction torque) and the IRLS matrix is A = Σ k BᵀB; the
-/// plain IRLS step −A⁻¹g converges slowly (hundreds of iterations) whenever contacts
-/// slip, because A overstates the curvature along each slip. So each iteration takes the
-/// Newton step of the same objective, H = A − Σ (k/s²)(Bᵀσ)(Bᵀσ)ᵀ, regularised as
-/// H + λ tr(A) I (minimum-norm answer when a spin is free), with a backtracking line
-/// search. Same minimiser, quadratic convergence.
-///
-/// Continuation in ε: the first stage smooths with ε = 0.1 max|u|, where the power is
-/// gently curved and Newton converges in a few steps; each further stage divides ε by 10
-/// and starts from the last answer, until ε = `smoothing_rel` · max|u|. Intermediate
-/// stages stop at a loose step tolerance; only the last one has to converge. The start
-/// is the warm start [`paper_first_iterate`] rather than ω = 0.
-///
-/// The answer is then checked for uniqueness ([`minimiser_set::measure`] at a minimiser
+/// The answer is then checked for uniqueness (`minimiser_set::measure` at a minimiser
 /// polished to a far smaller ε): when the least-power motions form a segment, ω is its
 /// midpoint and `ambiguity` says how far the segment reaches.
 pub fn solve_dissipation(samples: &[ContactSample], settings: &SolverSettings) -> Equilibrium {
     let model = EquilibriumModel::Dissipation;
-    let mut minimum = minimise_power(samples, settings);
-    let polished = minimise_power(
-        samples,
-        &SolverSettings {
-            smoothing_rel: POLISH_SMOOTHING_REL.min(settings.smoothing_rel),
-            ..*settings
-        },
-    );
-    let ambiguity = minimiser_set::measure(samples, &[], polished.omega_rad_s, DVec3::ZERO);
+    let (newton, ambiguity) = least_power_motion(samples, &[], settings);
+    let mut minimum = Minimum {
+        omega_rad_s: newton.omega_rad_s,
+        iterations: newton.iterations,
+        converged: newton.converged,
+        smoothing_mm_s: newton.smoothing_mm_s,
+    };
     // The residual torque certifies the Newton answer; the midpoint has the same power.
     let residual = residual_torque_rel(samples, minimum.omega_rad_s, minimum.smoothing_mm_s);
     if let Some(middle) = ambiguity.midpoint() {
@@ -334,107 +296,6 @@ pub fn solve_dissipation(samples: &[ContactSample], settings: &SolverSettings) -
     let mut answer = finish(model, samples, settings, minimum, ambiguity);
     answer.residual_torque_rel = residual;
     answer
-}
-
-/// Newton with continuation in ε (see [`solve_dissipation`]) down to `settings.smoothing_rel`.
-fn minimise_power(samples: &[ContactSample], settings: &SolverSettings) -> Minimum {
-    let (max_speed, max_radius) = scales(samples);
-    if max_speed == 0.0 || max_radius == 0.0 {
-        return Minimum {
-            omega_rad_s: DVec3::ZERO,
-            iterations: 0,
-            converged: true,
-            smoothing_mm_s: 0.0,
-        };
-    }
-    let final_smoothing = settings.smoothing_rel * max_speed;
-    let mut smoothing = final_smoothing.max(CONTINUATION_START_REL * max_speed);
-    let omega_floor = settings.omega_floor_rel * max_speed / max_radius;
-    let lever: f64 = samples
-        .iter()
-        .map(|s| s.weight_n * s.point_mm.length())
-        .sum();
-    // Warm start: the paper's average with equal slips, Σ r c ω_i / Σ r c.
-    let mut omega = paper_first_iterate(samples);
-    let mut power = smoothed_power(samples, omega, smoothing);
-    let mut iterations = 0;
-    let mut converged = false;
-    while iterations < settings.max_iterations {
-        iterations += 1;
-        let mut irls_matrix = DMat3::ZERO;
-        let mut hessian = DMat3::ZERO;
-        let mut gradient = DVec3::ZERO;
-        for s in samples {
-            let jacobian = slip_jacobian(s);
-            let slip = slip_mm_s(s, omega);
-            let slip_sq = slip.length_squared() + smoothing * smoothing;
-            let k = s.weight_n / slip_sq.sqrt();
-            let gram = jacobian.transpose() * jacobian * k;
-            let torque_dir = jacobian.transpose() * slip;
-            irls_matrix += gram;
-            hessian += gram - outer(torque_dir, torque_dir) * (k / slip_sq);
-            gradient += torque_dir * k;
-        }
-        let last_stage = smoothing <= final_smoothing;
-        if last_stage && gradient.length() <= settings.residual_tolerance * lever {
-            converged = true;
-            break;
-        }
-        let regularisation =
-            DMat3::from_diagonal(DVec3::splat(settings.regularisation * trace(irls_matrix)));
-        let direction = -((hessian + regularisation).inverse() * gradient);
-        let slope = gradient.dot(direction);
-        // Backtracking from the full Newton step (along a slip the power is nearly
-        // linear, so a Newton step can overshoot).
-        let mut step = 1.0;
-        let mut chosen = None;
-        for _ in 0..LINE_SEARCH_HALVINGS {
-            let trial_omega = omega + direction * step;
-            let trial = smoothed_power(samples, trial_omega, smoothing);
-            // Armijo decrease; or, once power differences drown in rounding, a smaller
-            // net torque (the gradient), which stays measurable down to the minimum.
-            let decreases = trial <= power + LINE_SEARCH_ARMIJO * step * slope;
-            let within_rounding = trial <= power * (1.0 + POWER_ROUNDING_REL);
-            if decreases
-                || (within_rounding
-                    && friction_torque(samples, trial_omega, smoothing).length_squared()
-                        < gradient.length_squared())
-            {
-                chosen = Some((step, trial));
-                break;
-            }
-            step *= 0.5;
-        }
-        let stage_done = match chosen {
-            Some((step, trial)) => {
-                power = trial;
-                let delta = direction * step;
-                omega += delta;
-                let tolerance = if last_stage {
-                    settings.tolerance
-                } else {
-                    CONTINUATION_STAGE_TOLERANCE
-                };
-                delta.length() <= tolerance * omega.length().max(omega_floor)
-            }
-            // No decrease is measurable any more: ω is at this stage's minimum.
-            None => true,
-        };
-        if stage_done {
-            if last_stage {
-                converged = true;
-                break;
-            }
-            smoothing = final_smoothing.max(smoothing * CONTINUATION_FACTOR);
-            power = smoothed_power(samples, omega, smoothing);
-        }
-    }
-    Minimum {
-        omega_rad_s: omega,
-        iterations,
-        converged,
-        smoothing_mm_s: final_smoothing,
-    }
 }
 
 /// The paper's averaging model (MODEL.md §3): ω_i = q × u / |q|², r = |q|,

@@ -146,3 +146,35 @@ mod tests {
         }
     }
 }
+
+/// Solves the symmetric positive definite n×n system H x = r by Cholesky; `None` if H is
+/// not positive definite.
+pub fn cholesky_solve(
+    h: &[[f64; MAX_UNKNOWNS]; MAX_UNKNOWNS],
+    r: &[f64; MAX_UNKNOWNS],
+    n: usize,
+) -> Option<[f64; MAX_UNKNOWNS]> {
+    let mut l = [[0.0; MAX_UNKNOWNS]; MAX_UNKNOWNS];
+    for i in 0..n {
+        for j in 0..=i {
+            let sum = h[i][j] - (0..j).map(|k| l[i][k] * l[j][k]).sum::<f64>();
+            if i == j {
+                if sum <= 0.0 {
+                    return None;
+                }
+                l[i][i] = sum.sqrt();
+            } else {
+                l[i][j] = sum / l[j][j];
+            }
+        }
+    }
+    let mut y = [0.0; MAX_UNKNOWNS];
+    for i in 0..n {
+        y[i] = (r[i] - (0..i).map(|k| l[i][k] * y[k]).sum::<f64>()) / l[i][i];
+    }
+    let mut x = [0.0; MAX_UNKNOWNS];
+    for i in (0..n).rev() {
+        x[i] = (y[i] - (i + 1..n).map(|k| l[k][i] * x[k]).sum::<f64>()) / l[i][i];
+    }
+    Some(x)
+}

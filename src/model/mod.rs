@@ -4,6 +4,7 @@
 pub mod equilibrium;
 pub mod layout;
 pub mod linalg;
+pub mod min_power;
 pub mod minimiser_set;
 pub mod ring;
 pub mod shape;

@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 use ringsweep::engine::{Backend, BackendChoice};
-use ringsweep::model::{RingSpec, Shape};
+use ringsweep::model::{ContactModel, Layout, RingSpec, Shape};
 use ringsweep::rng::SplitMix64;
 
 /// A ring with the paper's belt and unit force.
@@ -42,6 +42,61 @@ pub fn random_shape(rng: &mut SplitMix64) -> Shape {
         _ => Shape::Ellipsoid {
             half_extents_mm: extents(rng),
         },
+    }
+}
+
+/// What [`random_layout`] draws beyond directions, tilts (0–90°), forces (0.5–2 N) and
+/// frictions (0.3–1.2): ring counts and the ranges of the belt width and speed limit
+/// (`None`: the paper's 18 mm and 10 mm/s).
+#[derive(Clone, Copy, Debug)]
+pub struct LayoutDraw {
+    /// Fewest and most rings.
+    pub rings: (usize, usize),
+    /// Range of the belt width (mm).
+    pub belt_width_mm: Option<(f64, f64)>,
+    /// Range of the belt speed limit (mm/s).
+    pub max_speed_mm_s: Option<(f64, f64)>,
+}
+
+impl Default for LayoutDraw {
+    fn default() -> Self {
+        Self {
+            rings: (2, 4),
+            belt_width_mm: None,
+            max_speed_mm_s: None,
+        }
+    }
+}
+
+/// The one random-layout builder of the tests: random rings on `shape` with `contact`,
+/// drawn again until the layout is valid (every ray meets the object).
+pub fn random_layout(
+    rng: &mut SplitMix64,
+    shape: Shape,
+    contact: ContactModel,
+    draw: LayoutDraw,
+) -> Layout {
+    let (fewest, most) = draw.rings;
+    loop {
+        let count = fewest + rng.below(most - fewest + 1);
+        let rings = (0..count)
+            .map(|_| RingSpec {
+                direction: rng.unit_vector(),
+                finger_axis: rng.unit_vector(),
+                tilt_deg: rng.range(0.0, 90.0),
+                normal_force_n: rng.range(0.5, 2.0),
+                friction: rng.range(0.3, 1.2),
+                belt_width_mm: draw
+                    .belt_width_mm
+                    .map_or(18.0, |(lo, hi)| rng.range(lo, hi)),
+                max_speed_mm_s: draw
+                    .max_speed_mm_s
+                    .map_or(10.0, |(lo, hi)| rng.range(lo, hi)),
+            })
+            .collect();
+        if let Ok(layout) = Layout::new(shape, rings, contact) {
+            return layout;
+        }
     }
 }
 
