@@ -61,5 +61,5 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             best = max(best, sqrt(max(1.0 - m * m, 0.0)));
         }
     }
-    atomicMax(&stats[setup_local * STATS_PER_SETUP + 3u], bitcast<u32>(best));
+    atomicMax(&stats[setup_local * STATS_PER_SETUP + STAT_ORTHOGONALITY], bitcast<u32>(best));
 }

@@ -610,8 +610,8 @@ fn record_translation(setup_local: u32, setup: Setup, omega: vec3<f32>, velocity
     atomicMax(&translation_bits[base + healpix_pixel(params.nside, -direction)], bits);
     if (length(omega) * setup.max_radius_mm <= PURE_TRANSLATION_REL * speed) {
         let stat = setup_local * STATS_PER_SETUP;
-        atomicAdd(&stats[stat + 4u], 1u);
-        atomicMax(&stats[stat + 5u], bits);
+        atomicAdd(&stats[stat + STAT_PURE_TRANSLATIONS], 1u);
+        atomicMax(&stats[stat + STAT_PURE_TRANSLATION_SPEED_MAX], bits);
     }
 }
 
@@ -674,14 +674,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
             atomicMax(&unambiguous_bits[pixel_minus], bits);
         }
     } else {
-        atomicAdd(&stats[stat], 1u);
+        atomicAdd(&stats[stat + STAT_STALLED], 1u);
     }
     if (!outcome.converged) {
-        atomicAdd(&stats[stat + 1u], 1u);
+        atomicAdd(&stats[stat + STAT_UNCONVERGED], 1u);
     }
-    atomicMax(&stats[stat + 2u], outcome.iterations);
+    atomicMax(&stats[stat + STAT_MAX_ITERATIONS], outcome.iterations);
     if (outcome.ambiguity_deg > AMBIGUOUS_SOLVE_DEG) {
-        atomicAdd(&stats[stat + 6u], 1u);
+        atomicAdd(&stats[stat + STAT_AMBIGUOUS], 1u);
     }
     evals[local] = eval;
 }

@@ -8,12 +8,13 @@ use crate::gpu::detour::DetourKernel;
 use crate::gpu::sweep::{BatchRun, SweepKernels};
 use crate::gpu::{GpuContext, GpuError};
 use crate::preset::{DetourConfig, DirectionVariation, Preset, TiltSweep};
-use crate::sweep::coverage::run_batch_cpu_until;
+use crate::sweep::cpu::batch::run_batch_cpu_until;
+use crate::sweep::cpu::detour::{solve_detours_cpu, solve_detours_cpu_until};
 use crate::sweep::detour::{
     CostWeights, DetourField, DetourProblem, DetourSetup, DetourStats, ReachableAxis, So3Grid,
-    detour_map, detour_stats, solve_detours_cpu, solve_detours_cpu_until,
+    detour_map, detour_stats,
 };
-use crate::sweep::plan::{PlanError, SetupResult, SweepPlan};
+use crate::sweep::schedule::{PlanError, SetupResult, SweepSchedule};
 
 /// Which backend the user asked for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -43,7 +44,7 @@ impl BackendChoice {
 pub enum Backend {
     /// A wgpu device with the sweep kernels.
     Gpu {
-        /// Device.
+        /// The adapter, device and queue.
         ctx: GpuContext,
         /// Compiled sweep kernels.
         kernels: SweepKernels,
@@ -67,9 +68,15 @@ pub enum EngineError {
     #[error(transparent)]
     Plan(#[from] PlanError),
     /// The consumer of results failed (e.g. writing output).
-    #[error("{0}")]
-    Sink(String),
+    #[error(transparent)]
+    Sink(SinkError),
+    /// A sweep of one setup yielded none.
+    #[error("the sweep returned no setup")]
+    NoSetup,
 }
+
+/// Why the consumer of a sweep's results failed: its own error.
+pub type SinkError = Box<dyn std::error::Error + Send + Sync>;
 
 impl Backend {
     /// Opens the backend; with `Auto` and no adapter, returns the CPU twin and a warning.
@@ -166,11 +173,11 @@ pub enum SweepStatus {
 /// the refinement adds solves, so after every batch it is projected from the solves per
 /// setup so far (never below what is done).
 pub fn run_sweep(
-    plan: &SweepPlan,
+    plan: &SweepSchedule,
     backend: &Backend,
     cancel: &AtomicBool,
     progress: &mut dyn FnMut(u64, u64),
-    on_setup: &mut dyn FnMut(SetupResult) -> Result<(), String>,
+    on_setup: &mut dyn FnMut(SetupResult) -> Result<(), SinkError>,
 ) -> Result<SweepStatus, EngineError> {
     let started = Instant::now();
     let mut total = plan.total_solves();
@@ -246,7 +253,7 @@ pub struct DetourOutcome {
 
 /// Detour costs of one swept setup on `backend`.
 pub fn detours_for(
-    plan: &SweepPlan,
+    plan: &SweepSchedule,
     backend: &Backend,
     result: &SetupResult,
     config: &DetourConfig,
@@ -258,7 +265,7 @@ pub fn detours_for(
 
 /// [`detours_for`], polling `cancel` during the value iteration: `None` when it was set.
 pub fn detours_for_until(
-    plan: &SweepPlan,
+    plan: &SweepSchedule,
     backend: &Backend,
     result: &SetupResult,
     config: &DetourConfig,
@@ -299,7 +306,7 @@ pub fn detours_for_until(
 /// plans with them (`None`: nothing is reachable), polling `cancel` during the value
 /// iteration: the outer `None` when it was set.
 pub fn detour_field_until(
-    plan: &SweepPlan,
+    plan: &SweepSchedule,
     backend: &Backend,
     result: &SetupResult,
     config: &DetourConfig,
@@ -354,9 +361,9 @@ pub fn own_setup_preset(preset: &Preset) -> Preset {
 pub fn sweep_own_setup(
     preset: &Preset,
     backend: &Backend,
-) -> Result<(SweepPlan, SetupResult), EngineError> {
+) -> Result<(SweepSchedule, SetupResult), EngineError> {
     let own = own_setup_preset(preset);
-    let plan = own.sweep_plan(own.equilibrium)?;
+    let plan = own.sweep_schedule(own.equilibrium)?;
     let mut result = None;
     run_sweep(
         &plan,
@@ -368,8 +375,7 @@ pub fn sweep_own_setup(
             Ok(())
         },
     )?;
-    let result =
-        result.ok_or_else(|| EngineError::Sink("the sweep returned no setup".to_owned()))?;
+    let result = result.ok_or(EngineError::NoSetup)?;
     Ok((plan, result))
 }
 
@@ -377,7 +383,7 @@ pub fn sweep_own_setup(
 pub fn own_setup(
     preset: &Preset,
     backend: &Backend,
-) -> Result<(SweepPlan, SetupResult, DetourOutcome), EngineError> {
+) -> Result<(SweepSchedule, SetupResult, DetourOutcome), EngineError> {
     let (plan, result) = sweep_own_setup(preset, backend)?;
     let detours = detours_for(&plan, backend, &result, &own_setup_preset(preset).detour)?;
     Ok((plan, result, detours))

@@ -3,11 +3,11 @@
 //! folder and moved into place only when the sweep has finished (manifest.json last).
 
 use std::fs::{self, File};
-use std::io::{BufWriter, Seek, SeekFrom, Write};
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use crate::preset::Preset;
-use crate::sweep::plan::SetupResult;
+use crate::sweep::schedule::SetupResult;
 
 /// Writing output failed. Its text names the action and the path; the OS error is its
 /// source (printed once by an error-chain printer, or by `crate::error_chain`).
@@ -18,8 +18,8 @@ pub struct OutputError {
     pub action: &'static str,
     /// The file or folder.
     pub path: String,
-    /// The OS error.
-    pub source: std::io::Error,
+    /// Why: the OS error, or what else went wrong.
+    pub source: Box<dyn std::error::Error + Send + Sync>,
 }
 
 fn io_error<'a>(
@@ -29,15 +29,28 @@ fn io_error<'a>(
     move |source| OutputError {
         action,
         path: path.display().to_string(),
-        source,
+        source: Box::new(source),
     }
 }
 
-/// An .npy file of f32 rows, streamed; the header's row count is patched at the end.
+/// An .npy file was closed with fewer or more rows than its header declares.
+#[derive(Debug, thiserror::Error)]
+#[error("{written} rows written of the {declared} its header declares")]
+pub struct IncompleteNpy {
+    /// Rows written.
+    pub written: u64,
+    /// Rows the header declares.
+    pub declared: u64,
+}
+
+/// An .npy file of `rows` × `columns` f32, streamed row by row; its header, written
+/// first, declares the final shape, and [`NpyWriter::finish`] refuses a file that did not
+/// get every row.
 pub struct NpyWriter {
     file: BufWriter<File>,
     path: PathBuf,
     columns: usize,
+    rows_declared: u64,
     rows: u64,
 }
 
@@ -58,15 +71,16 @@ fn npy_header(rows: u64, columns: usize) -> Vec<u8> {
 }
 
 impl NpyWriter {
-    /// Creates `path` for rows of `columns` f32 values.
-    pub fn create(path: &Path, columns: usize) -> Result<Self, OutputError> {
+    /// Creates `path` for `rows` rows of `columns` f32 values.
+    pub fn create(path: &Path, rows: u64, columns: usize) -> Result<Self, OutputError> {
         let mut file = BufWriter::new(File::create(path).map_err(io_error("cannot create", path))?);
-        file.write_all(&npy_header(0, columns))
+        file.write_all(&npy_header(rows, columns))
             .map_err(io_error("cannot write", path))?;
         Ok(Self {
             file,
             path: path.to_owned(),
             columns,
+            rows_declared: rows,
             rows: 0,
         })
     }
@@ -83,18 +97,23 @@ impl NpyWriter {
         Ok(())
     }
 
-    /// Writes the final row count and closes the file.
-    pub fn finish(mut self) -> Result<(), OutputError> {
-        let path = self.path.clone();
-        self.file.flush().map_err(io_error("cannot write", &path))?;
-        let mut file = self
+    /// Closes the file, which must hold every row its header declares.
+    pub fn finish(self) -> Result<(), OutputError> {
+        let path = self.path;
+        if self.rows != self.rows_declared {
+            return Err(OutputError {
+                action: "incomplete",
+                path: path.display().to_string(),
+                source: Box::new(IncompleteNpy {
+                    written: self.rows,
+                    declared: self.rows_declared,
+                }),
+            });
+        }
+        let file = self
             .file
             .into_inner()
             .map_err(|e| io_error("cannot write", &path)(e.into_error()))?;
-        file.seek(SeekFrom::Start(0))
-            .map_err(io_error("cannot write", &path))?;
-        file.write_all(&npy_header(self.rows, self.columns))
-            .map_err(io_error("cannot write", &path))?;
         file.sync_all().map_err(io_error("cannot write", &path))
     }
 }
@@ -205,12 +224,15 @@ pub enum SetupFigure<'a> {
     },
 }
 
+/// Why a figure could not be drawn or written (the writer's own error, as its source).
+pub type FigureError = Box<dyn std::error::Error + Send + Sync>;
+
 /// Draws a [`SetupFigure`] into a PNG file (the app's egui figures, `ui::figures`).
-pub type FigureWriter = Box<dyn FnMut(&SetupFigure, &Path) -> Result<(), String> + Send>;
+pub type FigureWriter = Box<dyn FnMut(&SetupFigure, &Path) -> Result<(), FigureError> + Send>;
 
 /// A setup's detour numbers for the summary and the maps.
 pub struct DetourRow<'a> {
-    /// Statistics.
+    /// The detour statistics of the setup (its summary columns).
     pub stats: &'a crate::sweep::detour::DetourStats,
     /// ρ at 90° per map pixel.
     pub map_90: &'a [f32],
@@ -224,18 +246,12 @@ pub struct DetourRow<'a> {
 /// (the first ones of the sweep, whichever shard computes them).
 pub const DETOUR_FIGURES: u64 = 8;
 
-fn fmt_f64(x: f64) -> String {
-    if x.is_finite() {
-        format!("{x}")
-    } else {
-        String::new()
-    }
-}
-
 impl SweepWriter {
-    /// Prepares `out_dir` (created if missing) and a staging folder inside it.
+    /// Prepares `out_dir` (created if missing) and a staging folder inside it, for
+    /// `setups` setups.
     pub fn create(
         out_dir: &Path,
+        setups: u64,
         labels: &[String],
         pixels: usize,
         detour_map_pixels: Option<usize>,
@@ -250,38 +266,29 @@ impl SweepWriter {
         };
         let mut json = create("summary.json")?;
         let mut csv = create("summary.csv")?;
-        let coverage = NpyWriter::create(&staging.join("coverage.npy"), pixels)?;
+        let coverage = NpyWriter::create(&staging.join("coverage.npy"), setups, pixels)?;
         let coverage_unambiguous =
-            NpyWriter::create(&staging.join("coverage_unambiguous.npy"), pixels)?;
-        let energy = NpyWriter::create(&staging.join("energy.npy"), pixels)?;
+            NpyWriter::create(&staging.join("coverage_unambiguous.npy"), setups, pixels)?;
+        let energy = NpyWriter::create(&staging.join("energy.npy"), setups, pixels)?;
         let json_path = staging.join("summary.json");
         json.write_all(b"{\"setups\": [")
             .map_err(io_error("cannot write", &json_path))?;
-        let mut header = vec!["setup".to_owned()];
-        header.extend(labels.iter().map(|l| format!("tilt_deg_{l}")));
-        for l in labels {
-            for axis in ["x", "y", "z"] {
-                header.push(format!("direction_{l}_{axis}"));
-            }
-        }
-        header.extend(METRIC_COLUMNS.iter().map(|s| s.to_string()));
-        if detour_map_pixels.is_some() {
-            header.extend(DETOUR_COLUMNS.iter().map(|s| s.to_string()));
-        }
-        if twist {
-            header.extend(TRANSLATION_COLUMNS.iter().map(|s| s.to_string()));
-        }
+        let header = SummaryRow::columns(labels, detour_map_pixels.is_some(), twist);
         let csv_path = staging.join("summary.csv");
         write_csv_record(&mut csv, &header).map_err(io_error("cannot write", &csv_path))?;
         let detour_maps = match detour_map_pixels {
             Some(n) => Some([
-                NpyWriter::create(&staging.join("detour_90.npy"), n)?,
-                NpyWriter::create(&staging.join("detour_180.npy"), n)?,
+                NpyWriter::create(&staging.join("detour_90.npy"), setups, n)?,
+                NpyWriter::create(&staging.join("detour_180.npy"), setups, n)?,
             ]),
             None => None,
         };
         let translation = if twist {
-            Some(NpyWriter::create(&staging.join("translation.npy"), pixels)?)
+            Some(NpyWriter::create(
+                &staging.join("translation.npy"),
+                setups,
+                pixels,
+            )?)
         } else {
             None
         };
@@ -310,10 +317,10 @@ impl SweepWriter {
 
     fn write_figure(&mut self, figure: &SetupFigure, path: &Path) -> Result<(), OutputError> {
         match &mut self.figures {
-            Some(write) => write(figure, path).map_err(|message| OutputError {
+            Some(write) => write(figure, path).map_err(|source| OutputError {
                 action: "cannot write",
                 path: path.display().to_string(),
-                source: std::io::Error::other(message),
+                source,
             }),
             None => Ok(()),
         }
@@ -325,87 +332,16 @@ impl SweepWriter {
         result: &SetupResult,
         detour: Option<DetourRow>,
     ) -> Result<(), OutputError> {
-        let m = &result.metrics;
-        let mut object = serde_json::json!({
-            "setup": result.setup.index,
-            "tilt_deg": result.setup.tilt_deg,
-            "directions": result.setup.directions.iter().map(|d| d.to_array()).collect::<Vec<_>>(),
-            "labels": self.labels,
-            "coverage_2deg": m.coverage_2deg,
-            "coverage_5deg": m.coverage_5deg,
-            "coverage_10deg": m.coverage_10deg,
-            "max_gap_deg": m.max_gap_deg,
-            "orthogonality": m.orthogonality,
-            "axis_speed_max_rad_s": m.axis_speed_max_rad_s,
-            "axis_speed_mean_rad_s": m.axis_speed_mean_rad_s,
-            "stall_fraction": m.stall_fraction,
-            "unconverged_fraction": m.unconverged_fraction,
-            "max_iterations": m.max_iterations,
-            "reached_pixels": m.reached_pixels,
-            "ambiguous_fraction": m.ambiguous_fraction,
-            "ambiguous_only_pixels": m.ambiguous_only_pixels,
-            "speed_samples_used": m.refinement.speed_samples_used,
-            "refine_levels": m.refinement.levels,
-            "converged": m.refinement.converged,
-            "coverage_change": m.refinement.coverage_change,
-            "max_gap_change_deg": m.refinement.max_gap_change_deg,
-            "energy_per_rad_mean_mj": m.energy_per_rad_mean_mj,
-            "energy_per_rad_median_mj": m.energy_per_rad_median_mj,
-        });
-        if let (Some(d), Some(map)) = (&detour, object.as_object_mut())
-            && let Ok(serde_json::Value::Object(stats)) = serde_json::to_value(d.stats)
-        {
-            map.extend(stats);
-        }
-        if let (Some(t), Some(map)) = (&m.translation, object.as_object_mut())
-            && let Ok(serde_json::Value::Object(fields)) = serde_json::to_value(t)
-        {
-            map.extend(fields);
-        }
+        let row = SummaryRow::new(result, &self.labels, detour.as_ref().map(|d| *d.stats));
         let json_path = self.staging.join("summary.json");
         let separator = if self.rows == 0 { "\n  " } else { ",\n  " };
+        let object = serde_json::to_value(&row).map_err(|e| OutputError {
+            action: "cannot write",
+            path: json_path.display().to_string(),
+            source: Box::new(e),
+        })?;
         write!(self.json, "{separator}{object}").map_err(io_error("cannot write", &json_path))?;
-        let mut row = vec![result.setup.index.to_string()];
-        row.extend(result.setup.tilt_deg.iter().map(|t| fmt_f64(*t)));
-        for d in &result.setup.directions {
-            row.extend(d.to_array().iter().map(|x| fmt_f64(*x)));
-        }
-        row.extend([
-            fmt_f64(m.coverage_2deg),
-            fmt_f64(m.coverage_5deg),
-            fmt_f64(m.coverage_10deg),
-            m.max_gap_deg.map(fmt_f64).unwrap_or_default(),
-            fmt_f64(m.orthogonality),
-            fmt_f64(m.axis_speed_max_rad_s),
-            fmt_f64(m.axis_speed_mean_rad_s),
-            fmt_f64(m.stall_fraction),
-            fmt_f64(m.unconverged_fraction),
-            m.max_iterations.to_string(),
-            m.reached_pixels.to_string(),
-            fmt_f64(m.ambiguous_fraction),
-            m.ambiguous_only_pixels.to_string(),
-            m.refinement.speed_samples_used.to_string(),
-            m.refinement.levels.to_string(),
-            m.refinement.converged.to_string(),
-            fmt_f64(m.refinement.coverage_change),
-            fmt_f64(m.refinement.max_gap_change_deg),
-            m.energy_per_rad_mean_mj.map(fmt_f64).unwrap_or_default(),
-            m.energy_per_rad_median_mj.map(fmt_f64).unwrap_or_default(),
-        ]);
         if let Some(d) = &detour {
-            let opt = |x: Option<f64>| x.map(fmt_f64).unwrap_or_default();
-            let s = d.stats;
-            row.extend([
-                opt(s.detour_mean),
-                opt(s.detour_median),
-                opt(s.detour_p95),
-                opt(s.detour_max),
-                fmt_f64(s.direct_fraction),
-                fmt_f64(s.unreachable_fraction),
-                s.detour_sweeps.to_string(),
-                fmt_f64(s.detour_final_change),
-                fmt_f64(s.ambiguous_axis_fraction),
-            ]);
             if let Some([m90, m180]) = &mut self.detour_maps {
                 m90.push_row(d.map_90)?;
                 m180.push_row(d.map_180)?;
@@ -434,14 +370,6 @@ impl SweepWriter {
                 self.write_figure(&figure, &path)?;
             }
         }
-        if let Some(t) = &m.translation {
-            row.extend([
-                fmt_f64(t.pure_translation_fraction),
-                fmt_f64(t.pure_translation_speed_max_mm_s),
-                fmt_f64(t.translation_speed_max_mm_s),
-                t.translation_pixels.to_string(),
-            ]);
-        }
         if let (Some(writer), Some(speeds)) =
             (&mut self.translation, &result.translation_speed_mm_s)
         {
@@ -460,7 +388,8 @@ impl SweepWriter {
             }
         }
         let csv_path = self.staging.join("summary.csv");
-        write_csv_record(&mut self.csv, &row).map_err(io_error("cannot write", &csv_path))?;
+        write_csv_record(&mut self.csv, &row.cells())
+            .map_err(io_error("cannot write", &csv_path))?;
         self.coverage.push_row(&result.map_speed_rad_s)?;
         self.coverage_unambiguous
             .push_row(&result.unambiguous_speed_rad_s)?;
@@ -591,11 +520,10 @@ pub fn npy_shape(bytes: &[u8]) -> Option<(u64, usize)> {
 /// doubled), written by the csv crate.
 pub fn write_csv_record(out: &mut impl Write, fields: &[String]) -> std::io::Result<()> {
     let mut writer = csv::WriterBuilder::new().from_writer(Vec::new());
-    writer.write_record(fields).map_err(std::io::Error::other)?;
-    let bytes = writer
-        .into_inner()
-        .map_err(|e| std::io::Error::other(e.to_string()))?;
-    out.write_all(&bytes)
+    writer.write_record(fields)?;
+    let bytes = writer.into_inner().map_err(|e| e.into_error())?;
+    out.write_all(&bytes)?;
+    Ok(())
 }
 
 /// A whole CSV table (header and rows) as bytes, quoted as [`write_csv_record`] does.
@@ -632,54 +560,375 @@ pub fn is_sweep_output(name: &str) -> bool {
         || numbered("translation_setup_")
 }
 
-/// Twist-mode columns of summary.csv, after the detour columns.
-pub const TRANSLATION_COLUMNS: [&str; 4] = [
-    "pure_translation_fraction",
-    "pure_translation_speed_max_mm_s",
-    "translation_speed_max_mm_s",
-    "translation_pixels",
-];
+/// One setup's row of summary.json and summary.csv: the one definition of both files'
+/// keys, columns and values. JSON: an object per setup (keys sorted); CSV: the fields in
+/// this order, the per-ring arrays spread over one column per ring
+/// (`tilt_deg_<label>`, `direction_<label>_<x|y|z>`), empty cells for missing or
+/// non-finite values.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct SummaryRow {
+    /// Setup index in the whole sweep.
+    pub setup: u64,
+    /// Tilt per ring (degrees).
+    pub tilt_deg: Vec<f64>,
+    /// Contact direction per ring (hand frame, unit).
+    pub directions: Vec<[f64; 3]>,
+    /// Ring labels (JSON only; the CSV names its per-ring columns with them).
+    pub labels: Vec<String>,
+    /// The metrics (their refinement flattened in).
+    #[serde(flatten)]
+    pub metrics: crate::sweep::coverage::SetupMetrics,
+    /// The detour statistics, when the sweep computes detours.
+    #[serde(flatten)]
+    pub detour: Option<crate::sweep::detour::DetourStats>,
+    /// Twist mode's translation results.
+    #[serde(flatten)]
+    pub translation: Option<crate::sweep::coverage::TranslationMetrics>,
+}
 
-/// Detour columns of summary.csv, after the metric columns, when detours are computed.
-pub const DETOUR_COLUMNS: [&str; 9] = [
-    "detour_mean",
-    "detour_median",
-    "detour_p95",
-    "detour_max",
-    "direct_fraction",
-    "unreachable_fraction",
-    "detour_sweeps",
-    "detour_final_change",
-    "ambiguous_axis_fraction",
-];
+impl SummaryRow {
+    /// The row of `result`, with its detour statistics when the sweep computes them.
+    pub fn new(
+        result: &SetupResult,
+        labels: &[String],
+        detour: Option<crate::sweep::detour::DetourStats>,
+    ) -> Self {
+        Self {
+            setup: result.setup.index,
+            tilt_deg: result.setup.tilt_deg.clone(),
+            directions: result
+                .setup
+                .directions
+                .iter()
+                .map(|d| d.to_array())
+                .collect(),
+            labels: labels.to_vec(),
+            metrics: result.metrics,
+            detour,
+            translation: result.metrics.translation,
+        }
+    }
 
-/// Metric columns of summary.csv (after setup, tilts and directions).
-pub const METRIC_COLUMNS: [&str; 20] = [
-    "coverage_2deg",
-    "coverage_5deg",
-    "coverage_10deg",
-    "max_gap_deg",
-    "orthogonality",
-    "axis_speed_max_rad_s",
-    "axis_speed_mean_rad_s",
-    "stall_fraction",
-    "unconverged_fraction",
-    "max_iterations",
-    "reached_pixels",
-    "ambiguous_fraction",
-    "ambiguous_only_pixels",
-    "speed_samples_used",
-    "refine_levels",
-    "converged",
-    "coverage_change",
-    "max_gap_change_deg",
-    "energy_per_rad_mean_mj",
-    "energy_per_rad_median_mj",
-];
+    /// The CSV header of a sweep with these ring labels, with or without detour and
+    /// translation columns.
+    pub fn columns(labels: &[String], detours: bool, twist: bool) -> Vec<String> {
+        let template = Self {
+            tilt_deg: vec![0.0; labels.len()],
+            directions: vec![[0.0; 3]; labels.len()],
+            labels: labels.to_vec(),
+            detour: detours.then(crate::sweep::detour::DetourStats::nothing_reachable),
+            translation: twist.then_some(crate::sweep::coverage::TranslationMetrics {
+                pure_translation_fraction: 0.0,
+                pure_translation_speed_max_mm_s: 0.0,
+                translation_speed_max_mm_s: 0.0,
+                translation_pixels: 0,
+            }),
+            ..Self::default()
+        };
+        template
+            .fields()
+            .into_iter()
+            .map(|(name, _)| name)
+            .collect()
+    }
+
+    /// The CSV cells, in the order of [`SummaryRow::columns`].
+    pub fn cells(&self) -> Vec<String> {
+        self.fields().into_iter().map(|(_, cell)| cell).collect()
+    }
+
+    /// (column, cell) pairs in field order, per-ring arrays spread over their rings.
+    fn fields(&self) -> Vec<(String, String)> {
+        let mut fields = Vec::new();
+        for (key, value) in ordered_fields(self) {
+            match (key.as_str(), value) {
+                ("labels", _) => {}
+                ("tilt_deg", serde_json::Value::Array(tilts)) => {
+                    for (label, tilt) in self.labels.iter().zip(&tilts) {
+                        fields.push((format!("tilt_deg_{label}"), csv_cell(tilt)));
+                    }
+                }
+                ("directions", serde_json::Value::Array(directions)) => {
+                    for (label, direction) in self.labels.iter().zip(&directions) {
+                        for (axis, x) in ["x", "y", "z"]
+                            .iter()
+                            .zip(direction.as_array().into_iter().flatten())
+                        {
+                            fields.push((format!("direction_{label}_{axis}"), csv_cell(x)));
+                        }
+                    }
+                }
+                (_, value) => fields.push((key.clone(), csv_cell(&value))),
+            }
+        }
+        fields
+    }
+}
+
+/// A JSON value as a CSV cell: numbers as Rust prints them (`1`, not `1.0`), nothing for
+/// null (a missing or non-finite value).
+fn csv_cell(value: &serde_json::Value) -> String {
+    match value {
+        serde_json::Value::Null => String::new(),
+        serde_json::Value::Number(n) => match (n.as_u64(), n.as_i64(), n.as_f64()) {
+            (Some(u), _, _) => u.to_string(),
+            (None, Some(i), _) => i.to_string(),
+            (None, None, Some(x)) => x.to_string(),
+            _ => n.to_string(),
+        },
+        serde_json::Value::Bool(b) => b.to_string(),
+        serde_json::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// The top-level fields of `value`'s JSON object in serialisation order (serde_json's
+/// `Value` sorts keys).
+fn ordered_fields(value: &impl serde::Serialize) -> Vec<(String, serde_json::Value)> {
+    struct Ordered(Vec<(String, serde_json::Value)>);
+    impl<'de> serde::Deserialize<'de> for Ordered {
+        fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            struct Visitor;
+            impl<'de> serde::de::Visitor<'de> for Visitor {
+                type Value = Ordered;
+                fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                    f.write_str("an object")
+                }
+                fn visit_map<A: serde::de::MapAccess<'de>>(
+                    self,
+                    mut map: A,
+                ) -> Result<Ordered, A::Error> {
+                    let mut fields = Vec::new();
+                    while let Some(entry) = map.next_entry()? {
+                        fields.push(entry);
+                    }
+                    Ok(Ordered(fields))
+                }
+            }
+            d.deserialize_map(Visitor)
+        }
+    }
+    serde_json::to_string(value)
+        .ok()
+        .and_then(|text| serde_json::from_str::<Ordered>(&text).ok())
+        .map(|o| o.0)
+        .unwrap_or_default()
+}
+
+/// The manifest.json of a sweep folder: what was swept, how, and what each .npy file
+/// holds. The one manifest format: `ringsweep sweep` writes it, and so does the explorer's
+/// results export (with [`ExportInfo`] added).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Manifest {
+    /// Preset name.
+    pub preset: String,
+    /// Where the preset came from (`bundled:<name>` or its path).
+    pub preset_origin: String,
+    /// FNV-1a hash of the preset's TOML (as swept: the file, or the edited layout).
+    pub preset_hash_fnv1a64: String,
+    /// ringsweep's version.
+    pub ringsweep_version: &'static str,
+    /// `gpu` or `cpu`.
+    pub backend: String,
+    /// The adapter (GPU name and driver, or the CPU twin's threads).
+    pub adapter: String,
+    /// Equilibrium model.
+    pub model: &'static str,
+    /// Seed of the speed samples.
+    pub seed: u64,
+    /// Setups in this folder.
+    pub setups: u64,
+    /// Setups of the whole sweep (all shards).
+    pub setups_total: u64,
+    /// Which shard this folder holds (`null`: the whole sweep).
+    pub shard: Option<ManifestShard>,
+    /// Speed samples per setup before refinement.
+    pub speed_samples_per_setup: u32,
+    /// Solves planned (setups × samples).
+    pub solves: u64,
+    /// HEALPix nside of the coverage maps.
+    pub nside: u32,
+    /// Coverage-map pixels.
+    pub pixels: u32,
+    /// HEALPix nside of the metric targets.
+    pub target_nside: u32,
+    /// Metric targets.
+    pub targets: usize,
+    /// Stall floor as a fraction of the natural angular speed.
+    pub stall_rel: f64,
+    /// Setups per GPU batch.
+    pub batch_setups: u32,
+    /// The detour settings, when detours are computed.
+    pub detour: Option<ManifestDetour>,
+    /// Wall time of the sweep (s).
+    pub wall_time_s: f64,
+    /// Solves run, refinement included.
+    pub solves_run: u64,
+    /// solves_run / wall_time_s.
+    pub solves_per_s: f64,
+    /// Whether the wall time includes the detour value iteration.
+    pub solves_per_s_includes_detours: bool,
+    /// coverage.npy.
+    pub coverage_npy: NpyDescription,
+    /// coverage_unambiguous.npy.
+    pub coverage_unambiguous_npy: NpyDescription,
+    /// energy.npy.
+    pub energy_npy: NpyDescription,
+    /// Written by the explorer: what it kept.
+    #[serde(flatten)]
+    pub export: Option<ExportInfo>,
+}
+
+/// The shard of a sharded sweep's folder.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct ManifestShard {
+    /// K of K/N.
+    pub index: u64,
+    /// N of K/N.
+    pub count: u64,
+    /// First setup of the shard.
+    pub first_setup: u64,
+    /// One past its last setup.
+    pub end_setup: u64,
+}
+
+/// The detour settings of a sweep.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ManifestDetour {
+    /// Rotation grid step (degrees).
+    pub grid_deg: f64,
+    /// HEALPix nside of the action axes.
+    pub axis_nside: u32,
+    /// Target rotations.
+    pub targets: u32,
+    /// Value-iteration sweep cap.
+    pub max_sweeps: u32,
+    /// HEALPix nside of the detour maps.
+    pub map_nside: u32,
+    /// What detour_90.npy and detour_180.npy hold.
+    pub detour_npy: &'static str,
+}
+
+/// Shape, type and meaning of one .npy file.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct NpyDescription {
+    /// (setups, pixels).
+    pub shape: [u64; 2],
+    /// Always float32.
+    pub dtype: &'static str,
+    /// What a value means, with its unit.
+    pub meaning: &'static str,
+}
+
+/// What the explorer's export adds to a manifest.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ExportInfo {
+    /// Whether the sweep had finished (not cancelled) when exported.
+    pub complete: bool,
+    /// `ringsweep gui`.
+    pub exported_by: &'static str,
+    /// Setups whose maps the explorer did not keep (their rows are NaN).
+    pub maps_dropped: usize,
+    /// What a dropped map's NaN rows mean.
+    pub maps_dropped_meaning: String,
+}
+
+/// How a sweep ran, for its manifest.
+#[derive(Clone, Debug)]
+pub struct SweepRun {
+    /// `gpu` or `cpu`.
+    pub backend: String,
+    /// The adapter's description.
+    pub adapter: String,
+    /// Setups of the whole sweep.
+    pub setups_total: u64,
+    /// The shard swept, if any.
+    pub shard: Option<crate::sweep::schedule::Shard>,
+    /// Wall time (s).
+    pub wall_time_s: f64,
+    /// Solves run, refinement included.
+    pub solves_run: u64,
+}
+
+impl Manifest {
+    /// The manifest of `plan` of `preset` (whose TOML hashes to `preset_hash`), run as
+    /// `run` says.
+    pub fn new(
+        preset: &Preset,
+        preset_hash: String,
+        plan: &crate::sweep::schedule::SweepSchedule,
+        run: SweepRun,
+    ) -> Self {
+        let detour = &preset.detour;
+        let npy = |meaning| NpyDescription {
+            shape: [plan.setup_count(), u64::from(plan.pixel_count())],
+            dtype: "float32",
+            meaning,
+        };
+        Self {
+            preset: preset.name.clone(),
+            preset_origin: preset.origin.clone(),
+            preset_hash_fnv1a64: preset_hash,
+            ringsweep_version: env!("CARGO_PKG_VERSION"),
+            backend: run.backend,
+            adapter: run.adapter,
+            model: plan.model.name(),
+            seed: plan.seed,
+            setups: plan.setup_count(),
+            setups_total: run.setups_total,
+            shard: run.shard.map(|s| ManifestShard {
+                index: s.index,
+                count: s.count,
+                first_setup: plan.setups.start,
+                end_setup: plan.setups.end,
+            }),
+            speed_samples_per_setup: plan.samples_per_setup,
+            solves: plan.total_solves(),
+            nside: plan.coverage.nside,
+            pixels: plan.pixel_count(),
+            target_nside: plan.coverage.target_nside,
+            targets: plan.cover.target_count(),
+            stall_rel: plan.coverage.stall_rel,
+            batch_setups: plan.batch_setups,
+            detour: detour.enabled.then_some(ManifestDetour {
+                grid_deg: detour.grid_deg,
+                axis_nside: detour.axis_nside,
+                targets: detour.targets,
+                max_sweeps: detour.max_sweeps,
+                map_nside: detour.map_nside,
+                detour_npy: "detour_90.npy and detour_180.npy: float32, setups x map pixels (nested HEALPix at map_nside), the detour factor of a 90 / 180 degree turn about each pixel's axis; NaN where unreachable",
+            }),
+            wall_time_s: run.wall_time_s,
+            solves_run: run.solves_run,
+            solves_per_s: run.solves_run as f64 / run.wall_time_s.max(1e-9),
+            solves_per_s_includes_detours: detour.enabled,
+            coverage_npy: npy("largest angular speed (rad/s) reached per setup (rows, summary order) and nested HEALPix pixel (columns); 0 where no axis reached"),
+            coverage_unambiguous_npy: npy("as coverage.npy, over the solves whose equilibrium is unique (equally good axes at most 1 degree apart); 0 where only ambiguous solves, or none, reach the axis"),
+            energy_npy: npy("least frictional energy per radian turned, P/|omega| (mJ/rad), over the speed samples whose axis lies in the pixel, per setup (rows) and nested HEALPix pixel (columns); NaN where no axis reached"),
+            export: None,
+        }
+    }
+
+    /// As JSON (keys sorted, as every manifest ringsweep writes).
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::to_value(self).unwrap_or_default()
+    }
+}
 
 /// Writes `preset` to `path` as TOML, atomically, after checking that the text loads back
 /// to the same object and rings (`preset::writer::checked_toml`).
-pub fn save_preset(preset: &Preset, path: &Path) -> Result<(), String> {
+pub fn save_preset(preset: &Preset, path: &Path) -> Result<(), SavePresetError> {
     let text = crate::preset::writer::checked_toml(preset, path)?;
-    write_atomically(path, text.as_bytes()).map_err(|e| crate::error_chain(&e))
+    Ok(write_atomically(path, text.as_bytes())?)
+}
+
+/// Saving a preset failed: its TOML, or the file.
+#[derive(Debug, thiserror::Error)]
+pub enum SavePresetError {
+    /// The TOML could not be made, or would not load back the same.
+    #[error(transparent)]
+    Toml(#[from] crate::preset::writer::PresetWriteError),
+    /// Writing the file failed.
+    #[error(transparent)]
+    Write(#[from] OutputError),
 }

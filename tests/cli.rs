@@ -3,6 +3,8 @@
 
 use std::process::{Command, Output};
 
+mod common;
+
 fn ringsweep(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_ringsweep"))
         .args(args)
@@ -209,36 +211,6 @@ fn temp_dir(name: &str) -> std::path::PathBuf {
     dir
 }
 
-/// Rows and columns from an .npy header (little-endian f32, C order).
-fn npy_shape(bytes: &[u8]) -> (usize, usize) {
-    assert_eq!(&bytes[..6], b"\x93NUMPY");
-    let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
-    let header = std::str::from_utf8(&bytes[10..10 + header_len]).unwrap();
-    assert!(
-        header.contains("'descr': '<f4'") && header.contains("'fortran_order': False"),
-        "{header}"
-    );
-    let shape = header
-        .split("'shape': (")
-        .nth(1)
-        .unwrap()
-        .split(')')
-        .next()
-        .unwrap();
-    let dims: Vec<usize> = shape
-        .split(',')
-        .filter(|s| !s.trim().is_empty())
-        .map(|s| s.trim().parse().unwrap())
-        .collect();
-    assert_eq!(
-        (10 + header_len) % 64,
-        0,
-        "header must align the data to 64 bytes"
-    );
-    assert_eq!(bytes.len(), 10 + header_len + dims[0] * dims[1] * 4);
-    (dims[0], dims[1])
-}
-
 const SMALL_SWEEP: &str = r#"
 name = "small-sweep"
 description = "two rings, three tilts"
@@ -322,13 +294,9 @@ fn sweep_writes_summary_coverage_detours_and_manifest() {
             setups[0]["energy_per_rad_median_mj"].as_f64().unwrap(),
         );
         assert!(median > 0.0 && mean > 0.0, "mean {mean} median {median}");
-        let energy = std::fs::read(results.join("energy.npy")).unwrap();
-        assert_eq!(npy_shape(&energy), (3, 12 * 32 * 32));
-        let row0: Vec<f32> = energy[ringsweep::output::NPY_HEADER_BYTES..]
-            .chunks_exact(4)
-            .take(12 * 32 * 32)
-            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-            .collect();
+        let (shape, energy) = common::read_npy(&results.join("energy.npy"));
+        assert_eq!(shape, (3, 12 * 32 * 32));
+        let row0: Vec<f32> = energy[..12 * 32 * 32].to_vec();
         let reached: Vec<f64> = row0
             .iter()
             .filter(|e| !e.is_nan())
@@ -352,10 +320,10 @@ fn sweep_writes_summary_coverage_detours_and_manifest() {
         assert_eq!(csv.lines().count(), 4);
         assert!(csv.lines().next().unwrap().contains("coverage_5deg,"));
         assert!(csv.lines().next().unwrap().contains("detour_mean"));
-        let (rows, columns) = npy_shape(&std::fs::read(results.join("coverage.npy")).unwrap());
+        let (rows, columns) = common::read_npy(&results.join("coverage.npy")).0;
         assert_eq!((rows, columns), (3, 12 * 32 * 32));
         assert_eq!(
-            npy_shape(&std::fs::read(results.join("coverage_unambiguous.npy")).unwrap()),
+            common::read_npy(&results.join("coverage_unambiguous.npy")).0,
             (3, 12 * 32 * 32)
         );
         let header = csv.lines().next().unwrap();
@@ -363,10 +331,7 @@ fn sweep_writes_summary_coverage_detours_and_manifest() {
             header.contains("ambiguous_fraction") && header.contains("ambiguous_axis_fraction")
         );
         for map in ["detour_90.npy", "detour_180.npy"] {
-            assert_eq!(
-                npy_shape(&std::fs::read(results.join(map)).unwrap()),
-                (3, 12 * 8 * 8)
-            );
+            assert_eq!(common::read_npy(&results.join(map)).0, (3, 12 * 8 * 8));
         }
         let manifest: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(results.join("manifest.json")).unwrap())
@@ -398,12 +363,7 @@ fn sweep_writes_summary_coverage_detours_and_manifest() {
             .unwrap()
             .to_rgb8();
         assert_eq!(figure.dimensions(), (1600, 640));
-        let colours: std::collections::HashSet<[u8; 3]> = figure.pixels().map(|p| p.0).collect();
-        assert!(
-            colours.len() > 20,
-            "the figure is nearly blank: {} colours",
-            colours.len()
-        );
+        common::assert_drawn(&figure, "detour_setup_1.png");
     }
     std::fs::remove_dir_all(&out).unwrap();
 }
@@ -588,6 +548,7 @@ fn compare_writes_both_tables_and_the_figure_and_reuses_its_cache() {
     assert!(md.contains("| two-rings-sphere | 2 |") && md.contains("| three-rings-sphere | 3 |"));
     let figure = image::open(out.join("compare.png")).unwrap().to_rgb8();
     assert_eq!(figure.width(), 1600);
+    common::assert_drawn(&figure, "compare.png");
     let second = ringsweep(&args);
     assert!(second.status.success());
     assert!(
@@ -619,6 +580,7 @@ fn models_maps_the_gap_between_the_two_equilibria() {
     );
     let figure = image::open(out.join("models.png")).unwrap().to_rgb8();
     assert_eq!(figure.dimensions(), (1600, 720));
+    common::assert_drawn(&figure, "models.png");
     let two = ringsweep(&["models", "two-rings-sphere", "--out", out.to_str().unwrap()]);
     assert!(!two.status.success() && stderr(&two).contains("needs exactly 3"));
     std::fs::remove_dir_all(&out).unwrap();

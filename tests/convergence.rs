@@ -15,7 +15,7 @@ mod common;
 use ringsweep::engine::{Backend, sweep_own_setup};
 use ringsweep::preset::Preset;
 use ringsweep::rng::SplitMix64;
-use ringsweep::sweep::plan::SetupResult;
+use ringsweep::sweep::schedule::SetupResult;
 
 /// The reference: refined to 4° (half the default), budget 1000 × level 0.
 fn reference(preset: &Preset) -> Preset {

@@ -3,6 +3,7 @@
 
 use glam::{DQuat, DVec3};
 use ringsweep::healpix::pixel_centres;
+use ringsweep::sweep::cpu::detour::solve_detours_cpu;
 use ringsweep::sweep::detour::*;
 
 fn axes(directions: &[DVec3], speed: f64) -> Vec<ReachableAxis> {
@@ -40,6 +41,13 @@ fn field_for(axes: &[ReachableAxis], grid_deg: f64) -> DetourField {
     field
 }
 
+/// How far a detour factor on an SO(3) grid of `grid_deg` cells may sit from the continuum
+/// answer for a turn of `angle_deg`: half a cell of the turn (start and goal snap to cell
+/// centres).
+fn grid_tolerance(grid_deg: f64, angle_deg: f64) -> f64 {
+    grid_deg / (2.0 * angle_deg)
+}
+
 fn rotation(axis: DVec3, angle_deg: f64) -> DQuat {
     DQuat::from_axis_angle(axis.normalize(), angle_deg.to_radians())
 }
@@ -54,33 +62,59 @@ fn rho(field: &DetourField, q: DQuat) -> Option<f64> {
 #[test]
 fn every_axis_reachable_at_one_speed_gives_detour_factor_one() {
     let all = axes(&pixel_centres(2), 0.5);
-    let field = field_for(&all, 15.0);
+    let grid_deg = 15.0;
+    let field = field_for(&all, grid_deg);
     let stats = detour_stats(&field, 256, 1);
     eprintln!("{stats:?}");
     assert_eq!(stats.unreachable_fraction, 0.0);
+    // The statistics sample turns of 90° and 180°.
     let mean = stats.detour_mean.unwrap();
-    assert!((mean - 1.0).abs() < 0.15, "mean detour {mean}");
+    assert!(
+        (mean - 1.0).abs() <= grid_tolerance(grid_deg, 90.0),
+        "mean detour {mean}"
+    );
 }
 
 #[test]
 fn only_x_and_y_need_a_detour_for_z() {
+    // Z 90° = X(−90°) Y(90°) X(90°): 270° of turning, ρ = 3 (Euler angles XYX; no
+    // shorter bang-bang path about ±X and ±Y exists for a quarter turn). The grid's answer
+    // approaches it as the cells shrink.
     let xy = axes(&[DVec3::X, -DVec3::X, DVec3::Y, -DVec3::Y], 1.0);
-    let field = field_for(&xy, 15.0);
-    let r = rho(&field, rotation(DVec3::Z, 90.0)).unwrap();
-    eprintln!("rho(Z 90) = {r}");
-    assert!(r > 1.0 && r <= 3.0 + 0.1, "rho {r}");
-    let direct = rho(&field, rotation(DVec3::X, 90.0)).unwrap();
-    assert!((direct - 1.0).abs() < 0.1, "rho(X 90) = {direct}");
+    let mut errors = Vec::new();
+    for grid_deg in [15.0, 7.5] {
+        let field = field_for(&xy, grid_deg);
+        let r = rho(&field, rotation(DVec3::Z, 90.0)).unwrap();
+        eprintln!("grid {grid_deg}°: rho(Z 90) = {r}");
+        assert!(
+            (r - 3.0).abs() <= grid_tolerance(grid_deg, 90.0),
+            "grid {grid_deg}°: rho {r}"
+        );
+        let direct = rho(&field, rotation(DVec3::X, 90.0)).unwrap();
+        assert!(
+            (direct - 1.0).abs() <= grid_tolerance(grid_deg, 90.0),
+            "rho(X 90) = {direct}"
+        );
+        errors.push((r - 3.0).abs());
+    }
+    assert!(
+        errors[1] < errors[0],
+        "a finer grid is no nearer: {errors:?}"
+    );
 }
 
 #[test]
 fn one_axis_leaves_everything_off_it_unreachable() {
     let x = axes(&[DVec3::X, -DVec3::X], 1.0);
-    let field = field_for(&x, 15.0);
+    let grid_deg = 15.0;
+    let field = field_for(&x, grid_deg);
     assert!(rho(&field, rotation(DVec3::Z, 90.0)).is_none());
     assert!(rho(&field, rotation(DVec3::new(1.0, 1.0, 0.0), 120.0)).is_none());
     let on_axis = rho(&field, rotation(DVec3::X, 120.0)).unwrap();
-    assert!((on_axis - 1.0).abs() < 0.1, "{on_axis}");
+    assert!(
+        (on_axis - 1.0).abs() <= grid_tolerance(grid_deg, 120.0),
+        "{on_axis}"
+    );
 }
 
 mod from_presets {
@@ -102,7 +136,7 @@ mod from_presets {
 fn two_rings_need_longer_detours_than_three_and_reach_everything() {
     let cpu = from_presets::cpu();
     let (_, two) = from_presets::outcome("two-rings-sphere", &cpu);
-    let (_, three) = from_presets::outcome("three-rings-sphere", &cpu);
+    let (preset, three) = from_presets::outcome("three-rings-sphere", &cpu);
     eprintln!("two rings {:?}\nthree rings {:?}", two.stats, three.stats);
     assert_eq!(
         two.stats.unreachable_fraction, 0.0,
@@ -110,9 +144,15 @@ fn two_rings_need_longer_detours_than_three_and_reach_everything() {
     );
     assert_eq!(three.stats.unreachable_fraction, 0.0);
     assert!(two.stats.detour_mean.unwrap() > three.stats.detour_mean.unwrap());
-    assert!(three.stats.detour_mean.unwrap() >= 1.0 - 0.1);
+    let grid_deg = preset.detour.grid_deg;
+    assert!(three.stats.detour_mean.unwrap() >= 1.0 - grid_tolerance(grid_deg, 90.0));
     assert_eq!(two.map_90.len(), 768);
-    assert!(two.map_90.iter().all(|r| r.is_finite() && *r > 0.5));
+    // No detour beats the direct turn (ρ ≥ 1) by more than the grid allows.
+    assert!(
+        two.map_90
+            .iter()
+            .all(|r| r.is_finite() && f64::from(*r) >= 1.0 - grid_tolerance(grid_deg, 90.0))
+    );
 }
 
 #[test]

@@ -10,10 +10,10 @@ use ringsweep::model::equilibrium::{self, EquilibriumModel, SolverSettings};
 use ringsweep::model::{ContactModel, Layout};
 use ringsweep::rng::SplitMix64;
 use ringsweep::sweep::coverage::BatchInput;
+use ringsweep::sweep::cpu::solve::{evaluate, speed_vector};
 use ringsweep::sweep::kernel_types::{
     GpuParams, GpuSample, GpuSetup, MODEL_DISSIPATION, MODEL_PAPER, gpu_setup_data,
 };
-use ringsweep::sweep::solve::{evaluate, speed_vector};
 
 mod common;
 
@@ -376,12 +376,13 @@ fn gpu_and_cpu_ambiguous_fractions_agree() {
         let mut input = input_for(&group, MODEL_DISSIPATION, 1024);
         input.cover = std::sync::Arc::new(ringsweep::sweep::cover::CoverTables::new(4));
         input.params.target_count = input.cover.target_count() as u32;
-        let cpu = ringsweep::sweep::coverage::run_batch_cpu(&input);
+        let cpu = ringsweep::sweep::cpu::batch::run_batch_cpu(&input);
         let gpu = gpu_batch(&ctx, &kernels, &input);
-        let words = ringsweep::sweep::kernel_types::STATS_PER_SETUP as usize;
         let pixels = input.params.pixel_count as usize;
         for i in 0..group.len() {
-            let fraction = |stats: &[u32]| f64::from(stats[i * words + 6]) / 1024.0;
+            let fraction = |stats: &[ringsweep::sweep::kernel_types::SetupCounters]| {
+                f64::from(stats[i].ambiguous) / 1024.0
+            };
             let (a, b) = (fraction(&cpu.stats), fraction(&gpu.stats));
             eprintln!("{contact:?} setup {i}: ambiguous_fraction cpu {a:.4} gpu {b:.4}");
             assert!((a - b).abs() <= 0.01, "setup {i}: cpu {a} gpu {b}");
@@ -424,7 +425,7 @@ fn energy_maps_agree_with_brute_force() {
             MODEL_DISSIPATION,
             samples_per_setup,
         );
-        let cpu = ringsweep::sweep::coverage::run_batch_cpu(&input);
+        let cpu = ringsweep::sweep::cpu::batch::run_batch_cpu(&input);
         let gpu = gpu_batch(&ctx, &kernels, &input);
         let setup = &input.setups[0];
         let (samples, max_speeds) = setup_data(&input, setup);

@@ -39,6 +39,7 @@ impl TestRenderer for AppRenderer {
         let size = ctx.content_rect().size() * ctx.pixels_per_point();
         self.0
             .paint(ctx, output, [size.x.round() as u32, size.y.round() as u32])
+            .map_err(|e| ringsweep::error_chain(&e))
     }
 }
 
@@ -62,6 +63,7 @@ fn explorer(preset: &str, view: View, compare: &[&str]) -> Explorer {
     if matches!(explorer.state.sweep_state, SweepState::Completed { .. }) {
         explorer.state.sweep_state = SweepState::Completed {
             seconds: 0.0,
+            backend_name: "cpu",
             backend: "snapshot test".to_owned(),
         };
     }
@@ -408,7 +410,7 @@ fn a_ring_edit_that_breaks_the_geometry_is_refused_with_the_ring_named() {
     let before = state.preset.layout.clone();
     let mut rings = before.rings.clone();
     rings[0].finger_axis = rings[0].direction;
-    let error = state.rebuild_layout(before.shape, rings).unwrap_err();
+    let error = ringsweep::error_chain(&state.rebuild_layout(before.shape, rings).unwrap_err());
     assert!(
         error.contains("thumb") && error.contains("parallel"),
         "{error}"
@@ -453,12 +455,9 @@ fn export_writes_the_sweep_results_as_csv_and_json() {
     let dropped_dir = dir.join("dropped");
     ringsweep::ui::export_results(&state, &dropped_dir).unwrap();
     let out = dropped_dir.join("three-rings-tilt-sweep-results");
-    let coverage = std::fs::read(out.join("coverage.npy")).unwrap();
     let pixels = 12 * 32 * 32;
-    let values: Vec<f32> = coverage[ringsweep::output::NPY_HEADER_BYTES..]
-        .chunks_exact(4)
-        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-        .collect();
+    let (shape, values) = common::read_npy(&out.join("coverage.npy"));
+    assert_eq!(shape, (19, pixels));
     assert_eq!(values.len(), 19 * pixels);
     assert!(values[18 * pixels..].iter().all(|v| v.is_nan()));
     assert!(values[..pixels].iter().all(|v| !v.is_nan()));
@@ -482,8 +481,9 @@ fn export_png_of_a_view_is_the_figure_at_paper_size() {
         &path,
     )
     .unwrap();
-    let image = image::open(&path).unwrap();
+    let image = image::open(&path).unwrap().to_rgb8();
     assert_eq!((image.width(), image.height()), (1600, 1000));
+    common::assert_drawn(&image, "the exported coverage figure");
 }
 
 #[test]
@@ -543,7 +543,7 @@ fn cancel_stops_a_large_sweep_and_keeps_the_setups_already_in() {
     let setups = explorer
         .state
         .preset
-        .sweep_plan(explorer.state.preset.equilibrium)
+        .sweep_schedule(explorer.state.preset.equilibrium)
         .unwrap()
         .setup_count();
     assert!(

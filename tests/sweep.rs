@@ -12,12 +12,12 @@ use ringsweep::engine::{Backend, SweepStatus, run_sweep};
 use ringsweep::healpix::vec_to_pixel_nest;
 use ringsweep::model::EquilibriumModel;
 use ringsweep::preset::Preset;
+use ringsweep::sweep::cpu::solve::evaluate;
 use ringsweep::sweep::kernel_types::gpu_setup_data;
-use ringsweep::sweep::plan::SetupResult;
-use ringsweep::sweep::solve::evaluate;
+use ringsweep::sweep::schedule::SetupResult;
 
 fn sweep(preset: &Preset, model: EquilibriumModel, backend: &Backend) -> Vec<SetupResult> {
-    let plan = preset.sweep_plan(model).unwrap();
+    let plan = preset.sweep_schedule(model).unwrap();
     let mut results = Vec::new();
     let status = run_sweep(
         &plan,
@@ -100,7 +100,7 @@ fn gpu_and_cpu_twin_sweeps_agree() {
             let on_gpu = sweep(&preset, model, &gpu);
             let on_cpu = sweep(&preset, model, &cpu);
             let nside = preset.coverage.nside;
-            let plan = preset.sweep_plan(model).unwrap();
+            let plan = preset.sweep_schedule(model).unwrap();
             for (g, c) in on_gpu.iter().zip(&on_cpu) {
                 assert_eq!(g.setup, c.setup);
                 // Every axis the CPU twin reached, for the edge explanation.
@@ -219,7 +219,7 @@ fn two_rings_reach_a_curve_of_axes() {
 #[test]
 fn paper_model_with_two_point_contacts_reaches_one_great_circle() {
     let preset = Preset::from_toml_str(TWO_RINGS, "two.toml", "two").unwrap();
-    let plan = preset.sweep_plan(EquilibriumModel::Paper).unwrap();
+    let plan = preset.sweep_schedule(EquilibriumModel::Paper).unwrap();
     let setup = plan.space.setup(0).unwrap();
     let (gpu_setup, samples, speeds) = gpu_setup_data(&setup.layout, 0, preset.coverage.stall_rel);
     // ω* is a weighted mean of ω_a and ω_b with signed speeds: in their plane.

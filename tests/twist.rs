@@ -354,9 +354,9 @@ mod common;
 fn twist_sweep(
     preset: &Preset,
     backend: &ringsweep::engine::Backend,
-) -> ringsweep::sweep::plan::SetupResult {
+) -> ringsweep::sweep::schedule::SetupResult {
     let plan = preset
-        .sweep_plan(ringsweep::model::EquilibriumModel::Dissipation)
+        .sweep_schedule(ringsweep::model::EquilibriumModel::Dissipation)
         .unwrap();
     let mut result = None;
     ringsweep::engine::run_sweep(
@@ -378,7 +378,7 @@ fn the_f32_twist_twin_matches_the_f64_reference() {
     // Within 0.1° in axis and 0.5 % in speed and velocity for 99 % of evaluations.
     let preset = Preset::bundled("tube-translate").unwrap();
     let plan = preset
-        .sweep_plan(ringsweep::model::EquilibriumModel::Dissipation)
+        .sweep_schedule(ringsweep::model::EquilibriumModel::Dissipation)
         .unwrap();
     let params = plan.params(1);
     let (setup, samples, max_speeds) =
@@ -389,11 +389,12 @@ fn the_f32_twist_twin_matches_the_f64_reference() {
     let mut loose = 0;
     let total = 1000;
     for sample in 0..total {
-        let speeds = ringsweep::sweep::solve::speed_vector(&params, &setup, &max_speeds, sample);
+        let speeds =
+            ringsweep::sweep::cpu::solve::speed_vector(&params, &setup, &max_speeds, sample);
         let speeds64: Vec<f64> = speeds[..3].iter().map(|s| f64::from(*s)).collect();
         let reference = solve(&preset.layout, &speeds64, free);
         let (_, twin) =
-            ringsweep::sweep::solve::evaluate(&params, &setup, &samples, &max_speeds, sample);
+            ringsweep::sweep::cpu::solve::evaluate(&params, &setup, &samples, &max_speeds, sample);
         let dv = (twin.velocity_mm_s.as_dvec3() - reference.velocity_mm_s).length();
         let dw = (twin.omega_rad_s.as_dvec3() - reference.omega_rad_s).length();
         let scale_w = reference.omega_rad_s.length().max(1e-3);

@@ -14,12 +14,12 @@ use ringsweep::healpix::pixel_count;
 use ringsweep::model::{ContactModel, Layout};
 use ringsweep::preset::Preset;
 use ringsweep::sweep::coverage::BatchInput;
+use ringsweep::sweep::cpu::solve::evaluate;
 use ringsweep::sweep::detour::{DetourCost, DetourProblem, DetourSetup, ReachableAxis, So3Grid};
 use ringsweep::sweep::kernel_types::{
     DISSIPATION_MAX_ITERATIONS, GpuParams, LINE_SEARCH_HALVINGS, MODEL_DISSIPATION, STEP_TOLERANCE,
     gpu_setup_data,
 };
-use ringsweep::sweep::solve::evaluate;
 
 use super::progress::compact;
 
@@ -123,7 +123,7 @@ fn bench_sweep(
     let mut preset = Preset::bundled(SWEEP_PRESET)?;
     preset.layout.contact = ContactModel::Point;
     preset.sweep.speed_samples = speed_samples;
-    let plan = preset.sweep_plan(preset.equilibrium)?;
+    let plan = preset.sweep_schedule(preset.equilibrium)?;
     let never = std::sync::atomic::AtomicBool::new(false);
     let mut setups = 0u64;
     let mut solves = 0u64;

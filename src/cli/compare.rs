@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use ringsweep::chart::{ColourMap, diverging, pale, viridis};
 use ringsweep::engine::{Backend, BackendChoice, own_setup};
-use ringsweep::output::{METRIC_COLUMNS, csv_table, write_atomically};
+use ringsweep::output::{csv_table, write_atomically};
 use ringsweep::preset::Preset;
 use ringsweep::ui::coverage::{SphereData, map_ui};
 use ringsweep::ui::draw::{NO_VALUE, rgb};
@@ -50,14 +50,14 @@ struct Cached {
 /// The coverage metrics of the table: the sweep summary's first eight columns and the
 /// share of solves whose equilibrium is not unique.
 const METRIC_KEYS: [&str; 9] = [
-    METRIC_COLUMNS[0],
-    METRIC_COLUMNS[1],
-    METRIC_COLUMNS[2],
-    METRIC_COLUMNS[3],
-    METRIC_COLUMNS[4],
-    METRIC_COLUMNS[5],
-    METRIC_COLUMNS[6],
-    METRIC_COLUMNS[7],
+    "coverage_2deg",
+    "coverage_5deg",
+    "coverage_10deg",
+    "max_gap_deg",
+    "orthogonality",
+    "axis_speed_max_rad_s",
+    "axis_speed_mean_rad_s",
+    "stall_fraction",
     "ambiguous_fraction",
 ];
 const DETOUR_KEYS: [&str; 5] = [
@@ -213,7 +213,7 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
     if args.presets.len() < 2 {
         bail!("compare needs at least two presets");
     }
-    let scale = check_scale(args.scale).map_err(anyhow::Error::msg)?;
+    let scale = check_scale(args.scale)?;
     let cache = args.out.join("cache");
     std::fs::create_dir_all(&cache)
         .with_context(|| format!("cannot create folder {}", cache.display()))?;
@@ -287,16 +287,16 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
     }
     write_atomically(&args.out.join("compare.csv"), &csv_table(&csv))?;
     write_atomically(&args.out.join("compare.md"), md.as_bytes())?;
-    let mut renderer = HeadlessRenderer::new().map_err(anyhow::Error::msg)?;
+    let mut renderer = HeadlessRenderer::new()?;
     let output = FigureOutput::new(figure_size_pt(&results), scale, text);
     write_figure(
         &mut renderer,
         &args.out.join("compare.png"),
         &output,
         |ui| draw_figure(ui, &results),
-    )
-    .map_err(anyhow::Error::msg)?;
-    print!("{md}");
+    )?;
+    // The table ends with a line break; outln! writes it (a closed pipe is a quiet exit).
+    outln!("{}", md.strip_suffix('\n').unwrap_or(&md));
     for file in ["compare.csv", "compare.md", "compare.png"] {
         outln!("wrote {}", args.out.join(file).display());
     }

@@ -125,8 +125,8 @@ fn headless_default(startup: &Startup) -> anyhow::Result<()> {
     if let SweepState::Failed(error) = &explorer.state.sweep_state {
         bail!("the sweep of {} failed: {error}", preset.name);
     }
-    let results = export_results(&explorer.state, &out).map_err(anyhow::Error::msg)?;
-    let mut renderer = HeadlessRenderer::new().map_err(anyhow::Error::msg)?;
+    let results = export_results(&explorer.state, &out)?;
+    let mut renderer = HeadlessRenderer::new()?;
     let mut written = Vec::new();
     for view in [
         View::Dashboard,
@@ -136,11 +136,10 @@ fn headless_default(startup: &Startup) -> anyhow::Result<()> {
         View::Plots,
     ] {
         let path = out.join(format!("{}-{}.png", preset.output_name(), view.name()));
-        let image = render_view(&mut renderer, &mut explorer.state, view, [1600, 1000], 1.0)
-            .map_err(anyhow::Error::msg)?;
+        let image = render_view(&mut renderer, &mut explorer.state, view, [1600, 1000], 1.0)?;
         let text = PngText::new(&format!("ringsweep {} view, {}", view.name(), preset.name))
             .with_preset(&preset.text);
-        write_png_with_text(&image, &path, &text).map_err(anyhow::Error::msg)?;
+        write_png_with_text(&image, &path, &text)?;
         written.push(path);
     }
     outln!("{results}");

@@ -93,14 +93,14 @@ pub fn run(args: &ModelsArgs) -> anyhow::Result<()> {
         "Angle between the two answers' ω over the sphere of belt-speed directions (+x: {} speed, +y: {}, +z: {}). Mean {mean:.1}°, median {median:.1}°, 95th percentile {p95:.1}°, max {max:.1}°",
         preset.labels[0], preset.labels[1], preset.labels[2]
     );
-    let scale = check_scale(args.scale).map_err(anyhow::Error::msg)?;
+    let scale = check_scale(args.scale)?;
     let output = FigureOutput::new(
         [1600.0, 720.0],
         scale,
         PngText::new(&title).with_preset(&preset.text),
     );
     let png = out.join("models.png");
-    let mut renderer = HeadlessRenderer::new().map_err(anyhow::Error::msg)?;
+    let mut renderer = HeadlessRenderer::new()?;
     write_figure(&mut renderer, &png, &output, |ui| {
         map_row(
             ui,
@@ -121,8 +121,7 @@ pub fn run(args: &ModelsArgs) -> anyhow::Result<()> {
             )],
             "no rotation in one of the models (stall)",
         )
-    })
-    .map_err(anyhow::Error::msg)?;
+    })?;
     outln!(
         "angle between dissipation and paper answers over {} speed directions: mean {mean:.2} deg, median {median:.2}, p95 {p95:.2}, max {max:.2}",
         sorted.len()

@@ -14,10 +14,10 @@ use ringsweep::engine::{
 use ringsweep::model::equilibrium::{SolverSettings, frictional_power, solve_dissipation};
 use ringsweep::preset::{Preset, fmt_vec};
 use ringsweep::sweep::detour::{AxisChoice, CostWeights, DetourCost, PlanSegment, extract_plan};
-use ringsweep::sweep::plan::{SetupResult, SweepPlan};
 use ringsweep::sweep::refine::{
     RefineSettings, refine_plan, replay, replay_energy_mj, rotation_angle_deg,
 };
+use ringsweep::sweep::schedule::{SetupResult, SweepSchedule};
 
 /// Arguments of `ringsweep plan`.
 #[derive(Debug, Args)]
@@ -152,7 +152,7 @@ pub const PARETO_ENERGY_WEIGHTS: [f64; 9] = [0.0, 0.05, 0.2, 0.4, 0.6, 0.8, 0.95
 struct Planner<'a> {
     preset: &'a Preset,
     backend: &'a Backend,
-    plan: SweepPlan,
+    plan: SweepSchedule,
     result: SetupResult,
     axis: DVec3,
     angle_deg: f64,

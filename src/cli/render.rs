@@ -79,7 +79,7 @@ pub fn parse_startup_speeds(
 pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     let view = View::from_name(&args.view).context("--view")?;
     let layout = parse_size(&args.size).context("--size")?;
-    let scale = check_scale(args.scale).map_err(anyhow::Error::msg)?;
+    let scale = check_scale(args.scale)?;
     let size = layout.map(|v| (v as f32 * scale).round() as u32);
     if size.iter().any(|&v| v > 8192) {
         bail!(
@@ -119,7 +119,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
             explorer.state.preset.name
         );
     }
-    let mut renderer = HeadlessRenderer::new().map_err(anyhow::Error::msg)?;
+    let mut renderer = HeadlessRenderer::new()?;
     let image = if args.figure {
         render_view(
             &mut renderer,
@@ -130,8 +130,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         )
     } else {
         render_explorer(&mut renderer, &mut explorer, size, scale)
-    }
-    .map_err(anyhow::Error::msg)?;
+    }?;
     let mut text = PngText::new(&format!(
         "ringsweep {} {}, {}",
         view.name(),
@@ -142,7 +141,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     if let Some(speeds) = &args.speeds {
         text = text.with("ringsweep speeds_mm_s", speeds);
     }
-    write_png_with_text(&image, &args.out, &text).map_err(anyhow::Error::msg)?;
+    write_png_with_text(&image, &args.out, &text)?;
     outln!(
         "wrote {} ({} x {} px, view {}, {})",
         args.out.display(),

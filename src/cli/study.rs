@@ -319,7 +319,7 @@ fn draw_figure(ui: &mut egui::Ui, panels: &[Panel]) {
 
 /// Runs `ringsweep study`.
 pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
-    let scale = check_scale(args.scale).map_err(anyhow::Error::msg)?;
+    let scale = check_scale(args.scale)?;
     let out = args
         .out
         .clone()
@@ -333,7 +333,7 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
     let mut rows = Vec::new();
     for (rings, name) in STUDY_PRESETS {
         let preset = Preset::bundled(name)?;
-        let plan = preset.sweep_plan(preset.equilibrium)?;
+        let plan = preset.sweep_schedule(preset.equilibrium)?;
         note!(
             "study: {name} ({} tilts x {} speed samples, detours on {}) ",
             plan.setup_count(),
@@ -348,8 +348,7 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
             &mut |d, t| progress.update(d, t),
             &mut |result| {
                 let Some(detours) =
-                    detours_for_until(&plan, &backend, &result, &preset.detour, &cancel)
-                        .map_err(|e| ringsweep::error_chain(&e))?
+                    detours_for_until(&plan, &backend, &result, &preset.detour, &cancel)?
                 else {
                     // Interrupted: the sweep reports itself cancelled.
                     return Ok(());
@@ -362,8 +361,7 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
                     &preset.detour,
                     energy_cost,
                     &cancel,
-                )
-                .map_err(|e| ringsweep::error_chain(&e))?
+                )?
                 else {
                     return Ok(());
                 };
@@ -445,7 +443,7 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
     }
     write_atomically(&out.join("study.csv"), csv.as_bytes())?;
     write_atomically(&out.join("study.md"), md.as_bytes())?;
-    let mut renderer = HeadlessRenderer::new().map_err(anyhow::Error::msg)?;
+    let mut renderer = HeadlessRenderer::new()?;
     let mut text = PngText::new(FIGURE_TITLE);
     for (_, name) in STUDY_PRESETS {
         text = text.with_preset_named(name, &Preset::bundled(name)?.text);
@@ -454,8 +452,7 @@ pub fn run(args: &StudyArgs) -> anyhow::Result<()> {
     let panels = panels(&rows);
     write_figure(&mut renderer, &out.join("study.png"), &output, |ui| {
         draw_figure(ui, &panels)
-    })
-    .map_err(anyhow::Error::msg)?;
+    })?;
     for s in &statements {
         outln!("{s}");
     }

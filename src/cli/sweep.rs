@@ -10,9 +10,9 @@ use clap::Args;
 use ringsweep::engine::{Backend, BackendChoice, SweepStatus, detours_for_until, run_sweep};
 use ringsweep::healpix::pixel_spacing_deg;
 use ringsweep::model::EquilibriumModel;
-use ringsweep::output::{DetourRow, SweepWriter};
+use ringsweep::output::{DetourRow, Manifest, SweepRun, SweepWriter};
 use ringsweep::preset::Preset;
-use ringsweep::sweep::plan::Shard;
+use ringsweep::sweep::schedule::Shard;
 
 use super::progress::{Progress, compact};
 
@@ -88,13 +88,13 @@ pub fn cancel_flag() -> anyhow::Result<Arc<AtomicBool>> {
 /// Runs `ringsweep sweep`.
 pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     let preset = Preset::resolve(&args.preset)?;
-    let scale = ringsweep::ui::figures::check_scale(args.scale).map_err(anyhow::Error::msg)?;
+    let scale = ringsweep::ui::figures::check_scale(args.scale)?;
     let model = match &args.model {
         Some(name) => EquilibriumModel::from_name(name).context("--model")?,
         None => preset.equilibrium,
     };
     let mut plan = preset
-        .sweep_plan(model)
+        .sweep_schedule(model)
         .with_context(|| format!("preset {}", preset.origin))?;
     let all_setups = plan.setup_count();
     let shard = match &args.shard {
@@ -179,6 +179,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     let twist = !plan.free_directions.is_empty();
     let mut writer = SweepWriter::create(
         &out,
+        plan.setup_count(),
         &preset.labels,
         plan.pixel_count() as usize,
         map_pixels,
@@ -200,9 +201,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         &mut |result| {
             solves += u64::from(result.metrics.refinement.speed_samples_used);
             let outcome = if detour.enabled {
-                match detours_for_until(&plan, &backend, &result, &detour, &cancel)
-                    .map_err(|e| ringsweep::error_chain(&e))?
-                {
+                match detours_for_until(&plan, &backend, &result, &detour, &cancel)? {
                     Some(outcome) => Some(outcome),
                     // Interrupted: the sweep reports itself cancelled and writes nothing.
                     None => return Ok(()),
@@ -223,9 +222,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
                 map_180: &o.map_180,
                 map_nside: detour.map_nside,
             });
-            writer
-                .push(&result, row)
-                .map_err(|e| ringsweep::error_chain(&e))
+            Ok(writer.push(&result, row)?)
         },
     );
     progress.finish();
@@ -250,60 +247,20 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         }
         SweepStatus::Completed { seconds } => seconds,
     };
-    let manifest = serde_json::json!({
-        "preset": preset.name,
-        "preset_origin": preset.origin,
-        "preset_hash_fnv1a64": ringsweep::hash::fnv1a64_hex(preset.text.as_bytes()),
-        "ringsweep_version": env!("CARGO_PKG_VERSION"),
-        "backend": backend.name(),
-        "adapter": backend.adapter(),
-        "model": model.name(),
-        "seed": plan.seed,
-        "setups": plan.setup_count(),
-        "setups_total": all_setups,
-        "shard": shard.map(|s| serde_json::json!({
-            "index": s.index,
-            "count": s.count,
-            "first_setup": plan.setups.start,
-            "end_setup": plan.setups.end,
-        })),
-        "speed_samples_per_setup": plan.samples_per_setup,
-        "solves": plan.total_solves(),
-        "nside": plan.coverage.nside,
-        "pixels": plan.pixel_count(),
-        "target_nside": plan.coverage.target_nside,
-        "targets": plan.cover.target_count(),
-        "stall_rel": plan.coverage.stall_rel,
-        "batch_setups": plan.batch_setups,
-        "detour": detour.enabled.then(|| serde_json::json!({
-            "grid_deg": detour.grid_deg,
-            "axis_nside": detour.axis_nside,
-            "targets": detour.targets,
-            "max_sweeps": detour.max_sweeps,
-            "map_nside": detour.map_nside,
-            "detour_npy": "detour_90.npy and detour_180.npy: float32, setups x map pixels (nested HEALPix at map_nside), the detour factor of a 90 / 180 degree turn about each pixel's axis; NaN where unreachable",
-        })),
-        "wall_time_s": seconds,
-        "solves_run": solves,
-        "solves_per_s": solves as f64 / seconds.max(1e-9),
-        "solves_per_s_includes_detours": detour.enabled,
-        "coverage_npy": {
-            "shape": [plan.setup_count(), plan.pixel_count()],
-            "dtype": "float32",
-            "meaning": "largest angular speed (rad/s) reached per setup (rows, summary order) and nested HEALPix pixel (columns); 0 where no axis reached",
+    let manifest = Manifest::new(
+        &preset,
+        ringsweep::hash::fnv1a64_hex(preset.text.as_bytes()),
+        &plan,
+        SweepRun {
+            backend: backend.name().to_owned(),
+            adapter: backend.adapter(),
+            setups_total: all_setups,
+            shard,
+            wall_time_s: seconds,
+            solves_run: solves,
         },
-        "coverage_unambiguous_npy": {
-            "shape": [plan.setup_count(), plan.pixel_count()],
-            "dtype": "float32",
-            "meaning": "as coverage.npy, over the solves whose equilibrium is unique (equally good axes at most 1 degree apart); 0 where only ambiguous solves, or none, reach the axis",
-        },
-        "energy_npy": {
-            "shape": [plan.setup_count(), plan.pixel_count()],
-            "dtype": "float32",
-            "meaning": "least frictional energy per radian turned, P/|omega| (mJ/rad), over the speed samples whose axis lies in the pixel, per setup (rows) and nested HEALPix pixel (columns); NaN where no axis reached",
-        },
-    });
-    let files = writer.finish(&manifest)?;
+    );
+    let files = writer.finish(&manifest.to_json())?;
     note!(
         "done in {seconds:.2} s ({} solves, {} solves/s{})",
         compact(solves as f64),

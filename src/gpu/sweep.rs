@@ -10,8 +10,8 @@ use super::context::{GpuContext, GpuError};
 use super::shaders::{Specialisation, assemble};
 use crate::sweep::coverage::{
     BatchInput, BatchOutput, CALM_LEVELS, EVALS_PER_CHUNK, Refinement, convergence_metrics,
-    refinement_list,
 };
+use crate::sweep::cpu::batch::refinement_list;
 
 use crate::sweep::cover::JUMP_STEPS;
 use crate::sweep::kernel_types::{
@@ -634,7 +634,7 @@ impl SweepKernels {
         let mut next = || words.next().unwrap_or_default();
         let map_speed_bits = next();
         let map_winner = next();
-        let stats = next();
+        let stats = bytemuck::pod_collect_to_vec(&next());
         let unambiguous_speed_bits = next();
         let energy_keys = next();
         let energy_winner = next();

@@ -93,6 +93,38 @@ pub fn symmetric_eigen(
     (values, vectors)
 }
 
+/// Solves the symmetric positive definite n×n system H x = r by Cholesky; `None` if H is
+/// not positive definite.
+pub fn cholesky_solve(
+    h: &[[f64; MAX_UNKNOWNS]; MAX_UNKNOWNS],
+    r: &[f64; MAX_UNKNOWNS],
+    n: usize,
+) -> Option<[f64; MAX_UNKNOWNS]> {
+    let mut l = [[0.0; MAX_UNKNOWNS]; MAX_UNKNOWNS];
+    for i in 0..n {
+        for j in 0..=i {
+            let sum = h[i][j] - (0..j).map(|k| l[i][k] * l[j][k]).sum::<f64>();
+            if i == j {
+                if sum <= 0.0 {
+                    return None;
+                }
+                l[i][i] = sum.sqrt();
+            } else {
+                l[i][j] = sum / l[j][j];
+            }
+        }
+    }
+    let mut y = [0.0; MAX_UNKNOWNS];
+    for i in 0..n {
+        y[i] = (r[i] - (0..i).map(|k| l[i][k] * y[k]).sum::<f64>()) / l[i][i];
+    }
+    let mut x = [0.0; MAX_UNKNOWNS];
+    for i in (0..n).rev() {
+        x[i] = (y[i] - (i + 1..n).map(|k| l[k][i] * x[k]).sum::<f64>()) / l[i][i];
+    }
+    Some(x)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -145,36 +177,4 @@ mod tests {
             assert!((norm - 1.0).abs() < 1e-12);
         }
     }
-}
-
-/// Solves the symmetric positive definite n×n system H x = r by Cholesky; `None` if H is
-/// not positive definite.
-pub fn cholesky_solve(
-    h: &[[f64; MAX_UNKNOWNS]; MAX_UNKNOWNS],
-    r: &[f64; MAX_UNKNOWNS],
-    n: usize,
-) -> Option<[f64; MAX_UNKNOWNS]> {
-    let mut l = [[0.0; MAX_UNKNOWNS]; MAX_UNKNOWNS];
-    for i in 0..n {
-        for j in 0..=i {
-            let sum = h[i][j] - (0..j).map(|k| l[i][k] * l[j][k]).sum::<f64>();
-            if i == j {
-                if sum <= 0.0 {
-                    return None;
-                }
-                l[i][i] = sum.sqrt();
-            } else {
-                l[i][j] = sum / l[j][j];
-            }
-        }
-    }
-    let mut y = [0.0; MAX_UNKNOWNS];
-    for i in 0..n {
-        y[i] = (r[i] - (0..i).map(|k| l[i][k] * y[k]).sum::<f64>()) / l[i][i];
-    }
-    let mut x = [0.0; MAX_UNKNOWNS];
-    for i in (0..n).rev() {
-        x[i] = (y[i] - (i + 1..n).map(|k| l[k][i] * x[k]).sum::<f64>()) / l[i][i];
-    }
-    Some(x)
 }

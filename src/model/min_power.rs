@@ -215,6 +215,7 @@ fn newton_system(
 
 /// The Newton direction −H⁻¹g; `None` when the system cannot be solved (not positive
 /// definite, or a non-finite answer).
+#[allow(clippy::needless_range_loop)] // indices as in the block matrix [H_ωω H_ωβ; H_βω H_ββ]
 fn newton_direction(system: &NewtonSystem, free: usize) -> Option<Unknowns> {
     let direction = if free == 0 {
         Unknowns {

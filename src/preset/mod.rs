@@ -152,7 +152,7 @@ pub fn path_component(name: &str) -> String {
 }
 
 impl Preset {
-    /// What its sweep is planned from (`SweepPlan::new`).
+    /// What its sweep is planned from (`SweepSchedule::new`).
     pub fn sweep_spec(&self) -> crate::sweep::config::SweepSpec<'_> {
         crate::sweep::config::SweepSpec {
             name: &self.name,
@@ -165,11 +165,11 @@ impl Preset {
     }
 
     /// Its sweep planned with `model`.
-    pub fn sweep_plan(
+    pub fn sweep_schedule(
         &self,
         model: EquilibriumModel,
-    ) -> Result<crate::sweep::plan::SweepPlan, crate::sweep::plan::PlanError> {
-        crate::sweep::plan::SweepPlan::new(&self.sweep_spec(), model)
+    ) -> Result<crate::sweep::schedule::SweepSchedule, crate::sweep::schedule::PlanError> {
+        crate::sweep::schedule::SweepSchedule::new(&self.sweep_spec(), model)
     }
 
     /// The preset's name as one safe path component ([`path_component`]): what default

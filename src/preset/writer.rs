@@ -35,14 +35,42 @@ fn object_table(shape: &Shape) -> Table {
     t
 }
 
+/// Writing a preset as TOML failed, or would not give the same preset back.
+#[derive(Debug, thiserror::Error)]
+pub enum PresetWriteError {
+    /// The preset's own text (the base the edits go into) does not parse.
+    #[error("{origin}: the preset's own text does not parse")]
+    Unparsable {
+        /// Where the preset came from.
+        origin: String,
+        /// The parser's error.
+        #[source]
+        source: toml::de::Error,
+    },
+    /// The TOML serialiser failed.
+    #[error("cannot write TOML")]
+    Serialise(#[from] toml::ser::Error),
+    /// No file name to save to.
+    #[error("no file name given to save the preset to")]
+    NoFileName,
+    /// The text written would not load.
+    #[error("the saved preset would not load")]
+    WouldNotLoad(#[source] Box<super::PresetError>),
+    /// The text written loads to another layout.
+    #[error("{path}: the written preset does not reproduce the layout; nothing written")]
+    NotReproduced {
+        /// The file.
+        path: String,
+    },
+}
+
 /// The preset as TOML text, with its current object and rings.
-pub fn to_toml(preset: &Preset) -> Result<String, String> {
-    let mut table: Table = toml::from_str(&preset.text).map_err(|e| {
-        format!(
-            "{}: the preset's own text does not parse: {e}",
-            preset.origin
-        )
-    })?;
+pub fn to_toml(preset: &Preset) -> Result<String, PresetWriteError> {
+    let mut table: Table =
+        toml::from_str(&preset.text).map_err(|source| PresetWriteError::Unparsable {
+            origin: preset.origin.clone(),
+            source,
+        })?;
     table.insert("name".into(), Value::String(preset.name.clone()));
     table.insert(
         "object".into(),
@@ -67,7 +95,7 @@ pub fn to_toml(preset: &Preset) -> Result<String, String> {
         })
         .collect();
     table.insert("rings".into(), Value::Array(rings));
-    let body = toml::to_string(&table).map_err(|e| format!("cannot write TOML: {e}"))?;
+    let body = toml::to_string(&table)?;
     Ok(format!(
         "# Saved by ringsweep from {} (comments of the original are not kept).\n{body}",
         preset.origin
@@ -76,18 +104,17 @@ pub fn to_toml(preset: &Preset) -> Result<String, String> {
 
 /// The preset's TOML for `path`, checked to load back to the same object and rings (the
 /// output layer writes it: `output::save_preset`).
-pub fn checked_toml(preset: &Preset, path: &Path) -> Result<String, String> {
+pub fn checked_toml(preset: &Preset, path: &Path) -> Result<String, PresetWriteError> {
     if path.as_os_str().is_empty() {
-        return Err("no file name given to save the preset to".to_owned());
+        return Err(PresetWriteError::NoFileName);
     }
     let text = to_toml(preset)?;
     let reloaded = Preset::from_toml_str(&text, &path.display().to_string(), &preset.name)
-        .map_err(|e| format!("the saved preset would not load: {e}"))?;
+        .map_err(|e| PresetWriteError::WouldNotLoad(Box::new(e)))?;
     if reloaded.layout != preset.layout || reloaded.labels != preset.labels {
-        return Err(format!(
-            "{}: the written preset does not reproduce the layout; nothing written",
-            path.display()
-        ));
+        return Err(PresetWriteError::NotReproduced {
+            path: path.display().to_string(),
+        });
     }
     Ok(text)
 }

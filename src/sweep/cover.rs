@@ -1,6 +1,7 @@
 //! The metric stage of a sweep (MODEL.md §4): the distance from every target direction to
 //! the reached axes, at a cost that grows with the reached axes times the size of a 10°
-//! cap, not with axes × targets. CPU twins of `shaders/cover.wgsl` and `shaders/gap.wgsl`.
+//! cap, not with axes × targets. Its CPU twins (`shaders/cover.wgsl`, `shaders/gap.wgsl`) are `sweep::cpu::cover` and
+//! `sweep::cpu::gap`.
 //!
 //! - **Near targets, exactly.** Each reached axis a (and −a) visits only the targets in
 //!   the neighbourhood list of its HEALPix pixel at [`LOOKUP_NSIDE`]: the targets whose
@@ -23,7 +24,6 @@
 
 use glam::{DVec3, Vec3};
 
-use super::kernel_types::GpuEval;
 use crate::healpix::{pixel_centres, pixel_count, vec_to_pixel_nest};
 
 /// Targets within this distance of a reached axis get their exact nearest distance.
@@ -198,88 +198,16 @@ impl CoverTables {
         pixel_count(self.target_nside) as usize
     }
 
-    fn target(&self, j: u32) -> Vec3 {
+    pub(crate) fn target(&self, j: u32) -> Vec3 {
         let t = self.targets[j as usize];
         Vec3::new(t[0], t[1], t[2])
     }
 
-    fn seed(&self, seed_pixel_plus_one: u32) -> Option<Vec3> {
+    pub(crate) fn seed(&self, seed_pixel_plus_one: u32) -> Option<Vec3> {
         (seed_pixel_plus_one > 0).then(|| {
             let c = self.seed_centres[(seed_pixel_plus_one - 1) as usize];
             Vec3::new(c[0], c[1], c[2])
         })
-    }
-
-    /// Twin of `cover.wgsl`: folds the reached axes of `evals` into the targets' keys.
-    pub fn fold(&self, evals: &[GpuEval], keys: &mut [u32]) {
-        let cos_near = super::coverage::coverage_cos()[2];
-        for eval in evals.iter().filter(|e| e.speed_rad_s > 0.0) {
-            let axis = Vec3::from_array(eval.axis);
-            for a in [axis, -axis] {
-                let seed = vec_to_pixel_nest(SEED_NSIDE, a);
-                let p = (seed >> 2) as usize;
-                let list =
-                    &self.near[self.near_offsets[p] as usize..self.near_offsets[p + 1] as usize];
-                for &j in list {
-                    let c = a.dot(self.target(j));
-                    if c >= cos_near {
-                        let k = key(c, seed);
-                        if k > keys[j as usize] {
-                            keys[j as usize] = k;
-                        }
-                    }
-                }
-            }
-        }
-    }
-
-    /// Twin of `gap.wgsl`: jump flooding from the targets' keys; returns per target its
-    /// nearest seed pixel + 1 (0: no axis anywhere).
-    pub fn flood(&self, keys: &[u32]) -> Vec<u32> {
-        let mut current: Vec<u32> = keys
-            .iter()
-            .map(|&k| if k == 0 { 0 } else { (k & 0xffff) + 1 })
-            .collect();
-        let mut next = current.clone();
-        for round in 0..JUMP_STEPS.len() {
-            for (t, out) in next.iter_mut().enumerate() {
-                *out = self.flood_one(round, t, &current);
-            }
-            std::mem::swap(&mut current, &mut next);
-        }
-        current
-    }
-
-    fn flood_one(&self, round: usize, t: usize, current: &[u32]) -> u32 {
-        let target = self.target(t as u32);
-        let score = |seed: u32| self.seed(seed).map_or(-1.0, |c| c.dot(target).abs());
-        let mut best = current[t];
-        let mut best_score = score(best);
-        let n = self.target_count();
-        for q in 0..8 {
-            let j = self.jumps[(round * n + t) * 8 + q] as usize;
-            let s = score(current[j]);
-            if s > best_score {
-                best_score = s;
-                best = current[j];
-            }
-        }
-        best
-    }
-
-    /// Per target, the cos of the angle to the nearest reached axis: from its key where
-    /// it has one, else from the flooded seed (0 where none).
-    pub fn nearest_cos(&self, keys: &[u32], flooded: &[u32]) -> Vec<f32> {
-        keys.iter()
-            .zip(flooded)
-            .enumerate()
-            .map(|(t, (&k, &seed))| {
-                let far = self
-                    .seed(seed)
-                    .map_or(0.0, |c| c.dot(self.target(t as u32)).abs());
-                key_cos(k).max(far)
-            })
-            .collect()
     }
 }
 
@@ -287,6 +215,7 @@ impl CoverTables {
 mod tests {
     use super::*;
     use crate::rng::SplitMix64;
+    use crate::sweep::kernel_types::GpuEval;
 
     /// Brute force: per target the largest |cos| to any of `axes` (±).
     fn brute_force(tables: &CoverTables, axes: &[Vec3]) -> Vec<f32> {

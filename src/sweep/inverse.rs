@@ -18,8 +18,8 @@ use glam::DVec3;
 use crate::model::Layout;
 use crate::model::equilibrium::{self, EquilibriumModel, SolverSettings};
 
-use super::plan::{SetupResult, SweepPlan};
-use super::solve::speed_vector;
+use super::cpu::solve::speed_vector;
+use super::schedule::{SetupResult, SweepSchedule};
 
 /// Map pixels whose centre lies within this angle of the requested axis give starts.
 pub const START_RADIUS_DEG: f64 = 4.0;
@@ -60,7 +60,7 @@ impl BeltCommand {
 /// The starting speeds the coverage map of `result` offers for `axis`: the winners of the
 /// reached pixels within [`START_RADIUS_DEG`] (fastest first), or of the
 /// [`NEAREST_STARTS`] nearest reached pixels when none is that near.
-pub fn starts_from_map(plan: &SweepPlan, result: &SetupResult, axis: DVec3) -> Vec<Vec<f64>> {
+pub fn starts_from_map(plan: &SweepSchedule, result: &SetupResult, axis: DVec3) -> Vec<Vec<f64>> {
     let nside = plan.coverage.nside;
     let mut reached: Vec<(f64, f32, u32)> = result
         .map_winner

@@ -66,10 +66,57 @@ pub const AMBIGUITY_NO_END: f32 = 3.0e38;
 pub const MODEL_DISSIPATION: u32 = 0;
 /// See [`MODEL_DISSIPATION`].
 pub const MODEL_PAPER: u32 = 1;
-/// Per-setup counters in the stats buffer: stalls, unconverged, max iterations,
-/// orthogonality (f32 bits), pure translations, fastest pure translation (f32 bits),
-/// ambiguous solves.
-pub const STATS_PER_SETUP: u32 = 7;
+/// One setup's counters in the stats buffer, as the kernels accumulate them (each field
+/// one u32 word the shaders update atomically; their offsets `STAT_*` are generated from
+/// this layout, see [`wgsl_constants`]).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct SetupCounters {
+    /// Solves whose |ω| is below the stall floor.
+    pub stalled: u32,
+    /// Solves that hit the iteration cap.
+    pub unconverged: u32,
+    /// Most iterations of any solve.
+    pub max_iterations: u32,
+    /// Orthogonality (f32 bits, pairs.wgsl).
+    pub orthogonality_bits: u32,
+    /// Twist mode: solves that translate without turning.
+    pub pure_translations: u32,
+    /// Twist mode: the fastest pure translation (f32 bits, mm/s).
+    pub pure_translation_speed_max_bits: u32,
+    /// Solves whose equilibrium is not unique.
+    pub ambiguous: u32,
+}
+
+/// Words per setup in the stats buffer.
+pub const STATS_PER_SETUP: u32 = (std::mem::size_of::<SetupCounters>() / 4) as u32;
+
+/// The word offset of each counter within a setup's [`SetupCounters`], by WGSL name.
+fn counter_offsets() -> [(&'static str, usize); 7] {
+    use std::mem::offset_of;
+    [
+        ("STAT_STALLED", offset_of!(SetupCounters, stalled)),
+        ("STAT_UNCONVERGED", offset_of!(SetupCounters, unconverged)),
+        (
+            "STAT_MAX_ITERATIONS",
+            offset_of!(SetupCounters, max_iterations),
+        ),
+        (
+            "STAT_ORTHOGONALITY",
+            offset_of!(SetupCounters, orthogonality_bits),
+        ),
+        (
+            "STAT_PURE_TRANSLATIONS",
+            offset_of!(SetupCounters, pure_translations),
+        ),
+        (
+            "STAT_PURE_TRANSLATION_SPEED_MAX",
+            offset_of!(SetupCounters, pure_translation_speed_max_bits),
+        ),
+        ("STAT_AMBIGUOUS", offset_of!(SetupCounters, ambiguous)),
+    ]
+    .map(|(name, bytes)| (name, bytes / 4))
+}
 /// Words per setup in the metrics buffer (see [`GpuMetrics`]).
 pub const METRIC_WORDS: u32 = 8;
 /// Orthogonality partners: each reached axis is paired with the reached axes of the
@@ -84,8 +131,13 @@ const _: () = assert!(AXES_PER_INVOCATION == 8);
 
 /// WGSL `const` declarations of the constants above, prepended to every kernel.
 pub fn wgsl_constants() -> String {
-    format!(
-        "const WORKGROUP_SIZE: u32 = {WORKGROUP_SIZE}u;\n\
+    let counters: String = counter_offsets()
+        .iter()
+        .map(|(name, offset)| format!("const {name}: u32 = {offset}u;\n"))
+        .collect();
+    counters
+        + &format!(
+            "const WORKGROUP_SIZE: u32 = {WORKGROUP_SIZE}u;\n\
          const MAX_RINGS: u32 = {MAX_RINGS}u;\n\
          const MAX_SAMPLES_PER_SETUP: u32 = {MAX_SAMPLES_PER_SETUP}u;\n\
          const DISSIPATION_MAX_ITERATIONS: u32 = {DISSIPATION_MAX_ITERATIONS}u;\n\
@@ -116,7 +168,7 @@ pub fn wgsl_constants() -> String {
          const METRICS_WORKGROUP_SIZE: u32 = {METRICS_WORKGROUP_SIZE}u;\n\
          const PAIR_PARTNERS: u32 = {PAIR_PARTNERS}u;\n\
          const AXES_PER_INVOCATION: u32 = {AXES_PER_INVOCATION}u;\n"
-    )
+        )
 }
 
 /// One contact sample of a setup as the kernels read it (96 bytes).

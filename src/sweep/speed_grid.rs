@@ -1,6 +1,7 @@
 //! The speed directions a sweep solves (MODEL.md §4): a regular grid of cells on the
 //! surface of the box |s_i| ≤ max_i, and its refinement where neighbouring cells' axes are
-//! far apart. Twin of the grid functions in `shaders/common.wgsl`.
+//! far apart. Twin of the grid functions in `shaders/common.wgsl`; the refinement
+//! kernel's twin is `sweep::cpu::refine`.
 //!
 //! With R rings the box surface has 2R faces (ring r at +max or −max); each face is the
 //! cube [−1, 1]^D of the other D = R − 1 rings' normalised speeds. Level 0 cuts every face
@@ -13,10 +14,6 @@
 //! When m would be 1 (many rings for the sample count) the grid cannot resolve anything:
 //! the sweep then draws its samples at random on the box surface as before and does not
 //! refine.
-
-use glam::Vec3;
-
-use super::kernel_types::GpuEval;
 
 /// Deepest refinement level.
 pub const MAX_LEVEL: u32 = 10;
@@ -211,46 +208,6 @@ fn offset(rings: u32, m: u32, level: u32) -> u64 {
     (0..level)
         .map(|l| count(rings, m, l))
         .fold(0u64, u64::saturating_add)
-}
-
-/// Whether two neighbouring samples' outcomes are far enough apart to refine between
-/// them: both turn and their ω differ by more than the angle whose cos is `refine_cos`
-/// (twin of `differs` in shaders/refine.wgsl). A stall next to a turning sample does not
-/// count: a stall is a point of the speed sphere (ω(s) = 0 only on a line through the
-/// origin), where the axes around it already differ, and a sample just above the stall
-/// floor on one backend and just below on the other must not split their refinements.
-pub fn differs(a: &GpuEval, b: &GpuEval, refine_cos: f32) -> bool {
-    a.speed_rad_s > 0.0
-        && b.speed_rad_s > 0.0
-        && Vec3::from_array(a.axis).dot(Vec3::from_array(b.axis)) < refine_cos
-}
-
-/// Level 0: a cell refines when it [`differs`] from a neighbour on its face (±1 in one
-/// coordinate); twin of refine.wgsl, level-0 mode. `evals[s]` is sample s's outcome.
-pub fn level0_flags(grid: &SpeedGrid, evals: &[GpuEval], refine_cos: f32) -> Vec<bool> {
-    (0..evals.len() as u32)
-        .map(|s| {
-            grid.level0_neighbours(s)
-                .iter()
-                .any(|&n| differs(&evals[s as usize], &evals[n as usize], refine_cos))
-        })
-        .collect()
-}
-
-/// A refinement level: `evals` are blocks of 2^D siblings (children of one cell, in
-/// rank order); a child refines when it [`differs`] from a sibling next to it (rank
-/// differing in one bit). Twin of refine.wgsl, list mode.
-pub fn sibling_flags(grid: &SpeedGrid, evals: &[GpuEval], refine_cos: f32) -> Vec<bool> {
-    let block = grid.children_per_cell() as usize;
-    (0..evals.len())
-        .map(|i| {
-            let (start, rank) = (i - i % block, i % block);
-            (0..grid.dims() as usize).any(|j| {
-                let sibling = start + (rank ^ (1 << j));
-                differs(&evals[i], &evals[sibling], refine_cos)
-            })
-        })
-        .collect()
 }
 
 #[cfg(test)]

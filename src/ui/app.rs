@@ -23,9 +23,8 @@ pub struct Explorer {
     pub(super) backend: SharedBackend,
     pub(super) job: Option<SweepJob>,
     pub(super) compare_jobs: Vec<Option<SweepJob>>,
-    pub(super) export_job: Option<std::sync::mpsc::Receiver<Result<String, String>>>,
-    pub(super) detour_job:
-        Option<std::sync::mpsc::Receiver<Result<(usize, crate::engine::DetourOutcome), String>>>,
+    pub(super) export_job: Option<OneShot<String>>,
+    pub(super) detour_job: Option<OneShot<(usize, crate::engine::DetourOutcome)>>,
     pub(super) status: Option<Status>,
     pub(super) controls: controls::ControlsState,
 }
@@ -95,7 +94,11 @@ impl Explorer {
     /// Starts a sweep of the current preset (as edited) in the background.
     pub fn start_sweep(&mut self, ctx: &egui::Context) {
         self.abandon_sweep();
-        match self.state.preset.sweep_plan(self.state.preset.equilibrium) {
+        match self
+            .state
+            .preset
+            .sweep_schedule(self.state.preset.equilibrium)
+        {
             Ok(plan) => {
                 self.state.sweep_state = SweepState::Running {
                     done: 0,
@@ -108,7 +111,7 @@ impl Explorer {
                 self.state.detour_error = None;
                 self.state.results_stale = false;
                 let ctx = ctx.clone();
-                self.job = Some(SweepJob::start(plan, self.backend.clone(), move || {
+                self.job = Some(start_sweep(plan, self.backend.clone(), move || {
                     ctx.request_repaint()
                 }));
             }
@@ -147,7 +150,7 @@ impl Explorer {
             state: SweepState::NotRun,
         };
         self.state.compare.push(pane);
-        let job = match own.sweep_plan(own.equilibrium) {
+        let job = match own.sweep_schedule(own.equilibrium) {
             Ok(plan) => {
                 let ctx = ctx.clone();
                 if let Some(pane) = self.state.compare.last_mut() {
@@ -156,7 +159,7 @@ impl Explorer {
                         total: plan.total_solves(),
                     };
                 }
-                Some(SweepJob::start(plan, self.backend.clone(), move || {
+                Some(start_sweep(plan, self.backend.clone(), move || {
                     ctx.request_repaint()
                 }))
             }
@@ -193,22 +196,17 @@ impl Explorer {
         }
         let preset = self.state.preset.clone();
         let backend = self.backend.clone();
-        let (sender, receiver) = std::sync::mpsc::channel();
         let ctx = ctx.clone();
-        self.detour_job = Some(receiver);
-        std::thread::spawn(move || {
-            let outcome = (|| {
+        self.detour_job = Some(OneShot::start(
+            0,
+            move || ctx.request_repaint(),
+            move |_| {
                 let backend = backend.get()?;
-                let plan = preset
-                    .sweep_plan(preset.equilibrium)
-                    .map_err(|e| e.to_string())?;
-                crate::engine::detours_for(&plan, &backend, &result, &preset.detour)
-                    .map(|d| (index, d))
-                    .map_err(|e| e.to_string())
-            })();
-            let _ = sender.send(outcome);
-            ctx.request_repaint();
-        });
+                let plan = preset.sweep_schedule(preset.equilibrium)?;
+                let detours = crate::engine::detours_for(&plan, &backend, &result, &preset.detour)?;
+                Ok((index, detours))
+            },
+        ));
     }
 
     /// Blocks until every background job has ended, applying their results (used by the
@@ -230,12 +228,17 @@ impl Explorer {
         if let Some(job) = &mut self.job {
             for event in job.poll() {
                 match event {
-                    JobEvent::Setup(result) => push_result(&mut self.state, *result),
+                    JobEvent::Event(result) => push_result(&mut self.state, *result),
                     JobEvent::Finished(outcome) => {
                         self.state.sweep_state = match outcome {
                             Ok(crate::engine::SweepStatus::Completed { seconds }) => {
                                 SweepState::Completed {
                                     seconds,
+                                    backend_name: self
+                                        .backend
+                                        .get()
+                                        .map(|b| b.name())
+                                        .unwrap_or_default(),
                                     backend: self
                                         .backend
                                         .get()
@@ -244,7 +247,7 @@ impl Explorer {
                                 }
                             }
                             Ok(crate::engine::SweepStatus::Cancelled) => SweepState::Cancelled,
-                            Err(error) => SweepState::Failed(error),
+                            Err(error) => SweepState::Failed(crate::error_chain(&*error)),
                         };
                     }
                 }
@@ -260,36 +263,49 @@ impl Explorer {
             let Some(job) = slot else { continue };
             for event in job.poll() {
                 match event {
-                    JobEvent::Setup(result) => pane.result = Some(Arc::new(*result)),
+                    JobEvent::Event(result) => pane.result = Some(Arc::new(*result)),
                     JobEvent::Finished(Ok(_)) => {
                         pane.state = SweepState::Completed {
                             seconds: 0.0,
+                            backend_name: "",
                             backend: String::new(),
                         }
                     }
-                    JobEvent::Finished(Err(error)) => pane.state = SweepState::Failed(error),
+                    JobEvent::Finished(Err(error)) => {
+                        pane.state = SweepState::Failed(crate::error_chain(&*error))
+                    }
                 }
             }
             if job.is_finished() {
                 *slot = None;
             }
         }
-        if let Some(detours) = &self.detour_job
-            && let Ok(outcome) = detours.try_recv()
+        for event in self
+            .detour_job
+            .as_mut()
+            .map(OneShot::poll)
+            .unwrap_or_default()
         {
-            self.detour_job = None;
-            match outcome {
-                Ok((index, outcome)) => self.state.detours = Some((index, Arc::new(outcome))),
-                Err(error) => self.state.detour_error = Some(error),
+            if let JobEvent::Finished(outcome) = event {
+                self.detour_job = None;
+                match outcome {
+                    Ok((index, outcome)) => self.state.detours = Some((index, Arc::new(outcome))),
+                    Err(error) => self.state.detour_error = Some(crate::error_chain(&*error)),
+                }
             }
         }
-        if let Some(export) = &self.export_job
-            && let Ok(outcome) = export.try_recv()
+        for event in self
+            .export_job
+            .as_mut()
+            .map(OneShot::poll)
+            .unwrap_or_default()
         {
-            self.export_job = None;
-            match outcome {
-                Ok(text) => self.set_info(text),
-                Err(text) => self.set_error(text),
+            if let JobEvent::Finished(outcome) = event {
+                self.export_job = None;
+                match outcome {
+                    Ok(text) => self.set_info(text),
+                    Err(error) => self.set_error(crate::error_chain(&*error)),
+                }
             }
         }
     }
@@ -344,7 +360,7 @@ impl Explorer {
         }
     }
 
-    pub(super) fn after_edit(&mut self, outcome: Result<bool, String>) {
+    pub(super) fn after_edit(&mut self, outcome: Result<bool, ExplorerError>) {
         match outcome {
             Ok(true) => {
                 if !self.state.results.is_empty() {
@@ -352,7 +368,7 @@ impl Explorer {
                 }
             }
             Ok(false) => {}
-            Err(error) => self.set_error(error),
+            Err(error) => self.set_error(crate::error_chain(&error)),
         }
     }
 }

@@ -4,11 +4,12 @@
 use egui::{Align2, Color32, DragValue, Painter, Pos2, Rect, Slider, Ui};
 use glam::DVec3;
 
+use super::ExplorerError;
 use super::draw::{self, INK, LABEL_PT};
 use super::state::{SweepState, ViewState, default_speeds};
 use crate::model::Shape;
 use crate::preset::Preset;
-use crate::sweep::plan::SetupResult;
+use crate::sweep::schedule::SetupResult;
 
 /// Text fields that outlive a frame.
 pub struct ControlsState {
@@ -54,7 +55,7 @@ pub fn controls_ui(
     ui: &mut Ui,
     _fields: &mut ControlsState,
     state: &mut ViewState,
-) -> Result<bool, String> {
+) -> Result<bool, ExplorerError> {
     let mut shape = state.preset.layout.shape;
     let mut rings = state.preset.layout.rings.clone();
     let mut layout_changed = false;
@@ -191,10 +192,10 @@ pub fn controls_ui(
     if layout_changed {
         for ring in &mut rings {
             if ring.direction.length() < 1e-6 {
-                return Err("a contact direction cannot be the zero vector".to_owned());
+                return Err(ExplorerError::ZeroDirection);
             }
             if ring.finger_axis.length() < 1e-6 {
-                return Err("a finger axis cannot be the zero vector".to_owned());
+                return Err(ExplorerError::ZeroFingerAxis);
             }
         }
         for (speed, ring) in state.speeds_mm_s.iter_mut().zip(&rings) {
@@ -323,7 +324,9 @@ pub fn results_ui(ui: &mut Ui, state: &mut ViewState) {
         SweepState::Running { done, total } => {
             ui.label(format!("running: {done} of {total} solves"));
         }
-        SweepState::Completed { seconds, backend } => {
+        SweepState::Completed {
+            seconds, backend, ..
+        } => {
             ui.label(format!(
                 "{} setup(s) in {seconds:.1} s",
                 state.results.len()

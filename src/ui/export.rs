@@ -13,30 +13,38 @@ impl Explorer {
             state.preset.output_name(),
             view.name()
         ));
-        let (sender, receiver) = std::sync::mpsc::channel();
-        self.export_job = Some(receiver);
         self.set_info(format!("exporting {} …", path.display()));
-        std::thread::spawn(move || {
-            let outcome = headless::render_view_png(&mut state, view, [1600, 1000], &path)
-                .map(|()| format!("wrote {} (1600 × 1000 px)", path.display()));
-            let _ = sender.send(outcome);
-        });
+        self.export_job = Some(OneShot::start(
+            0,
+            || {},
+            move |_| {
+                headless::render_view_png(&mut state, view, [1600, 1000], &path)?;
+                Ok(format!("wrote {} (1600 × 1000 px)", path.display()))
+            },
+        ));
     }
 }
 
 /// Writes the results of the latest sweep as a sweep output folder (summary.csv,
 /// summary.json, coverage.npy, manifest.json) under `dir`.
-pub fn export_results(state: &ViewState, dir: &std::path::Path) -> Result<String, String> {
+pub fn export_results(state: &ViewState, dir: &std::path::Path) -> Result<String, ExplorerError> {
     if state.results.is_empty() {
-        return Err("nothing to export: run a sweep first".to_owned());
+        return Err(ExplorerError::NothingToExport);
     }
     let out = dir.join(format!("{}-results", state.preset.output_name()));
     let pixels = crate::healpix::pixel_count(state.nside()) as usize;
     let twist = matches!(state.preset.motion, crate::model::Motion::Twist(_));
+    let preset = &state.preset;
+    let plan = preset
+        .sweep_schedule(preset.equilibrium)
+        .map_err(|source| ExplorerError::Schedule {
+            name: preset.name.clone(),
+            source: Box::new(source),
+        })?;
+    let setups = state.results.len() as u64;
     let mut writer =
-        crate::output::SweepWriter::create(&out, &state.preset.labels, pixels, None, twist)
-            .map_err(|e| crate::error_chain(&e))?
-            .with_figures(figures::setup_figure_writer(1.0, &state.preset.text));
+        crate::output::SweepWriter::create(&out, setups, &preset.labels, pixels, None, twist)?
+            .with_figures(figures::setup_figure_writer(1.0, &preset.text));
     // Setups past MAX_SETUP_MAPS kept their metrics only: their map rows are NaN ("not
     // kept"), never 0, which would read as "not reached".
     let mut maps_dropped = 0usize;
@@ -62,21 +70,58 @@ pub fn export_results(state: &ViewState, dir: &std::path::Path) -> Result<String
         }
         if let Err(error) = writer.push(&full, None) {
             writer.abandon();
-            return Err(crate::error_chain(&error));
+            return Err(error.into());
         }
     }
-    let manifest = serde_json::json!({
-        "preset": state.preset.name,
-        "origin": state.preset.origin,
-        "setups": state.results.len(),
-        "complete": matches!(state.sweep_state, SweepState::Completed { .. }),
-        "exported_by": "ringsweep gui",
-        "maps_dropped": maps_dropped,
-        "maps_dropped_meaning": format!("the explorer keeps the maps of the first {MAX_SETUP_MAPS} setups only: the .npy rows of the {maps_dropped} later setup(s) are NaN (not kept, not 'not reached'); run `ringsweep sweep` for every map"),
+    let (complete, backend, adapter, wall_time_s) = match &state.sweep_state {
+        SweepState::Completed {
+            seconds,
+            backend_name,
+            backend,
+        } => (true, backend_name.to_string(), backend.clone(), *seconds),
+        _ => (false, String::new(), String::new(), 0.0),
+    };
+    // The layout as edited: its hash is that of the TOML that Save would write.
+    let preset_hash = match crate::preset::writer::to_toml(preset) {
+        Ok(text) => crate::hash::fnv1a64_hex(text.as_bytes()),
+        Err(_) => crate::hash::fnv1a64_hex(preset.text.as_bytes()),
+    };
+    let solves_run = state
+        .results
+        .iter()
+        .map(|r| u64::from(r.metrics.refinement.speed_samples_used))
+        .sum();
+    let mut manifest = crate::output::Manifest::new(
+        preset,
+        preset_hash,
+        &plan,
+        crate::output::SweepRun {
+            backend,
+            adapter,
+            setups_total: plan.setup_count(),
+            shard: None,
+            wall_time_s,
+            solves_run,
+        },
+    );
+    // This folder holds the setups the explorer has (all of them once the sweep is done).
+    manifest.setups = setups;
+    for npy in [
+        &mut manifest.coverage_npy,
+        &mut manifest.coverage_unambiguous_npy,
+        &mut manifest.energy_npy,
+    ] {
+        npy.shape[0] = setups;
+    }
+    manifest.export = Some(crate::output::ExportInfo {
+        complete,
+        exported_by: "ringsweep gui",
+        maps_dropped,
+        maps_dropped_meaning: format!(
+            "the explorer keeps the maps of the first {MAX_SETUP_MAPS} setups only: the .npy rows of the {maps_dropped} later setup(s) are NaN (not kept, not 'not reached'); run `ringsweep sweep` for every map"
+        ),
     });
-    writer
-        .finish(&manifest)
-        .map_err(|e| crate::error_chain(&e))?;
+    writer.finish(&manifest.to_json())?;
     Ok(format!(
         "wrote {} setup(s) to {}",
         state.results.len(),

@@ -10,6 +10,7 @@ use egui::{Align2, Color32, Painter, Pos2, Rect, Shape, Stroke, Ui, Vec2};
 
 use super::coverage::{SphereData, map_ui};
 use super::draw::{self, INK, LABEL_PT, NO_VALUE, TITLE_PT};
+use super::headless::RenderError;
 use super::headless::{HeadlessRenderer, PngText, render_frames, write_png_with_text};
 use crate::chart::{ColourMap, nice_ticks, tick_label};
 use crate::output::{FigureWriter, SetupFigure};
@@ -452,19 +453,22 @@ pub fn write_figure(
     path: &Path,
     output: &FigureOutput,
     figure: impl FnMut(&mut Ui),
-) -> Result<(), String> {
+) -> Result<(), RenderError> {
     let image = render_frames(renderer, output.size_px(), output.scale, figure)?;
     write_png_with_text(&image, path, &output.text)
 }
 
+/// A `--scale` outside [0.5, 8] pixels per point.
+#[derive(Debug, thiserror::Error)]
+#[error("--scale {0}: expected pixels per point between 0.5 and 8")]
+pub struct ScaleError(pub f32);
+
 /// Checks a `--scale` value: pixels per point in [0.5, 8].
-pub fn check_scale(scale: f32) -> Result<f32, String> {
+pub fn check_scale(scale: f32) -> Result<f32, ScaleError> {
     if scale.is_finite() && (0.5..=8.0).contains(&scale) {
         Ok(scale)
     } else {
-        Err(format!(
-            "--scale {scale}: expected pixels per point between 0.5 and 8"
-        ))
+        Err(ScaleError(scale))
     }
 }
 
@@ -487,7 +491,7 @@ pub fn setup_figure_writer(scale: f32, preset_text: &str) -> FigureWriter {
             scale,
             PngText::new(title).with_preset(&preset_text),
         );
-        write_figure(renderer, path, &output, |ui| match figure {
+        Ok(write_figure(renderer, path, &output, |ui| match figure {
             SetupFigure::Detour {
                 title,
                 map_90,
@@ -499,6 +503,6 @@ pub fn setup_figure_writer(scale: f32, preset_text: &str) -> FigureWriter {
                 speeds_mm_s,
                 nside,
             } => translation_figure(ui, title, speeds_mm_s, *nside),
-        })
+        })?)
     })
 }

@@ -13,6 +13,70 @@ use super::state::ViewState;
 use super::{Explorer, View, apply_style, view_ui};
 use crate::gpu::GpuContext;
 
+/// Drawing a view or figure offscreen, or writing or reading its PNG, failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// `RINGSWEEP_RENDERER` names no painter.
+    #[error("{RENDERER_VARIABLE}={value:?}: expected \"cpu\" or \"wgpu\"")]
+    RendererChoice {
+        /// What it says.
+        value: String,
+    },
+    /// `RINGSWEEP_RENDERER` cannot be read.
+    #[error("{RENDERER_VARIABLE}")]
+    RendererVariable(#[source] std::env::VarError),
+    /// No GPU adapter opens (asked for with `RINGSWEEP_RENDERER=wgpu`).
+    #[error("cannot open a GPU adapter for rendering")]
+    NoAdapter(#[source] crate::gpu::context::GpuError),
+    /// The device failed while rendering.
+    #[error("rendering failed")]
+    Device(#[source] Box<dyn std::error::Error + Send + Sync>),
+    /// The rendered pixels could not be read back.
+    #[error("cannot read the rendered image back")]
+    Readback(#[source] Box<dyn std::error::Error + Send + Sync>),
+    /// An image size outside 1..=8192 per side.
+    #[error("image size {width}x{height} is outside 1..=8192 pixels per side")]
+    Size {
+        /// Width (px).
+        width: u32,
+        /// Height (px).
+        height: u32,
+    },
+    /// No frame was rendered, or it came back with the wrong size.
+    #[error("no image was rendered")]
+    NoImage,
+    /// PNG encoding failed.
+    #[error("cannot encode {path}")]
+    Encode {
+        /// The file.
+        path: String,
+        /// The underlying error.
+        #[source]
+        source: png::EncodingError,
+    },
+    /// The folder of the file could not be made.
+    #[error("cannot create folder {path}")]
+    Folder {
+        /// The folder.
+        path: String,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Writing the file failed.
+    #[error(transparent)]
+    Output(#[from] crate::output::OutputError),
+    /// A PNG could not be read.
+    #[error("cannot read {path}")]
+    Read {
+        /// The file.
+        path: String,
+        /// The underlying error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+}
+
 /// The colour format rendered to; egui's colours are already gamma-encoded, so a
 /// non-sRGB target stores them as they are (eframe picks the same kind of surface).
 pub const TARGET_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -37,23 +101,26 @@ impl HeadlessRenderer {
     /// The painter `RINGSWEEP_RENDERER` asks for; unset, egui-wgpu where an adapter opens
     /// and otherwise the CPU painter, announced by one warning line on stderr unless the
     /// process has already said that no adapter opens.
-    pub fn new() -> Result<Self, String> {
+    pub fn new() -> Result<Self, RenderError> {
         match std::env::var(RENDERER_VARIABLE).as_deref() {
             Ok("cpu") => return Ok(Self::Cpu(CpuRenderer::new())),
             Ok("wgpu") => return Ok(Self::Wgpu(Box::new(WgpuRenderer::new()?))),
             Ok("") | Err(std::env::VarError::NotPresent) => {}
             Ok(other) => {
-                return Err(format!(
-                    "{RENDERER_VARIABLE}={other:?}: expected \"cpu\" or \"wgpu\""
-                ));
+                return Err(RenderError::RendererChoice {
+                    value: other.to_owned(),
+                });
             }
-            Err(e) => return Err(format!("{RENDERER_VARIABLE}: {e}")),
+            Err(e) => return Err(RenderError::RendererVariable(e.clone())),
         }
         match WgpuRenderer::new() {
             Ok(renderer) => Ok(Self::Wgpu(Box::new(renderer))),
             Err(reason) => {
                 if crate::gpu::context::first_no_adapter_report() {
-                    eprintln!("warning: {reason}; drawing with the CPU renderer instead");
+                    eprintln!(
+                        "warning: {}; drawing with the CPU renderer instead",
+                        crate::error_chain(&reason)
+                    );
                 }
                 Ok(Self::Cpu(CpuRenderer::new()))
             }
@@ -90,7 +157,7 @@ impl HeadlessRenderer {
         ctx: &egui::Context,
         output: &egui::FullOutput,
         size_px: [u32; 2],
-    ) -> Result<RgbaImage, String> {
+    ) -> Result<RgbaImage, RenderError> {
         match self {
             Self::Wgpu(r) => r.paint(ctx, output, size_px),
             Self::Cpu(r) => {
@@ -109,9 +176,8 @@ pub struct WgpuRenderer {
 
 impl WgpuRenderer {
     /// Opens a device (the same adapter choice as the sweeps) and an egui renderer on it.
-    pub fn new() -> Result<Self, String> {
-        let gpu = GpuContext::new()
-            .map_err(|e| format!("cannot open a GPU adapter for rendering: {e}"))?;
+    pub fn new() -> Result<Self, RenderError> {
+        let gpu = GpuContext::new().map_err(RenderError::NoAdapter)?;
         let renderer = egui_wgpu::Renderer::new(
             &gpu.device,
             TARGET_FORMAT,
@@ -148,7 +214,7 @@ impl WgpuRenderer {
         ctx: &egui::Context,
         output: &egui::FullOutput,
         size_px: [u32; 2],
-    ) -> Result<RgbaImage, String> {
+    ) -> Result<RgbaImage, RenderError> {
         let device = &self.gpu.device;
         let queue = &self.gpu.queue;
         let ppp = output.pixels_per_point;
@@ -224,20 +290,19 @@ impl WgpuRenderer {
         });
         device
             .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| format!("rendering failed: {e}"))?;
+            .map_err(|e| RenderError::Device(Box::new(e)))?;
         receiver
             .recv()
-            .map_err(|e| format!("rendering failed: {e}"))?
-            .map_err(|e| format!("cannot read the rendered image back: {e}"))?;
+            .map_err(|e| RenderError::Device(Box::new(e)))?
+            .map_err(|e| RenderError::Readback(Box::new(e)))?;
         let data = slice
             .get_mapped_range()
-            .map_err(|e| format!("cannot read the rendered image back: {e}"))?;
+            .map_err(|e| RenderError::Readback(Box::new(e)))?;
         let mut pixels = Vec::with_capacity((unpadded * size_px[1]) as usize);
         for row in data.chunks_exact(padded as usize) {
             pixels.extend_from_slice(&row[..unpadded as usize]);
         }
-        RgbaImage::from_raw(size_px[0], size_px[1], pixels)
-            .ok_or_else(|| "the rendered image has the wrong size".to_owned())
+        RgbaImage::from_raw(size_px[0], size_px[1], pixels).ok_or(RenderError::NoImage)
     }
 }
 
@@ -266,12 +331,12 @@ pub fn render_frames(
     size_px: [u32; 2],
     pixels_per_point: f32,
     mut draw: impl FnMut(&mut egui::Ui),
-) -> Result<RgbaImage, String> {
+) -> Result<RgbaImage, RenderError> {
     if size_px[0] == 0 || size_px[1] == 0 || size_px[0] > 8192 || size_px[1] > 8192 {
-        return Err(format!(
-            "image size {}x{} is outside 1..=8192 pixels per side",
-            size_px[0], size_px[1]
-        ));
+        return Err(RenderError::Size {
+            width: size_px[0],
+            height: size_px[1],
+        });
     }
     let ctx = egui::Context::default();
     apply_style(&ctx);
@@ -284,7 +349,7 @@ pub fn render_frames(
         }
         renderer.free_textures(&output.textures_delta);
     }
-    image.ok_or_else(|| "no frame was rendered".to_owned())
+    image.ok_or(RenderError::NoImage)
 }
 
 /// The whole explorer window as the desktop shows it.
@@ -293,7 +358,7 @@ pub fn render_explorer(
     explorer: &mut Explorer,
     size_px: [u32; 2],
     pixels_per_point: f32,
-) -> Result<RgbaImage, String> {
+) -> Result<RgbaImage, RenderError> {
     render_frames(renderer, size_px, pixels_per_point, |ui| explorer.ui(ui))
 }
 
@@ -304,7 +369,7 @@ pub fn render_view(
     view: View,
     size_px: [u32; 2],
     pixels_per_point: f32,
-) -> Result<RgbaImage, String> {
+) -> Result<RgbaImage, RenderError> {
     render_frames(renderer, size_px, pixels_per_point, |ui| {
         let rect = ui.max_rect();
         let _ = view_ui(ui, rect, state, view);
@@ -324,7 +389,7 @@ pub fn render_view_png(
     view: View,
     size_px: [u32; 2],
     path: &Path,
-) -> Result<(), String> {
+) -> Result<(), RenderError> {
     let mut renderer = HeadlessRenderer::new()?;
     let image = render_view(
         &mut renderer,
@@ -396,7 +461,11 @@ impl PngText {
 
 /// Encodes `image` as PNG (RGBA, 8 bits) with `text` and writes it atomically: no
 /// half-written file on failure.
-pub fn write_png_with_text(image: &RgbaImage, path: &Path, text: &PngText) -> Result<(), String> {
+pub fn write_png_with_text(
+    image: &RgbaImage,
+    path: &Path,
+    text: &PngText,
+) -> Result<(), RenderError> {
     let encode = || -> Result<Vec<u8>, png::EncodingError> {
         let mut bytes = Vec::new();
         let mut encoder = png::Encoder::new(&mut bytes, image.width(), image.height());
@@ -410,23 +479,29 @@ pub fn write_png_with_text(image: &RgbaImage, path: &Path, text: &PngText) -> Re
         writer.finish()?;
         Ok(bytes)
     };
-    let bytes = encode().map_err(|e| format!("cannot encode {}: {e}", path.display()))?;
+    let bytes = encode().map_err(|source| RenderError::Encode {
+        path: path.display().to_string(),
+        source,
+    })?;
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent)
-            .map_err(|e| format!("cannot create folder {}: {e}", parent.display()))?;
+        std::fs::create_dir_all(parent).map_err(|source| RenderError::Folder {
+            path: parent.display().to_string(),
+            source,
+        })?;
     }
-    crate::output::write_atomically(path, &bytes).map_err(|e| crate::error_chain(&e))
+    Ok(crate::output::write_atomically(path, &bytes)?)
 }
 
 /// The text chunks (tEXt, zTXt, iTXt) of the PNG file at `path`, for tests and checks.
-pub fn read_png_text(path: &Path) -> Result<Vec<(String, String)>, String> {
-    let file =
-        std::fs::File::open(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+pub fn read_png_text(path: &Path) -> Result<Vec<(String, String)>, RenderError> {
+    let read_error = |source: Box<dyn std::error::Error + Send + Sync>| RenderError::Read {
+        path: path.display().to_string(),
+        source,
+    };
+    let file = std::fs::File::open(path).map_err(|e| read_error(Box::new(e)))?;
     let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
     decoder.set_ignore_text_chunk(false);
-    let reader = decoder
-        .read_info()
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let reader = decoder.read_info().map_err(|e| read_error(Box::new(e)))?;
     let info = reader.info();
     let mut out: Vec<(String, String)> = info
         .uncompressed_latin1_text
@@ -434,9 +509,7 @@ pub fn read_png_text(path: &Path) -> Result<Vec<(String, String)>, String> {
         .map(|t| (t.keyword.clone(), t.text.clone()))
         .collect();
     for t in &info.utf8_text {
-        let text = t
-            .get_text()
-            .map_err(|e| format!("{}: iTXt {}: {e}", path.display(), t.keyword))?;
+        let text = t.get_text().map_err(|e| read_error(Box::new(e)))?;
         out.push((t.keyword.clone(), text));
     }
     Ok(out)

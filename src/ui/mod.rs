@@ -32,9 +32,10 @@ use egui::{Align2, Color32, Rect, Ui, Vec2};
 use crate::chart::ColourMap;
 use crate::engine::own_setup_preset;
 use crate::preset::Preset;
-use crate::sweep::plan::SetupResult;
+use crate::sweep::schedule::SetupResult;
 use coverage::{SphereData, map_max, map_ui, sphere_ui};
-use jobs::{JobEvent, SharedBackend, SweepJob};
+use jobs::{JobEvent, OneShot, SharedBackend, SweepJob, start_sweep};
+pub use state::ExplorerError;
 use state::{ComparePane, SweepState, ViewState};
 
 /// The main views.

@@ -5,7 +5,7 @@ use egui::{Painter, Rect, Vec2};
 
 use super::draw::{self, TITLE_PT};
 use super::figures::{self, Panel, Series};
-use crate::sweep::plan::SetupResult;
+use crate::sweep::schedule::SetupResult;
 
 /// One plotted metric: its title (with unit) and how to read it from a result.
 pub struct Metric {

@@ -6,6 +6,7 @@ use egui::epaint::Mesh;
 use egui::{Align2, Color32, Painter, Pos2, Rect, Sense, Shape as EguiShape, Stroke, Ui};
 use glam::DVec3;
 
+use super::ExplorerError;
 use super::camera::Projection;
 use super::draw::{
     self, AXIS_COLOURS, INK, LABEL_PT, OMEGA, VELOCITY, arrow, halo_text, ring_colour,
@@ -39,7 +40,7 @@ pub fn scene_projection(state: &ViewState, rect: Rect) -> Projection {
 
 /// Draws the scene into `rect` and handles orbit and contact drags. Returns true when a
 /// ring was moved (the caller re-sweeps nothing; the live solve is already updated).
-pub fn scene_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) -> Result<bool, String> {
+pub fn scene_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) -> Result<bool, ExplorerError> {
     let id = egui::Id::unique("ringsweep-scene");
     let response = ui.interact(rect, id, Sense::click_and_drag());
     let extent = scene_extent_mm(state);

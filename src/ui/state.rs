@@ -12,7 +12,7 @@ use crate::model::equilibrium::{self, SolverSettings};
 use crate::model::twist::solve_twist;
 use crate::model::{Layout, Motion, Shape};
 use crate::preset::Preset;
-use crate::sweep::plan::SetupResult;
+use crate::sweep::schedule::SetupResult;
 
 /// The equilibrium for the current belt speeds (MODEL.md §2, or §6 in twist mode).
 #[derive(Clone, Debug, PartialEq)]
@@ -94,7 +94,9 @@ pub enum SweepState {
     Completed {
         /// Wall time (s).
         seconds: f64,
-        /// Backend and adapter.
+        /// `gpu` or `cpu`.
+        backend_name: &'static str,
+        /// The adapter.
         backend: String,
     },
     /// Cancel was asked for; the worker finishes its current chunk.
@@ -219,19 +221,18 @@ impl ViewState {
 
     /// Plans a turn of `angle_deg` about `axis` for the selected setup from its detours
     /// (the grid plan, refined against the f64 model until it lands).
-    pub fn plan_turn(&self, axis: DVec3, angle_deg: f64, now_s: f64) -> Result<PlanView, String> {
-        let outcome = self
-            .selected_detours()
-            .ok_or_else(|| "no detours for this setup yet".to_owned())?;
+    pub fn plan_turn(
+        &self,
+        axis: DVec3,
+        angle_deg: f64,
+        now_s: f64,
+    ) -> Result<PlanView, ExplorerError> {
+        let outcome = self.selected_detours().ok_or(ExplorerError::NoDetours)?;
         let field = outcome
             .field
             .as_ref()
-            .ok_or_else(|| "no rotation is reachable in this setup".to_owned())?;
-        let layout = &self
-            .selected()
-            .ok_or_else(|| "no sweep result".to_owned())?
-            .setup
-            .layout;
+            .ok_or(ExplorerError::NothingReachable)?;
+        let layout = &self.selected().ok_or(ExplorerError::NoResult)?.setup.layout;
         let axis = axis.normalize();
         let target = glam::DQuat::from_axis_angle(axis, angle_deg.to_radians());
         let flipped = glam::DQuat::from_axis_angle(-axis, angle_deg.to_radians());
@@ -249,7 +250,7 @@ impl ViewState {
                 flipped,
             )
         })
-        .ok_or_else(|| format!("a {angle_deg:.0}° turn about this axis is unreachable"))?;
+        .ok_or(ExplorerError::Unreachable { angle_deg })?;
         let settings = SolverSettings::default();
         let omega_of = |speeds: &[f64]| {
             equilibrium::solve_dissipation(&layout.samples(speeds), &settings).omega_rad_s
@@ -283,18 +284,19 @@ impl ViewState {
     pub fn command_axis(
         &mut self,
         axis: DVec3,
-    ) -> Result<crate::sweep::inverse::BeltCommand, String> {
+    ) -> Result<crate::sweep::inverse::BeltCommand, ExplorerError> {
         use crate::sweep::inverse::{command_for_axis, starts_from_map};
         let result = self
             .selected()
             .filter(|r| !r.map_winner.is_empty())
-            .ok_or_else(|| {
-                "run a sweep first: the command starts from the coverage map".to_owned()
-            })?;
+            .ok_or(ExplorerError::NoMap)?;
         let plan = self
             .preset
-            .sweep_plan(self.preset.equilibrium)
-            .map_err(|e| crate::error_chain(&e))?;
+            .sweep_schedule(self.preset.equilibrium)
+            .map_err(|source| ExplorerError::Schedule {
+                name: self.preset.name.clone(),
+                source: Box::new(source),
+            })?;
         let axis = axis.normalize();
         let starts = starts_from_map(&plan, result, axis);
         let stall_rad_s = self.solution.stall_rad_s;
@@ -305,7 +307,7 @@ impl ViewState {
             stall_rad_s,
             &starts,
         )
-        .ok_or_else(|| "no speeds turn the object: every speed sample stalls".to_owned())?;
+        .ok_or(ExplorerError::AllStall)?;
         self.speeds_mm_s = found.speeds_mm_s.clone();
         self.plan = None;
         self.resolve();
@@ -324,17 +326,12 @@ impl ViewState {
         &mut self,
         shape: Shape,
         rings: Vec<crate::model::RingSpec>,
-    ) -> Result<(), String> {
+    ) -> Result<(), ExplorerError> {
         let layout = Layout::new(shape, rings, self.preset.layout.contact).map_err(|e| {
-            format!(
-                "ring `{}`: {}",
-                self.preset
-                    .labels
-                    .get(e.ring)
-                    .map(String::as_str)
-                    .unwrap_or("?"),
-                e.source
-            )
+            ExplorerError::Ring {
+                label: self.preset.labels.get(e.ring).cloned().unwrap_or_default(),
+                source: e.source,
+            }
         })?;
         self.preset.layout = layout;
         self.detours = None;
@@ -400,4 +397,61 @@ pub fn default_speeds(preset: &Preset) -> Vec<f64> {
             sign * ring.max_speed_mm_s * 0.6 / f64::from(1u32 << k.min(8))
         })
         .collect()
+}
+
+/// What the explorer cannot do for the user, and why (shown in its status line or beside
+/// the view, with the chain of causes).
+#[derive(Debug, thiserror::Error)]
+pub enum ExplorerError {
+    /// An edited ring has a zero contact direction.
+    #[error("a contact direction cannot be the zero vector")]
+    ZeroDirection,
+    /// An edited ring has a zero finger axis.
+    #[error("a finger axis cannot be the zero vector")]
+    ZeroFingerAxis,
+    /// An edited ring cannot be placed.
+    #[error("ring `{label}`")]
+    Ring {
+        /// The ring's label.
+        label: String,
+        /// The underlying error.
+        #[source]
+        source: crate::model::ring::ParallelFingerAxis,
+    },
+    /// The selected setup has no detours yet.
+    #[error("no detours for this setup yet")]
+    NoDetours,
+    /// The selected setup reaches no rotation.
+    #[error("no rotation is reachable in this setup")]
+    NothingReachable,
+    /// Nothing has been swept.
+    #[error("no sweep result")]
+    NoResult,
+    /// The inverse command needs a coverage map.
+    #[error("run a sweep first: the command starts from the coverage map")]
+    NoMap,
+    /// A turn that no plan reaches.
+    #[error("a {angle_deg:.0}° turn about this axis is unreachable")]
+    Unreachable {
+        /// The turn (degrees).
+        angle_deg: f64,
+    },
+    /// Every speed sample stalls.
+    #[error("no speeds turn the object: every speed sample stalls")]
+    AllStall,
+    /// The export has nothing to write.
+    #[error("nothing to export: run a sweep first")]
+    NothingToExport,
+    /// The preset as edited cannot be swept.
+    #[error("cannot sweep {name}")]
+    Schedule {
+        /// The preset.
+        name: String,
+        /// The underlying error.
+        #[source]
+        source: Box<crate::sweep::schedule::PlanError>,
+    },
+    /// Writing files failed.
+    #[error(transparent)]
+    Output(#[from] crate::output::OutputError),
 }

@@ -50,7 +50,7 @@ impl Explorer {
                 let path = std::path::PathBuf::from(self.controls.path.trim());
                 match crate::output::save_preset(&self.state.preset, &path) {
                     Ok(()) => self.set_info(format!("saved {}", path.display())),
-                    Err(error) => self.set_error(error),
+                    Err(error) => self.set_error(crate::error_chain(&error)),
                 }
             }
             ui.separator();
@@ -60,7 +60,7 @@ impl Explorer {
             if ui.button("Export CSV/JSON").clicked() {
                 match export_results(&self.state, std::path::Path::new(&self.controls.export_dir)) {
                     Ok(text) => self.set_info(text),
-                    Err(text) => self.set_error(text),
+                    Err(error) => self.set_error(crate::error_chain(&error)),
                 }
             }
         });

@@ -27,7 +27,12 @@ pub(super) const TRANSLATION_LABEL: &str = "largest |v| reached along the direct
 pub(super) const ENERGY_LABEL: &str = "least energy per radian about the axis, P/|ω| (mJ/rad)";
 
 /// Draws `view` into `rect`. Returns Ok(true) when the user moved a ring.
-pub fn view_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState, view: View) -> Result<bool, String> {
+pub fn view_ui(
+    ui: &mut Ui,
+    rect: Rect,
+    state: &mut ViewState,
+    view: View,
+) -> Result<bool, ExplorerError> {
     match view {
         View::Scene => return scene::scene_ui(ui, rect, state),
         View::Coverage => coverage_sphere_ui(ui, rect, state),
@@ -43,7 +48,11 @@ pub fn view_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState, view: View) -> Re
 }
 
 /// Scene on the left; coverage sphere and either the tilt plots or the map on the right.
-pub(super) fn dashboard_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) -> Result<bool, String> {
+pub(super) fn dashboard_ui(
+    ui: &mut Ui,
+    rect: Rect,
+    state: &mut ViewState,
+) -> Result<bool, ExplorerError> {
     let half = rect.width() / 2.0;
     let mid_y = rect.top() + rect.height() / 2.0;
     let left = Rect::from_min_max(rect.min, egui::pos2(rect.left() + half, rect.bottom()));
@@ -190,7 +199,7 @@ pub(super) fn coverage_map_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
         && let Err(error) = state.command_axis(axis)
     {
         state.command = None;
-        state.detour_error_note = Some(error);
+        state.detour_error_note = Some(crate::error_chain(&error));
     }
 }
 
@@ -385,7 +394,7 @@ pub(super) fn detour_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
         let now = ui.input(|i| i.time);
         match state.plan_turn(axis, angle_deg, now) {
             Ok(plan) => state.plan = Some(plan),
-            Err(error) => state.detour_error_note = Some(error),
+            Err(error) => state.detour_error_note = Some(crate::error_chain(&error)),
         }
     }
     let panel = Rect::from_min_max(egui::pos2(rect.left(), plan_top), rect.max);

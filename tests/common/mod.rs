@@ -217,3 +217,43 @@ pub fn ringsweep_json(args: &[&str]) -> (bool, serde_json::Value, String) {
     let json = serde_json::from_slice(&output.stdout).unwrap_or(serde_json::Value::Null);
     (output.status.success(), json, stderr)
 }
+
+/// An .npy file of little-endian f32 in C order, read by the npyz crate (not by
+/// ringsweep's writer's assumptions): (rows, columns) and the values, row by row.
+pub fn read_npy(path: &std::path::Path) -> ((usize, usize), Vec<f32>) {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let npy = npyz::NpyFile::new(&bytes[..]).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert_eq!(npy.order(), npyz::Order::C, "{}", path.display());
+    let shape = npy.shape().to_vec();
+    assert_eq!(shape.len(), 2, "{}: shape {shape:?}", path.display());
+    let values: Vec<f32> = npy
+        .into_vec::<f32>()
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    ((shape[0] as usize, shape[1] as usize), values)
+}
+
+/// Fails unless `image` looks like a drawn figure, not a blank or uniform one: at least
+/// 20 colours, at least 2 % of the pixels off the background (the most common colour),
+/// and dark pixels of text or lines (at least 0.05 %).
+pub fn assert_drawn(image: &image::RgbImage, what: &str) {
+    let mut counts = std::collections::HashMap::new();
+    for p in image.pixels() {
+        *counts.entry(p.0).or_insert(0usize) += 1;
+    }
+    let total = (image.width() * image.height()) as usize;
+    let background = counts.values().copied().max().unwrap_or(0);
+    let dark = image
+        .pixels()
+        .filter(|p| p.0.iter().map(|&c| u32::from(c)).sum::<u32>() < 3 * 80)
+        .count();
+    assert!(counts.len() >= 20, "{what}: only {} colours", counts.len());
+    assert!(
+        (total - background) * 50 >= total,
+        "{what}: {:.2} % of the pixels differ from the background",
+        100.0 * (total - background) as f64 / total as f64
+    );
+    assert!(
+        dark * 2000 >= total,
+        "{what}: no text or lines ({dark} dark pixels)"
+    );
+}

@@ -1,10 +1,12 @@
 //! CPU twin of `shaders/solve.wgsl`: the f32 equilibrium solve of one (setup, speed
-//! sample) evaluation, step for step as the shader does it. The f64 reference in `model::equilibrium` is what both are checked
+//! sample) evaluation, step for step as the shader does it, and its binning of twist
+//! mode's translations. The f64 reference in `model::equilibrium` is what both are checked
 //! against; this twin is what the GPU is checked against and the fallback without one.
 
 use glam::Vec3;
 
-use super::kernel_types::*;
+use crate::healpix::vec_to_pixel_nest;
+use crate::sweep::kernel_types::*;
 
 /// PCG hash (O'Neill; "Hash Functions for GPU Rendering", Jarzynski & Olano 2020).
 pub fn pcg_hash(v: u32) -> u32 {
@@ -28,7 +30,7 @@ pub fn random_unit(bits: u32) -> f32 {
 
 /// Belt speeds of speed sample `sample` of a setup: a point on the surface of the box
 /// |s_i| ≤ max_i. With a speed grid (`params.grid_m` > 0) the centre of grid cell
-/// `sample` ([`super::speed_grid`]); otherwise uniform over the 2R faces in normalised
+/// `sample` ([`crate::sweep::speed_grid`]); otherwise uniform over the 2R faces in normalised
 /// coordinates: one ring (chosen with its sign) at full speed, every other ring uniform
 /// in [−max_i, max_i).
 pub fn speed_vector(
@@ -40,7 +42,7 @@ pub fn speed_vector(
     let rings = setup.ring_count;
     let mut speeds = [0.0f32; MAX_RINGS];
     if params.grid_m > 0 {
-        let grid = super::speed_grid::SpeedGrid {
+        let grid = crate::sweep::speed_grid::SpeedGrid {
             rings,
             m: params.grid_m,
             max_level: params.grid_max_level,
@@ -665,4 +667,32 @@ pub fn evaluate(
         GpuEval::default()
     };
     (eval, outcome)
+}
+
+/// Twin of `record_translation` in solve.wgsl: bins ±v̂ by |v| into the translation map
+/// and counts pure translations (|ω| max|q| ≤ PURE_TRANSLATION_REL |v|, |v| at least the
+/// floor stall_rel · max belt speed).
+pub fn record_translation(
+    setup: &GpuSetup,
+    omega_rad_s: Vec3,
+    velocity_mm_s: Vec3,
+    nside: u32,
+    map: &mut [u32],
+    stats: &mut SetupCounters,
+) {
+    let speed = velocity_mm_s.length();
+    let floor = setup.stall_rad_s * setup.max_radius_mm;
+    if speed < floor || speed == 0.0 {
+        return;
+    }
+    let bits = speed.to_bits();
+    let direction = velocity_mm_s / speed;
+    for d in [direction, -direction] {
+        let pixel = vec_to_pixel_nest(nside, d) as usize;
+        map[pixel] = map[pixel].max(bits);
+    }
+    if omega_rad_s.length() * setup.max_radius_mm <= PURE_TRANSLATION_REL * speed {
+        stats.pure_translations += 1;
+        stats.pure_translation_speed_max_bits = stats.pure_translation_speed_max_bits.max(bits);
+    }
 }

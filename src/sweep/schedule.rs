@@ -1,4 +1,4 @@
-//! A sweep plan: the setups of a preset, the speed sampling and coverage grids, cut into
+//! A sweep schedule: the setups of a sweep, the speed sampling and coverage grids, cut into
 //! batches that both backends compute, and the per-setup results they yield.
 
 use super::config::{CoverageConfig, SweepSpec};
@@ -8,13 +8,13 @@ use super::coverage::{
     BatchInput, BatchOutput, RefineRule, Refinement, SetupMetrics, TranslationMetrics,
     batch_setups, energy_statistics,
 };
+use super::cpu::solve::{evaluate, speed_vector};
 use super::detour::{AxisChoice, ReachableAxis};
 use super::kernel_types::{
     AMBIGUOUS_SOLVE_DEG, GpuParams, MAX_RINGS, MAX_SAMPLES_PER_SETUP, MODEL_DISSIPATION,
-    MODEL_PAPER, STATS_PER_SETUP, energy_from_key, gpu_setup_data,
+    MODEL_PAPER, energy_from_key, gpu_setup_data,
 };
 use super::setup::{Setup, SetupError, SetupSpace};
-use super::solve::{evaluate, speed_vector};
 use crate::healpix::pixel_count;
 
 /// A preset that cannot be swept.
@@ -45,12 +45,12 @@ pub enum PlanError {
 
 /// Everything needed to run a sweep.
 #[derive(Clone, Debug)]
-pub struct SweepPlan {
-    /// Setups.
+pub struct SweepSchedule {
+    /// The setups swept: every combination of ring tilts and contact points.
     pub space: SetupSpace,
     /// Equilibrium model solved.
     pub model: EquilibriumModel,
-    /// Seed.
+    /// Seed of the random speed samples (and of the detour statistics' random rotations).
     pub seed: u64,
     /// Speed samples per setup at level 0.
     pub samples_per_setup: u32,
@@ -110,7 +110,7 @@ pub struct SetupResult {
     pub energy_winner: Vec<u32>,
 }
 
-impl SweepPlan {
+impl SweepSchedule {
     /// The reachable axes of a setup's coverage map, coarsened to HEALPix `axis_nside`:
     /// per coarse pixel the fastest winner of its fine pixels, or the winner of the energy
     /// map with the least energy per radian, or both (`choice`), each with the exact axis, belt
@@ -351,8 +351,7 @@ impl SweepPlan {
                     .iter()
                     .map(|b| f32::from_bits(*b))
                     .collect();
-                let words = STATS_PER_SETUP as usize;
-                let stats = &output.stats[i * words..(i + 1) * words];
+                let stats = &output.stats[i];
                 let refinement = output.refinement.get(i).copied().unwrap_or(Refinement {
                     speed_samples_used: self.samples_per_setup,
                     converged: true,
@@ -386,9 +385,11 @@ impl SweepPlan {
                     .count() as u32;
                 if let Some(map) = &translation {
                     metrics.translation = Some(TranslationMetrics {
-                        pure_translation_fraction: f64::from(stats[4])
+                        pure_translation_fraction: f64::from(stats.pure_translations)
                             / f64::from(refinement.speed_samples_used.max(1)),
-                        pure_translation_speed_max_mm_s: f64::from(f32::from_bits(stats[5])),
+                        pure_translation_speed_max_mm_s: f64::from(f32::from_bits(
+                            stats.pure_translation_speed_max_bits,
+                        )),
                         translation_speed_max_mm_s: f64::from(
                             map.iter().cloned().fold(0.0, f32::max),
                         ),
