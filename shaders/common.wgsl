@@ -48,6 +48,10 @@ struct Params {
     grid_max_level: u32,
     list_mode: u32,
     refine_cos: f32,
+    part_start: u32,
+    part_count: u32,
+    pad0: u32,
+    pad1: u32,
 }
 
 // The metric stage's step (cover: pass 0 or 1; gap: the flooding round) and grid; twin:

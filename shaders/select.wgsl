@@ -15,8 +15,9 @@
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let local = gid.x;
-    if (local >= params.eval_count) {
+    // This dispatch covers the part [part_start, part_start + part_count) of the chunk.
+    let local = params.part_start + gid.x;
+    if (gid.x >= params.part_count || local >= params.eval_count) {
         return;
     }
     let eval = evals[local];

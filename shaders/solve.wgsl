@@ -617,22 +617,24 @@ fn record_translation(setup_local: u32, setup: Setup, omega: vec3<f32>, velocity
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
-    let local = gid.x;
-    if (local >= params.eval_count) {
+    // This dispatch solves the part [part_start, part_start + part_count) of the chunk.
+    let local = params.part_start + gid.x;
+    if (gid.x >= params.part_count || local >= params.eval_count) {
         return;
     }
+    let group_first = params.part_start + wid.x * WORKGROUP_SIZE;
     // The setup comes from the workgroup (uniform), the sample from the invocation.
     var setup_local: u32;
     var sample: u32;
     if (params.list_mode != 0u) {
-        setup_local = level_list[2u * (params.eval_start + wid.x * WORKGROUP_SIZE)];
+        setup_local = level_list[2u * (params.eval_start + group_first)];
         sample = level_list[2u * (params.eval_start + local) + 1u];
         if (sample == 0xffffffffu) {
             evals[local] = Eval(vec3<f32>(0.0), 0.0, 0.0, 0.0, 0.0, 0.0);
             return;
         }
     } else {
-        setup_local = (params.eval_start + wid.x * WORKGROUP_SIZE) / params.setup_stride;
+        setup_local = (params.eval_start + group_first) / params.setup_stride;
         sample = (params.eval_start + local) % params.setup_stride;
         if (sample >= params.samples_per_setup) {
             evals[local] = Eval(vec3<f32>(0.0), 0.0, 0.0, 0.0, 0.0, 0.0);

@@ -1,7 +1,7 @@
 //! Picks the backend (GPU or its CPU twin), runs a sweep batch by batch, reports progress
 //! and hands each setup's results to the caller as soon as its batch is done.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
 
 use crate::gpu::detour::DetourKernel;
@@ -73,7 +73,13 @@ pub enum EngineError {
     /// A sweep of one setup yielded none.
     #[error("the sweep returned no setup")]
     NoSetup,
+    /// The CPU twin's worker thread panicked.
+    #[error("the CPU backend's worker stopped unexpectedly")]
+    CpuWorker,
 }
+
+/// How often a CPU batch reports its progress.
+const CPU_PROGRESS_INTERVAL: std::time::Duration = std::time::Duration::from_millis(50);
 
 /// Why the consumer of a sweep's results failed: its own error.
 pub type SinkError = Box<dyn std::error::Error + Send + Sync>;
@@ -203,7 +209,29 @@ pub fn run_sweep(
                 }
             }
             Backend::Cpu { .. } => {
-                let Some(output) = run_batch_cpu_until(&input, cancel) else {
+                // The batch runs on a scoped thread; this one reports its solves as they
+                // come (a batch can take many seconds on the CPU).
+                let solved = AtomicU64::new(0);
+                let output = std::thread::scope(|scope| {
+                    let (sender, finished) = std::sync::mpsc::channel();
+                    let (input, solved) = (&input, &solved);
+                    scope.spawn(move || {
+                        let _ = sender.send(run_batch_cpu_until(input, cancel, solved));
+                    });
+                    loop {
+                        match finished.recv_timeout(CPU_PROGRESS_INTERVAL) {
+                            Ok(output) => break Ok(output),
+                            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                                let now = done + solved.load(Ordering::Relaxed);
+                                progress(now, total.max(now));
+                            }
+                            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                                break Err(EngineError::CpuWorker);
+                            }
+                        }
+                    }
+                });
+                let Some(output) = output? else {
                     return Ok(SweepStatus::Cancelled);
                 };
                 done += if output.refinement.is_empty() {

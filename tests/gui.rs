@@ -534,8 +534,9 @@ fn cancel_stops_a_large_sweep_and_keeps_the_setups_already_in() {
     assert_eq!(explorer.state.sweep_state, SweepState::Cancelling);
     let cancelled = std::time::Instant::now();
     explorer.wait_for_jobs();
+    eprintln!("cancel took {:?}", cancelled.elapsed());
     assert!(
-        cancelled.elapsed().as_secs() < 20,
+        cancelled.elapsed().as_secs_f64() < 1.0,
         "cancel took {:?}",
         cancelled.elapsed()
     );
@@ -554,6 +555,38 @@ fn cancel_stops_a_large_sweep_and_keeps_the_setups_already_in() {
     for (k, result) in explorer.state.results.iter().enumerate() {
         assert_eq!(result.setup.index, k as u64);
     }
+}
+
+#[test]
+fn progress_moves_while_the_first_batch_is_still_solving() {
+    // All 19 setups of the tilt sweep are one batch: progress must not wait for it.
+    let ctx = egui::Context::default();
+    let mut explorer = Explorer::new(
+        Preset::bundled("three-rings-tilt-sweep").unwrap(),
+        backend(),
+    );
+    explorer.start_sweep(&ctx);
+    let started = std::time::Instant::now();
+    let mut moved_before_results = None;
+    while explorer.is_busy() {
+        explorer.poll_jobs();
+        if let SweepState::Running { done, total } = explorer.state.sweep_state
+            && done > 0
+            && explorer.state.results.is_empty()
+            && moved_before_results.is_none()
+        {
+            moved_before_results = Some((done, total, started.elapsed()));
+        }
+        assert!(started.elapsed().as_secs() < 120, "the sweep did not end");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    eprintln!(
+        "progress before any result: {moved_before_results:?}; sweep done in {:?}",
+        started.elapsed()
+    );
+    let (done, total, _) = moved_before_results.expect("no progress before the batch ended");
+    assert!(done < total, "{done} of {total}");
+    assert!(!explorer.state.results.is_empty());
 }
 
 /// The text of every text shape the explorer drew in its last frame.

@@ -293,3 +293,37 @@ fn a_tilt_sweep_gives_smooth_metric_curves() {
         );
     }
 }
+
+#[test]
+fn gpu_progress_moves_within_a_chunk_and_a_cancel_stops_it_between_parts() {
+    let Some(backend) = gpu_backend() else { return };
+    let Backend::Gpu { ctx, kernels, .. } = &backend else {
+        unreachable!("asked for the GPU")
+    };
+    // One setup of 2^18 speed samples: a single chunk of the level-0 solve.
+    let mut preset = Preset::bundled("three-rings-sphere").unwrap();
+    preset.sweep.speed_samples = 1 << 18;
+    preset.coverage.refine_levels = 0;
+    let plan = preset.sweep_schedule(preset.equilibrium).unwrap();
+    let (_, input) = plan.batch(0, 1).unwrap();
+    let never = AtomicBool::new(false);
+    let mut reports = Vec::new();
+    let run = kernels
+        .run_batch(ctx, &input, &never, &mut |n| reports.push(n))
+        .unwrap();
+    assert!(matches!(run, ringsweep::gpu::sweep::BatchRun::Done(_)));
+    eprintln!("{} progress reports: {reports:?}", reports.len());
+    assert!(reports.len() > 1, "progress moved once: {reports:?}");
+    assert_eq!(reports.iter().sum::<u64>(), 1 << 18);
+    // A cancel during the chunk stops it after the current part.
+    let cancel = AtomicBool::new(false);
+    let mut seen = 0u64;
+    let run = kernels
+        .run_batch(ctx, &input, &cancel, &mut |n| {
+            seen += n;
+            cancel.store(true, std::sync::atomic::Ordering::Relaxed);
+        })
+        .unwrap();
+    assert!(matches!(run, ringsweep::gpu::sweep::BatchRun::Cancelled));
+    assert!(seen < 1 << 18, "the whole chunk ran: {seen}");
+}

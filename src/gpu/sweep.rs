@@ -35,6 +35,31 @@ pub struct SweepKernels {
 const CHUNK_TARGET_S: f64 = 0.1;
 /// Evaluations in the first chunk of a batch (whole setups), before it adapts.
 const CHUNK_START_EVALS: u64 = 1 << 16;
+/// Wall time one part of a chunk should take (progress moves and a cancel is seen between
+/// parts, well within a second).
+const PART_TARGET_S: f64 = 0.05;
+
+/// The size of the parts a chunk is solved in, adapted to take about [`PART_TARGET_S`].
+struct Parts {
+    /// Evaluations per part, a multiple of WORKGROUP_SIZE.
+    evals: u32,
+}
+
+impl Parts {
+    fn new() -> Self {
+        Self {
+            evals: 16 * WORKGROUP_SIZE,
+        }
+    }
+
+    fn adapt(&mut self, seconds: f64) {
+        if seconds < 0.5 * PART_TARGET_S {
+            self.evals = self.evals.saturating_mul(2).min(1 << 24);
+        } else if seconds > PART_TARGET_S {
+            self.evals = (self.evals / 2).max(WORKGROUP_SIZE);
+        }
+    }
+}
 
 /// What a batch run ended with.
 pub enum BatchRun {
@@ -286,10 +311,15 @@ impl SweepKernels {
         let no_list = storage(ctx, "level_list", bytemuck::bytes_of(&0u32));
         // One uniform per chunk, so that all chunks go in one submission.
         let chunks: Vec<GpuParams> = (0..total.div_ceil(chunk))
-            .map(|i| GpuParams {
-                eval_start: (i * chunk) as u32,
-                eval_count: chunk.min(total - i * chunk) as u32,
-                ..p
+            .map(|i| {
+                let count = chunk.min(total - i * chunk) as u32;
+                GpuParams {
+                    eval_start: (i * chunk) as u32,
+                    eval_count: count,
+                    part_start: 0,
+                    part_count: count,
+                    ..p
+                }
             })
             .collect();
         let binds: Vec<(wgpu::BindGroup, u32)> = chunks
@@ -346,6 +376,8 @@ impl SweepKernels {
         let params = GpuParams {
             eval_start: 0,
             eval_count: count as u32,
+            part_start: 0,
+            part_count: count as u32,
             ..p
         };
         let params_buf = ctx
@@ -402,8 +434,8 @@ impl SweepKernels {
 
     /// Runs one batch — level 0, then the refinement levels of the speed grid until every
     /// setup converges (as the CPU twin decides it) — and calls `progress(evaluations
-    /// done)` after each level-0 chunk; stops at the next chunk boundary once `cancel` is
-    /// set.
+    /// done)` after each part of a level-0 chunk (parts take about `PART_TARGET_S`); stops
+    /// after the current part once `cancel` is set.
     pub fn run_batch(
         &self,
         ctx: &GpuContext,
@@ -461,6 +493,7 @@ impl SweepKernels {
         let n = u64::from(p.setup_stride);
         let most_setups = (chunk / n).max(1);
         let mut chunk_setups_now = (CHUNK_START_EVALS / n).clamp(1, most_setups);
+        let mut parts = Parts::new();
         let mut start = 0u64;
         while start < total_evals {
             if cancel.load(Ordering::Relaxed) {
@@ -477,9 +510,21 @@ impl SweepKernels {
                 eval_count: count as u32,
                 ..p
             };
-            self.dispatch_chunk(ctx, &solve, &binds, &params_buf, &params, refining, true)?;
+            if !self.dispatch_chunk(
+                ctx,
+                &solve,
+                &binds,
+                &params_buf,
+                &params,
+                refining,
+                true,
+                &mut parts,
+                cancel,
+                Some(&mut *progress),
+            )? {
+                return Ok(BatchRun::Cancelled);
+            }
             start += count;
-            progress(count);
             let seconds = chunk_started.elapsed().as_secs_f64();
             if seconds < 0.5 * CHUNK_TARGET_S {
                 chunk_setups_now = (chunk_setups_now * 2).min(most_setups);
@@ -578,7 +623,20 @@ impl SweepKernels {
                         list_mode: 1,
                         ..p
                     };
-                    self.dispatch_chunk(ctx, &solve, &binds, &params_buf, &params, true, false)?;
+                    if !self.dispatch_chunk(
+                        ctx,
+                        &solve,
+                        &binds,
+                        &params_buf,
+                        &params,
+                        true,
+                        false,
+                        &mut parts,
+                        cancel,
+                        None,
+                    )? {
+                        return Ok(BatchRun::Cancelled);
+                    }
                     start += count;
                 }
                 progress(
@@ -812,8 +870,10 @@ impl SweepKernels {
         }
     }
 
-    /// Solve, select, cover, and (level 0) pairs, and (refining) the refinement flags of
-    /// one chunk; waits for it.
+    /// Dispatches one chunk: solve, select and cover in parts of at most `parts.evals`
+    /// evaluations (each submitted and waited for; `progress` hears of each part's
+    /// evaluations when given, and `cancel` is checked after each), then pairs (level 0)
+    /// and refine on the whole chunk. Returns false when cancelled.
     #[allow(clippy::too_many_arguments)]
     fn dispatch_chunk(
         &self,
@@ -824,36 +884,79 @@ impl SweepKernels {
         params: &GpuParams,
         refining: bool,
         level0: bool,
-    ) -> Result<(), GpuError> {
-        ctx.queue
-            .write_buffer(params_buf, 0, bytemuck::bytes_of(params));
-        let groups = params.eval_count.div_ceil(WORKGROUP_SIZE);
-        let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        let mut run = |pipeline: &wgpu::ComputePipeline, group: &wgpu::BindGroup, x: u32| {
+        parts: &mut Parts,
+        cancel: &AtomicBool,
+        mut progress: Option<&mut dyn FnMut(u64)>,
+    ) -> Result<bool, GpuError> {
+        let run = |encoder: &mut wgpu::CommandEncoder,
+                   pipeline: &wgpu::ComputePipeline,
+                   group: &wgpu::BindGroup,
+                   x: u32| {
             let mut pass = encoder.begin_compute_pass(&Default::default());
             pass.set_pipeline(pipeline);
             pass.set_bind_group(0, group, &[]);
             pass.dispatch_workgroups(x, 1, 1);
         };
-        run(solve, &binds.solve, groups);
-        run(&self.select, &binds.select, groups);
-        run(&self.cover, &binds.cover, groups);
+        let submit = |encoder: wgpu::CommandEncoder| {
+            ctx.queue.submit([encoder.finish()]);
+            ctx.device
+                .poll(wgpu::PollType::wait_indefinitely())
+                .map(|_| ())
+                .map_err(|e| GpuError::Readback {
+                    message: e.to_string(),
+                })
+        };
+        let mut part_start = 0u32;
+        while part_start < params.eval_count {
+            let started = std::time::Instant::now();
+            let part_count = parts.evals.min(params.eval_count - part_start);
+            let part = GpuParams {
+                part_start,
+                part_count,
+                ..*params
+            };
+            ctx.queue
+                .write_buffer(params_buf, 0, bytemuck::bytes_of(&part));
+            let groups = part_count.div_ceil(WORKGROUP_SIZE);
+            let mut encoder = ctx.device.create_command_encoder(&Default::default());
+            run(&mut encoder, solve, &binds.solve, groups);
+            run(&mut encoder, &self.select, &binds.select, groups);
+            run(&mut encoder, &self.cover, &binds.cover, groups);
+            submit(encoder)?;
+            part_start += part_count;
+            parts.adapt(started.elapsed().as_secs_f64());
+            if let Some(progress) = progress.as_mut() {
+                progress(u64::from(part_count));
+            }
+            if cancel.load(Ordering::Relaxed) {
+                return Ok(false);
+            }
+        }
+        let whole = GpuParams {
+            part_start: 0,
+            part_count: params.eval_count,
+            ..*params
+        };
+        ctx.queue
+            .write_buffer(params_buf, 0, bytemuck::bytes_of(&whole));
+        let groups = params.eval_count.div_ceil(WORKGROUP_SIZE);
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
         if level0 {
             let blocks = params
                 .eval_count
                 .div_ceil(crate::sweep::kernel_types::AXES_PER_INVOCATION);
-            run(&self.pairs, &binds.pairs, blocks.div_ceil(WORKGROUP_SIZE));
+            run(
+                &mut encoder,
+                &self.pairs,
+                &binds.pairs,
+                blocks.div_ceil(WORKGROUP_SIZE),
+            );
         }
         if refining {
-            run(&self.refine, &binds.refine, groups);
+            run(&mut encoder, &self.refine, &binds.refine, groups);
         }
-        ctx.queue.submit([encoder.finish()]);
-        ctx.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map(|_| ())
-            .map_err(|e| GpuError::Readback {
-                message: e.to_string(),
-            })
+        submit(encoder)?;
+        Ok(true)
     }
 
     /// The metric reduction now (gap flooding, then metrics), read back with `flags`.

@@ -227,7 +227,7 @@ pub struct GpuSetup {
 }
 const _: () = assert!(std::mem::size_of::<GpuSetup>() == 32);
 
-/// Per-dispatch parameters (uniform, 112 bytes).
+/// Per-dispatch parameters (uniform, 128 bytes).
 /// Keep in sync with `struct Params` in shaders/common.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -271,8 +271,17 @@ pub struct GpuParams {
     /// A cell refines when a neighbour's ω is more than the map resolution away:
     /// cos of that angle.
     pub refine_cos: f32,
+    /// The part of the chunk this dispatch of solve, select and cover covers: its first
+    /// evaluation, counted from the chunk's (a multiple of WORKGROUP_SIZE). A chunk is
+    /// dispatched in parts so that progress moves and a cancel is seen between them; the
+    /// kernels that look across the chunk (pairs, refine) run on the whole of it.
+    pub part_start: u32,
+    /// Evaluations in this part.
+    pub part_count: u32,
+    /// Padding.
+    pub pad: [u32; 2],
 }
-const _: () = assert!(std::mem::size_of::<GpuParams>() == 112);
+const _: () = assert!(std::mem::size_of::<GpuParams>() == 128);
 
 /// The metric stage's uniform (16 bytes): the cover pass (0: best cos, 1: its axis) or the
 /// gap flooding round, and the target grid's nside. Keep in sync with `struct

@@ -280,33 +280,15 @@ impl Explorer {
                 *slot = None;
             }
         }
-        for event in self
-            .detour_job
-            .as_mut()
-            .map(OneShot::poll)
-            .unwrap_or_default()
-        {
-            if let JobEvent::Finished(outcome) = event {
-                self.detour_job = None;
-                match outcome {
-                    Ok((index, outcome)) => self.state.detours = Some((index, Arc::new(outcome))),
-                    Err(error) => self.state.detour_error = Some(crate::error_chain(&*error)),
-                }
-            }
+        match OneShot::take_outcome(&mut self.detour_job) {
+            Some(Ok((index, outcome))) => self.state.detours = Some((index, Arc::new(outcome))),
+            Some(Err(error)) => self.state.detour_error = Some(crate::error_chain(&*error)),
+            None => {}
         }
-        for event in self
-            .export_job
-            .as_mut()
-            .map(OneShot::poll)
-            .unwrap_or_default()
-        {
-            if let JobEvent::Finished(outcome) = event {
-                self.export_job = None;
-                match outcome {
-                    Ok(text) => self.set_info(text),
-                    Err(error) => self.set_error(crate::error_chain(&*error)),
-                }
-            }
+        match OneShot::take_outcome(&mut self.export_job) {
+            Some(Ok(text)) => self.set_info(text),
+            Some(Err(error)) => self.set_error(crate::error_chain(&*error)),
+            None => {}
         }
     }
 

@@ -202,3 +202,22 @@ pub fn start_sweep(
 
 /// A job that sends nothing until it ends with a `T` (detours, exports).
 pub type OneShot<T> = Job<(), T>;
+
+impl<T> OneShot<T> {
+    /// The outcome of the job in `slot` once it has ended (the slot is then emptied);
+    /// `None` while it runs or when there is none.
+    pub fn take_outcome(slot: &mut Option<Self>) -> Option<Result<T, JobError>> {
+        let outcome = slot
+            .as_mut()?
+            .poll()
+            .into_iter()
+            .find_map(|event| match event {
+                JobEvent::Finished(outcome) => Some(outcome),
+                JobEvent::Event(()) => None,
+            });
+        if outcome.is_some() {
+            *slot = None;
+        }
+        outcome
+    }
+}

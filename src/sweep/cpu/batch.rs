@@ -20,7 +20,8 @@ pub const CPU_POLL_EVALS: u32 = 1 << 14;
 /// setup, as the GPU does them (rayon over setups and samples).
 pub fn run_batch_cpu(input: &BatchInput) -> BatchOutput {
     let never = std::sync::atomic::AtomicBool::new(false);
-    run_batch_cpu_until(input, &never).unwrap_or_default()
+    let solved = std::sync::atomic::AtomicU64::new(0);
+    run_batch_cpu_until(input, &never, &solved).unwrap_or_default()
 }
 
 /// One setup's accumulating results in the CPU twin.
@@ -115,12 +116,14 @@ impl SetupState {
     }
 }
 
-/// Solves `samples` of `setup` (rayon), polling `cancel` every CPU_POLL_EVALS.
+/// Solves `samples` of `setup` (rayon), polling `cancel` and adding to `solved` every
+/// CPU_POLL_EVALS.
 fn solve_samples(
     input: &BatchInput,
     setup: &GpuSetup,
     samples: &[u32],
     cancel: &std::sync::atomic::AtomicBool,
+    solved: &std::sync::atomic::AtomicU64,
 ) -> Option<Vec<(GpuEval, super::solve::SolveOutcome)>> {
     let contact = &input.samples
         [setup.sample_start as usize..(setup.sample_start + setup.sample_count) as usize];
@@ -136,6 +139,7 @@ fn solve_samples(
                 .par_iter()
                 .map(|&sample| evaluate(&input.params, setup, contact, max_speeds, sample)),
         );
+        solved.fetch_add(piece.len() as u64, std::sync::atomic::Ordering::Relaxed);
     }
     Some(results)
 }
@@ -155,11 +159,13 @@ pub fn refinement_list(
         .collect()
 }
 
-/// [`run_batch_cpu`], polling `cancel` every [`CPU_POLL_EVALS`] evaluations of a setup:
-/// `None` when it was set.
+/// [`run_batch_cpu`], polling `cancel` every [`CPU_POLL_EVALS`] evaluations of a setup
+/// (`None` when it was set) and counting the evaluations solved so far in `solved` (for
+/// progress while the batch runs).
 pub fn run_batch_cpu_until(
     input: &BatchInput,
     cancel: &std::sync::atomic::AtomicBool,
+    solved: &std::sync::atomic::AtomicU64,
 ) -> Option<BatchOutput> {
     let n = input.params.samples_per_setup;
     let grid = input.grid();
@@ -177,7 +183,7 @@ pub fn run_batch_cpu_until(
             while offset < n {
                 let count = EVALS_PER_CHUNK.min(n - offset);
                 let samples: Vec<u32> = (offset..offset + count).collect();
-                let results = solve_samples(input, setup, &samples, cancel)?;
+                let results = solve_samples(input, setup, &samples, cancel, solved)?;
                 let evals = state.fold(input, setup, &samples, &results);
                 orthogonality = orthogonality.max(pairs(&evals, offset, n));
                 level0.extend(evals);
@@ -207,7 +213,7 @@ pub fn run_batch_cpu_until(
                         refinement.converged = false;
                         break;
                     }
-                    let results = solve_samples(input, setup, &list, cancel)?;
+                    let results = solve_samples(input, setup, &list, cancel, solved)?;
                     let evals = state.fold(input, setup, &list, &results);
                     refinement.speed_samples_used += list.len() as u32;
                     refinement.levels += 1;
