@@ -24,6 +24,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let n = params.setup_stride;
     let setup_local = (params.eval_start + first) / n;
+    // Nothing can raise an orthogonality of exactly 1 (two axes orthogonal in f32).
+    let stat = setup_local * STATS_PER_SETUP + STAT_ORTHOGONALITY;
+    if (atomicLoad(&stats[stat]) == bitcast<u32>(1.0)) {
+        return;
+    }
     // Partners: samples p · step, p < PAIR_PARTNERS (twin: coverage::pair_step), those
     // of this chunk.
     let step = max(params.samples_per_setup / PAIR_PARTNERS, 1u);
@@ -61,5 +66,5 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             best = max(best, sqrt(max(1.0 - m * m, 0.0)));
         }
     }
-    atomicMax(&stats[setup_local * STATS_PER_SETUP + STAT_ORTHOGONALITY], bitcast<u32>(best));
+    atomicMax(&stats[stat], bitcast<u32>(best));
 }

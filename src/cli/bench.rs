@@ -106,8 +106,11 @@ struct SweepBench {
     solves_per_s: f64,
     /// The point-solve kernel's rate of this backend in this run.
     kernel_solves_per_s: f64,
-    /// solves_per_s / kernel_solves_per_s.
+    /// solves_per_s / kernel_solves_per_s: the median of `rounds` rounds, each timing
+    /// the kernel and then the sweep (this round's figures are the ones reported).
     ratio: f64,
+    /// Every round's ratio.
+    round_ratios: Vec<f64>,
     adapter: String,
 }
 
@@ -115,44 +118,58 @@ struct SweepBench {
 /// contacts and `speed_samples` samples per setup, no detours.
 const SWEEP_PRESET: &str = "three-rings-tilt-sweep";
 
+/// Rounds of the whole-sweep measurement: the kernel and the sweep timed one after the
+/// other in each, so that both see the same load on a noisy machine.
+const SWEEP_ROUNDS: usize = 3;
+
 fn bench_sweep(
     backend: &Backend,
     speed_samples: u32,
-    kernel_solves_per_s: f64,
+    kernel_rate: &dyn Fn() -> anyhow::Result<f64>,
 ) -> anyhow::Result<SweepBench> {
     let mut preset = Preset::bundled(SWEEP_PRESET)?;
     preset.layout.contact = ContactModel::Point;
     preset.sweep.speed_samples = speed_samples;
     let plan = preset.sweep_schedule(preset.equilibrium)?;
     let never = std::sync::atomic::AtomicBool::new(false);
-    let mut setups = 0u64;
-    let mut solves = 0u64;
-    let started = Instant::now();
-    let status = run_sweep(&plan, backend, &never, &mut |_, _| {}, &mut |result| {
-        setups += 1;
-        solves += u64::from(result.metrics.refinement.speed_samples_used);
-        std::hint::black_box(result.metrics.coverage_5deg);
-        Ok(())
-    })?;
-    let seconds = started.elapsed().as_secs_f64();
-    anyhow::ensure!(
-        matches!(status, ringsweep::engine::SweepStatus::Completed { .. }),
-        "the benchmark sweep did not complete"
-    );
-    let solves_per_s = solves as f64 / seconds;
-    Ok(SweepBench {
-        backend: backend.name(),
-        preset: SWEEP_PRESET,
-        contact: "point",
-        setups,
-        speed_samples: plan.samples_per_setup,
-        solves,
-        seconds,
-        solves_per_s,
-        kernel_solves_per_s,
-        ratio: solves_per_s / kernel_solves_per_s,
-        adapter: backend.adapter(),
-    })
+    let mut rounds = Vec::new();
+    for _ in 0..SWEEP_ROUNDS {
+        let kernel_solves_per_s = kernel_rate()?;
+        let mut setups = 0u64;
+        let mut solves = 0u64;
+        let started = Instant::now();
+        let status = run_sweep(&plan, backend, &never, &mut |_, _| {}, &mut |result| {
+            setups += 1;
+            solves += u64::from(result.metrics.refinement.speed_samples_used);
+            std::hint::black_box(result.metrics.coverage_5deg);
+            Ok(())
+        })?;
+        let seconds = started.elapsed().as_secs_f64();
+        anyhow::ensure!(
+            matches!(status, ringsweep::engine::SweepStatus::Completed { .. }),
+            "the benchmark sweep did not complete"
+        );
+        let solves_per_s = solves as f64 / seconds;
+        rounds.push(SweepBench {
+            backend: backend.name(),
+            preset: SWEEP_PRESET,
+            contact: "point",
+            setups,
+            speed_samples: plan.samples_per_setup,
+            solves,
+            seconds,
+            solves_per_s,
+            kernel_solves_per_s,
+            ratio: solves_per_s / kernel_solves_per_s,
+            round_ratios: Vec::new(),
+            adapter: backend.adapter(),
+        });
+    }
+    let round_ratios: Vec<f64> = rounds.iter().map(|r| r.ratio).collect();
+    rounds.sort_by(|a, b| a.ratio.total_cmp(&b.ratio));
+    let mut median = rounds.swap_remove(SWEEP_ROUNDS / 2);
+    median.round_ratios = round_ratios;
+    Ok(median)
 }
 
 /// One measurement.
@@ -275,24 +292,28 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             }
         }
     }
-    let kernel_rate = |name: &str, threads: Option<usize>| {
-        results
-            .iter()
-            .find(|r| r.backend == name && r.contact == "point" && r.threads == threads)
-            .map_or(f64::NAN, |r| r.solves_per_s)
+    // The point-solve kernel again before each round of the whole sweep (a quarter of the
+    // solves of the table's measurement).
+    let point = Layout {
+        contact: ContactModel::Point,
+        ..preset.layout.clone()
     };
     let mut sweeps = Vec::new();
-    if matches!(backend, Backend::Gpu { .. }) {
-        sweeps.push(bench_sweep(
-            &backend,
-            args.sweep_samples,
-            kernel_rate("gpu", None),
-        )?);
+    if let Backend::Gpu { ctx, kernels, .. } = &backend {
+        let input = input_for(&point, (args.gpu_solves / 4).max(1));
+        let rate = || -> anyhow::Result<f64> {
+            Ok(f64::from(input.params.samples_per_setup) / kernels.time_solve(ctx, &input)?)
+        };
+        sweeps.push(bench_sweep(&backend, args.sweep_samples, &rate)?);
     }
+    let input = input_for(&point, args.cpu_solves);
+    let rate = || -> anyhow::Result<f64> {
+        Ok(f64::from(input.params.samples_per_setup) / time_cpu(&input, threads)?)
+    };
     sweeps.push(bench_sweep(
         &Backend::Cpu { threads },
         (args.sweep_samples / 16).max(64),
-        kernel_rate("cpu", Some(threads)),
+        &rate,
     )?);
     let mut detours = Vec::new();
     if matches!(backend, Backend::Gpu { .. }) {
@@ -357,6 +378,14 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
                 compact(w.kernel_solves_per_s),
                 w.ratio,
                 w.adapter
+            );
+            outln!(
+                "         ratio, median of {SWEEP_ROUNDS} rounds (kernel then sweep in each): {}",
+                w.round_ratios
+                    .iter()
+                    .map(|r| format!("{r:.2}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             );
         }
         outln!();

@@ -805,7 +805,6 @@ impl SweepKernels {
             ],
         );
         Stage {
-            targets,
             near_offsets,
             near,
             keys,
@@ -850,7 +849,6 @@ impl SweepKernels {
                 &[
                     params_buf,
                     &buffers.evals,
-                    &stage.targets,
                     &stage.near_offsets,
                     &stage.near,
                     &stage.keys,
@@ -1011,7 +1009,6 @@ struct LevelBinds {
 
 /// The metric stage's buffers of a batch and its reduction's bind groups.
 struct Stage {
-    targets: wgpu::Buffer,
     near_offsets: wgpu::Buffer,
     near: wgpu::Buffer,
     keys: wgpu::Buffer,

@@ -3,11 +3,15 @@
 //! cap, not with axes × targets. Its CPU twins (`shaders/cover.wgsl`, `shaders/gap.wgsl`) are `sweep::cpu::cover` and
 //! `sweep::cpu::gap`.
 //!
-//! - **Near targets, exactly.** Each reached axis a (and −a) visits only the targets in
-//!   the neighbourhood list of its HEALPix pixel at [`LOOKUP_NSIDE`]: the targets whose
+//! - **Near targets, exactly.** Each reached axis a visits only the targets in the
+//!   neighbourhood list of its HEALPix pixel at [`LOOKUP_NSIDE`]: the targets whose
 //!   centres lie within [`NEAR_DEG`] + r of that pixel's centre, r the largest distance
 //!   from a pixel centre to a point of its pixel. Every target within NEAR_DEG of a is in
-//!   that list. Each target within NEAR_DEG of an axis keeps one 32-bit key: its smallest
+//!   that list. The target grid is symmetric under x → −x (its directions are stored
+//!   exactly antipodal), so the targets near −a are the antipodes of those near a, at the
+//!   same distances: one visit of the list serves a and −a, and each list entry carries
+//!   the target's direction with its index and its antipode's (one load per visit).
+//!   Each target within NEAR_DEG of an axis keeps one 32-bit key: its smallest
 //!   distance to an axis, as
 //!   q = round((1 − cos) · `KEY_SCALE`) (0.001° steps at 2°, finer beyond), and the
 //!   pixel at [`SEED_NSIDE`] of the axis that attains it. One atomicMax of
@@ -83,19 +87,43 @@ pub fn wgsl_cover_constants() -> String {
 pub struct CoverTables {
     /// HEALPix nside of the target grid.
     pub target_nside: u32,
-    /// Target directions (xyz, w = 0), nested order.
+    /// Target directions (xyz, w = 0), nested order; the antipode's is exactly the
+    /// negation.
     pub targets: Vec<[f32; 4]>,
     /// CSR offsets into `near`: the list of pixel p at LOOKUP_NSIDE is
     /// `near[offsets[p]..offsets[p + 1]]`.
     pub near_offsets: Vec<u32>,
-    /// The targets within NEAR_DEG + r of each lookup pixel's centre.
-    pub near: Vec<u32>,
+    /// The targets within NEAR_DEG + r of each lookup pixel's centre, as [`NearTarget`]s.
+    pub near: Vec<NearTarget>,
     /// Jump flooding neighbours: per round, per target, 8 target indices.
     pub jumps: Vec<u32>,
     /// Centres of the seed pixels at SEED_NSIDE (xyz, w = 0).
     pub seed_centres: Vec<[f32; 4]>,
     /// The neighbourhood radius NEAR_DEG + r (degrees).
     pub near_radius_deg: f64,
+}
+
+/// One entry of a neighbourhood list: a target's direction and, in `indices`, its index
+/// (low 16 bits) and its antipode's (high 16 bits).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct NearTarget {
+    /// The target's direction (as in `targets`).
+    pub direction: [f32; 3],
+    /// index | antipode index << 16.
+    pub indices: u32,
+}
+
+impl NearTarget {
+    /// The target's index.
+    pub fn index(self) -> u32 {
+        self.indices & 0xffff
+    }
+
+    /// The index of the target's antipode.
+    pub fn antipode(self) -> u32 {
+        self.indices >> 16
+    }
 }
 
 /// The largest angle (degrees) from a HEALPix pixel centre to a point of its pixel at
@@ -127,6 +155,20 @@ impl CoverTables {
     pub fn new(target_nside: u32) -> Self {
         let centres = pixel_centres(target_nside);
         let n = centres.len();
+        assert!(n <= 1 << 16, "target indices are kept in 16 bits");
+        // The antipode of every target, and directions stored exactly antipodal: the
+        // lower index's direction, negated, is the higher's.
+        let antipode: Vec<u32> = centres
+            .iter()
+            .map(|c| vec_to_pixel_nest(target_nside, (-*c).as_vec3()))
+            .collect();
+        let targets: Vec<[f32; 4]> = (0..n)
+            .map(|j| {
+                let lower = (j as u32).min(antipode[j]) as usize;
+                let v = centres[lower].as_vec3() * if lower == j { 1.0 } else { -1.0 };
+                [v.x, v.y, v.z, 0.0]
+            })
+            .collect();
         let lookup = pixel_centres(LOOKUP_NSIDE);
         let near_radius_deg = NEAR_DEG + pixel_radius_deg(LOOKUP_NSIDE);
         debug_assert!(near_radius_deg < KEY_RANGE_DEG);
@@ -152,7 +194,13 @@ impl CoverTables {
                 .filter(|&j| c.dot(centres[j as usize]) >= cos_near)
                 .collect();
             list.sort_unstable();
-            near.extend(list);
+            near.extend(list.into_iter().map(|j| {
+                let t = targets[j as usize];
+                NearTarget {
+                    direction: [t[0], t[1], t[2]],
+                    indices: j | antipode[j as usize] << 16,
+                }
+            }));
             near_offsets.push(near.len() as u32);
         }
         let spacing = crate::healpix::pixel_spacing_deg(target_nside).to_radians();
@@ -172,13 +220,7 @@ impl CoverTables {
         }
         Self {
             target_nside,
-            targets: centres
-                .iter()
-                .map(|c| {
-                    let v = c.as_vec3();
-                    [v.x, v.y, v.z, 0.0]
-                })
-                .collect(),
+            targets,
             near_offsets,
             near,
             jumps,
@@ -299,6 +341,23 @@ mod tests {
     }
 
     #[test]
+    fn the_target_grid_is_exactly_antipodal() {
+        for nside in [1, 4, 16, 32] {
+            let tables = CoverTables::new(nside);
+            for entry in &tables.near {
+                let (j, k) = (entry.index(), entry.antipode());
+                assert_ne!(j, k);
+                assert_eq!(
+                    tables.target(k),
+                    -tables.target(j),
+                    "nside {nside}, target {j}"
+                );
+                assert_eq!(Vec3::from_array(entry.direction), tables.target(j));
+            }
+        }
+    }
+
+    #[test]
     fn every_target_near_an_axis_is_in_that_axis_list() {
         let tables = CoverTables::new(16);
         let cos_near = NEAR_DEG.to_radians().cos() as f32;
@@ -306,8 +365,11 @@ mod tests {
         for _ in 0..2000 {
             let a = rng.unit_vector().as_vec3();
             let p = (vec_to_pixel_nest(SEED_NSIDE, a) >> 2) as usize;
-            let list =
-                &tables.near[tables.near_offsets[p] as usize..tables.near_offsets[p + 1] as usize];
+            let list: Vec<u32> = tables.near
+                [tables.near_offsets[p] as usize..tables.near_offsets[p + 1] as usize]
+                .iter()
+                .map(|entry| entry.index())
+                .collect();
             for t in 0..tables.target_count() as u32 {
                 if a.dot(tables.target(t)) >= cos_near {
                     assert!(
