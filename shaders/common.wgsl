@@ -50,8 +50,8 @@ struct Params {
     refine_cos: f32,
     part_start: u32,
     part_count: u32,
+    fan_cos: f32,
     pad0: u32,
-    pad1: u32,
 }
 
 // The metric stage's step (cover: pass 0 or 1; gap: the flooding round) and grid; twin:
@@ -68,9 +68,10 @@ struct Eval {
     speed_rad_s: f32,
     // P/|ω| (mJ/rad), zero for a stall.
     energy_mj_per_rad: f32,
+    // 1 when the equilibrium is not unique (AMBIGUOUS_SOLVE_DEG), else 0.
+    ambiguous: f32,
     pad0: f32,
     pad1: f32,
-    pad2: f32,
 }
 
 // Energy-map word (twin: kernel_types::energy_key): the complement of the f32 bits, so

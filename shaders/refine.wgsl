@@ -1,6 +1,8 @@
 // refine: which cells of the speed grid refine, one invocation per evaluation of the
 // chunk. A cell refines when it and a neighbour both turn and their ω are more than the
-// angle of params.refine_cos apart. Level 0
+// angle of params.refine_cos apart; when they are more than the angle of params.fan_cos
+// apart (an unresolved fan), word setup_local of `flags` is set to 1 (the flag bits
+// follow the batch_setups fan words). Level 0
 // (setup-major layout): the neighbours are the cells ±1 in one coordinate on the same
 // face, sample s ± m^j. A refinement list (list mode): the neighbours are the siblings
 // whose rank differs in one bit, in the same block of 2^D entries. The flag of entry e
@@ -18,6 +20,13 @@ fn differs(a: Eval, b: Eval) -> bool {
     return a.speed_rad_s > 0.0 && b.speed_rad_s > 0.0 && dot(a.axis, b.axis) < params.refine_cos;
 }
 
+// Both unique and further apart than the fan angle (an ambiguous solve reports the
+// midpoint of a set, which can jump between neighbours without a near-stall); twin:
+// sweep::cpu::refine::fan.
+fn fan(a: Eval, b: Eval) -> bool {
+    return a.ambiguous == 0.0 && b.ambiguous == 0.0 && a.speed_rad_s > 0.0 && b.speed_rad_s > 0.0 && dot(a.axis, b.axis) < params.fan_cos;
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let local = gid.x;
@@ -27,8 +36,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let entry = params.eval_start + local;
     let eval = evals[local];
     var flagged = false;
+    var fanned = false;
+    var setup_of_entry = 0u;
     if (params.list_mode == 0u) {
         let setup_local = entry / params.setup_stride;
+        setup_of_entry = setup_local;
         let sample = entry % params.setup_stride;
         if (sample >= params.samples_per_setup) {
             return;
@@ -40,14 +52,16 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             let k = (sample / stride) % m;
             if (k > 0u) {
                 let n = entry - stride;
-                if (n >= params.eval_start && differs(eval, evals[n - params.eval_start])) {
-                    flagged = true;
+                if (n >= params.eval_start) {
+                    flagged = flagged || differs(eval, evals[n - params.eval_start]);
+                    fanned = fanned || fan(eval, evals[n - params.eval_start]);
                 }
             }
             if (k + 1u < m) {
                 let n = entry + stride;
-                if (n < params.eval_start + params.eval_count && differs(eval, evals[n - params.eval_start])) {
-                    flagged = true;
+                if (n < params.eval_start + params.eval_count) {
+                    flagged = flagged || differs(eval, evals[n - params.eval_start]);
+                    fanned = fanned || fan(eval, evals[n - params.eval_start]);
                 }
             }
             stride = stride * m;
@@ -57,17 +71,21 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             return;
         }
         let setup_local = level_list[2u * entry];
+        setup_of_entry = setup_local;
         let dims = setups[setup_local].ring_count - 1u;
         let block = 1u << dims;
         let rank = local % block;
         let start = local - rank;
         for (var j = 0u; j < dims; j = j + 1u) {
-            if (differs(eval, evals[start + (rank ^ (1u << j))])) {
-                flagged = true;
-            }
+            let sibling = evals[start + (rank ^ (1u << j))];
+            flagged = flagged || differs(eval, sibling);
+            fanned = fanned || fan(eval, sibling);
         }
     }
     if (flagged) {
-        atomicOr(&flags[entry / 32u], 1u << (entry % 32u));
+        atomicOr(&flags[params.batch_setups + entry / 32u], 1u << (entry % 32u));
+    }
+    if (fanned && atomicLoad(&flags[setup_of_entry]) == 0u) {
+        atomicOr(&flags[setup_of_entry], 1u);
     }
 }

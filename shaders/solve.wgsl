@@ -661,7 +661,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
     if (speed >= setup.stall_rad_s && speed > 0.0) {
         let axis = outcome.omega / speed;
         let energy = frictional_power(outcome.omega, velocity) / speed;
-        eval = Eval(axis, speed, energy, 0.0, 0.0, 0.0);
+        eval = Eval(axis, speed, energy, select(0.0, 1.0, outcome.ambiguity_deg > AMBIGUOUS_SOLVE_DEG), 0.0, 0.0);
         let bits = bitcast<u32>(speed);
         let base = setup_local * params.pixel_count;
         let pixel_plus = base + healpix_pixel(params.nside, axis);

@@ -774,9 +774,94 @@ pub struct Manifest {
     pub coverage_unambiguous_npy: NpyDescription,
     /// energy.npy.
     pub energy_npy: NpyDescription,
+    /// The layout swept (as edited, in the explorer): the object and every ring
+    /// parameter; the tilts and directions each setup swept are in summary.json.
+    pub layout: ManifestLayout,
     /// Written by the explorer: what it kept.
     #[serde(flatten)]
     pub export: Option<ExportInfo>,
+}
+
+/// The layout of a sweep as its manifest records it.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ManifestLayout {
+    /// The object: `shape` and its sizes (mm), as the preset's `[object]` table.
+    pub object: serde_json::Map<String, serde_json::Value>,
+    /// `point` or `patch`.
+    pub contact: &'static str,
+    /// Contact samples per ring (1 for point contacts).
+    pub contact_samples_per_ring: u32,
+    /// The rings, in preset order.
+    pub rings: Vec<ManifestRing>,
+}
+
+/// One ring of [`ManifestLayout`] (hand frame; the preset's values before any sweep
+/// variation).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ManifestRing {
+    /// The ring's label.
+    pub label: String,
+    /// Direction from the object's centre toward the contact.
+    pub direction: [f64; 3],
+    /// Axis of the finger the ring is worn on.
+    pub finger_axis: [f64; 3],
+    /// Belt tilt α (degrees).
+    pub tilt_deg: f64,
+    /// Normal force N (N).
+    pub normal_force_n: f64,
+    /// Friction coefficient μ.
+    pub friction: f64,
+    /// Belt width (mm).
+    pub belt_width_mm: f64,
+    /// Largest belt speed (mm/s).
+    pub max_speed_mm_s: f64,
+}
+
+impl ManifestLayout {
+    /// The record of `layout` with its rings' `labels`.
+    pub fn new(layout: &crate::model::Layout, labels: &[String]) -> Self {
+        use crate::model::{ContactModel, Shape};
+        let mut object = serde_json::Map::new();
+        object.insert("shape".into(), layout.shape.kind_name().into());
+        match layout.shape {
+            Shape::Sphere { radius_mm } => {
+                object.insert("radius_mm".into(), radius_mm.into());
+            }
+            Shape::Box { half_extents_mm } | Shape::Ellipsoid { half_extents_mm } => {
+                object.insert("half_extents_mm".into(), half_extents_mm.to_array().into());
+            }
+            Shape::Cylinder {
+                radius_mm,
+                half_length_mm,
+            } => {
+                object.insert("radius_mm".into(), radius_mm.into());
+                object.insert("half_length_mm".into(), half_length_mm.into());
+            }
+        }
+        Self {
+            object,
+            contact: match layout.contact {
+                ContactModel::Point => "point",
+                ContactModel::Patch { .. } => "patch",
+            },
+            contact_samples_per_ring: layout.contact.samples_per_ring(),
+            rings: layout
+                .rings
+                .iter()
+                .enumerate()
+                .map(|(i, ring)| ManifestRing {
+                    label: labels.get(i).cloned().unwrap_or_else(|| format!("ring{i}")),
+                    direction: ring.direction.to_array(),
+                    finger_axis: ring.finger_axis.to_array(),
+                    tilt_deg: ring.tilt_deg,
+                    normal_force_n: ring.normal_force_n,
+                    friction: ring.friction,
+                    belt_width_mm: ring.belt_width_mm,
+                    max_speed_mm_s: ring.max_speed_mm_s,
+                })
+                .collect(),
+        }
+    }
 }
 
 /// The shard of a sharded sweep's folder.
@@ -905,6 +990,7 @@ impl Manifest {
             coverage_npy: npy("largest angular speed (rad/s) reached per setup (rows, summary order) and nested HEALPix pixel (columns); 0 where no axis reached"),
             coverage_unambiguous_npy: npy("as coverage.npy, over the solves whose equilibrium is unique (equally good axes at most 1 degree apart); 0 where only ambiguous solves, or none, reach the axis"),
             energy_npy: npy("least frictional energy per radian turned, P/|omega| (mJ/rad), over the speed samples whose axis lies in the pixel, per setup (rows) and nested HEALPix pixel (columns); NaN where no axis reached"),
+            layout: ManifestLayout::new(&preset.layout, &preset.labels),
             export: None,
         }
     }

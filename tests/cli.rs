@@ -338,6 +338,24 @@ fn sweep_writes_summary_coverage_detours_and_manifest() {
                 .unwrap();
         assert_eq!(manifest["solves"], 3 * 2048);
         assert!(manifest["adapter"].as_str().unwrap().len() > 3);
+        // The layout swept: the object and every ring parameter.
+        let layout = &manifest["layout"];
+        assert_eq!(layout["object"]["shape"], "sphere");
+        assert_eq!(layout["object"]["radius_mm"], 30.0);
+        let rings = layout["rings"].as_array().unwrap();
+        assert_eq!(rings.len(), 2);
+        assert_eq!(rings[0]["label"], "thumb");
+        assert_eq!(rings[1]["direction"], serde_json::json!([-1.0, 0.0, 0.2]));
+        assert_eq!(rings[1]["finger_axis"], serde_json::json!([0.0, 0.0, 1.0]));
+        for key in [
+            "tilt_deg",
+            "normal_force_n",
+            "friction",
+            "belt_width_mm",
+            "max_speed_mm_s",
+        ] {
+            assert!(rings[0][key].as_f64().unwrap().is_finite(), "{key}");
+        }
         let mut files: Vec<String> = std::fs::read_dir(&results)
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())

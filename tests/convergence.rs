@@ -1,13 +1,14 @@
-//! Coverage that converges (MODEL.md §4), as far as it does today: the refined speed
-//! grid's coverage_5deg and coverage_10deg at default settings against a deeper reference
-//! (the same layout refined to 4° with a 1000× budget, down to level 10), on the skew
-//! layout, every bundled preset's own setup and random layouts, on the CPU twin and the
-//! GPU (which agree within 0.01). The bounds are what holds now, not the 0.01 the issue
-//! asks for: where a direction of belt speeds nearly stalls, the axes around it sweep a
-//! wide fan at tiny |ω| that deeper levels keep finding (the reference itself reports
-//! `converged = false` there). So the presets and random layouts check what the
-//! refinement does hold to: it is nearer the reference than a uniform grid with as many
-//! solves. Every comparison is printed.
+//! Coverage that converges (MODEL.md §4): the refined speed grid's coverage_5deg and
+//! coverage_10deg at default settings against a deeper reference (the same layout refined
+//! to 4° with a 1000× budget, down to the deepest level), on the skew layout, every
+//! bundled preset's own setup and random layouts, on the CPU twin and the GPU (which
+//! agree within 0.01). The default is within 0.01 of the reference everywhere. Where the
+//! belts nearly stall in some direction the axes around it sweep a wide fan at small |ω|
+//! that only deep levels reach; a level that leaves neighbours more than FAN_FACTOR × 8°
+//! apart is therefore never calm (before that rule the default stopped 0.011–0.018 short
+//! on the skew layout, cube-precision and tube-power). The reference there still reports
+//! `converged = false`: it is deeper, not the continuum. The refinement is also nearer the
+//! reference than a uniform grid with as many solves. Every comparison is printed.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
@@ -86,7 +87,7 @@ fn refinement_converges_where_five_times_the_uniform_solves_do_not() {
     let preset = skew();
     let truth = own(&reference(&preset), &cpu);
     let adaptive = own(&preset, &cpu);
-    close("skew layout, default", &adaptive, &truth, 0.02);
+    close("skew layout, default", &adaptive, &truth, 0.01);
     let used = adaptive.metrics.refinement.speed_samples_used;
     let mut uniform = preset.clone();
     uniform.coverage.refine_levels = 0;
@@ -155,6 +156,7 @@ fn every_bundled_preset_converges_on_cpu_and_gpu() {
         let preset = Preset::bundled(name).unwrap();
         let truth = own(&reference(&preset), &cpu);
         let on_cpu = own(&preset, &cpu);
+        close(name, &on_cpu, &truth, 0.01);
         beats_uniform(name, &preset, &on_cpu, &truth);
         if let Some(gpu) = &gpu {
             let on_gpu = own(&preset, gpu);
@@ -177,6 +179,7 @@ fn random_layouts_converge() {
         }
         let truth = own(&reference(&preset), &cpu);
         let on_cpu = own(&preset, &cpu);
+        close(&format!("random layout {case}"), &on_cpu, &truth, 0.01);
         beats_uniform(&format!("random layout {case}"), &preset, &on_cpu, &truth);
         if let Some(gpu) = &gpu {
             let on_gpu = own(&preset, gpu);

@@ -479,7 +479,8 @@ impl SweepKernels {
 
         // Level 0: setup-major, in chunks of whole setups.
         let no_list = storage(ctx, "level_list", bytemuck::bytes_of(&0u32));
-        let flag_words = |entries: u64| entries.div_ceil(32).max(1);
+        // Per setup a fan word, then one flag bit per evaluation (refine.wgsl).
+        let flag_words = |entries: u64| setups + entries.div_ceil(32).max(1);
         let level0_flags = zeroed(ctx, "flags", flag_words(total_evals));
         let binds = self.level_binds(
             ctx,
@@ -553,7 +554,7 @@ impl SweepKernels {
             let mut last_flags: Vec<Vec<bool>> = (0..setups as usize)
                 .map(|i| {
                     (0..p.samples_per_setup as u64)
-                        .map(|s| bit(&flags, i as u64 * n + s))
+                        .map(|s| bit(&flags[setups as usize..], i as u64 * n + s))
                         .collect()
                 })
                 .collect();
@@ -661,13 +662,15 @@ impl SweepKernels {
                     );
                     r.coverage_change = coverage;
                     r.max_gap_change_deg = gap;
-                    calm[i] = if done { calm[i] + 1 } else { 0 };
+                    // A level that left a fan is not calm (FAN_FACTOR).
+                    let fan = flags.get(i).is_some_and(|&w| w != 0);
+                    calm[i] = if done && !fan { calm[i] + 1 } else { 0 };
                     r.converged = calm[i] >= CALM_LEVELS;
                     if r.converged {
                         last[i] = None;
                     } else {
                         last_flags[i] = (0..list.len())
-                            .map(|k| bit(&flags, (at + k) as u64))
+                            .map(|k| bit(&flags[setups as usize..], (at + k) as u64))
                             .collect();
                         last[i] = Some(list);
                     }

@@ -112,6 +112,14 @@ pub struct Refinement {
 /// (a small set of speed directions that sweeps a wide set of axes).
 pub const CALM_LEVELS: u32 = 2;
 
+/// Neighbours whose axes are more than FAN_FACTOR × `[coverage] refine_deg` apart are a
+/// fan the level has not resolved: ω passes near zero between them and the axes around
+/// that near-stall sweep a wide arc at small |ω|, which the levels only reach once their
+/// cells are small enough. Such a level is never calm, however little it changed the
+/// metrics (measured: stopping at two calm levels with fans left under-reported
+/// coverage_5deg by 0.011 to 0.018 on the skew layout, cube-precision and tube-power).
+pub const FAN_FACTOR: f64 = 4.0;
+
 /// What decides a setup's refinement, from the batch parameters and the preset.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RefineRule {

@@ -278,8 +278,11 @@ pub struct GpuParams {
     pub part_start: u32,
     /// Evaluations in this part.
     pub part_count: u32,
+    /// cos of FAN_FACTOR × the refinement angle: neighbours further apart than this are a
+    /// fan the level has not resolved (`sweep::coverage::FAN_FACTOR`).
+    pub fan_cos: f32,
     /// Padding.
-    pub pad: [u32; 2],
+    pub pad: u32,
 }
 const _: () = assert!(std::mem::size_of::<GpuParams>() == 128);
 
@@ -311,8 +314,11 @@ pub struct GpuEval {
     /// Frictional energy per radian turned, P/|ω| (N·mm/s ÷ rad/s = mJ/rad; MODEL.md §8),
     /// zero for a stall.
     pub energy_mj_per_rad: f32,
+    /// 1 when the equilibrium is not unique (its equally good axes span more than
+    /// AMBIGUOUS_SOLVE_DEG; the axis is their midpoint), else 0.
+    pub ambiguous: f32,
     /// Padding.
-    pub _pad: [f32; 3],
+    pub _pad: [f32; 2],
 }
 const _: () = assert!(std::mem::size_of::<GpuEval>() == 32);
 

@@ -295,6 +295,10 @@ impl SweepSchedule {
             grid_m: self.grid.map_or(0, |g| g.m),
             grid_max_level: self.grid.map_or(0, |g| g.max_level),
             refine_cos: self.coverage.refine_deg.to_radians().cos() as f32,
+            fan_cos: (crate::sweep::coverage::FAN_FACTOR * self.coverage.refine_deg)
+                .min(180.0)
+                .to_radians()
+                .cos() as f32,
             ..Default::default()
         }
     }

@@ -197,16 +197,16 @@ pub fn run_batch_cpu_until(
                 ..Default::default()
             };
             if let Some(grid) = grid.filter(|_| rule.budget > n) {
-                let refine_cos = input.params.refine_cos;
+                let (refine_cos, fan_cos) = (input.params.refine_cos, input.params.fan_cos);
                 let mut samples: Vec<u32> = (0..n).collect();
-                let mut flags = super::refine::level0_flags(&grid, &level0, refine_cos);
+                let mut flags = super::refine::level0_flags(&grid, &level0, refine_cos, fan_cos);
                 let mut calm = 0;
                 loop {
-                    let list = refinement_list(&grid, &samples, &flags);
+                    let list = refinement_list(&grid, &samples, &flags.refine);
                     if list.is_empty() {
                         // Nothing left to refine, unless flagged cells are at the deepest
                         // level.
-                        refinement.converged = !flags.contains(&true);
+                        refinement.converged = !flags.refine.contains(&true);
                         break;
                     }
                     if refinement.speed_samples_used as usize + list.len() > rule.budget as usize {
@@ -223,12 +223,13 @@ pub fn run_batch_cpu_until(
                         rule.converged(before, convergence_metrics(&m, targets));
                     refinement.coverage_change = coverage;
                     refinement.max_gap_change_deg = gap;
-                    calm = if done { calm + 1 } else { 0 };
+                    flags = super::refine::sibling_flags(&grid, &evals, refine_cos, fan_cos);
+                    // A level that left a fan is not calm (FAN_FACTOR).
+                    calm = if done && !flags.fan { calm + 1 } else { 0 };
                     refinement.converged = calm >= CALM_LEVELS;
                     if refinement.converged {
                         break;
                     }
-                    flags = super::refine::sibling_flags(&grid, &evals, refine_cos);
                     samples = list;
                 }
             }

@@ -17,30 +17,80 @@ pub fn differs(a: &GpuEval, b: &GpuEval, refine_cos: f32) -> bool {
         && Vec3::from_array(a.axis).dot(Vec3::from_array(b.axis)) < refine_cos
 }
 
+/// Whether two neighbouring samples both turn, both have a unique equilibrium, and their ω
+/// are further apart than the fan angle (cos `fan_cos`): a fan the level has not resolved
+/// (an ambiguous solve reports the midpoint of a set, which can jump between neighbours
+/// without a near-stall). Twin of `fan` in shaders/refine.wgsl;
+/// `sweep::coverage::FAN_FACTOR`.
+pub fn fan(a: &GpuEval, b: &GpuEval, fan_cos: f32) -> bool {
+    a.ambiguous == 0.0 && b.ambiguous == 0.0 && differs(a, b, fan_cos)
+}
+
+/// Which cells of a level refine, and whether the level left a fan (any neighbours
+/// further apart than the fan angle).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LevelFlags {
+    /// Per evaluation: refine it.
+    pub refine: Vec<bool>,
+    /// Some neighbours are a fan.
+    pub fan: bool,
+}
+
 /// Level 0: a cell refines when it [`differs`] from a neighbour on its face (±1 in one
 /// coordinate); twin of refine.wgsl, level-0 mode. `evals[s]` is sample s's outcome.
-pub fn level0_flags(grid: &SpeedGrid, evals: &[GpuEval], refine_cos: f32) -> Vec<bool> {
-    (0..evals.len() as u32)
+pub fn level0_flags(
+    grid: &SpeedGrid,
+    evals: &[GpuEval],
+    refine_cos: f32,
+    fan_cos: f32,
+) -> LevelFlags {
+    let mut fanned = false;
+    let refine = (0..evals.len() as u32)
         .map(|s| {
-            grid.level0_neighbours(s)
-                .iter()
-                .any(|&n| differs(&evals[s as usize], &evals[n as usize], refine_cos))
+            let neighbours = grid.level0_neighbours(s);
+            let (a, others) = (
+                &evals[s as usize],
+                neighbours.iter().map(|&n| &evals[n as usize]),
+            );
+            let mut flagged = false;
+            for b in others {
+                flagged |= differs(a, b, refine_cos);
+                fanned |= fan(a, b, fan_cos);
+            }
+            flagged
         })
-        .collect()
+        .collect();
+    LevelFlags {
+        refine,
+        fan: fanned,
+    }
 }
 
 /// A refinement level: `evals` are blocks of 2^D siblings (children of one cell, in
 /// rank order); a child refines when it [`differs`] from a sibling next to it (rank
 /// differing in one bit). Twin of refine.wgsl, list mode.
-pub fn sibling_flags(grid: &SpeedGrid, evals: &[GpuEval], refine_cos: f32) -> Vec<bool> {
+pub fn sibling_flags(
+    grid: &SpeedGrid,
+    evals: &[GpuEval],
+    refine_cos: f32,
+    fan_cos: f32,
+) -> LevelFlags {
     let block = grid.children_per_cell() as usize;
-    (0..evals.len())
+    let mut fanned = false;
+    let refine = (0..evals.len())
         .map(|i| {
             let (start, rank) = (i - i % block, i % block);
-            (0..grid.dims() as usize).any(|j| {
-                let sibling = start + (rank ^ (1 << j));
-                differs(&evals[i], &evals[sibling], refine_cos)
-            })
+            let mut flagged = false;
+            for j in 0..grid.dims() as usize {
+                let sibling = &evals[start + (rank ^ (1 << j))];
+                flagged |= differs(&evals[i], sibling, refine_cos);
+                fanned |= fan(&evals[i], sibling, fan_cos);
+            }
+            flagged
         })
-        .collect()
+        .collect();
+    LevelFlags {
+        refine,
+        fan: fanned,
+    }
 }

@@ -661,7 +661,12 @@ pub fn evaluate(
             axis: (outcome.omega_rad_s / speed).to_array(),
             speed_rad_s: speed,
             energy_mj_per_rad: power_mw / speed,
-            _pad: [0.0; 3],
+            ambiguous: if outcome.ambiguity_deg > AMBIGUOUS_SOLVE_DEG {
+                1.0
+            } else {
+                0.0
+            },
+            _pad: [0.0; 2],
         }
     } else {
         GpuEval::default()
