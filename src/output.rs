@@ -563,8 +563,8 @@ pub fn is_sweep_output(name: &str) -> bool {
 /// One setup's row of summary.json and summary.csv: the one definition of both files'
 /// keys, columns and values. JSON: an object per setup (keys sorted); CSV: the fields in
 /// this order, the per-ring arrays spread over one column per ring
-/// (`tilt_deg_<label>`, `direction_<label>_<x|y|z>`), empty cells for missing or
-/// non-finite values.
+/// (`tilt_deg_<label>`, `direction_<label>_<x|y|z>`, `finger_axis_<label>_<x|y|z>`,
+/// `normal_force_n_<label>`, …), empty cells for missing or non-finite values.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct SummaryRow {
     /// Setup index in the whole sweep.
@@ -573,6 +573,28 @@ pub struct SummaryRow {
     pub tilt_deg: Vec<f64>,
     /// Contact direction per ring (hand frame, unit).
     pub directions: Vec<[f64; 3]>,
+    /// Finger axis per ring (hand frame).
+    pub finger_axes: Vec<[f64; 3]>,
+    /// Normal force per ring (N).
+    pub normal_force_n: Vec<f64>,
+    /// Friction coefficient per ring.
+    pub friction: Vec<f64>,
+    /// Belt width per ring (mm).
+    pub belt_width_mm: Vec<f64>,
+    /// Largest belt speed per ring (mm/s).
+    pub max_speed_mm_s: Vec<f64>,
+    /// The object: `sphere`, `box`, `cylinder` or `ellipsoid`.
+    pub object_shape: String,
+    /// Radius (mm) of a sphere or cylinder.
+    pub object_radius_mm: Option<f64>,
+    /// Half length (mm) of a cylinder.
+    pub object_half_length_mm: Option<f64>,
+    /// Half extents (mm) of a box or ellipsoid along x, y, z.
+    pub object_half_extent_x_mm: Option<f64>,
+    /// See `object_half_extent_x_mm`.
+    pub object_half_extent_y_mm: Option<f64>,
+    /// See `object_half_extent_x_mm`.
+    pub object_half_extent_z_mm: Option<f64>,
     /// Ring labels (JSON only; the CSV names its per-ring columns with them).
     pub labels: Vec<String>,
     /// The metrics (their refinement flattened in).
@@ -593,6 +615,19 @@ impl SummaryRow {
         labels: &[String],
         detour: Option<crate::sweep::detour::DetourStats>,
     ) -> Self {
+        use crate::model::Shape;
+        let layout = &result.setup.layout;
+        let per_ring = |f: fn(&crate::model::RingSpec) -> f64| layout.rings.iter().map(f).collect();
+        let (radius, half_length, half_extents) = match layout.shape {
+            Shape::Sphere { radius_mm } => (Some(radius_mm), None, None),
+            Shape::Cylinder {
+                radius_mm,
+                half_length_mm,
+            } => (Some(radius_mm), Some(half_length_mm), None),
+            Shape::Box { half_extents_mm } | Shape::Ellipsoid { half_extents_mm } => {
+                (None, None, Some(half_extents_mm))
+            }
+        };
         Self {
             setup: result.setup.index,
             tilt_deg: result.setup.tilt_deg.clone(),
@@ -602,6 +637,21 @@ impl SummaryRow {
                 .iter()
                 .map(|d| d.to_array())
                 .collect(),
+            finger_axes: layout
+                .rings
+                .iter()
+                .map(|r| r.finger_axis.to_array())
+                .collect(),
+            normal_force_n: per_ring(|r| r.normal_force_n),
+            friction: per_ring(|r| r.friction),
+            belt_width_mm: per_ring(|r| r.belt_width_mm),
+            max_speed_mm_s: per_ring(|r| r.max_speed_mm_s),
+            object_shape: layout.shape.kind_name().to_owned(),
+            object_radius_mm: radius,
+            object_half_length_mm: half_length,
+            object_half_extent_x_mm: half_extents.map(|e| e.x),
+            object_half_extent_y_mm: half_extents.map(|e| e.y),
+            object_half_extent_z_mm: half_extents.map(|e| e.z),
             labels: labels.to_vec(),
             metrics: result.metrics,
             detour,
@@ -612,9 +662,15 @@ impl SummaryRow {
     /// The CSV header of a sweep with these ring labels, with or without detour and
     /// translation columns.
     pub fn columns(labels: &[String], detours: bool, twist: bool) -> Vec<String> {
+        let n = labels.len();
         let template = Self {
-            tilt_deg: vec![0.0; labels.len()],
-            directions: vec![[0.0; 3]; labels.len()],
+            tilt_deg: vec![0.0; n],
+            directions: vec![[0.0; 3]; n],
+            finger_axes: vec![[0.0; 3]; n],
+            normal_force_n: vec![0.0; n],
+            friction: vec![0.0; n],
+            belt_width_mm: vec![0.0; n],
+            max_speed_mm_s: vec![0.0; n],
             labels: labels.to_vec(),
             detour: detours.then(crate::sweep::detour::DetourStats::nothing_reachable),
             translation: twist.then_some(crate::sweep::coverage::TranslationMetrics {
@@ -641,21 +697,29 @@ impl SummaryRow {
     fn fields(&self) -> Vec<(String, String)> {
         let mut fields = Vec::new();
         for (key, value) in ordered_fields(self) {
+            // Per-ring vectors: one column per ring and coordinate.
+            let vector_column = match key.as_str() {
+                "directions" => Some("direction"),
+                "finger_axes" => Some("finger_axis"),
+                _ => None,
+            };
             match (key.as_str(), value) {
                 ("labels", _) => {}
-                ("tilt_deg", serde_json::Value::Array(tilts)) => {
-                    for (label, tilt) in self.labels.iter().zip(&tilts) {
-                        fields.push((format!("tilt_deg_{label}"), csv_cell(tilt)));
-                    }
-                }
-                ("directions", serde_json::Value::Array(directions)) => {
-                    for (label, direction) in self.labels.iter().zip(&directions) {
+                (_, serde_json::Value::Array(per_ring)) if vector_column.is_some() => {
+                    let name = vector_column.unwrap_or_default();
+                    for (label, vector) in self.labels.iter().zip(&per_ring) {
                         for (axis, x) in ["x", "y", "z"]
                             .iter()
-                            .zip(direction.as_array().into_iter().flatten())
+                            .zip(vector.as_array().into_iter().flatten())
                         {
-                            fields.push((format!("direction_{label}_{axis}"), csv_cell(x)));
+                            fields.push((format!("{name}_{label}_{axis}"), csv_cell(x)));
                         }
+                    }
+                }
+                // Per-ring numbers: one column per ring.
+                (_, serde_json::Value::Array(per_ring)) => {
+                    for (label, x) in self.labels.iter().zip(&per_ring) {
+                        fields.push((format!("{key}_{label}"), csv_cell(x)));
                     }
                 }
                 (_, value) => fields.push((key.clone(), csv_cell(&value))),

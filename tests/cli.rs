@@ -330,6 +330,18 @@ fn sweep_writes_summary_coverage_detours_and_manifest() {
         assert!(
             header.contains("ambiguous_fraction") && header.contains("ambiguous_axis_fraction")
         );
+        // Every ring parameter and the object, one column each.
+        for column in [
+            "finger_axis_thumb_z",
+            "normal_force_n_index",
+            "friction_thumb",
+            "belt_width_mm_index",
+            "max_speed_mm_s_thumb",
+            "object_shape",
+            "object_radius_mm",
+        ] {
+            assert!(header.split(',').any(|c| c == column), "{column}: {header}");
+        }
         for map in ["detour_90.npy", "detour_180.npy"] {
             assert_eq!(common::read_npy(&results.join(map)).0, (3, 12 * 8 * 8));
         }
