@@ -754,3 +754,269 @@ fn clicking_the_coverage_map_commands_the_fastest_speeds_for_that_axis() {
         "the map does not say what the command gave"
     );
 }
+
+/// Every line segment of a frame at least `min_width` wide (the arrows' shafts).
+fn segments(output: &egui::FullOutput, min_width: f32) -> Vec<[egui::Pos2; 2]> {
+    fn walk(shape: &egui::Shape, min_width: f32, out: &mut Vec<[egui::Pos2; 2]>) {
+        match shape {
+            egui::Shape::LineSegment { points, stroke } if stroke.width >= min_width => {
+                out.push(*points)
+            }
+            egui::Shape::Vec(shapes) => shapes.iter().for_each(|s| walk(s, min_width, out)),
+            _ => {}
+        }
+    }
+    let mut out = Vec::new();
+    for clipped in &output.shapes {
+        walk(&clipped.shape, min_width, &mut out);
+    }
+    out
+}
+
+/// Whether the segment `[a, b]` passes through `rect`.
+fn crosses(rect: Rect, [a, b]: [egui::Pos2; 2]) -> bool {
+    (0..=64).any(|k| rect.contains(a + (b - a) * (k as f32 / 64.0)))
+}
+
+/// The scene's labels (ring speeds, ω, v) stay off every arrow (ω, v and the belt
+/// velocities) and off each other, for a sphere, a box and a tube, at several sizes.
+#[test]
+fn scene_labels_keep_off_the_arrows() {
+    for preset in [
+        "three-rings-sphere",
+        "cube-precision",
+        "tube-translate",
+        "two-rings-sphere",
+    ] {
+        let mut explorer = explorer(preset, View::Scene, &[]);
+        for size in [[1600u32, 1000u32], [1100, 700], [720, 450]] {
+            let output = frame_output(size, 1.0, |ui| {
+                let rect = ui.max_rect();
+                let _ = view_ui(ui, rect, &mut explorer.state, View::Scene);
+            });
+            let labels: Vec<(String, Rect)> = texts(&output)
+                .into_iter()
+                .filter(|(t, _, _)| {
+                    t.contains("mm/s") || t.starts_with("ω") || t.starts_with("v =")
+                })
+                .map(|(t, _, r)| (t, r.shrink(1.0)))
+                .collect();
+            assert!(labels.len() >= 2, "{preset}: labels {labels:?}");
+            let arrows = segments(&output, 3.0);
+            assert!(!arrows.is_empty(), "{preset}: no arrows drawn");
+            for (text, rect) in &labels {
+                for arrow in &arrows {
+                    assert!(
+                        !crosses(*rect, *arrow),
+                        "{preset} at {size:?}: label `{text}` {rect:?} lies on an arrow {arrow:?}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// No text is cut at the left or right edge of where it is drawn (its clip rectangle), in
+/// any view of the whole window at 1280 × 720 and wider. (Text scrolled out of a side
+/// panel vertically is fine; text running off sideways is not.)
+#[test]
+fn no_text_is_cut_off_sideways_at_1280_by_720_or_wider() {
+    for (preset, compare) in [
+        ("three-rings-tilt-sweep", &[][..]),
+        ("tube-translate", &[][..]),
+        (
+            "two-rings-sphere",
+            &["two-rings-sphere", "three-rings-sphere"][..],
+        ),
+    ] {
+        let mut explorer = explorer(preset, View::Dashboard, compare);
+        for view in View::ALL {
+            for size in [[1280u32, 720u32], [1600, 1000]] {
+                explorer.view = view;
+                let output = frame_output(size, 1.0, |ui| explorer.ui(ui));
+                fn walk(shape: &egui::Shape, clip: Rect, out: &mut Vec<(String, Rect, Rect)>) {
+                    match shape {
+                        egui::Shape::Text(text) if !text.galley.job.text.trim().is_empty() => out
+                            .push((
+                                text.galley.job.text.clone(),
+                                text.visual_bounding_rect(),
+                                clip,
+                            )),
+                        egui::Shape::Vec(shapes) => shapes.iter().for_each(|s| walk(s, clip, out)),
+                        _ => {}
+                    }
+                }
+                let mut shown = Vec::new();
+                for clipped in &output.shapes {
+                    walk(&clipped.shape, clipped.clip_rect, &mut shown);
+                }
+                for (text, rect, clip) in shown {
+                    if !rect.intersects(clip) {
+                        continue;
+                    }
+                    assert!(
+                        rect.left() >= clip.left() - 1.0 && rect.right() <= clip.right() + 1.0,
+                        "{preset}, {view:?} at {size:?}: `{text}` {rect:?} is cut by its clip {clip:?}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// The setup slider moves every view to that setup: the rings panel's tilt, the scene's
+/// layout and the live ω are the selected setup's, not the preset's.
+#[test]
+fn the_setup_slider_moves_the_rings_the_scene_and_omega_to_that_setup() {
+    let mut harness = harness(
+        explorer("three-rings-tilt-sweep", View::Dashboard, &[]),
+        SNAPSHOT_SIZE,
+    );
+    harness.run();
+    let slider = harness
+        .get_all_by_role(egui::accesskit::Role::Slider)
+        .find(|node| format!("{node:?}").contains("\"setup\""))
+        .expect("the setup slider");
+    slider.focus();
+    harness.run();
+    let before = harness.state().state.selected_setup;
+    for _ in 0..3 {
+        harness.key_press(egui::Key::ArrowRight);
+        harness.run();
+    }
+    let state = &harness.state().state;
+    let selected = state.selected().unwrap();
+    assert_eq!(state.selected_setup, before + 3, "the slider did not move");
+    let tilt = selected.setup.tilt_deg[0];
+    assert!(
+        (tilt - 30.0).abs() > 1.0,
+        "setup {} has tilt {tilt}",
+        state.selected_setup
+    );
+    assert_eq!(state.preset.layout, selected.setup.layout);
+    for ring in &state.preset.layout.rings {
+        assert_eq!(ring.tilt_deg, tilt);
+    }
+    let direct = ringsweep::ui::state::LiveSolution::solve(&state.preset, &state.speeds_mm_s);
+    assert_eq!(direct.omega_rad_s, state.solution.omega_rad_s);
+    // The rings panel shows that tilt.
+    let mut explorer = harness.into_state();
+    let shown = frame_texts_of(&mut explorer);
+    assert!(
+        shown.contains(&format!("\n{tilt:.0}\n°\ntilt α")),
+        "the rings panel does not show tilt {tilt}°"
+    );
+}
+
+fn frame_texts_of(explorer: &mut Explorer) -> String {
+    texts(&frame_output([1100, 700], 1.0, |ui| explorer.ui(ui)))
+        .into_iter()
+        .map(|(t, _, _)| t)
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// The tilt plots ring the selected setup, read out the dot under the pointer, and a
+/// click on a dot selects its setup.
+#[test]
+fn clicking_a_tilt_plot_dot_selects_its_setup_and_hovering_reads_it_out() {
+    let mut explorer = explorer("three-rings-tilt-sweep", View::Plots, &[]);
+    explorer.show_controls = false;
+    let results = explorer.state.results.clone();
+    let mut harness = harness(explorer, Vec2::new(1600.0, 1000.0));
+    harness.run();
+    // A dot of another setup than the selected one, clear of every other setup's dot.
+    let dots = harness.state().state.plot_dots.clone();
+    let selected = harness.state().state.selected_setup;
+    let target = dots
+        .iter()
+        .find(|d| {
+            d.setup != selected
+                && dots.iter().all(|o| {
+                    o.setup == d.setup
+                        || o.at.distance(d.at) > 2.0 * ringsweep::ui::plots::DOT_PICK_PX
+                })
+        })
+        .expect("an isolated dot")
+        .clone();
+    harness.hover_at(target.at);
+    harness.run();
+    let shown = texts(harness.output());
+    assert!(
+        shown
+            .iter()
+            .any(|(t, _, _)| t.contains("the selected setup"))
+    );
+    let readout = format!("setup {}: tilt", results[target.setup].setup.index);
+    assert!(
+        shown.iter().any(|(t, _, _)| t.starts_with(&readout)),
+        "no readout `{readout}` over the dot at {:?}",
+        target.at,
+    );
+    harness.drag_at(target.at);
+    harness.run();
+    harness.drop_at(target.at);
+    harness.run();
+    let state = &harness.state().state;
+    assert_eq!(state.selected_setup, target.setup);
+    assert_eq!(state.preset.layout, results[target.setup].setup.layout);
+}
+
+/// Hovering the coverage map and the sphere reads out the axis and its value with the
+/// unit.
+#[test]
+fn hovering_the_map_and_the_sphere_reads_out_axis_and_value() {
+    for view in [View::Map, View::Coverage] {
+        let mut explorer = explorer("three-rings-sphere", view, &[]);
+        explorer.show_controls = false;
+        let mut harness = harness(explorer, VIEW_SNAPSHOT_SIZE);
+        harness.run();
+        let centre = egui::pos2(360.0, 225.0);
+        harness.hover_at(centre);
+        harness.run();
+        let shown = texts(harness.output());
+        assert!(
+            shown.iter().any(|(t, _, _)| t.starts_with("axis [")
+                && (t.contains("rad/s") || t.contains("not reached"))),
+            "{view:?}: no readout under the pointer"
+        );
+    }
+}
+
+/// Compare with the current preset and another: the current preset's pane shows the
+/// side panel's numbers for the same setup, and the other pane a difference for every
+/// metric.
+#[test]
+fn compare_shows_the_side_panel_numbers_and_a_difference_for_every_metric() {
+    let ctx = egui::Context::default();
+    let mut explorer = Explorer::new(Preset::bundled("two-rings-sphere").unwrap(), backend());
+    explorer.view = View::Compare;
+    explorer.start_sweep(&ctx);
+    for name in ["two-rings-sphere", "three-rings-sphere"] {
+        explorer.add_compare(Preset::bundled(name).unwrap(), &ctx);
+    }
+    explorer.wait_for_jobs();
+    let side = ringsweep::ui::controls::metric_rows(explorer.state.selected().unwrap());
+    let first =
+        ringsweep::ui::controls::metric_rows(explorer.state.compare[0].result.as_deref().unwrap());
+    assert_eq!(side, first, "the compare pane and the side panel disagree");
+    let shown = frame_texts_of(&mut explorer);
+    for row in &side {
+        let other = ringsweep::ui::controls::metric_rows(
+            explorer.state.compare[1].result.as_deref().unwrap(),
+        );
+        let other = other.iter().find(|r| r.name == row.name).unwrap();
+        let difference = other.difference(row);
+        assert!(!difference.is_empty() || other.value.is_none() || row.value.is_none());
+        if !difference.is_empty() {
+            assert!(
+                shown.contains(&format!("{} ({difference})", other.text()))
+                    || shown.contains(&format!("{}\n({difference})", other.text())),
+                "no difference shown for {}: `{} ({difference})` in\n{}",
+                row.name,
+                other.text(),
+                shown
+            );
+        }
+    }
+}

@@ -1,7 +1,7 @@
 //! The side panels: object and ring controls with belt-speed sliders (every change
 //! re-solves at once), and the results panel with the selected setup's metrics.
 
-use egui::{Align2, Color32, DragValue, Painter, Pos2, Rect, Slider, Ui};
+use egui::{Align2, Color32, DragValue, Painter, Pos2, Rect, Slider, Ui, Vec2};
 use glam::DVec3;
 
 use super::ExplorerError;
@@ -34,7 +34,7 @@ impl ControlsState {
     }
 }
 
-fn vec3_editor_ui(ui: &mut Ui, id: &str, v: &mut DVec3, speed: f64) -> bool {
+fn vec3_editor_ui(ui: &mut Ui, id: &str, v: &mut DVec3, speed: f64, tip: &str) -> bool {
     let mut changed = false;
     ui.push_id(id, |ui| {
         ui.horizontal(|ui| {
@@ -43,11 +43,23 @@ fn vec3_editor_ui(ui: &mut Ui, id: &str, v: &mut DVec3, speed: f64) -> bool {
                 changed |= ui
                     .add(DragValue::new(c).speed(speed).max_decimals(3))
                     .labelled_by(label.id)
+                    .on_hover_text(tip)
                     .changed();
             }
         });
     });
     changed
+}
+
+/// The size a shape change keeps (mm): a sphere's radius, a cylinder's radius, the mean
+/// half extent of a box or an ellipsoid.
+fn typical_size_mm(shape: &Shape) -> f64 {
+    match *shape {
+        Shape::Sphere { radius_mm } | Shape::Cylinder { radius_mm, .. } => radius_mm,
+        Shape::Box { half_extents_mm } | Shape::Ellipsoid { half_extents_mm } => {
+            half_extents_mm.element_sum() / 3.0
+        }
+    }
 }
 
 /// Object, rings and speeds. Returns Ok(true) when the layout changed.
@@ -61,7 +73,8 @@ pub fn controls_ui(
     let mut layout_changed = false;
 
     ui.heading("Object");
-    let radius = super::state::bounding_radius_mm(&shape) / 3f64.sqrt().max(1.0);
+    // A new shape keeps the old one's typical size, to the half millimetre.
+    let radius = (typical_size_mm(&shape) * 2.0).round() / 2.0;
     let mut kind = shape.kind_name();
     egui::ComboBox::from_label("shape")
         .selected_text(kind)
@@ -69,7 +82,12 @@ pub fn controls_ui(
             for name in ["sphere", "box", "cylinder", "ellipsoid"] {
                 ui.selectable_value(&mut kind, name, name);
             }
-        });
+        })
+        .response
+        .on_hover_text(
+            "The object, centred at the origin of the hand frame (its rotation centre); \
+             each ring touches it where the ray along its contact direction leaves the surface",
+        );
     if kind != shape.kind_name() {
         let r = radius.max(1.0);
         shape = match kind {
@@ -97,13 +115,23 @@ pub fn controls_ui(
         Shape::Sphere { radius_mm } => {
             ui.horizontal(|ui| {
                 let label = ui.label("radius");
-                layout_changed |= ui.add(size_drag(radius_mm)).labelled_by(label.id).changed();
+                layout_changed |= ui
+                    .add(size_drag(radius_mm))
+                    .labelled_by(label.id)
+                    .on_hover_text("Radius of the object (mm)")
+                    .changed();
             });
         }
         Shape::Box { half_extents_mm } | Shape::Ellipsoid { half_extents_mm } => {
             ui.label("half extents (mm)");
             let mut h = *half_extents_mm;
-            if vec3_editor_ui(ui, "half-extents", &mut h, 0.5) {
+            if vec3_editor_ui(
+                ui,
+                "half-extents",
+                &mut h,
+                0.5,
+                "Half the object's size along the hand frame's x, y and z (mm)",
+            ) {
                 *half_extents_mm = h.max(DVec3::splat(1.0));
                 layout_changed = true;
             }
@@ -114,13 +142,18 @@ pub fn controls_ui(
         } => {
             ui.horizontal(|ui| {
                 let label = ui.label("radius");
-                layout_changed |= ui.add(size_drag(radius_mm)).labelled_by(label.id).changed();
+                layout_changed |= ui
+                    .add(size_drag(radius_mm))
+                    .labelled_by(label.id)
+                    .on_hover_text("Radius of the object (mm)")
+                    .changed();
             });
             ui.horizontal(|ui| {
                 let label = ui.label("half length (z)");
                 layout_changed |= ui
                     .add(size_drag(half_length_mm))
                     .labelled_by(label.id)
+                    .on_hover_text("Half the cylinder's length along z, its axis (mm)")
                     .changed();
             });
         }
@@ -140,9 +173,17 @@ pub fn controls_ui(
                     .max_decimals(2)
                     .text(label),
             )
+            .on_hover_text(
+                "This ring's belt surface speed (mm/s, signed: positive runs the belt along \
+                 +belt direction); ω is re-solved at once",
+            )
             .changed();
     }
-    if ui.button("Reset speeds").clicked() {
+    if ui
+        .button("Reset speeds")
+        .on_hover_text("Back to the starting speeds: 60 %, −30 %, 15 % … of each ring's largest")
+        .clicked()
+    {
         state.speeds_mm_s = default_speeds(&state.preset);
         speeds_changed = true;
     }
@@ -160,14 +201,32 @@ pub fn controls_ui(
             .default_open(k == 0)
             .show(ui, |ui| {
                 ui.label("contact direction");
-                layout_changed |= vec3_editor_ui(ui, "direction", &mut ring.direction, 0.01);
+                layout_changed |= vec3_editor_ui(
+                    ui,
+                    "direction",
+                    &mut ring.direction,
+                    0.01,
+                    "Direction from the object's centre toward this ring's contact (any \
+                     length): the contact is where that ray leaves the surface",
+                );
                 ui.label("finger axis");
-                layout_changed |= vec3_editor_ui(ui, "finger", &mut ring.finger_axis, 0.01);
+                layout_changed |= vec3_editor_ui(
+                    ui,
+                    "finger",
+                    &mut ring.finger_axis,
+                    0.01,
+                    "The finger's long axis (any length, not along the contact normal): at \
+                     tilt 0 the belt runs around the finger, perpendicular to it",
+                );
                 layout_changed |= ui
                     .add(
                         Slider::new(&mut ring.tilt_deg, -90.0..=90.0)
                             .text("tilt α")
                             .suffix("°"),
+                    )
+                    .on_hover_text(
+                        "Ring tilt α (MODEL.md §1): the belt runs along cos α · (around the \
+                         finger) + sin α · (along the finger); 0°: straight around the finger",
                     )
                     .changed();
                 layout_changed |= ui
@@ -176,15 +235,24 @@ pub fn controls_ui(
                             .text("normal force")
                             .suffix(" N"),
                     )
+                    .on_hover_text(
+                        "How hard this ring presses on the object (N): its friction force is \
+                         μ · N, which weights it in the equilibrium",
+                    )
                     .changed();
                 layout_changed |= ui
                     .add(Slider::new(&mut ring.friction, 0.05..=2.0).text("friction μ"))
+                    .on_hover_text("Coulomb friction coefficient between belt and object")
                     .changed();
                 layout_changed |= ui
                     .add(
                         Slider::new(&mut ring.max_speed_mm_s, 0.5..=100.0)
                             .text("max speed")
                             .suffix(" mm/s"),
+                    )
+                    .on_hover_text(
+                        "The belt's largest surface speed (mm/s): the sweep samples speeds \
+                         within ± this",
                     )
                     .changed();
             });
@@ -213,7 +281,9 @@ fn live_solution_ui(ui: &mut Ui, state: &ViewState) {
     egui::Grid::new("live-solution")
         .num_columns(2)
         .show(ui, |ui| {
-            ui.label("ω (rad/s)");
+            ui.label("ω (rad/s)").on_hover_text(
+                "The object's angular velocity at these belt speeds (hand frame), solved live",
+            );
             ui.monospace(format!("[{:+.4}, {:+.4}, {:+.4}]", w.x, w.y, w.z));
             ui.end_row();
             ui.label("|ω|");
@@ -230,10 +300,16 @@ fn live_solution_ui(ui: &mut Ui, state: &ViewState) {
                 ui.monospace(format!("[{:+.3}, {:+.3}, {:+.3}]", v.x, v.y, v.z));
                 ui.end_row();
             }
-            ui.label("residual torque");
+            ui.label("residual torque").on_hover_text(
+                "|net friction torque| at the answer over Σ μN|p| (the largest torque the \
+                 contacts could exert): 0 at an exact torque balance, at most 1",
+            );
             ui.monospace(format!("{:.1e} (relative)", s.residual_torque_rel));
             ui.end_row();
-            ui.label("solver");
+            ui.label("solver").on_hover_text(
+                "Iterations of the equilibrium solve; \"not unique\": equally good axes span \
+                 that angle (MODEL.md §2) and ω is the middle of the set",
+            );
             // One row for the solver and whether its answer is unique (MODEL.md §2).
             let uniqueness = if s.ambiguity.unbounded {
                 ", a spin is free".to_owned()
@@ -252,62 +328,157 @@ fn live_solution_ui(ui: &mut Ui, state: &ViewState) {
     ui.label(format!("model: {}", state.preset.equilibrium.name()));
 }
 
-fn metric_rows(result: &SetupResult) -> Vec<(&'static str, String)> {
+/// One metric of a setup as the explorer shows it: the side panel, the compare panes
+/// and their differences all read these rows, so they show the same numbers.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MetricRow {
+    /// What it is, short.
+    pub name: &'static str,
+    /// The value in the unit shown (percent for fractions); `None`: not defined.
+    pub value: Option<f64>,
+    /// The unit after the value ("%", "°", "rad/s", …; empty for a pure number).
+    pub unit: &'static str,
+    /// Decimals shown.
+    pub decimals: usize,
+    /// What it means (MODEL.md §4), for the tooltip.
+    pub explanation: &'static str,
+}
+
+impl MetricRow {
+    /// The value with its unit, or "—".
+    pub fn text(&self) -> String {
+        match self.value {
+            Some(v) => format!("{v:.*}{}{}", self.decimals, unit_gap(self.unit), self.unit),
+            None => "—".to_owned(),
+        }
+    }
+
+    /// The difference `self − base` with its unit ("pts" for percentages), or "" when
+    /// either is undefined.
+    pub fn difference(&self, base: &MetricRow) -> String {
+        match (self.value, base.value) {
+            (Some(a), Some(b)) => {
+                let unit = if self.unit == "%" { "pts" } else { self.unit };
+                format!("{:+.*}{}{unit}", self.decimals, a - b, unit_gap(unit))
+            }
+            _ => String::new(),
+        }
+    }
+}
+
+/// No space before a degree sign, one before any other unit.
+fn unit_gap(unit: &str) -> &'static str {
+    if unit.is_empty() || unit == "°" {
+        ""
+    } else {
+        " "
+    }
+}
+
+/// The metrics of one setup, in the order the views list them.
+pub fn metric_rows(result: &SetupResult) -> Vec<MetricRow> {
     let m = &result.metrics;
+    let row = |name, value: Option<f64>, unit, decimals, explanation| MetricRow {
+        name,
+        value,
+        unit,
+        decimals,
+        explanation,
+    };
     let mut rows = vec![
-        (
+        row(
             "coverage within 2°",
-            format!("{:.1} %", 100.0 * m.coverage_2deg),
+            Some(100.0 * m.coverage_2deg),
+            "%",
+            1,
+            "Share of the sphere of rotation axes (area, on a fixed target grid) within 2° of an axis this setup reaches at some belt speeds.",
         ),
-        (
+        row(
             "coverage within 5°",
-            format!("{:.1} %", 100.0 * m.coverage_5deg),
+            Some(100.0 * m.coverage_5deg),
+            "%",
+            1,
+            "Share of all rotation axes within 5° of a reached axis: the headline coverage.",
         ),
-        (
+        row(
             "coverage within 10°",
-            format!("{:.1} %", 100.0 * m.coverage_10deg),
+            Some(100.0 * m.coverage_10deg),
+            "%",
+            1,
+            "Share of all rotation axes within 10° of a reached axis.",
         ),
-        (
+        row(
             "largest gap",
-            m.max_gap_deg
-                .map(|g| format!("{g:.1}°"))
-                .unwrap_or_else(|| "—".to_owned()),
+            m.max_gap_deg,
+            "°",
+            1,
+            "The farthest any axis is from the reached axes: the angular radius of the largest unreachable cap. — when nothing is reached.",
         ),
-        ("orthogonality", format!("{:.3}", m.orthogonality)),
-        (
+        row(
+            "orthogonality",
+            Some(m.orthogonality),
+            "",
+            3,
+            "The largest sin(angle) between two reached axes: 1 when two orthogonal axes are reached, the completeness condition the paper cites (any orientation is then reachable by composing turns).",
+        ),
+        row(
             "fastest rotation",
-            format!("{:.3} rad/s", m.axis_speed_max_rad_s),
+            Some(m.axis_speed_max_rad_s),
+            "rad/s",
+            3,
+            "The largest |ω| over all belt speeds within the rings' limits.",
         ),
-        (
+        row(
             "mean fastest rotation",
-            format!("{:.3} rad/s", m.axis_speed_mean_rad_s),
+            Some(m.axis_speed_mean_rad_s),
+            "rad/s",
+            3,
+            "Over the reached axes (map pixels): the mean of the fastest |ω| about each.",
         ),
-        (
+        row(
             "stalled speed samples",
-            format!("{:.2} %", 100.0 * m.stall_fraction),
+            Some(100.0 * m.stall_fraction),
+            "%",
+            2,
+            "Belt speed samples whose |ω| is below the stall floor (stall_rel × speed / object radius): the object does not turn.",
         ),
-        (
+        row(
             "unconverged solves",
-            format!("{:.3} %", 100.0 * m.unconverged_fraction),
+            Some(100.0 * m.unconverged_fraction),
+            "%",
+            3,
+            "Equilibrium solves that did not meet their stopping criterion (residual torque) within the iteration cap.",
         ),
-        (
+        row(
             "not unique (> 1°)",
-            format!("{:.1} % of solves", 100.0 * m.ambiguous_fraction),
+            Some(100.0 * m.ambiguous_fraction),
+            "%",
+            1,
+            "Solves whose equally good equilibria span more than 1° (MODEL.md §2): ω is the middle of that set; a hand that presses one finger harder turns about another axis of it.",
         ),
     ];
     if let Some(t) = &m.translation {
         rows.extend([
-            (
+            row(
                 "pure translation",
-                format!("{:.1} % of samples", 100.0 * t.pure_translation_fraction),
+                Some(100.0 * t.pure_translation_fraction),
+                "%",
+                1,
+                "Twist mode: speed samples that slide the object without turning it.",
             ),
-            (
+            row(
                 "fastest pure translation",
-                format!("{:.2} mm/s", t.pure_translation_speed_max_mm_s),
+                Some(t.pure_translation_speed_max_mm_s),
+                "mm/s",
+                2,
+                "Twist mode: the largest |v| among the pure translations.",
             ),
-            (
+            row(
                 "fastest translation",
-                format!("{:.2} mm/s", t.translation_speed_max_mm_s),
+                Some(t.translation_speed_max_mm_s),
+                "mm/s",
+                2,
+                "Twist mode: the largest |v| over all speed samples.",
             ),
         ]);
     }
@@ -351,7 +522,16 @@ pub fn results_ui(ui: &mut Ui, state: &mut ViewState) {
     }
     if state.results.len() > 1 {
         let last = state.results.len() - 1;
-        ui.add(Slider::new(&mut state.selected_setup, 0..=last).text("setup"));
+        let mut index = state.selected_setup.min(last);
+        let slider = ui
+            .add(Slider::new(&mut index, 0..=last).text("setup"))
+            .on_hover_text(
+                "Which setup of the sweep the maps, metrics, rings panel and scene show \
+                 (setups: the tilt values × the ring direction variants of [sweep])",
+            );
+        if slider.changed() {
+            state.select_setup(index);
+        }
     }
     let Some(result) = state.selected() else {
         return;
@@ -366,59 +546,178 @@ pub fn results_ui(ui: &mut Ui, state: &mut ViewState) {
         .num_columns(2)
         .striped(true)
         .show(ui, |ui| {
-            for (name, value) in metric_rows(result) {
-                ui.label(name);
-                ui.monospace(value);
+            for row in metric_rows(result) {
+                ui.label(row.name).on_hover_text(row.explanation);
+                ui.monospace(row.text()).on_hover_text(row.explanation);
                 ui.end_row();
             }
         });
 }
 
-/// A pane's metrics under its sphere, with the difference from the first pane.
-pub fn compare_metrics(
+/// Height of a text line in the compare table (points).
+const TABLE_LINE: f32 = LABEL_PT + 6.0;
+
+/// The compare table's layout in `width`: the name column's width, and whether each
+/// difference needs its own line below its value.
+fn compare_table_layout(
+    painter: &Painter,
+    width: f32,
+    results: &[Option<&SetupResult>],
+) -> (f32, bool) {
+    let text_width = |t: &str| {
+        painter
+            .layout_no_wrap(t.to_owned(), draw::font(LABEL_PT), INK)
+            .size()
+            .x
+    };
+    let rows: Vec<Vec<MetricRow>> = results.iter().flatten().map(|r| metric_rows(r)).collect();
+    let name_width = rows
+        .iter()
+        .flatten()
+        .map(|r| text_width(r.name))
+        .fold(0.0, f32::max)
+        + 16.0;
+    let columns = results.len().max(1) as f32;
+    let cell = (width - name_width) / columns;
+    let base = rows.first();
+    let widest_one_line = rows
+        .iter()
+        .flat_map(|rows| {
+            rows.iter().enumerate().map(|(k, row)| {
+                let delta = base
+                    .and_then(|b| b.get(k))
+                    .map(|b| row.difference(b))
+                    .unwrap_or_default();
+                text_width(&format!("{} ({delta})", row.text()))
+            })
+        })
+        .fold(0.0, f32::max);
+    (name_width, widest_one_line + 12.0 > cell)
+}
+
+/// The height the compare table needs in `width` at full line height (points); it
+/// draws into less by tightening its lines (never below the smallest legible text).
+pub fn compare_table_height(
+    painter: &Painter,
+    width: f32,
+    results: &[Option<&SetupResult>],
+) -> f32 {
+    let rows = results
+        .iter()
+        .flatten()
+        .map(|r| metric_rows(r).len())
+        .max()
+        .unwrap_or(0);
+    let (_, two_lines) = compare_table_layout(painter, width, results);
+    let per_row = if two_lines && results.len() > 1 {
+        2.0
+    } else {
+        1.0
+    };
+    (rows as f32 * per_row + 1.0) * TABLE_LINE + 12.0
+}
+
+/// The compare table: a row per metric (the same rows, names and numbers as the side
+/// panel), a column per preset, and in every column after the first each value's
+/// difference from the first column.
+pub fn compare_table(
     painter: &Painter,
     rect: Rect,
-    result: &SetupResult,
-    first: Option<&SetupResult>,
+    names: &[&str],
+    results: &[Option<&SetupResult>],
 ) {
     painter.rect_filled(rect, 0.0, Color32::WHITE);
+    let (name_width, two_lines) = compare_table_layout(painter, rect.width(), results);
+    let natural = compare_table_height(painter, rect.width(), results);
+    // Tighter lines where the table has less room than it asks for.
+    let line = (TABLE_LINE * (rect.height() - 12.0) / (natural - 12.0).max(1.0))
+        .clamp(draw::MIN_TEXT_PT + 3.0, TABLE_LINE);
+    let cell = (rect.width() - name_width) / results.len().max(1) as f32;
+    let base = results.first().copied().flatten().map(metric_rows);
+    let rows_of: Vec<Option<Vec<MetricRow>>> = results.iter().map(|r| r.map(metric_rows)).collect();
+    let row_names: Vec<&'static str> = rows_of
+        .iter()
+        .flatten()
+        .max_by_key(|r| r.len())
+        .map(|r| r.iter().map(|row| row.name).collect())
+        .unwrap_or_default();
+    let column_x = |c: usize| rect.left() + name_width + c as f32 * cell;
     let mut y = rect.top() + 6.0;
-    for (k, (name, value)) in metric_rows(result).into_iter().take(7).enumerate() {
-        let delta = match (first, k) {
-            (Some(f), 1) if !std::ptr::eq(f, result) => {
-                format!(
-                    "  ({:+.1} pts)",
-                    100.0 * (result.metrics.coverage_5deg - f.metrics.coverage_5deg)
-                )
-            }
-            (Some(f), 3) if !std::ptr::eq(f, result) => {
-                match (result.metrics.max_gap_deg, f.metrics.max_gap_deg) {
-                    (Some(a), Some(b)) => format!("  ({:+.1}°)", a - b),
-                    _ => String::new(),
-                }
-            }
-            _ => String::new(),
-        };
-        let inner = rect.width() - 20.0;
+    for (c, name) in names.iter().enumerate() {
         draw::fitted_text(
             painter,
-            Pos2::new(rect.left() + 10.0, y),
-            Align2::LEFT_TOP,
+            Pos2::new(column_x(c + 1) - 6.0, y),
+            Align2::RIGHT_TOP,
             name,
             LABEL_PT,
-            inner * 0.5 - 4.0,
+            cell - 12.0,
             INK,
         );
+    }
+    y += line;
+    let grey = Color32::from_gray(90);
+    for (k, row_name) in row_names.iter().enumerate() {
+        if k % 2 == 1 {
+            let lines = if two_lines && results.len() > 1 {
+                2.0
+            } else {
+                1.0
+            };
+            painter.rect_filled(
+                Rect::from_min_size(
+                    Pos2::new(rect.left(), y - 3.0),
+                    Vec2::new(rect.width(), lines * line),
+                ),
+                0.0,
+                Color32::from_gray(244),
+            );
+        }
         draw::fitted_text(
             painter,
-            Pos2::new(rect.right() - 10.0, y),
-            Align2::RIGHT_TOP,
-            &format!("{value}{delta}"),
+            Pos2::new(rect.left() + 8.0, y),
+            Align2::LEFT_TOP,
+            row_name,
             LABEL_PT,
-            inner * 0.5 - 4.0,
+            name_width - 12.0,
             INK,
         );
-        y += LABEL_PT + 6.0;
+        for (c, rows) in rows_of.iter().enumerate() {
+            let Some(row) = rows
+                .as_ref()
+                .and_then(|r| r.iter().find(|r| r.name == *row_name))
+            else {
+                continue;
+            };
+            let delta = base
+                .as_ref()
+                .filter(|_| c > 0)
+                .and_then(|b| b.iter().find(|b| b.name == *row_name))
+                .map(|b| row.difference(b))
+                .filter(|d| !d.is_empty());
+            let right = Pos2::new(column_x(c + 1) - 6.0, y);
+            // The value, and its difference after it or on the line below.
+            let lines = match delta {
+                Some(delta) if two_lines => vec![(row.text(), INK), (format!("({delta})"), grey)],
+                Some(delta) => vec![(format!("{} ({delta})", row.text()), INK)],
+                None => vec![(row.text(), INK)],
+            };
+            for (k, (text, colour)) in lines.into_iter().enumerate() {
+                draw::fitted_text(
+                    painter,
+                    right + Vec2::new(0.0, k as f32 * line),
+                    Align2::RIGHT_TOP,
+                    &text,
+                    LABEL_PT,
+                    cell - 12.0,
+                    colour,
+                );
+            }
+        }
+        y += if two_lines && results.len() > 1 {
+            2.0
+        } else {
+            1.0
+        } * line;
     }
 }
 

@@ -72,6 +72,29 @@ impl SphereData<'_> {
     }
 }
 
+impl SphereData<'_> {
+    /// What the map says about axis `d`: the axis, its pixel's value with the label's
+    /// unit, or that it is not reached.
+    pub fn readout(&self, d: DVec3) -> String {
+        let d = d.normalize();
+        let pixel = vec_to_pixel_nest(self.nside, d.as_vec3()) as usize;
+        let v = self.values.get(pixel).copied().unwrap_or(f32::NAN);
+        let value = match self.colour_map.colour(f64::from(v), self.lo, self.hi) {
+            Some(_) => format!("{}: {v:.4}", self.label),
+            None => "not reached".to_owned(),
+        };
+        let pale = if self.ambiguous_only(pixel) {
+            " (only by equilibria that are not unique)"
+        } else {
+            ""
+        };
+        format!(
+            "axis [{:+.3}, {:+.3}, {:+.3}]\n{value}{pale}",
+            d.x, d.y, d.z
+        )
+    }
+}
+
 /// Largest finite value of a map (0 when empty).
 pub fn map_max(values: &[f32]) -> f64 {
     values
@@ -111,6 +134,11 @@ pub fn sphere_ui(ui: &mut Ui, rect: Rect, orbit: &mut Orbit, title: &str, data: 
     );
     let projection = Projection::fit(*orbit, sphere_rect.shrink(28.0), 1.25);
     draw_sphere(&painter, &projection, data);
+    if let Some(pointer) = response.hover_pos()
+        && let Some(d) = sphere_direction_under(&projection, pointer)
+    {
+        draw::readout_box(&painter, pointer, &data.readout(d));
+    }
     draw::colour_bar_at_bottom(
         &painter,
         rect,
@@ -120,6 +148,14 @@ pub fn sphere_ui(ui: &mut Ui, rect: Rect, orbit: &mut Orbit, title: &str, data: 
         data.label,
         data.colour_map,
     );
+}
+
+/// The point of the unit sphere's near side under `pointer`, if it is over the sphere.
+fn sphere_direction_under(projection: &Projection, pointer: Pos2) -> Option<DVec3> {
+    let (start, dir) = projection.ray(pointer, 0.0);
+    // `start` lies in the plane through the origin facing the viewer.
+    let off = start.length_squared();
+    (off <= 1.0).then(|| start - dir * (1.0 - off).sqrt())
 }
 
 fn sphere_direction(i: usize, j: usize) -> DVec3 {
@@ -337,6 +373,12 @@ pub fn map_ui(
         }
     }
     graticule(&painter, map_rect, data.marker);
+    if let Some(pointer) = ui.ctx().pointer_hover_pos()
+        && map_rect.contains(pointer)
+        && let Some(d) = map_direction(map_rect, pointer)
+    {
+        draw::readout_box(&painter, pointer, &data.readout(d));
+    }
     draw::colour_bar_at_bottom(
         &painter,
         rect,

@@ -96,14 +96,27 @@ pub fn arrow(painter: &Painter, from: Pos2, to: Pos2, width: f32, colour: Color3
     ));
 }
 
-/// Labels placed so that none overlaps another: each new label tries several spots
-/// around its anchor point and takes the first free one.
+/// Labels placed so that none overlaps another or a marked arrow: each new label tries
+/// several spots around its anchor point, nearest first, and takes the first free one.
 #[derive(Default)]
 pub struct Labels {
     placed: Vec<Rect>,
 }
 
 impl Labels {
+    /// Keeps the line from `from` to `to` (an arrow's shaft and head, `width` wide) free
+    /// of later labels.
+    pub fn block_segment(&mut self, from: Pos2, to: Pos2, width: f32) {
+        let half = 0.5 * width + 2.0;
+        let length = (to - from).length();
+        let steps = (length / half).ceil().max(1.0) as usize;
+        for k in 0..=steps {
+            let p = from + (to - from) * (k as f32 / steps as f32);
+            self.placed
+                .push(Rect::from_center_size(p, Vec2::splat(2.0 * half)));
+        }
+    }
+
     /// Draws `text` at a fixed spot (like [`halo_text`]) and keeps its box free.
     pub fn fixed(
         &mut self,
@@ -133,17 +146,22 @@ impl Labels {
         let size_pt = painter
             .layout_no_wrap(text.to_owned(), font(size), colour)
             .size();
-        let d = gap;
-        let candidates = [
-            (Align2::LEFT_BOTTOM, Vec2::new(d, -d)),
-            (Align2::RIGHT_BOTTOM, Vec2::new(-d, -d)),
-            (Align2::LEFT_TOP, Vec2::new(d, d)),
-            (Align2::RIGHT_TOP, Vec2::new(-d, d)),
-            (Align2::CENTER_BOTTOM, Vec2::new(0.0, -1.5 * d)),
-            (Align2::CENTER_TOP, Vec2::new(0.0, 1.5 * d)),
-            (Align2::LEFT_CENTER, Vec2::new(1.5 * d, 0.0)),
-            (Align2::RIGHT_CENTER, Vec2::new(-1.5 * d, 0.0)),
-        ];
+        // Eight directions at the gap, then farther out.
+        let candidates: Vec<(Align2, Vec2)> = [gap, 3.0 * gap + 8.0, 6.0 * gap + 18.0]
+            .into_iter()
+            .flat_map(|d| {
+                [
+                    (Align2::LEFT_BOTTOM, Vec2::new(d, -d)),
+                    (Align2::RIGHT_BOTTOM, Vec2::new(-d, -d)),
+                    (Align2::LEFT_TOP, Vec2::new(d, d)),
+                    (Align2::RIGHT_TOP, Vec2::new(-d, d)),
+                    (Align2::CENTER_BOTTOM, Vec2::new(0.0, -1.5 * d)),
+                    (Align2::CENTER_TOP, Vec2::new(0.0, 1.5 * d)),
+                    (Align2::LEFT_CENTER, Vec2::new(1.5 * d, 0.0)),
+                    (Align2::RIGHT_CENTER, Vec2::new(-1.5 * d, 0.0)),
+                ]
+            })
+            .collect();
         let inside = painter.clip_rect().shrink(2.0);
         let free = |rect: &Rect| {
             inside.contains_rect(*rect) && !self.placed.iter().any(|p| p.intersects(*rect))
@@ -156,6 +174,29 @@ impl Labels {
         self.placed
             .push(halo_text(painter, at + offset, anchor, text, size, colour));
     }
+}
+
+/// A hover readout: `text` (lines) in a framed box beside `pointer`, kept inside the
+/// painter's clip rectangle.
+pub fn readout_box(painter: &Painter, pointer: Pos2, text: &str) {
+    let galley = painter.layout(text.to_owned(), font(LABEL_PT), INK, f32::INFINITY);
+    let size = galley.size() + Vec2::splat(12.0);
+    let clip = painter.clip_rect();
+    let mut min = pointer + Vec2::new(14.0, 14.0);
+    if min.x + size.x > clip.right() {
+        min.x = pointer.x - 14.0 - size.x;
+    }
+    if min.y + size.y > clip.bottom() {
+        min.y = pointer.y - 14.0 - size.y;
+    }
+    let rect = Rect::from_min_size(min, size);
+    painter.rect_filled(
+        rect,
+        3.0,
+        Color32::from_rgba_unmultiplied(255, 255, 250, 235),
+    );
+    painter.rect_stroke(rect, 3.0, Stroke::new(1.0, INK), egui::StrokeKind::Inside);
+    painter.galley(rect.min + Vec2::splat(6.0), galley, INK);
 }
 
 /// Text with a white halo so that it stays legible over coloured maps; returns its box.

@@ -76,7 +76,30 @@ fn upward_text(painter: &Painter, centre: Pos2, text: &str, size: f32, colour: C
 
 /// Draws `panel` into `rect`: frame, 1-2-5 ticks with labels, a light grid, axis labels and
 /// the series (lines and markers).
-pub fn line_plot(painter: &Painter, rect: Rect, panel: &Panel) {
+/// Where a drawn plot put its data: the plot area and the data ranges it spans.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlotFrame {
+    /// The plot area (inside the axes).
+    pub plot: Rect,
+    /// The x range drawn.
+    pub x: (f64, f64),
+    /// The y range drawn.
+    pub y: (f64, f64),
+}
+
+impl PlotFrame {
+    /// The screen point of data (x, y).
+    pub fn screen(&self, x: f64, y: f64) -> Pos2 {
+        Pos2::new(
+            self.plot.left() + ((x - self.x.0) / (self.x.1 - self.x.0)) as f32 * self.plot.width(),
+            self.plot.bottom()
+                - ((y - self.y.0) / (self.y.1 - self.y.0)) as f32 * self.plot.height(),
+        )
+    }
+}
+
+/// Draws `panel` in `rect`; returns where its data went (`None`: no values to plot).
+pub fn line_plot(painter: &Painter, rect: Rect, panel: &Panel) -> Option<PlotFrame> {
     draw::fitted_text(
         painter,
         rect.left_top(),
@@ -125,7 +148,7 @@ pub fn line_plot(painter: &Painter, rect: Rect, panel: &Panel) {
             draw::font(LABEL_PT),
             INK,
         );
-        return;
+        return None;
     };
     let (x_lo, x_hi) = match panel.x_range.unwrap_or(data_x) {
         (lo, hi) if hi - lo < 1e-9 => (lo - 1.0, hi + 1.0),
@@ -138,12 +161,12 @@ pub fn line_plot(painter: &Painter, rect: Rect, panel: &Panel) {
     let pad = 0.06 * (y_hi - y_lo);
     // Magnitudes start at 0, so that bars of equal height read as equal values.
     let (y_lo, y_hi) = (if y_lo >= 0.0 { 0.0 } else { y_lo - pad }, y_hi + pad);
-    let to_screen = |x: f64, y: f64| {
-        Pos2::new(
-            plot.left() + ((x - x_lo) / (x_hi - x_lo)) as f32 * plot.width(),
-            plot.bottom() - ((y - y_lo) / (y_hi - y_lo)) as f32 * plot.height(),
-        )
+    let frame = PlotFrame {
+        plot,
+        x: (x_lo, x_hi),
+        y: (y_lo, y_hi),
     };
+    let to_screen = |x: f64, y: f64| frame.screen(x, y);
     let grid = Stroke::new(1.0, Color32::from_gray(225));
     let tick = Stroke::new(1.0, INK);
     let x_ticks = nice_ticks(x_lo, x_hi, ((plot.width() / 70.0) as usize).clamp(2, 10));
@@ -214,6 +237,7 @@ pub fn line_plot(painter: &Painter, rect: Rect, panel: &Panel) {
             }
         }
     }
+    Some(frame)
 }
 
 /// A colour swatch (a filled square) with `text` to its right, its left edge at `left`;
@@ -312,7 +336,7 @@ pub fn plot_grid(
     for (k, panel) in panels.iter().enumerate() {
         let origin =
             area.min + Vec2::new((k % columns) as f32 * cell.x, (k / columns) as f32 * cell.y);
-        line_plot(
+        let _ = line_plot(
             &painter,
             Rect::from_min_size(origin, cell).shrink(16.0),
             panel,

@@ -13,6 +13,7 @@ pub mod headless;
 pub mod jobs;
 pub mod plots;
 pub mod scene;
+pub mod solid;
 pub mod state;
 pub mod window;
 
@@ -27,7 +28,7 @@ pub use views::{energy_range, view_ui};
 
 use std::sync::Arc;
 
-use egui::{Align2, Color32, Rect, Ui, Vec2};
+use egui::{Align2, Color32, Rect, Ui};
 
 use crate::chart::ColourMap;
 use crate::engine::own_setup_preset;

@@ -1,9 +1,9 @@
 //! Metrics against ring tilt for tilt sweeps: one small plot per metric, every setup a
 //! dot, the mean at each tilt joined by a line, axes labelled with units.
 
-use egui::{Painter, Rect, Vec2};
+use egui::{Painter, Pos2, Rect, Stroke, Vec2};
 
-use super::draw::{self, TITLE_PT};
+use super::draw::{self, INK, TITLE_PT};
 use super::figures::{self, Panel, Series};
 use crate::sweep::schedule::SetupResult;
 
@@ -93,15 +93,39 @@ pub fn has_tilt_axis(results: &[std::sync::Arc<SetupResult>]) -> bool {
     }
 }
 
-/// Draws the metrics of `set` in a grid inside `rect`.
+/// A setup's dot in one of the plots: where it is drawn and what it says.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlottedDot {
+    /// Index of the setup in the results.
+    pub setup: usize,
+    /// Screen position.
+    pub at: Pos2,
+    /// The readout: setup, tilt and the metric with its unit.
+    pub readout: String,
+}
+
+/// Radius (points) within which the pointer is over a dot.
+pub const DOT_PICK_PX: f32 = 8.0;
+
+/// Draws the metrics of `set` in a grid inside `rect`, the `selected` setup ringed in
+/// every plot; returns every setup's dot (for hover readouts and clicks).
 pub fn tilt_plots(
     painter: &Painter,
     rect: Rect,
     results: &[std::sync::Arc<SetupResult>],
     set: MetricSet,
     twist: bool,
-) {
-    draw::view_frame(painter, rect, "Metrics against ring tilt");
+    selected: Option<usize>,
+) -> Vec<PlottedDot> {
+    draw::view_frame(
+        painter,
+        rect,
+        if selected.is_some() {
+            "Metrics against ring tilt (ringed: the selected setup; click a dot to select one)"
+        } else {
+            "Metrics against ring tilt"
+        },
+    );
     let metrics = tilt_metrics(set, twist);
     // The grid whose cells come closest to a legible 280 × 200 points: the number of
     // columns that maximises the worse of the two ratios.
@@ -116,16 +140,38 @@ pub fn tilt_plots(
     let rows = metrics.len().div_ceil(columns);
     let area = Rect::from_min_max(rect.min + Vec2::new(0.0, TITLE_PT + 16.0), rect.max);
     let cell = Vec2::new(area.width() / columns as f32, area.height() / rows as f32);
+    let mut dots = Vec::new();
     for (k, metric) in metrics.iter().enumerate() {
         let origin =
             area.min + Vec2::new((k % columns) as f32 * cell.x, (k / columns) as f32 * cell.y);
-        line_plot(
+        let Some(frame) = line_plot(
             painter,
             Rect::from_min_size(origin, cell).shrink(8.0),
             metric,
             results,
-        );
+        ) else {
+            continue;
+        };
+        for (setup, result) in results.iter().enumerate() {
+            let Some(value) = (metric.value)(result).filter(|v| v.is_finite()) else {
+                continue;
+            };
+            let tilt = setup_tilt_deg(result);
+            let at = frame.screen(tilt, value);
+            if selected == Some(setup) {
+                painter.circle_stroke(at, 6.0, Stroke::new(2.0, INK));
+            }
+            dots.push(PlottedDot {
+                setup,
+                at,
+                readout: format!(
+                    "setup {}: tilt {tilt:.1}°\n{}: {value:.3}",
+                    result.setup.index, metric.title
+                ),
+            });
+        }
     }
+    dots
 }
 
 /// One metric against tilt in `rect`: every setup a dot, the mean at each tilt joined.
@@ -134,7 +180,7 @@ fn line_plot(
     rect: Rect,
     metric: &Metric,
     results: &[std::sync::Arc<SetupResult>],
-) {
+) -> Option<figures::PlotFrame> {
     let points: Vec<(f64, f64)> = results
         .iter()
         .filter_map(|r| (metric.value)(r).map(|v| (setup_tilt_deg(r), v)))
@@ -175,5 +221,5 @@ fn line_plot(
             },
         ],
     };
-    figures::line_plot(painter, rect, &panel);
+    figures::line_plot(painter, rect, &panel)
 }

@@ -2,8 +2,7 @@
 //! and the resulting ω (and v in twist mode) as arrows. Drag to orbit; drag a contact dot
 //! to move that ring over the object's surface.
 
-use egui::epaint::Mesh;
-use egui::{Align2, Color32, Painter, Pos2, Rect, Sense, Shape as EguiShape, Stroke, Ui};
+use egui::{Align2, Color32, Painter, Pos2, Rect, Sense, Stroke, Ui};
 use glam::DVec3;
 
 use super::ExplorerError;
@@ -11,6 +10,7 @@ use super::camera::Projection;
 use super::draw::{
     self, AXIS_COLOURS, INK, LABEL_PT, OMEGA, VELOCITY, arrow, halo_text, ring_colour,
 };
+use super::solid::Solids;
 use super::state::ViewState;
 use crate::model::Shape;
 
@@ -20,9 +20,6 @@ const FINGER_RADIUS_MM: f64 = 8.0;
 const FINGER_HALF_LENGTH_MM: f64 = 22.0;
 /// Pixels within which a press picks a contact dot.
 const PICK_RADIUS_PX: f32 = 14.0;
-/// Surface mesh resolution (longitude × latitude cells).
-const MESH_LON: usize = 72;
-const MESH_LAT: usize = 36;
 
 /// Which contact a drag is moving (kept in egui's memory between frames).
 #[derive(Clone, Copy)]
@@ -162,7 +159,19 @@ fn object_frame(
     }
 }
 
-/// The picture without interaction (also what `render --view scene` draws).
+/// Colour of the object's surface before shading.
+const OBJECT_COLOUR: Color32 = Color32::from_rgb(205, 200, 190);
+/// Colour of the fingers before shading.
+const FINGER_COLOUR: Color32 = Color32::from_rgb(228, 196, 168);
+/// Radius of a ring's tube as drawn (mm).
+const RING_TUBE_MM: f64 = 1.6;
+/// How strongly a contact hidden behind the object is still drawn (its dot and belt
+/// arrow, so that every ring's speed stays readable).
+const HIDDEN_ALPHA: f32 = 0.3;
+
+/// The picture without interaction (also what `render --view scene` draws): the solids
+/// (object, fingers, rings) with hidden surfaces removed, then each contact's belt
+/// velocity and dot, the motion arrows and the labels.
 fn draw_scene(
     painter: &Painter,
     projection: &Projection,
@@ -170,42 +179,34 @@ fn draw_scene(
     dragged: Option<usize>,
 ) {
     let layout = &state.preset.layout;
+    let mut solids = Solids::default();
+    solids.add_shape(&layout.shape, OBJECT_COLOUR);
+    for ring in 0..layout.rings.len() {
+        add_finger_and_ring(&mut solids, state, ring);
+    }
+    solids.paint(painter, projection);
     let max_speed = layout
         .rings
         .iter()
         .map(|r| r.max_speed_mm_s)
         .fold(0.0, f64::max)
         .max(1e-9);
-    // Rings on the far side first, then the object, then the near rings on top.
-    let (far, near): (Vec<usize>, Vec<usize>) =
-        (0..layout.rings.len()).partition(|&i| !projection.faces_viewer(layout.geometry[i].normal));
-    let mut ring_labels = Vec::new();
-    for &ring in &far {
-        ring_labels.push(draw_ring(
-            painter,
-            projection,
-            state,
-            ring,
-            max_speed,
-            0.35,
-            dragged == Some(ring),
-        ));
-    }
-    object_mesh(painter, projection, &layout.shape);
-    for &ring in &near {
-        ring_labels.push(draw_ring(
-            painter,
-            projection,
-            state,
-            ring,
-            max_speed,
-            1.0,
-            dragged == Some(ring),
-        ));
-    }
+    // Every arrow first, so that no label covers one.
     let mut labels = draw::Labels::default();
-    motion_arrows(painter, projection, state, &mut labels);
-    for (at, text, colour) in ring_labels {
+    let mut pending: Vec<(Pos2, String, Color32)> =
+        motion_arrows(painter, projection, state, &mut labels);
+    for ring in 0..layout.rings.len() {
+        pending.push(contact_marks(
+            painter,
+            projection,
+            state,
+            ring,
+            max_speed,
+            dragged == Some(ring),
+            &mut labels,
+        ));
+    }
+    for (at, text, colour) in pending {
         labels.near(painter, at, 4.0, &text, LABEL_PT, colour);
     }
 }
@@ -219,88 +220,54 @@ fn with_alpha(colour: Color32, alpha: f32) -> Color32 {
     )
 }
 
-/// The object's surface: directions on a latitude-longitude grid, each cast onto the shape
-/// (exact for every star-shaped object), faces toward the viewer shaded by their normal.
-fn object_mesh(painter: &Painter, projection: &Projection, shape: &Shape) {
-    let direction = |i: usize, j: usize| {
-        let lon = i as f64 / MESH_LON as f64 * std::f64::consts::TAU;
-        let lat = (j as f64 / MESH_LAT as f64 - 0.5) * std::f64::consts::PI;
-        DVec3::new(lat.cos() * lon.cos(), lat.cos() * lon.sin(), lat.sin())
-    };
-    let mut grid = Vec::with_capacity((MESH_LON + 1) * (MESH_LAT + 1));
-    for j in 0..=MESH_LAT {
-        for i in 0..=MESH_LON {
-            grid.push(shape.ray_cast(direction(i, j)));
-        }
-    }
-    let at = |i: usize, j: usize| &grid[j * (MESH_LON + 1) + i];
-    let base = Color32::from_rgb(205, 200, 190);
-    let mut mesh = Mesh::default();
-    for j in 0..MESH_LAT {
-        for i in 0..MESH_LON {
-            let quad = [at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)];
-            for tri in [[0, 1, 2], [0, 2, 3]] {
-                let [a, b, c] = tri.map(|k| quad[k]);
-                let normal = (b.point_mm - a.point_mm).cross(c.point_mm - a.point_mm);
-                if normal.length() < 1e-12 || !projection.faces_viewer(normal) {
-                    continue;
-                }
-                let n = (a.normal + b.normal + c.normal).normalize_or_zero();
-                let colour = draw::shaded(base, projection.shade(n));
-                draw::triangle(
-                    &mut mesh,
-                    [a, b, c].map(|h| projection.screen(h.point_mm)),
-                    colour,
-                );
-            }
-        }
-    }
-    painter.add(EguiShape::mesh(mesh));
+/// Where ring `ring`'s finger sits: the ends of its axis segment (mm).
+fn finger_ends(state: &ViewState, ring: usize) -> [DVec3; 2] {
+    let geometry = &state.preset.layout.geometry[ring];
+    let finger_axis = state.preset.layout.rings[ring].finger_axis.normalize();
+    let centre = geometry.contact_mm + geometry.normal * (FINGER_RADIUS_MM + 2.0);
+    [
+        centre - finger_axis * FINGER_HALF_LENGTH_MM,
+        centre + finger_axis * FINGER_HALF_LENGTH_MM,
+    ]
 }
 
-/// A ring: its finger (a segment along the finger axis), the ring around it touching the
-/// object at the contact, the belt velocity at the contact, and the contact dot. Returns
-/// where its label goes, the label and its colour.
-fn draw_ring(
+/// A ring's finger (a capsule along the finger axis) and the ring around it, touching the
+/// object at the contact.
+fn add_finger_and_ring(solids: &mut Solids, state: &ViewState, ring: usize) {
+    let geometry = &state.preset.layout.geometry[ring];
+    let finger_axis = state.preset.layout.rings[ring].finger_axis.normalize();
+    let ends = finger_ends(state, ring);
+    solids.add_capsule(ends[0], ends[1], FINGER_RADIUS_MM, FINGER_COLOUR);
+    let centre = geometry.contact_mm + geometry.normal * (FINGER_RADIUS_MM + 2.0);
+    solids.add_torus(
+        centre,
+        finger_axis,
+        FINGER_RADIUS_MM + 2.0,
+        RING_TUBE_MM,
+        ring_colour(ring),
+    );
+}
+
+/// A contact's belt velocity and dot, faint where the object hides the contact. Returns
+/// where the ring's label goes, the label and its colour.
+fn contact_marks(
     painter: &Painter,
     projection: &Projection,
     state: &ViewState,
     ring: usize,
     max_speed_mm_s: f64,
-    alpha: f32,
     dragged: bool,
+    labels: &mut draw::Labels,
 ) -> (Pos2, String, Color32) {
     let geometry = &state.preset.layout.geometry[ring];
-    let spec = &state.preset.layout.rings[ring];
+    let alpha = if projection.faces_viewer(geometry.normal) {
+        1.0
+    } else {
+        HIDDEN_ALPHA
+    };
     let colour = with_alpha(ring_colour(ring), alpha);
-    let finger_axis = spec.finger_axis.normalize();
-    let centre = geometry.contact_mm + geometry.normal * (FINGER_RADIUS_MM + 2.0);
-    let finger = [
-        centre - finger_axis * FINGER_HALF_LENGTH_MM,
-        centre + finger_axis * FINGER_HALF_LENGTH_MM,
-    ];
-    // The finger as a capsule: outline, then body, then rounded ends.
-    let finger_px = (2.0 * FINGER_RADIUS_MM * projection.px_per_unit) as f32;
-    let skin = with_alpha(Color32::from_rgb(228, 196, 168), alpha * 0.6);
-    let outline = with_alpha(Color32::from_rgb(150, 120, 100), alpha * 0.6);
-    let ends = finger.map(|p| projection.screen(p));
-    painter.add(EguiShape::convex_polygon(
-        capsule(ends, finger_px / 2.0),
-        skin,
-        Stroke::new(1.0, outline),
-    ));
-    // The ring: a circle around the finger axis through the contact.
-    let (e1, e2) = finger_axis.any_orthonormal_pair();
-    let ring_radius = FINGER_RADIUS_MM + 2.0;
-    let points: Vec<Pos2> = (0..=48)
-        .map(|k| {
-            let t = f64::from(k) / 48.0 * std::f64::consts::TAU;
-            projection.screen(centre + ring_radius * (t.cos() * e1 + t.sin() * e2))
-        })
-        .collect();
-    painter.add(EguiShape::line(points, Stroke::new(3.0, colour)));
-    // Belt velocity at the contact, scaled so that the largest belt speed is 1.2 finger
-    // diameters long.
+    // Belt velocity at the contact, scaled so that the largest belt speed is 3.6 finger
+    // radii long.
     let speed = state.speeds_mm_s.get(ring).copied().unwrap_or(0.0);
     let length_mm = speed / max_speed_mm_s * 2.4 * FINGER_RADIUS_MM * 1.5;
     let p = geometry.contact_mm;
@@ -312,7 +279,9 @@ fn draw_ring(
         3.0,
         colour,
     );
+    labels.block_segment(projection.screen(p), projection.screen(tip), 3.0);
     let dot = projection.screen(p);
+    labels.block_segment(dot, dot, 12.0);
     painter.circle(
         dot,
         if dragged { 8.0 } else { 6.0 },
@@ -320,73 +289,52 @@ fn draw_ring(
         Stroke::new(1.5, with_alpha(Color32::WHITE, alpha)),
     );
     (
-        projection.screen(finger[1]),
+        projection.screen(finger_ends(state, ring)[1]),
         format!("{}  {:+.1} mm/s", state.preset.labels[ring], speed),
-        with_alpha(INK, alpha.max(0.6)),
+        INK,
     )
 }
 
-/// The outline of a capsule of `radius` around the segment `ends` (screen points).
-fn capsule(ends: [Pos2; 2], radius: f32) -> Vec<Pos2> {
-    let along = ends[1] - ends[0];
-    let angle = if along.length() > 1e-3 {
-        along.y.atan2(along.x)
-    } else {
-        0.0
-    };
-    let mut points = Vec::with_capacity(50);
-    for (end, start) in [
-        (ends[1], -std::f32::consts::FRAC_PI_2),
-        (ends[0], std::f32::consts::FRAC_PI_2),
-    ] {
-        for k in 0..=24 {
-            let t = angle + start + std::f32::consts::PI * k as f32 / 24.0;
-            points.push(end + radius * egui::vec2(t.cos(), t.sin()));
-        }
-    }
-    points
-}
-
 /// ω from the origin (red; its length is fixed, the label gives the magnitude) and, in
-/// twist mode, v (cyan).
+/// twist mode, v (cyan). Blocks the arrows in `labels` and returns their labels (anchor,
+/// text, colour), to be placed once every arrow is drawn.
 fn motion_arrows(
     painter: &Painter,
     projection: &Projection,
     state: &ViewState,
     labels: &mut draw::Labels,
-) {
+) -> Vec<(Pos2, String, Color32)> {
     let radius = state.object_radius_mm();
     let origin = projection.screen(DVec3::ZERO);
     let solution = &state.solution;
+    let mut pending = Vec::new();
     if solution.turns() {
         let tip = projection.screen(solution.omega_rad_s.normalize() * radius * 1.55);
         arrow(painter, origin, tip, 4.0, OMEGA);
-        labels.near(
-            painter,
+        labels.block_segment(origin, tip, 4.0);
+        pending.push((
             tip,
-            4.0,
-            &format!("ω = {:.3} rad/s", solution.omega_rad_s.length()),
-            LABEL_PT,
+            format!("ω = {:.3} rad/s", solution.omega_rad_s.length()),
             OMEGA,
-        );
+        ));
     } else {
         painter.circle_filled(origin, 5.0, OMEGA);
-        labels.near(painter, origin, 6.0, "ω ≈ 0 (no rotation)", LABEL_PT, OMEGA);
+        labels.block_segment(origin, origin, 10.0);
+        pending.push((origin, "ω ≈ 0 (no rotation)".to_owned(), OMEGA));
     }
     if let Some(v) = solution.velocity_mm_s
         && v.length() > 1e-9
     {
         let tip = projection.screen(v.normalize() * radius * 1.3);
         arrow(painter, origin, tip, 4.0, VELOCITY);
-        labels.near(
-            painter,
+        labels.block_segment(origin, tip, 4.0);
+        pending.push((
             tip,
-            4.0,
-            &format!("v = {:.2} mm/s", v.length()),
-            LABEL_PT,
+            format!("v = {:.2} mm/s", v.length()),
             Color32::from_rgb(10, 110, 120),
-        );
+        ));
     }
+    pending
 }
 
 /// Small x, y, z axes at `at`.

@@ -151,6 +151,8 @@ pub struct ViewState {
     pub detour_error_note: Option<String>,
     /// Where the coverage map view drew its map last (screen points), for clicks.
     pub map_rect: Option<egui::Rect>,
+    /// Where the tilt plots drew each setup's dot last (for clicks and readouts).
+    pub plot_dots: Vec<super::plots::PlottedDot>,
     /// The last command picked on the coverage map: the axis and what it gave.
     pub command: Option<(DVec3, crate::sweep::inverse::BeltCommand)>,
 }
@@ -215,6 +217,7 @@ impl ViewState {
             plan: None,
             detour_error_note: None,
             map_rect: None,
+            plot_dots: Vec::new(),
             command: None,
         }
     }
@@ -313,6 +316,25 @@ impl ViewState {
         self.resolve();
         self.command = Some((axis, found.clone()));
         Ok(found)
+    }
+
+    /// Shows setup `index` of the results: its maps and metrics, and (unless the layout
+    /// was edited since the sweep) its layout in the rings panel and the scene, with ω
+    /// re-solved on it, so that every view describes the same setup.
+    pub fn select_setup(&mut self, index: usize) {
+        let Some(result) = self.results.get(index).cloned() else {
+            return;
+        };
+        self.selected_setup = index;
+        if !self.results_stale
+            && result.setup.layout.rings.len() == self.preset.layout.rings.len()
+            && result.setup.layout != self.preset.layout
+        {
+            self.preset.layout = result.setup.layout.clone();
+            self.plan = None;
+            self.command = None;
+            self.resolve();
+        }
     }
 
     /// Re-solves for the current speeds (after any change of layout or speeds).

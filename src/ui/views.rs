@@ -474,10 +474,48 @@ pub(super) fn plan_panel(painter: &egui::Painter, rect: Rect, state: &ViewState)
     }
 }
 
-pub(super) fn plots_ui(ui: &mut Ui, rect: Rect, state: &ViewState, set: plots::MetricSet) {
+/// The tilt plots, with a readout over the dot under the pointer; a click on a dot
+/// selects its setup.
+pub(super) fn plots_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState, set: plots::MetricSet) {
     if plots::has_tilt_axis(&state.results) {
         let twist = matches!(state.preset.motion, crate::model::Motion::Twist(_));
-        plots::tilt_plots(&ui.painter_at(rect), rect, &state.results, set, twist);
+        let selected = state
+            .selected_setup
+            .min(state.results.len().saturating_sub(1));
+        let dots = plots::tilt_plots(
+            &ui.painter_at(rect),
+            rect,
+            &state.results,
+            set,
+            twist,
+            Some(selected),
+        );
+        let response = ui.interact(
+            rect,
+            egui::Id::unique(("ringsweep-tilt-plots", set == plots::MetricSet::All)),
+            egui::Sense::click(),
+        );
+        let nearest = |pointer: egui::Pos2| {
+            dots.iter()
+                .map(|d| (d, d.at.distance(pointer)))
+                .filter(|(_, distance)| *distance <= plots::DOT_PICK_PX)
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|(d, _)| d)
+        };
+        if let Some(pointer) = response.hover_pos()
+            && let Some(dot) = nearest(pointer)
+        {
+            draw::readout_box(&ui.painter_at(rect), pointer, &dot.readout);
+        }
+        let clicked = response
+            .clicked()
+            .then(|| response.interact_pointer_pos().and_then(nearest))
+            .flatten()
+            .map(|dot| dot.setup);
+        state.plot_dots = dots;
+        if let Some(setup) = clicked {
+            state.select_setup(setup);
+        }
     } else if state.results.is_empty() {
         placeholder_ui(ui, rect, "Metrics against ring tilt", &waiting_text(state));
     } else {
@@ -507,20 +545,22 @@ pub(super) fn compare_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
         .fold(1e-9, f64::max);
     let count = state.compare.len();
     let width = rect.width() / count as f32;
-    let metrics_height = 7.0 * (draw::LABEL_PT + 6.0) + 12.0;
+    let results: Vec<Option<&SetupResult>> =
+        state.compare.iter().map(|p| p.result.as_deref()).collect();
+    // The table below the spheres; at least 38 % of the height stays for the spheres.
+    let table_height = controls::compare_table_height(&ui.painter_at(rect), rect.width(), &results)
+        .min(0.62 * rect.height());
+    let table_rect = Rect::from_min_max(
+        egui::pos2(rect.left(), rect.bottom() - table_height),
+        rect.max,
+    );
     let mut orbit = state.sphere_orbit;
     for (k, pane) in state.compare.iter().enumerate() {
-        let column = Rect::from_min_size(
+        let column = Rect::from_min_max(
             egui::pos2(rect.left() + k as f32 * width, rect.top()),
-            Vec2::new(width, rect.height()),
+            egui::pos2(rect.left() + (k + 1) as f32 * width, table_rect.top()),
         )
         .shrink(2.0);
-        let sphere_rect = Rect::from_min_max(
-            column.min,
-            egui::pos2(column.right(), column.bottom() - metrics_height),
-        );
-        let metrics_rect =
-            Rect::from_min_max(egui::pos2(column.left(), sphere_rect.bottom()), column.max);
         match &pane.result {
             Some(result) => {
                 let data = SphereData {
@@ -533,13 +573,7 @@ pub(super) fn compare_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
                     marker: None,
                     unambiguous: Some(&result.unambiguous_speed_rad_s),
                 };
-                sphere_ui(ui, sphere_rect, &mut orbit, &pane.preset.name, &data);
-                controls::compare_metrics(
-                    &ui.painter_at(metrics_rect),
-                    metrics_rect,
-                    result,
-                    state.compare.first().and_then(|p| p.result.as_deref()),
-                );
+                sphere_ui(ui, column, &mut orbit, &pane.preset.name, &data);
             }
             None => {
                 let text = match &pane.state {
@@ -550,5 +584,11 @@ pub(super) fn compare_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
             }
         }
     }
+    let names: Vec<&str> = state
+        .compare
+        .iter()
+        .map(|p| p.preset.name.as_str())
+        .collect();
+    controls::compare_table(&ui.painter_at(table_rect), table_rect, &names, &results);
     state.sphere_orbit = orbit;
 }
