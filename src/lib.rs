@@ -9,6 +9,7 @@ pub mod healpix;
 pub mod model;
 pub mod output;
 pub mod preset;
+pub mod result_folder;
 pub mod rng;
 pub mod sweep;
 pub mod ui;

@@ -146,9 +146,10 @@ fn snapshot_compare() {
     );
 }
 
-/// Every text shape of a frame: (text, font size in pixels, screen box).
+/// Every text shape of a frame that shows: (text, font size in pixels, the part of its
+/// screen box inside its clip rectangle). Text scrolled out of a panel is left out.
 fn texts(output: &egui::FullOutput) -> Vec<(String, f32, Rect)> {
-    fn walk(shape: &egui::Shape, ppp: f32, out: &mut Vec<(String, f32, Rect)>) {
+    fn walk(shape: &egui::Shape, ppp: f32, clip: Rect, out: &mut Vec<(String, f32, Rect)>) {
         match shape {
             egui::Shape::Text(text) => {
                 let size = text
@@ -158,21 +159,23 @@ fn texts(output: &egui::FullOutput) -> Vec<(String, f32, Rect)> {
                     .iter()
                     .map(|s| s.format.font_id.size)
                     .fold(f32::INFINITY, f32::min);
-                if !text.galley.job.text.trim().is_empty() {
-                    out.push((
-                        text.galley.job.text.clone(),
-                        size * ppp,
-                        text.visual_bounding_rect(),
-                    ));
+                let shown = text.visual_bounding_rect().intersect(clip);
+                if !text.galley.job.text.trim().is_empty() && shown.is_positive() {
+                    out.push((text.galley.job.text.clone(), size * ppp, shown));
                 }
             }
-            egui::Shape::Vec(shapes) => shapes.iter().for_each(|s| walk(s, ppp, out)),
+            egui::Shape::Vec(shapes) => shapes.iter().for_each(|s| walk(s, ppp, clip, out)),
             _ => {}
         }
     }
     let mut out = Vec::new();
     for clipped in &output.shapes {
-        walk(&clipped.shape, output.pixels_per_point, &mut out);
+        walk(
+            &clipped.shape,
+            output.pixels_per_point,
+            clipped.clip_rect,
+            &mut out,
+        );
     }
     out
 }
@@ -1019,4 +1022,203 @@ fn compare_shows_the_side_panel_numbers_and_a_difference_for_every_metric() {
             );
         }
     }
+}
+
+fn ring_tilt_slider<'a>(harness: &'a Harness<'_, Explorer>) -> egui_kittest::Node<'a> {
+    harness
+        .get_all_by_role(egui::accesskit::Role::Slider)
+        .find(|node| format!("{node:?}").contains("tilt α"))
+        .expect("the tilt slider")
+}
+
+/// A layout edit shows the modified marker; Ctrl+Z undoes it and Ctrl+Shift+Z redoes it
+/// (the buttons do the same).
+#[test]
+fn undo_and_redo_of_a_layout_edit_with_the_keyboard() {
+    let explorer = Explorer::new(Preset::bundled("three-rings-sphere").unwrap(), backend());
+    let mut harness = harness(explorer, SNAPSHOT_SIZE);
+    harness.run();
+    let original = harness.state().state.preset.layout.clone();
+    assert!(!harness.state().modified());
+    ring_tilt_slider(&harness).focus();
+    harness.run();
+    harness.key_press(egui::Key::ArrowRight);
+    harness.run();
+    let edited = harness.state().state.preset.layout.clone();
+    assert_ne!(edited, original, "the tilt slider did not edit the layout");
+    assert!(harness.state().modified());
+    assert!(frame_texts(&mut harness).contains("(modified)"));
+    // Focus leaves the slider so that the shortcut reaches the explorer.
+    harness.key_press(egui::Key::Escape);
+    harness.run();
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    harness.run();
+    assert_eq!(harness.state().state.preset.layout, original, "Ctrl+Z");
+    assert!(!harness.state().modified());
+    let omega = harness.state().state.solution.omega_rad_s;
+    let direct = ringsweep::ui::state::LiveSolution::solve(
+        &harness.state().state.preset,
+        &harness.state().state.speeds_mm_s,
+    );
+    assert_eq!(
+        omega, direct.omega_rad_s,
+        "ω is re-solved on the restored layout"
+    );
+    harness.key_press_modifiers(
+        egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+        egui::Key::Z,
+    );
+    harness.run();
+    assert_eq!(harness.state().state.preset.layout, edited, "Ctrl+Shift+Z");
+    harness.get_by_label("Undo").click();
+    harness.run();
+    assert_eq!(
+        harness.state().state.preset.layout,
+        original,
+        "the Undo button"
+    );
+}
+
+/// Save writes the edited preset with its belt speeds under the file's name; saving over
+/// another existing file asks first, and Cancel leaves it as it was.
+#[test]
+fn save_keeps_the_speeds_and_asks_before_overwriting_another_file() {
+    let dir = std::env::temp_dir().join(format!("ringsweep-save-ui-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let other = dir.join("other.toml");
+    std::fs::write(&other, "# someone else's file\n").unwrap();
+    let mut explorer = Explorer::new(Preset::bundled("three-rings-sphere").unwrap(), backend());
+    explorer.state.speeds_mm_s = vec![4.5, -2.25, 1.0];
+    explorer.state.resolve();
+    let mut rings = explorer.state.preset.layout.rings.clone();
+    rings[2].tilt_deg = 50.0;
+    let shape = explorer.state.preset.layout.shape;
+    explorer.state.rebuild_layout(shape, rings).unwrap();
+    explorer.controls.path = other.display().to_string();
+    let mut harness = harness(explorer, SNAPSHOT_SIZE);
+    harness.run();
+    harness.get_by_label("Save").click();
+    harness.run();
+    assert!(
+        harness.state().confirm_overwrite.is_some(),
+        "no question asked"
+    );
+    harness.get_by_label("Cancel").click();
+    harness.run();
+    assert_eq!(
+        std::fs::read_to_string(&other).unwrap(),
+        "# someone else's file\n"
+    );
+    harness.get_by_label("Save").click();
+    harness.run();
+    harness.get_by_label("Overwrite").click();
+    harness.run();
+    let back = Preset::load(&other).unwrap();
+    assert_eq!(back.name, "other");
+    assert!(
+        back.description
+            .contains("edited in ringsweep from three-rings-sphere")
+    );
+    assert_eq!(back.layout, harness.state().state.preset.layout);
+    assert_eq!(back.layout.rings[2].tilt_deg, 50.0);
+    assert_eq!(
+        back.start_speeds_mm_s,
+        vec![Some(4.5), Some(-2.25), Some(1.0)]
+    );
+    assert!(!harness.state().modified());
+    // Opened again, the explorer starts at those speeds.
+    let state = ringsweep::ui::state::ViewState::new(back);
+    assert_eq!(state.speeds_mm_s, vec![4.5, -2.25, 1.0]);
+    // Saving again to its own file does not ask.
+    harness.state_mut().state.speeds_mm_s[0] = 3.0;
+    // (The modified marker appears and moves the buttons: one frame to lay them out.)
+    harness.run();
+    harness.get_by_label("Save").click();
+    harness.run();
+    assert!(harness.state().confirm_overwrite.is_none());
+    assert_eq!(
+        Preset::load(&other).unwrap().start_speeds_mm_s[0],
+        Some(3.0)
+    );
+    // A folder that does not exist: the error names the file.
+    harness
+        .state_mut()
+        .save_now(&dir.join("missing").join("x.toml"));
+    harness.run();
+    let shown = frame_texts(&mut harness);
+    assert!(
+        shown.contains("missing/x.toml") && !shown.contains(".partial"),
+        "{shown}"
+    );
+}
+
+/// The file browser opens a preset picked from its folder's list.
+#[test]
+fn the_file_browser_opens_a_picked_preset() {
+    let dir = std::env::temp_dir().join(format!("ringsweep-browse-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("sub")).unwrap();
+    ringsweep::output::save_preset(
+        &Preset::bundled("cube-precision").unwrap(),
+        &dir.join("picked.toml"),
+    )
+    .unwrap();
+    let mut explorer = Explorer::new(Preset::bundled("three-rings-sphere").unwrap(), backend());
+    explorer.controls.path = dir.join("none.toml").display().to_string();
+    let mut harness = harness(explorer, SNAPSHOT_SIZE);
+    harness.run();
+    harness.get_by_label("Browse…").click();
+    harness.run();
+    harness.get_by_label("sub/").click();
+    harness.run();
+    harness.get_by_label("Up").click();
+    harness.run();
+    harness.get_by_label("picked.toml").click();
+    harness.run();
+    harness.get_by_label("Open file").click();
+    harness.run();
+    assert!(harness.state().browser.is_none());
+    assert_eq!(harness.state().state.preset.name, "cube-precision");
+}
+
+/// A sweep result folder opens for browsing: the same setups, metrics and maps as the
+/// sweep wrote, and its layouts in the rings panel.
+#[test]
+fn a_sweep_result_folder_opens_with_its_setups_metrics_and_maps() {
+    let explorer = explorer("three-rings-tilt-sweep", View::Dashboard, &[]);
+    let dir = std::env::temp_dir().join(format!("ringsweep-reopen-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    ringsweep::ui::export_results(&explorer.state, &dir).unwrap();
+    let folder = dir.join("three-rings-tilt-sweep-results");
+    let swept = explorer.state.results.clone();
+    let mut reopened = Explorer::new(Preset::bundled("two-rings-sphere").unwrap(), backend());
+    reopened.open_results(&folder);
+    let state = &reopened.state;
+    assert_eq!(state.preset.name, "three-rings-tilt-sweep");
+    assert_eq!(state.results.len(), swept.len());
+    for (a, b) in state.results.iter().zip(swept.iter()) {
+        assert_eq!(a.setup.index, b.setup.index);
+        assert_eq!(a.setup.tilt_deg, b.setup.tilt_deg);
+        for (ra, rb) in a.setup.layout.rings.iter().zip(&b.setup.layout.rings) {
+            assert!((ra.direction - rb.direction).length() < 1e-12);
+            assert_eq!(ra.tilt_deg, rb.tilt_deg);
+        }
+        assert_eq!(
+            ringsweep::ui::controls::metric_rows(a),
+            ringsweep::ui::controls::metric_rows(b)
+        );
+        assert_eq!(a.map_speed_rad_s, b.map_speed_rad_s);
+    }
+    assert_eq!(
+        state.preset.layout,
+        state.selected().unwrap().setup.layout,
+        "the rings panel shows the selected setup"
+    );
+    // A folder without results says which file is missing.
+    let mut other = Explorer::new(Preset::bundled("two-rings-sphere").unwrap(), backend());
+    other.open_results(&dir);
+    let shown = frame_texts_of(&mut other);
+    assert!(shown.contains("manifest.json"), "{shown}");
+    assert_eq!(other.state.preset.name, "two-rings-sphere");
 }

@@ -527,3 +527,22 @@ fn random_and_mutated_toml_never_panics() {
         "only {loaded} of {FUZZ_CASES} mutated presets loaded"
     );
 }
+
+#[test]
+fn a_ring_can_say_the_belt_speed_the_explorer_starts_at_within_its_limit() {
+    let with_speed = VALID.replace(
+        "belt_width_mm = 18.0\n",
+        "belt_width_mm = 18.0\nspeed_mm_s = -7.5\n",
+    );
+    let preset = load(&with_speed).unwrap();
+    assert_eq!(preset.start_speeds_mm_s, vec![Some(-7.5), None]);
+    let too_fast = VALID.replace(
+        "belt_width_mm = 18.0\n",
+        "belt_width_mm = 18.0\nspeed_mm_s = 12.0\n",
+    );
+    let error = error_of(&too_fast);
+    assert!(
+        error.contains("case.toml") && error.contains("speed_mm_s") && error.contains("thumb"),
+        "{error}"
+    );
+}

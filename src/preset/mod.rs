@@ -107,6 +107,9 @@ pub struct Preset {
     pub motion: Motion,
     /// Ring labels, same order as `layout.rings`.
     pub labels: Vec<String>,
+    /// Belt speed each ring starts at in the explorer (`[[rings]] speed_mm_s`, mm/s, within
+    /// ± its max_speed_mm_s); `None`: the explorer's default for that ring.
+    pub start_speeds_mm_s: Vec<Option<f64>>,
     /// Object, rings and contact model with computed geometry.
     pub layout: Layout,
     /// What a sweep varies (`[sweep]`; absent: one setup).
@@ -263,8 +266,11 @@ impl Preset {
         let mut labels = Vec::new();
         let mut seen = std::collections::HashSet::new();
         let mut rings = Vec::new();
+        let mut start_speeds_mm_s = Vec::new();
         for (index, ring_table) in ring_tables.iter().enumerate() {
-            let (label, spec) = read_ring(origin, index, ring_table, default_friction)?;
+            let (label, spec, start_speed) =
+                read_ring(origin, index, ring_table, default_friction)?;
+            start_speeds_mm_s.push(start_speed);
             if !seen.insert(label.clone()) {
                 return Err(top.error(
                     &format!("{}.label", ring_prefix(index, &label)),
@@ -300,6 +306,7 @@ impl Preset {
             equilibrium,
             motion,
             labels,
+            start_speeds_mm_s,
             layout,
             sweep,
             coverage,
@@ -506,7 +513,7 @@ fn read_ring(
     index: usize,
     table: &toml::Table,
     default_friction: f64,
-) -> Result<(String, RingSpec), PresetError> {
+) -> Result<(String, RingSpec, Option<f64>), PresetError> {
     let unlabelled = TableReader {
         origin,
         prefix: format!("rings[{index}]"),
@@ -529,6 +536,7 @@ fn read_ring(
         "max_speed_mm_s",
         "belt_width_mm",
         "friction",
+        "speed_mm_s",
     ])?;
     let nonzero = |key: &str| -> Result<DVec3, PresetError> {
         let v = ring.vec3(key)?;
@@ -559,5 +567,17 @@ fn read_ring(
             .positive("max_speed_mm_s")?
             .unwrap_or(defaults::MAX_SPEED_MM_S),
     };
-    Ok((label, spec))
+    let start_speed = ring.number("speed_mm_s")?;
+    if let Some(speed) = start_speed
+        && speed.abs() > spec.max_speed_mm_s
+    {
+        return Err(ring.error(
+            "speed_mm_s",
+            format!(
+                "{speed} mm/s is beyond the ring's max_speed_mm_s = {}",
+                spec.max_speed_mm_s
+            ),
+        ));
+    }
+    Ok((label, spec, start_speed))
 }

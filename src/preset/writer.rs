@@ -73,6 +73,10 @@ pub fn to_toml(preset: &Preset) -> Result<String, PresetWriteError> {
         })?;
     table.insert("name".into(), Value::String(preset.name.clone()));
     table.insert(
+        "description".into(),
+        Value::String(preset.description.clone()),
+    );
+    table.insert(
         "object".into(),
         Value::Table(object_table(&preset.layout.shape)),
     );
@@ -81,7 +85,8 @@ pub fn to_toml(preset: &Preset) -> Result<String, PresetWriteError> {
         .rings
         .iter()
         .zip(&preset.labels)
-        .map(|(ring, label)| {
+        .zip(&preset.start_speeds_mm_s)
+        .map(|((ring, label), speed)| {
             let mut t = Table::new();
             t.insert("label".into(), Value::String(label.clone()));
             t.insert("direction".into(), vec3(ring.direction));
@@ -91,6 +96,9 @@ pub fn to_toml(preset: &Preset) -> Result<String, PresetWriteError> {
             t.insert("friction".into(), Value::Float(ring.friction));
             t.insert("belt_width_mm".into(), Value::Float(ring.belt_width_mm));
             t.insert("max_speed_mm_s".into(), Value::Float(ring.max_speed_mm_s));
+            if let Some(speed) = speed {
+                t.insert("speed_mm_s".into(), Value::Float(*speed));
+            }
             Value::Table(t)
         })
         .collect();
@@ -102,7 +110,8 @@ pub fn to_toml(preset: &Preset) -> Result<String, PresetWriteError> {
     ))
 }
 
-/// The preset's TOML for `path`, checked to load back to the same object and rings (the
+/// The preset's TOML for `path`, checked to load back to the same object, rings and
+/// starting speeds (the
 /// output layer writes it: `output::save_preset`).
 pub fn checked_toml(preset: &Preset, path: &Path) -> Result<String, PresetWriteError> {
     if path.as_os_str().is_empty() {
@@ -111,7 +120,10 @@ pub fn checked_toml(preset: &Preset, path: &Path) -> Result<String, PresetWriteE
     let text = to_toml(preset)?;
     let reloaded = Preset::from_toml_str(&text, &path.display().to_string(), &preset.name)
         .map_err(|e| PresetWriteError::WouldNotLoad(Box::new(e)))?;
-    if reloaded.layout != preset.layout || reloaded.labels != preset.labels {
+    if reloaded.layout != preset.layout
+        || reloaded.labels != preset.labels
+        || reloaded.start_speeds_mm_s != preset.start_speeds_mm_s
+    {
         return Err(PresetWriteError::NotReproduced {
             path: path.display().to_string(),
         });

@@ -26,14 +26,25 @@ pub struct Explorer {
     pub(super) export_job: Option<OneShot<String>>,
     pub(super) detour_job: Option<OneShot<(usize, crate::engine::DetourOutcome)>>,
     pub(super) status: Option<Status>,
-    pub(super) controls: controls::ControlsState,
+    /// The path fields of the top bar.
+    pub controls: controls::ControlsState,
+    /// Undo and redo of layout edits.
+    pub(super) history: super::files::History,
+    /// The name, layout and speeds last opened or saved (the modified marker compares).
+    pub(super) saved: Option<(String, super::files::EditState)>,
+    /// The file browser, while open.
+    pub browser: Option<super::files::Browser>,
+    /// A save that waits for "overwrite?" to be answered.
+    pub confirm_overwrite: Option<std::path::PathBuf>,
+    /// The window title last sent.
+    pub(super) title: String,
 }
 
 impl Explorer {
     /// The explorer on `preset`, nothing swept yet.
     pub fn new(preset: Preset, backend: SharedBackend) -> Self {
         let controls = controls::ControlsState::for_preset(&preset);
-        Self {
+        let mut explorer = Self {
             view: View::Dashboard,
             state: ViewState::new(preset),
             show_controls: true,
@@ -44,7 +55,14 @@ impl Explorer {
             detour_job: None,
             status: None,
             controls,
-        }
+            history: Default::default(),
+            saved: None,
+            browser: None,
+            confirm_overwrite: None,
+            title: String::new(),
+        };
+        explorer.mark_saved();
+        explorer
     }
 
     /// Switches to another preset (results and comparison panes are kept apart: the panes
@@ -57,6 +75,8 @@ impl Explorer {
         self.state = ViewState::new(preset);
         self.state.compare = compare;
         (self.state.scene_orbit, self.state.sphere_orbit) = orbits;
+        self.history.clear();
+        self.mark_saved();
     }
 
     /// Puts the explorer into the state `startup` asks for and starts its jobs in the
@@ -305,6 +325,8 @@ impl Explorer {
         self.poll_jobs();
         self.ensure_detours(ui.ctx());
         apply_style(ui.ctx());
+        self.shortcuts(ui.ctx());
+        let before = self.edit_state();
         if self.show_controls {
             egui::Panel::top("ringsweep-top").show(ui, |ui| self.top_bar_ui(ui));
             egui::Panel::bottom("ringsweep-status").show(ui, |ui| self.status_line_ui(ui));
@@ -336,6 +358,24 @@ impl Explorer {
             let moved = view_ui(ui, rect, &mut self.state, self.view);
             self.after_edit(moved);
         });
+        // Layout edits of this frame (controls, contact drags) are one undo step per press.
+        let pointer_down = ui.input(|i| i.pointer.any_down());
+        if before.layout != self.state.preset.layout {
+            self.history.record(before, pointer_down);
+        } else if !pointer_down {
+            self.history.release();
+        }
+        self.file_windows(ui.ctx());
+        let title = format!(
+            "ringsweep — {}{}",
+            self.state.preset.name,
+            if self.modified() { " (modified)" } else { "" }
+        );
+        if title != self.title {
+            ui.ctx()
+                .send_viewport_cmd(egui::ViewportCommand::Title(title.clone()));
+            self.title = title;
+        }
         if self.is_busy() {
             ui.ctx()
                 .request_repaint_after(std::time::Duration::from_millis(50));
@@ -367,24 +407,26 @@ fn push_result(state: &mut ViewState, mut result: SetupResult) {
         result.translation_speed_mm_s = None;
     }
     // Show the preset's own setup (its tilts and directions) when the sweep contains it.
-    let own = result.setup.tilt_deg
-        == state
-            .preset
-            .layout
-            .rings
-            .iter()
-            .map(|r| r.tilt_deg)
-            .collect::<Vec<_>>()
-        && result.setup.directions
-            == state
-                .preset
-                .layout
-                .rings
-                .iter()
-                .map(|r| r.direction)
-                .collect::<Vec<_>>();
+    let own = is_own_setup(&state.preset.layout, &result.setup);
     if own {
         state.selected_setup = results.len();
     }
     results.push(Arc::new(result));
+}
+
+/// Whether `setup` has `layout`'s own ring tilts and contact directions.
+pub(super) fn is_own_setup(
+    layout: &crate::model::Layout,
+    setup: &crate::sweep::setup::Setup,
+) -> bool {
+    setup
+        .tilt_deg
+        .iter()
+        .copied()
+        .eq(layout.rings.iter().map(|r| r.tilt_deg))
+        && setup
+            .directions
+            .iter()
+            .copied()
+            .eq(layout.rings.iter().map(|r| r.direction))
 }

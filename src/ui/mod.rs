@@ -9,6 +9,7 @@ pub mod coverage;
 pub mod cpu_render;
 pub mod draw;
 pub mod figures;
+pub mod files;
 pub mod headless;
 pub mod jobs;
 pub mod plots;

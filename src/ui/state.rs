@@ -407,7 +407,8 @@ pub fn bounding_radius_mm(shape: &Shape) -> f64 {
     }
 }
 
-/// The explorer's starting speeds (see [`ViewState::new`]).
+/// The explorer's starting speeds (see [`ViewState::new`]), or the preset's own
+/// `speed_mm_s` where a ring has one.
 pub fn default_speeds(preset: &Preset) -> Vec<f64> {
     preset
         .layout
@@ -416,7 +417,12 @@ pub fn default_speeds(preset: &Preset) -> Vec<f64> {
         .enumerate()
         .map(|(k, ring)| {
             let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
-            sign * ring.max_speed_mm_s * 0.6 / f64::from(1u32 << k.min(8))
+            preset
+                .start_speeds_mm_s
+                .get(k)
+                .copied()
+                .flatten()
+                .unwrap_or(sign * ring.max_speed_mm_s * 0.6 / f64::from(1u32 << k.min(8)))
         })
         .collect()
 }

@@ -35,29 +35,86 @@ impl Explorer {
             }
             let label = ui.label("file:");
             ui.add(egui::TextEdit::singleline(&mut self.controls.path).desired_width(200.0))
-                .labelled_by(label.id);
-            if ui.button("Open").clicked() {
-                match Preset::load(std::path::Path::new(self.controls.path.trim())) {
-                    Ok(preset) => {
-                        let origin = preset.origin.clone();
-                        self.load_preset(preset);
-                        self.set_info(format!("opened {origin}"));
-                    }
-                    Err(error) => self.set_error(error.to_string()),
-                }
+                .labelled_by(label.id)
+                .on_hover_text("The preset file that Open reads and Save writes");
+            if self.modified() {
+                ui.label("(modified)").on_hover_text(
+                    "The layout, belt speeds or name differ from the file opened or last saved",
+                );
             }
-            if ui.button("Save").clicked() {
+            if ui
+                .button("Open")
+                .on_hover_text("Open the preset file named in the field")
+                .clicked()
+            {
                 let path = std::path::PathBuf::from(self.controls.path.trim());
-                match crate::output::save_preset(&self.state.preset, &path) {
-                    Ok(()) => self.set_info(format!("saved {}", path.display())),
-                    Err(error) => self.set_error(crate::error_chain(&error)),
-                }
+                self.open_preset_file(&path);
+            }
+            if ui
+                .button("Browse…")
+                .on_hover_text("Pick a preset file to open (Ctrl+O)")
+                .clicked()
+            {
+                self.browse(super::files::BrowsePurpose::OpenPreset);
+            }
+            if ui
+                .button("Save")
+                .on_hover_text(
+                    "Save the preset as edited, with the belt speeds, to the file in the \
+                     field (Ctrl+S); asks before replacing another file",
+                )
+                .clicked()
+            {
+                let path = std::path::PathBuf::from(self.controls.path.trim());
+                self.save(path);
+            }
+            if ui
+                .button("Save as…")
+                .on_hover_text("Pick where to save the preset (Ctrl+Shift+S)")
+                .clicked()
+            {
+                self.browse(super::files::BrowsePurpose::SavePreset);
+            }
+            if ui
+                .add_enabled(self.history.can_undo(), egui::Button::new("Undo"))
+                .on_hover_text("Undo the last layout edit (Ctrl+Z)")
+                .clicked()
+            {
+                self.undo();
+            }
+            if ui
+                .add_enabled(self.history.can_redo(), egui::Button::new("Redo"))
+                .on_hover_text("Redo (Ctrl+Shift+Z or Ctrl+Y)")
+                .clicked()
+            {
+                self.redo();
+            }
+            if ui
+                .button("Open results…")
+                .on_hover_text(
+                    "Browse a sweep result folder (summary.json, manifest.json, coverage.npy) \
+                     without running the sweep again",
+                )
+                .clicked()
+            {
+                self.browse(super::files::BrowsePurpose::OpenResults);
             }
             ui.separator();
-            if ui.button("Export PNG").clicked() {
+            if ui
+                .button("Export PNG")
+                .on_hover_text("Write the current view as a PNG figure")
+                .clicked()
+            {
                 self.export_png();
             }
-            if ui.button("Export CSV/JSON").clicked() {
+            if ui
+                .button("Export CSV/JSON")
+                .on_hover_text(
+                    "Write the sweep's summary (CSV and JSON), maps (.npy) and manifest of the \
+                     edited layout",
+                )
+                .clicked()
+            {
                 match export_results(&self.state, std::path::Path::new(&self.controls.export_dir)) {
                     Ok(text) => self.set_info(text),
                     Err(error) => self.set_error(crate::error_chain(&error)),
