@@ -2,7 +2,12 @@
 //! screenshot with `xwd -root`, and the same state drawn by `ringsweep render`: the two
 //! must agree within a tolerance (same drawing code, same renderer).
 //!
-//! Needs Xvfb and xwd (Debian: xvfb, x11-apps) and a GPU adapter; `.ci/run` installs them.
+//! A second test clicks an axis on the window's coverage map with xdotool and checks that
+//! the window then shows what the same click gives in the headless explorer (the inverse
+//! command: the speeds on the sliders, ω re-solved, the map's command line).
+//!
+//! Needs Xvfb, xwd and xdotool (Debian: xvfb, x11-apps, xdotool) and a GPU adapter;
+//! `.ci/run` installs them.
 //! Without them the test prints a loud SKIPPED line and passes, unless
 //! RINGSWEEP_REQUIRE_DISPLAY=1 (or RINGSWEEP_REQUIRE_GPU=1) makes it fail, as in CI.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -141,6 +146,165 @@ fn distinct_colours(image: &image::RgbImage) -> usize {
     colours.len()
 }
 
+/// `ringsweep ARGS` (no arguments: the default window) in a window on `display`, once it
+/// reports ready.
+fn open_window(args: &[&str], display: &str, dir: &Path) -> Killed {
+    let ready = dir.join("ready");
+    let _ = std::fs::remove_file(&ready);
+    let log = dir.join("gui.log");
+    let window = Command::new(env!("CARGO_BIN_EXE_ringsweep"))
+        .args(args)
+        .env("RINGSWEEP_READY_FILE", &ready)
+        .env("DISPLAY", display)
+        .env("XDG_RUNTIME_DIR", xdg_runtime_dir())
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(&log).unwrap())
+        .spawn()
+        .expect("cannot start ringsweep gui");
+    let mut window = Killed(window);
+    let started = Instant::now();
+    while !ready.exists() {
+        if let Ok(Some(status)) = window.0.try_wait() {
+            let log = std::fs::read_to_string(&log).unwrap_or_default();
+            panic!("ringsweep gui exited ({status}) before it drew its frames:\n{log}");
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(180),
+            "the window did not report ready in 180 s"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    window
+}
+
+/// The window's part of the screen (the top left WIDTH × HEIGHT).
+fn screenshot(display: &str) -> image::RgbImage {
+    let dump = Command::new("xwd")
+        .args(["-root", "-silent", "-display", display])
+        .output()
+        .expect("cannot run xwd");
+    assert!(
+        dump.status.success(),
+        "xwd failed: {}",
+        String::from_utf8_lossy(&dump.stderr)
+    );
+    read_xwd(&dump.stdout, WIDTH, HEIGHT)
+}
+
+fn xdotool(display: &str, args: &[&str]) {
+    let status = Command::new("xdotool")
+        .args(args)
+        .env("DISPLAY", display)
+        .status()
+        .expect("cannot run xdotool");
+    assert!(status.success(), "xdotool {args:?} failed");
+}
+
+/// Clicking the fastest axis on the window's coverage map commands its belt speeds: the
+/// real window then shows what the headless explorer shows after the same click.
+#[test]
+fn clicking_an_axis_on_the_window_map_commands_its_speeds() {
+    if !(have("Xvfb") && have("xwd") && have("xdotool")) {
+        common::skip_or_fail(
+            common::REQUIRE_DISPLAY,
+            "Xvfb, xwd or xdotool is missing",
+            "apt-get install xvfb x11-apps xdotool",
+        );
+        return;
+    }
+    let Some(gpu) = common::gpu_backend() else {
+        return;
+    };
+    let dir = out_dir().join("click");
+    std::fs::create_dir_all(&dir).unwrap();
+    // The same explorer headless, on the same backend as the window: where its map is,
+    // and what the click gives.
+    let backend = ringsweep::ui::jobs::SharedBackend::from_backend(std::sync::Arc::new(gpu));
+    let preset = ringsweep::preset::Preset::bundled("three-rings-sphere").unwrap();
+    let mut expected = ringsweep::ui::Explorer::new(preset.clone(), backend);
+    expected.start_and_wait(&ringsweep::ui::Startup {
+        presets: vec![preset],
+        view: ringsweep::ui::View::Map,
+        sweep: true,
+        speeds_mm_s: None,
+    });
+    let mut renderer = ringsweep::ui::headless::HeadlessRenderer::new().unwrap();
+    let size = [WIDTH, HEIGHT];
+    let before =
+        ringsweep::ui::headless::render_explorer(&mut renderer, &mut expected, size, 1.0).unwrap();
+    let map_rect = expected.state.map_rect.expect("the map view draws the map");
+    let result = expected.state.selected().unwrap().clone();
+    let (pixel, _) = result
+        .map_speed_rad_s
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .unwrap();
+    let axis = ringsweep::healpix::pixel_to_vec_nest(expected.state.nside(), pixel as u32);
+    let at = ringsweep::ui::coverage::map_point(map_rect, axis).round();
+    let clicked = ringsweep::ui::coverage::map_direction(map_rect, at).unwrap();
+    let command = expected.state.command_axis(clicked).unwrap();
+    assert!(command.reaches(), "{command:?}");
+    let after =
+        ringsweep::ui::headless::render_explorer(&mut renderer, &mut expected, size, 1.0).unwrap();
+    let (before, after) = (
+        image::DynamicImage::ImageRgba8(before).to_rgb8(),
+        image::DynamicImage::ImageRgba8(after).to_rgb8(),
+    );
+
+    let (_xvfb, display) = start_xvfb();
+    let window_size = format!("{WIDTH}x{HEIGHT}");
+    let _window = open_window(
+        &[
+            "gui",
+            "three-rings-sphere",
+            "--view",
+            "map",
+            "--size",
+            &window_size,
+        ],
+        &display,
+        &dir,
+    );
+    let (x, y) = (format!("{}", at.x as i32), format!("{}", at.y as i32));
+    xdotool(&display, &["mousemove", "--sync", &x, &y]);
+    std::thread::sleep(Duration::from_millis(300));
+    xdotool(&display, &["click", "1"]);
+    // Off the window, so that no hover readout is drawn, then time to re-solve and redraw.
+    std::thread::sleep(Duration::from_millis(500));
+    xdotool(&display, &["mousemove", "--sync", "3000", "2100"]);
+    let started = Instant::now();
+    let mut shown = screenshot(&display);
+    while differing_fraction(&shown, &after, 24) > 0.005
+        && started.elapsed() < Duration::from_secs(20)
+    {
+        std::thread::sleep(Duration::from_millis(500));
+        shown = screenshot(&display);
+    }
+    shown.save(dir.join("window-after-click.png")).unwrap();
+    after.save(dir.join("expected-after-click.png")).unwrap();
+    let to_after = differing_fraction(&shown, &after, 24);
+    let to_before = differing_fraction(&shown, &before, 24);
+    eprintln!(
+        "after the click the window differs from the commanded explorer in {:.3} % of pixels, \
+         from the explorer before the click in {:.3} % ({})",
+        100.0 * to_after,
+        100.0 * to_before,
+        dir.display()
+    );
+    assert!(
+        to_after < 0.005,
+        "the window after the click differs from the commanded explorer in {:.2} % of pixels",
+        100.0 * to_after
+    );
+    assert!(
+        to_before > 2.0 * to_after + 0.001,
+        "the click changed nothing visible ({:.3} % from before, {:.3} % from after)",
+        100.0 * to_before,
+        100.0 * to_after
+    );
+}
+
 #[test]
 fn ringsweep_without_arguments_opens_the_window_which_matches_render() {
     if !(have("Xvfb") && have("xwd")) {
@@ -156,43 +320,13 @@ fn ringsweep_without_arguments_opens_the_window_which_matches_render() {
         return;
     }
     let dir = out_dir();
-    let ready = dir.join("ready");
-    let _ = std::fs::remove_file(&ready);
     let (_xvfb, display) = start_xvfb();
     let size = format!("{WIDTH}x{HEIGHT}");
     // Exactly the README's run command: no arguments, a display present.
-    let window = Command::new(env!("CARGO_BIN_EXE_ringsweep"))
-        .env("RINGSWEEP_READY_FILE", &ready)
-        .env("DISPLAY", &display)
-        .env("XDG_RUNTIME_DIR", xdg_runtime_dir())
-        .stdout(Stdio::null())
-        .stderr(std::fs::File::create(dir.join("gui.log")).unwrap())
-        .spawn()
-        .expect("cannot start ringsweep gui");
-    let mut window = Killed(window);
-    let started = Instant::now();
-    while !ready.exists() {
-        if let Ok(Some(status)) = window.0.try_wait() {
-            let log = std::fs::read_to_string(dir.join("gui.log")).unwrap_or_default();
-            panic!("ringsweep gui exited ({status}) before it drew its frames:\n{log}");
-        }
-        assert!(
-            started.elapsed() < Duration::from_secs(180),
-            "the window did not report ready in 180 s"
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
-    let dump = Command::new("xwd")
-        .args(["-root", "-silent", "-display", &display])
-        .output()
-        .expect("cannot run xwd");
-    assert!(
-        dump.status.success(),
-        "xwd failed: {}",
-        String::from_utf8_lossy(&dump.stderr)
-    );
+    let window = open_window(&[], &display, &dir);
+    let shown = screenshot(&display);
     drop(window);
-    let shown = read_xwd(&dump.stdout, WIDTH, HEIGHT);
+
     shown.save(dir.join("window.png")).unwrap();
     assert!(
         distinct_colours(&shown) > 500,
