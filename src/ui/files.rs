@@ -95,6 +95,8 @@ pub enum BrowsePurpose {
     SavePreset,
     /// Open a sweep result folder (summary.json, manifest.json, coverage.npy).
     OpenResults,
+    /// Choose the folder that Export PNG and Export CSV/JSON write into.
+    ExportFolder,
 }
 
 impl BrowsePurpose {
@@ -103,6 +105,7 @@ impl BrowsePurpose {
             Self::OpenPreset => "Open a preset",
             Self::SavePreset => "Save the preset as",
             Self::OpenResults => "Open a sweep result folder",
+            Self::ExportFolder => "Export into this folder",
         }
     }
 
@@ -111,6 +114,7 @@ impl BrowsePurpose {
             Self::OpenPreset => "Open file",
             Self::OpenResults => "Open folder",
             Self::SavePreset => "Save file",
+            Self::ExportFolder => "Export here",
         }
     }
 }
@@ -153,7 +157,10 @@ impl Browser {
                 .unwrap_or_default();
             (dir, name)
         };
-        let name = if purpose == BrowsePurpose::OpenResults {
+        let name = if matches!(
+            purpose,
+            BrowsePurpose::OpenResults | BrowsePurpose::ExportFolder
+        ) {
             String::new()
         } else {
             name
@@ -185,7 +192,11 @@ impl Browser {
             let path = entry.path();
             if path.is_dir() {
                 dirs.push(name);
-            } else if self.purpose != BrowsePurpose::OpenResults && name.ends_with(".toml") {
+            } else if matches!(
+                self.purpose,
+                BrowsePurpose::OpenPreset | BrowsePurpose::SavePreset
+            ) && name.ends_with(".toml")
+            {
                 files.push(name);
             }
         }
@@ -252,7 +263,11 @@ impl Browser {
                         None
                     }
                 }
-                _ => {
+                BrowsePurpose::ExportFolder => {
+                    ui.label("Figures and result folders are written into the folder shown.");
+                    Some(self.dir.clone())
+                }
+                BrowsePurpose::OpenPreset | BrowsePurpose::SavePreset => {
                     ui.horizontal(|ui| {
                         let label = ui.label("file name:");
                         ui.add(egui::TextEdit::singleline(&mut self.name).desired_width(360.0))
@@ -451,11 +466,16 @@ impl Explorer {
 
     /// Opens the file browser for `purpose`, starting at the path field's folder.
     pub fn browse(&mut self, purpose: BrowsePurpose) {
-        let start = match purpose {
-            BrowsePurpose::OpenResults => PathBuf::from(&self.controls.export_dir),
-            _ => PathBuf::from(self.controls.path.trim()),
+        let folder = matches!(
+            purpose,
+            BrowsePurpose::OpenResults | BrowsePurpose::ExportFolder
+        );
+        let start = if folder {
+            PathBuf::from(&self.controls.export_dir)
+        } else {
+            PathBuf::from(self.controls.path.trim())
         };
-        let start = if purpose == BrowsePurpose::OpenResults && !start.is_dir() {
+        let start = if folder && !start.is_dir() {
             std::env::current_dir().unwrap_or_else(|_| PathBuf::from("."))
         } else {
             start
@@ -506,6 +526,10 @@ impl Explorer {
                         }
                         BrowsePurpose::SavePreset => self.save(path),
                         BrowsePurpose::OpenResults => self.open_results(&path),
+                        BrowsePurpose::ExportFolder => {
+                            self.controls.export_dir = path.display().to_string();
+                            self.set_info(format!("exports go into {}", path.display()));
+                        }
                     }
                 }
             }

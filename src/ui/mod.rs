@@ -120,6 +120,37 @@ impl View {
             View::Compare => "Compare",
         }
     }
+
+    /// What the view shows (its tab's tooltip).
+    fn explanation(self) -> &'static str {
+        match self {
+            View::Scene => {
+                "The object, each ring on its finger, the belt velocities and the resulting ω; drag to orbit, drag a contact dot to move its ring"
+            }
+            View::Coverage => {
+                "The sphere of rotation axes: the largest |ω| the layout reaches about each axis (grey: not reached)"
+            }
+            View::Map => {
+                "The same on an equal-area map; click an axis to command its fastest belt speeds"
+            }
+            View::Dashboard => {
+                "Scene, coverage sphere and the map (or the tilt plots of a tilt sweep) together"
+            }
+            View::Plots => {
+                "Every metric against ring tilt, one dot per setup; click a dot to select its setup"
+            }
+            View::Translation => {
+                "Twist mode: the translation directions the layout reaches and how fast"
+            }
+            View::Detours => {
+                "What turns the layout cannot make directly cost as detours; click an axis to plan a turn"
+            }
+            View::Energy => "The least frictional energy per radian about each axis (MODEL.md §8)",
+            View::Compare => {
+                "Presets side by side: their coverage spheres and one table of metrics with differences"
+            }
+        }
+    }
 }
 
 /// Sweeps keep the coverage maps of at most this many setups (about 50 kB each at nside 32);

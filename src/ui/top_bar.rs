@@ -26,7 +26,10 @@ impl Explorer {
                     }
                 })
                 .response
-                .labelled_by(label.id);
+                .labelled_by(label.id)
+                .on_hover_text(
+                    "Open one of the bundled presets (the layout edits are left behind)",
+                );
             if let Some(name) = chosen {
                 match Preset::bundled(name) {
                     Ok(preset) => self.load_preset(preset),
@@ -100,6 +103,18 @@ impl Explorer {
                 self.browse(super::files::BrowsePurpose::OpenResults);
             }
             ui.separator();
+            let export_tip = format!(
+                "Exports go into {} (Export PNG: the current view as a figure; Export \
+                 CSV/JSON: the sweep's result folder)",
+                self.controls.export_dir
+            );
+            if ui
+                .button("Export folder…")
+                .on_hover_text(&export_tip)
+                .clicked()
+            {
+                self.browse(super::files::BrowsePurpose::ExportFolder);
+            }
             if ui
                 .button("Export PNG")
                 .on_hover_text("Write the current view as a PNG figure")
@@ -128,7 +143,8 @@ impl Explorer {
                 {
                     continue;
                 }
-                ui.selectable_value(&mut self.view, view, view.tab_label());
+                ui.selectable_value(&mut self.view, view, view.tab_label())
+                    .on_hover_text(view.explanation());
             }
             ui.separator();
             match &self.state.sweep_state {
@@ -143,7 +159,11 @@ impl Explorer {
                                 compact(*total)
                             )),
                     );
-                    if ui.button("Cancel").clicked() {
+                    if ui
+                        .button("Cancel")
+                        .on_hover_text("Stop the sweep; the setups already in are kept")
+                        .clicked()
+                    {
                         self.cancel_sweep();
                     }
                 }
@@ -152,7 +172,14 @@ impl Explorer {
                     ui.label("cancelling after the current chunk …");
                 }
                 _ => {
-                    if ui.button("Run sweep").clicked() {
+                    if ui
+                        .button("Run sweep")
+                        .on_hover_text(
+                            "Sweep the preset as edited: every setup of [sweep] over its speed \
+                             samples, on the GPU where one opens",
+                        )
+                        .clicked()
+                    {
                         self.start_sweep(ui.ctx());
                     }
                 }
@@ -194,18 +221,28 @@ impl Explorer {
                     }
                 })
                 .response
-                .labelled_by(label.id);
+                .labelled_by(label.id)
+                .on_hover_text("Add a bundled preset to the comparison (its own setup is swept)");
             if let Some(name) = chosen {
                 match Preset::bundled(name) {
                     Ok(preset) => self.add_compare(preset, ui.ctx()),
                     Err(error) => self.set_error(error.to_string()),
                 }
             }
-            if ui.button("Add the current preset").clicked() {
+            if ui
+                .button("Add the current preset")
+                .on_hover_text("Compare the preset as edited with the others (its own setup)")
+                .clicked()
+            {
                 let preset = self.state.preset.clone();
                 self.add_compare(preset, ui.ctx());
             }
-            if !self.state.compare.is_empty() && ui.button("Clear").clicked() {
+            if !self.state.compare.is_empty()
+                && ui
+                    .button("Clear")
+                    .on_hover_text("Remove every preset from the comparison")
+                    .clicked()
+            {
                 self.state.compare.clear();
                 for job in self.compare_jobs.drain(..).flatten() {
                     job.cancel();
