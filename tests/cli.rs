@@ -615,3 +615,72 @@ fn models_maps_the_gap_between_the_two_equilibria() {
     assert!(!two.status.success() && stderr(&two).contains("needs exactly 3"));
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+/// `solve --orientation`: the object turned from its preset pose; the report shows the
+/// orientation and the re-found contacts; a cube turned 90° about a face axis and a sphere
+/// at any orientation give the same ω; a bad orientation is refused in one line.
+#[test]
+fn solve_with_an_orientation_re_finds_the_contacts_on_the_turned_object() {
+    let speeds = "6,-3,1.5";
+    let cube = solve_json("cube-precision", speeds, &[]);
+    let cube_turned = solve_json("cube-precision", speeds, &["--orientation", "0,0,1,90"]);
+    let cube_oblique = solve_json("cube-precision", speeds, &["--orientation", "0,0,1,30"]);
+    assert_eq!(cube_turned["orientation"]["angle_deg"], 90.0);
+    assert_eq!(vec3(&cube_turned["orientation"]["axis"]), [0.0, 0.0, 1.0]);
+    let (a, b, c) = (
+        vec3(&cube["omega_rad_s"]),
+        vec3(&cube_turned["omega_rad_s"]),
+        vec3(&cube_oblique["omega_rad_s"]),
+    );
+    for k in 0..3 {
+        assert!((a[k] - b[k]).abs() < 1e-9, "{a:?} vs {b:?}");
+    }
+    assert!(
+        (0..3).any(|k| (a[k] - c[k]).abs() > 1e-3),
+        "30 degrees moves the contacts: {a:?} vs {c:?}"
+    );
+    let contact = vec3(&cube_oblique["rings"][0]["contact_mm"]);
+    let unturned = vec3(&cube["rings"][0]["contact_mm"]);
+    assert!((0..3).any(|k| (contact[k] - unturned[k]).abs() > 0.1));
+    let sphere = solve_json("three-rings-sphere", speeds, &[]);
+    let sphere_turned = solve_json("three-rings-sphere", speeds, &["--orientation", "1,2,3,77"]);
+    let (s, t) = (
+        vec3(&sphere["omega_rad_s"]),
+        vec3(&sphere_turned["omega_rad_s"]),
+    );
+    for k in 0..3 {
+        assert!((s[k] - t[k]).abs() < 1e-9);
+    }
+    let text = stdout(&ringsweep(&[
+        "solve",
+        "cube-precision",
+        "--speeds",
+        speeds,
+        "--orientation",
+        "0,0,1,30",
+    ]));
+    assert!(
+        text.contains("orientation   30.000 deg about [0, 0, 1]"),
+        "{text}"
+    );
+    for (bad, says) in [
+        ("0,0,1", "AX,AY,AZ,DEG"),
+        ("0,0,0,30", "zero vector"),
+        ("0,0,1,x", "`x` is not a finite number"),
+    ] {
+        let output = ringsweep(&[
+            "solve",
+            "cube-precision",
+            "--speeds",
+            speeds,
+            "--orientation",
+            bad,
+        ]);
+        assert!(!output.status.success());
+        let message = stderr(&output);
+        assert!(
+            message.contains("--orientation") && message.contains(says),
+            "{bad}: {message}"
+        );
+    }
+}

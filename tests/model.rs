@@ -382,3 +382,67 @@ fn models_differ_for_unequal_speeds() {
     let b = solve_paper(&samples, &settings).omega_rad_s;
     assert!(a.angle_between(b).to_degrees() > 5.0, "{a} vs {b}");
 }
+
+/// Known answers for a turned object (MODEL.md §5): a cube turned 90° about a face axis
+/// has the same contacts; a box turned 90° about z, hand-derived; a sphere's ω is the
+/// same at every orientation.
+#[test]
+fn contacts_on_turned_objects_match_hand_derived_answers() {
+    let rings = vec![
+        ring(DVec3::new(1.0, 0.0, 0.2), DVec3::Z, 30.0),
+        ring(DVec3::new(-0.5, 0.866, 0.2), DVec3::Z, 30.0),
+        ring(DVec3::new(-0.5, -0.866, 0.2), DVec3::Z, 30.0),
+    ];
+    let cube = Layout::new(
+        Shape::Box {
+            half_extents_mm: DVec3::splat(25.0),
+        },
+        rings.clone(),
+        ContactModel::Patch { samples: 5 },
+    )
+    .unwrap();
+    for axis in [DVec3::X, DVec3::Y, DVec3::Z] {
+        let turned = cube
+            .turned(DQuat::from_axis_angle(axis, 90f64.to_radians()))
+            .unwrap();
+        for (a, b) in turned.geometry.iter().zip(&cube.geometry) {
+            assert!((a.contact_mm - b.contact_mm).length() < 1e-9, "{axis}");
+            assert!((a.normal - b.normal).length() < 1e-12, "{axis}");
+            assert!((a.belt_dir - b.belt_dir).length() < 1e-12, "{axis}");
+        }
+    }
+    // A 60 × 40 × 20 mm box turned 90° about z: the ray along +x leaves it through the
+    // face that was at y = −20 (now x = +20), normal +x; the ray along +y through the
+    // face that was at x = +30 (now y = +30).
+    let flat = Layout::new(
+        Shape::Box {
+            half_extents_mm: DVec3::new(30.0, 20.0, 10.0),
+        },
+        vec![ring(DVec3::X, DVec3::Z, 0.0), ring(DVec3::Y, DVec3::Z, 0.0)],
+        ContactModel::Point,
+    )
+    .unwrap()
+    .turned(DQuat::from_axis_angle(DVec3::Z, 90f64.to_radians()))
+    .unwrap();
+    assert!((flat.geometry[0].contact_mm - DVec3::new(20.0, 0.0, 0.0)).length() < 1e-9);
+    assert!((flat.geometry[0].normal - DVec3::X).length() < 1e-12);
+    assert!((flat.geometry[1].contact_mm - DVec3::new(0.0, 30.0, 0.0)).length() < 1e-9);
+    assert!((flat.geometry[1].normal - DVec3::Y).length() < 1e-12);
+    // Belt around the finger (z) at tilt 0: e_c = n × e_f = x × z = −y at the first ring.
+    assert!((flat.geometry[0].belt_dir - DVec3::new(0.0, -1.0, 0.0)).length() < 1e-12);
+    let sphere = Layout::new(
+        Shape::Sphere { radius_mm: 30.0 },
+        rings,
+        ContactModel::Patch { samples: 5 },
+    )
+    .unwrap();
+    let settings = SolverSettings::default();
+    let speeds = [6.0, -3.0, 1.5];
+    let omega = solve_dissipation(&sphere.samples(&speeds), &settings).omega_rad_s;
+    let mut rng = SplitMix64::new(11);
+    for _ in 0..5 {
+        let q = DQuat::from_axis_angle(rng.unit_vector(), rng.range(0.0, 6.0));
+        let turned = solve_dissipation(&sphere.turned(q).unwrap().samples(&speeds), &settings);
+        assert!((turned.omega_rad_s - omega).length() < 1e-9 * omega.length());
+    }
+}

@@ -67,6 +67,16 @@ fn plan(dir: &Path, preset: &Path, target: &str) -> Option<serde_json::Value> {
     Some(serde_json::from_slice(&output.stdout).unwrap())
 }
 
+/// A plan segment's belt speeds (mm/s).
+fn segment_speeds(segment: &serde_json::Value) -> Vec<f64> {
+    segment["speeds_mm_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect()
+}
+
 /// The rotation the plan's segments produce, integrated here from the f64 solve.
 fn replayed(preset: &Preset, plan: &serde_json::Value) -> DQuat {
     let settings = SolverSettings::default();
@@ -75,12 +85,7 @@ fn replayed(preset: &Preset, plan: &serde_json::Value) -> DQuat {
         .unwrap()
         .iter()
         .fold(DQuat::IDENTITY, |rotation, segment| {
-            let speeds: Vec<f64> = segment["speeds_mm_s"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|v| v.as_f64().unwrap())
-                .collect();
+            let speeds = segment_speeds(segment);
             let duration = segment["duration_s"].as_f64().unwrap();
             let answer = solve_dissipation(&preset.layout.samples(&speeds), &settings);
             assert!(
@@ -193,4 +198,78 @@ fn strict_plans_fail_when_they_cannot_land() {
         assert!(String::from_utf8_lossy(&output.stderr).contains("--tolerance-deg"));
     }
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The plan's segments replayed here with the contacts re-found as the object turns:
+/// classical Runge–Kutta (RK4) on Ṙ = [ω(R, s)]× R in steps of at most `step_deg`, ω the
+/// f64 solve on the layout turned by R (an integrator of its own, not the plan's).
+fn replayed_turning(preset: &Preset, plan: &serde_json::Value, step_deg: f64) -> DQuat {
+    let settings = SolverSettings::default();
+    let omega = |speeds: &[f64], r: DQuat| {
+        let layout = preset.layout.turned(r).unwrap();
+        solve_dissipation(&layout.samples(speeds), &settings).omega_rad_s
+    };
+    // Ṙ = [ω]× R as a quaternion: q̇ = ½ (0, ω) q.
+    let derivative = |speeds: &[f64], q: DQuat| {
+        let w = omega(speeds, q.normalize());
+        DQuat::from_xyzw(w.x, w.y, w.z, 0.0) * q * 0.5
+    };
+    let mut q = DQuat::IDENTITY;
+    for segment in plan["segments"].as_array().unwrap() {
+        let speeds = segment_speeds(segment);
+        let duration = segment["duration_s"].as_f64().unwrap();
+        let rate = omega(&speeds, q).length();
+        let steps = ((rate * duration).to_degrees() / step_deg).ceil().max(1.0) as usize;
+        let h = duration / steps as f64;
+        for _ in 0..steps {
+            let k1 = derivative(&speeds, q);
+            let k2 = derivative(&speeds, q + k1 * (0.5 * h));
+            let k3 = derivative(&speeds, q + k2 * (0.5 * h));
+            let k4 = derivative(&speeds, q + k3 * h);
+            q = (q + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)).normalize();
+        }
+    }
+    q
+}
+
+/// The cube: a 50 mm cube held by three rings 120° apart with 18 mm belt patches
+/// (three-rings-sphere with the sphere replaced). Its contacts move as it turns; the plan
+/// for 90° about z, replayed here with the contacts re-found at every RK4 step (0.25°),
+/// lands within the grid resolution, and the plan's own final_error_deg is that replay.
+#[test]
+fn a_cube_plan_lands_when_replayed_with_the_contacts_re_found() {
+    let dir = temp_dir("cube");
+    let text = Preset::bundled("three-rings-sphere")
+        .unwrap()
+        .text
+        .replace("shape = \"sphere\"", "shape = \"box\"")
+        .replace("radius_mm = 30.0", "half_extents_mm = [25.0, 25.0, 25.0]");
+    let path = dir.join("cube.toml");
+    std::fs::write(&path, &text).unwrap();
+    let preset = Preset::load(&path).unwrap();
+    assert!(preset.layout.contacts_move());
+    let target_axis = glam::DVec3::Z;
+    let target = DQuat::from_axis_angle(target_axis, 90f64.to_radians());
+    let report = plan(&dir, &path, "0,0,1,90").expect("the cube plan");
+    assert_eq!(report["contacts_move"], true);
+    let reached = replayed_turning(&preset, &report, 0.25);
+    let error = angle_deg(reached * target.inverse());
+    let reported = report["final_error_deg"].as_f64().unwrap();
+    eprintln!(
+        "cube 90 deg about z: replayed here {error:.3} deg off, plan reports {reported:.3} deg; the grid plan was {:.2} deg off",
+        report["grid_final_error_deg"].as_f64().unwrap()
+    );
+    let grid_deg = report["grid_deg"].as_f64().unwrap();
+    assert!(error <= grid_deg.min(8.0), "{error} deg off");
+    assert!(
+        (error - reported).abs() <= 0.1,
+        "reported {reported} deg, replayed {error} deg"
+    );
+    // With the contacts held where they start, the same segments end elsewhere: the
+    // re-finding matters.
+    let frozen = angle_deg(replayed(&preset, &report) * target.inverse());
+    assert!(
+        frozen > 1.0,
+        "held contacts land too ({frozen} deg): the test would not tell"
+    );
 }

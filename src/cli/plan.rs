@@ -11,11 +11,12 @@ use std::sync::atomic::AtomicBool;
 use ringsweep::engine::{
     Backend, BackendChoice, DetourActions, detour_field_until, sweep_own_setup,
 };
-use ringsweep::model::equilibrium::{SolverSettings, frictional_power, solve_dissipation};
+use ringsweep::model::equilibrium::{SolverSettings, solve_dissipation};
 use ringsweep::preset::{Preset, fmt_vec};
 use ringsweep::sweep::detour::{AxisChoice, CostWeights, DetourCost, PlanSegment, extract_plan};
 use ringsweep::sweep::refine::{
-    RefineSettings, refine_plan, replay, replay_energy_mj, rotation_angle_deg,
+    PlanModel, RefineSettings, TurningLayout, refine_plan_on, replay_energy_on, replay_on,
+    rotation_angle_deg,
 };
 use ringsweep::sweep::schedule::{SetupResult, SweepSchedule};
 
@@ -83,7 +84,12 @@ struct PlanReport {
     energy_mj: f64,
     direct_time_s: f64,
     detour_factor: f64,
+    /// The replayed plan's distance from the target (degrees): the plan integrated through
+    /// the model, with the contacts re-found as the object turns when it is not a sphere.
     final_error_deg: f64,
+    /// Whether the contacts move as the object turns (every shape but the sphere): the
+    /// replay and the refinement then re-find them along the way.
+    contacts_move: bool,
     /// Whether `final_error_deg` is within the tolerance.
     within_tolerance: bool,
     tolerance_deg: f64,
@@ -234,9 +240,17 @@ impl Planner<'_> {
         let settings = SolverSettings::default();
         let solve_at =
             |speeds: &[f64]| solve_dissipation(&preset.layout.samples(speeds), &settings);
-        let omega_of = |speeds: &[f64]| solve_at(speeds).omega_rad_s;
-        let power_of = |speeds: &[f64]| {
-            frictional_power(&preset.layout.samples(speeds), solve_at(speeds).omega_rad_s)
+        // With the object turned by R the contacts are re-found on it.
+        let contacts_move = preset.layout.contacts_move();
+        let turning = TurningLayout {
+            layout: &preset.layout,
+            settings,
+        };
+        let omega_at = |speeds: &[f64], r: DQuat| turning.omega_at(speeds, r);
+        let power_at = |speeds: &[f64], r: DQuat| turning.power_at(speeds, r);
+        let model = PlanModel {
+            omega_at: &omega_at,
+            contacts_move,
         };
         let max_speeds: Vec<f64> = preset
             .layout
@@ -245,10 +259,10 @@ impl Planner<'_> {
             .map(|r| r.max_speed_mm_s)
             .collect();
         let started = std::time::Instant::now();
-        let refined = refine_plan(
+        let refined = refine_plan_on(
+            &model,
             &grid_segments,
             target,
-            &omega_of,
             &max_speeds,
             &RefineSettings {
                 tolerance_deg: self.tolerance_deg,
@@ -261,8 +275,12 @@ impl Planner<'_> {
         let fastest = axes.iter().map(|a| a.speed_rad_s).fold(0.0, f64::max);
         let total_time_s: f64 = segments.iter().map(|s| s.duration_s).sum();
         let direct_time_s = turn_deg.to_radians().abs() / fastest;
-        let reached = replay(&segments, &omega_of);
-        let energy_mj = replay_energy_mj(&segments, &power_of);
+        let reached = replay_on(&model, &segments)
+            .last()
+            .copied()
+            .unwrap_or(DQuat::IDENTITY);
+        let segment_energies_mj = replay_energy_on(&model, &segments, &power_at);
+        let energy_mj: f64 = segment_energies_mj.iter().sum();
         let ambiguities: Vec<_> = segments
             .iter()
             .map(|s| solve_at(&s.speeds_mm_s).ambiguity)
@@ -297,6 +315,7 @@ impl Planner<'_> {
                 1.0
             },
             final_error_deg: rotation_angle_deg(error),
+            contacts_move,
             within_tolerance: rotation_angle_deg(error) <= self.tolerance_deg,
             tolerance_deg: self.tolerance_deg,
             grid_final_error_deg: refined.start_error_deg,
@@ -308,8 +327,15 @@ impl Planner<'_> {
             backend: self.backend.name().to_owned(),
             segments: segments
                 .into_iter()
-                .map(|segment| {
-                    let power_mw = power_of(&segment.speeds_mm_s);
+                .zip(segment_energies_mj)
+                .map(|(segment, energy_mj)| {
+                    // The segment's mean power over its replay (its power where the
+                    // contacts stay put).
+                    let power_mw = if contacts_move && segment.duration_s > 0.0 {
+                        energy_mj / segment.duration_s
+                    } else {
+                        power_at(&segment.speeds_mm_s, DQuat::IDENTITY)
+                    };
                     SegmentReport {
                         energy_mj: power_mw * segment.duration_s,
                         power_mw,
@@ -559,8 +585,13 @@ fn print_text(report: &PlanReport) -> anyhow::Result<()> {
     );
     outln!("detour_factor    {:.3}", report.detour_factor);
     outln!(
-        "final_error_deg  {:.3} (integrating the model through the segments; grid {} deg)",
+        "final_error_deg  {:.3} (integrating the model through the segments{}; grid {} deg)",
         report.final_error_deg,
+        if report.contacts_move {
+            ", the contacts re-found as the object turns"
+        } else {
+            ""
+        },
         report.grid_deg
     );
     outln!(

@@ -21,9 +21,50 @@ pub struct SolveArgs {
     /// Equilibrium model; defaults to the preset's `[model] equilibrium`.
     #[arg(long, value_parser = ["dissipation", "paper"])]
     model: Option<String>,
+    /// The object turned from its preset pose by this rotation (hand frame): axis x,y,z
+    /// and angle in degrees, e.g. 0,0,1,45. The contacts, normals and belt directions are
+    /// re-found on the turned object (a sphere's stay the same).
+    #[arg(long, allow_hyphen_values = true)]
+    orientation: Option<String>,
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
+}
+
+/// The object's orientation as solved: the rotation from the preset pose.
+#[derive(Debug, Serialize)]
+struct OrientationReport {
+    /// Unit axis (hand frame).
+    axis: [f64; 3],
+    /// Angle (degrees).
+    angle_deg: f64,
+    /// The same rotation as a unit quaternion [x, y, z, w].
+    quaternion_xyzw: [f64; 4],
+}
+
+/// Parses `AX,AY,AZ,DEG` into a rotation (the axis need not be unit, must not be zero).
+pub fn parse_orientation(text: &str) -> anyhow::Result<(DVec3, f64)> {
+    let values: Vec<f64> = text
+        .split(',')
+        .map(|item| {
+            let item = item.trim();
+            match item.parse::<f64>() {
+                Ok(x) if x.is_finite() => Ok(x),
+                _ => bail!("--orientation: `{item}` is not a finite number"),
+            }
+        })
+        .collect::<anyhow::Result<_>>()?;
+    let [x, y, z, angle_deg] = values[..] else {
+        bail!(
+            "--orientation takes AX,AY,AZ,DEG (an axis and an angle in degrees), got {} value(s)",
+            values.len()
+        );
+    };
+    let axis = DVec3::new(x, y, z);
+    if axis.length() == 0.0 {
+        bail!("--orientation: the axis {x},{y},{z} is the zero vector");
+    }
+    Ok((axis.normalize(), angle_deg))
 }
 
 /// Per-ring part of the JSON report.
@@ -85,6 +126,8 @@ struct SolveReport {
     omega_paper_rad_s: [f64; 3],
     /// Angle between this answer and the paper model's (degrees), `null` if either is zero.
     angle_to_paper_deg: Option<f64>,
+    /// The object's orientation from its preset pose (identity without --orientation).
+    orientation: OrientationReport,
 }
 
 pub fn parse_speeds(text: &str, preset: &Preset) -> anyhow::Result<Vec<f64>> {
@@ -125,15 +168,26 @@ fn arr(v: DVec3) -> [f64; 3] {
 
 /// The angle between two angular velocities, `None` when either is negligible (below
 /// `negligible` rad/s: no rotation to compare).
-fn angle_deg(a: DVec3, b: DVec3, negligible: f64) -> Option<f64> {
+fn angle_between_deg(a: DVec3, b: DVec3, negligible: f64) -> Option<f64> {
     if a.length() <= negligible || b.length() <= negligible {
         return None;
     }
     Some(a.angle_between(b).to_degrees())
 }
 
-fn report(preset: &Preset, speeds: &[f64], model: EquilibriumModel) -> SolveReport {
+fn report(
+    preset: &Preset,
+    speeds: &[f64],
+    model: EquilibriumModel,
+    (axis, angle_deg): (DVec3, f64),
+) -> SolveReport {
     let settings = SolverSettings::default();
+    let q = glam::DQuat::from_axis_angle(axis, angle_deg.to_radians());
+    let orientation = OrientationReport {
+        axis: axis.to_array(),
+        angle_deg,
+        quaternion_xyzw: [q.x, q.y, q.z, q.w],
+    };
     let samples = preset.layout.samples(speeds);
     let mut answer: Equilibrium = equilibrium::solve(model, &samples, &settings);
     let mut velocity = DVec3::ZERO;
@@ -239,7 +293,8 @@ fn report(preset: &Preset, speeds: &[f64], model: EquilibriumModel) -> SolveRepo
         power_mw,
         rings,
         omega_paper_rad_s: arr(paper.omega_rad_s),
-        angle_to_paper_deg: angle_deg(answer.omega_rad_s, paper.omega_rad_s, negligible),
+        angle_to_paper_deg: angle_between_deg(answer.omega_rad_s, paper.omega_rad_s, negligible),
+        orientation,
     }
 }
 
@@ -252,6 +307,11 @@ fn print_text(r: &SolveReport) -> anyhow::Result<()> {
         r.contact
     );
     outln!("speeds_mm_s   {:?}", r.speeds_mm_s);
+    outln!(
+        "orientation   {:.3} deg about {}   (the object turned from its preset pose, hand frame)",
+        r.orientation.angle_deg,
+        v(r.orientation.axis)
+    );
     outln!("omega_rad_s   {}   (hand frame)", v(r.omega_rad_s));
     if r.motion == "twist" {
         outln!(
@@ -367,7 +427,23 @@ pub fn run(args: &SolveArgs) -> anyhow::Result<()> {
             preset.name
         );
     }
-    let report = report(&preset, &speeds, model);
+    let orientation = match &args.orientation {
+        Some(text) => parse_orientation(text)?,
+        None => (DVec3::Z, 0.0),
+    };
+    let mut preset = preset;
+    if args.orientation.is_some() {
+        let turn = glam::DQuat::from_axis_angle(orientation.0, orientation.1.to_radians());
+        preset.layout = preset.layout.turned(turn).with_context(|| {
+            format!(
+                "--orientation: at {} deg about {} a ring cannot be placed on preset {}",
+                orientation.1,
+                fmt_vec(orientation.0),
+                preset.name
+            )
+        })?;
+    }
+    let report = report(&preset, &speeds, model, orientation);
     if !report
         .omega_rad_s
         .iter()

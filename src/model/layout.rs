@@ -66,6 +66,32 @@ impl Layout {
         })
     }
 
+    /// The layout with the object turned by `orientation` (hand frame) from the pose of
+    /// `shape`: every ring's contact, normal and belt directions re-found on the turned
+    /// surface (the rings and fingers stay put). `shape` keeps describing the unturned
+    /// pose; only `geometry` changes. A sphere's geometry is the same at every
+    /// orientation.
+    pub fn turned(&self, orientation: glam::DQuat) -> Result<Self, LayoutError> {
+        let geometry = self
+            .rings
+            .iter()
+            .enumerate()
+            .map(|(ring, spec)| {
+                RingGeometry::turned(&self.shape, spec, orientation)
+                    .map_err(|source| LayoutError { ring, source })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self {
+            geometry,
+            ..self.clone()
+        })
+    }
+
+    /// Whether the contacts move as the object turns (every shape but the sphere).
+    pub fn contacts_move(&self) -> bool {
+        !matches!(self.shape, Shape::Sphere { .. })
+    }
+
     /// The contact samples for belt speeds `speeds_mm_s` (one per ring, signed).
     ///
     /// Panics are impossible here; a length mismatch uses the shorter of the two lists, so

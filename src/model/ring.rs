@@ -81,7 +81,21 @@ pub struct ParallelFingerAxis {
 impl RingGeometry {
     /// Computes the geometry of `ring` on `shape`.
     pub fn new(shape: &Shape, ring: &RingSpec) -> Result<Self, ParallelFingerAxis> {
-        let hit = shape.ray_cast(ring.direction);
+        Self::on_hit(shape.ray_cast(ring.direction), ring)
+    }
+
+    /// The geometry of `ring` on `shape` turned by `orientation` (hand frame): the ring
+    /// and its finger stay where they are in the hand; the contact, normal and belt
+    /// directions are re-found on the turned surface.
+    pub fn turned(
+        shape: &Shape,
+        ring: &RingSpec,
+        orientation: glam::DQuat,
+    ) -> Result<Self, ParallelFingerAxis> {
+        Self::on_hit(shape.ray_cast_turned(ring.direction, orientation), ring)
+    }
+
+    fn on_hit(hit: super::shape::SurfaceHit, ring: &RingSpec) -> Result<Self, ParallelFingerAxis> {
         let n = hit.normal;
         let f = ring.finger_axis.normalize();
         let in_plane = f - f.dot(n) * n;

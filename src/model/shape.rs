@@ -121,6 +121,19 @@ impl Shape {
     }
 }
 
+impl Shape {
+    /// [`Shape::ray_cast`] on the object turned by `orientation` (hand frame) from the pose
+    /// this shape describes: the ray is cast in the object's own frame and the hit turned
+    /// back (MODEL.md §5: contacts move as a non-spherical object turns).
+    pub fn ray_cast_turned(&self, direction: DVec3, orientation: glam::DQuat) -> SurfaceHit {
+        let hit = self.ray_cast(orientation.inverse() * direction);
+        SurfaceHit {
+            point_mm: orientation * hit.point_mm,
+            normal: orientation * hit.normal,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

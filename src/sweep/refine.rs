@@ -9,10 +9,175 @@
 //! segment's duration and belt speeds by damped Gauss–Newton (Levenberg–Marquardt) steps
 //! on the final orientation error, the minimum-norm step that removes the error, until it
 //! is below the tolerance or no step makes progress.
+//!
+//! For a sphere the contacts stay put as it turns, so a segment turns about one fixed ω.
+//! For any other shape they move (MODEL.md §5): [`PlanModel`] then gives ω at every
+//! orientation (contacts re-found on the turned object) and a segment is integrated in
+//! steps of at most [`STEP_DEG`] (explicit midpoint rule, Ṙ = \[ω(R, s)\]× R), so the
+//! refinement lands the plan the object really follows and `final_error_deg` is that
+//! replayed error.
 
 use glam::{DQuat, DVec3};
 
 use super::detour::PlanSegment;
+
+/// Largest turn of one integration step along a segment whose contacts move (degrees).
+pub const STEP_DEG: f64 = 1.0;
+/// Most integration steps per segment.
+const MAX_STEPS_PER_SEGMENT: usize = 2000;
+
+/// How belt speeds turn the object.
+#[derive(Clone, Copy)]
+pub struct PlanModel<'a> {
+    /// ω (rad/s, hand frame) for belt speeds with the object turned by an orientation from
+    /// its preset pose.
+    pub omega_at: &'a dyn Fn(&[f64], DQuat) -> DVec3,
+    /// Whether ω depends on the orientation (the contacts move); false: every segment
+    /// turns about the one ω of its speeds.
+    pub contacts_move: bool,
+}
+
+impl PlanModel<'_> {
+    /// ω of `speeds` in the preset pose.
+    fn omega(&self, speeds: &[f64]) -> DVec3 {
+        (self.omega_at)(speeds, DQuat::IDENTITY)
+    }
+
+    /// The orientation after turning from `from` for `duration_s` at `speeds`.
+    pub fn turn(&self, speeds: &[f64], duration_s: f64, from: DQuat) -> DQuat {
+        if !self.contacts_move {
+            return (DQuat::from_scaled_axis(self.omega(speeds) * duration_s) * from).normalize();
+        }
+        self.integrate(speeds, duration_s, from, &mut |_, _| {})
+    }
+
+    /// Integrates one segment whose contacts move: explicit midpoint steps of at most
+    /// STEP_DEG; `at_midpoint(orientation, dt)` hears of every step's midpoint.
+    fn integrate(
+        &self,
+        speeds: &[f64],
+        duration_s: f64,
+        from: DQuat,
+        at_midpoint: &mut dyn FnMut(DQuat, f64),
+    ) -> DQuat {
+        let start = (self.omega_at)(speeds, from);
+        let steps = ((start.length() * duration_s.abs()).to_degrees() / STEP_DEG)
+            .ceil()
+            .clamp(1.0, MAX_STEPS_PER_SEGMENT as f64) as usize;
+        let dt = duration_s / steps as f64;
+        let mut rotation = from;
+        for step in 0..steps {
+            let k1 = if step == 0 {
+                start
+            } else {
+                (self.omega_at)(speeds, rotation)
+            };
+            let half = (DQuat::from_scaled_axis(k1 * (0.5 * dt)) * rotation).normalize();
+            at_midpoint(half, dt);
+            let k2 = (self.omega_at)(speeds, half);
+            rotation = (DQuat::from_scaled_axis(k2 * dt) * rotation).normalize();
+        }
+        rotation
+    }
+
+    /// The orientation after `speeds[k]` for `durations[k]`, one after another, from the
+    /// preset pose; `omegas` are the fixed models' ω of each segment (unused when the
+    /// contacts move).
+    fn reached(&self, speeds: &[Vec<f64>], omegas: &[DVec3], durations: &[f64]) -> DQuat {
+        if self.contacts_move {
+            speeds
+                .iter()
+                .zip(durations)
+                .fold(DQuat::IDENTITY, |rotation, (s, t)| {
+                    self.turn(s, *t, rotation)
+                })
+        } else {
+            replay_omegas(omegas, durations)
+        }
+    }
+}
+
+/// A layout's dissipation-model answers with the object turned (MODEL.md §5): the contacts
+/// re-found on the turned object when they move, the preset pose's otherwise. Where a
+/// ring cannot be placed on the turned object (its finger along the turned normal), the
+/// object is taken not to turn.
+pub struct TurningLayout<'a> {
+    /// The layout in its preset pose.
+    pub layout: &'a crate::model::Layout,
+    /// The solver's settings.
+    pub settings: crate::model::equilibrium::SolverSettings,
+}
+
+impl TurningLayout<'_> {
+    fn samples_at(&self, speeds: &[f64], r: DQuat) -> Option<Vec<crate::model::ContactSample>> {
+        if self.layout.contacts_move() {
+            self.layout.turned(r).ok().map(|l| l.samples(speeds))
+        } else {
+            Some(self.layout.samples(speeds))
+        }
+    }
+
+    /// ω (rad/s, hand frame) at `speeds` with the object turned by `r`.
+    pub fn omega_at(&self, speeds: &[f64], r: DQuat) -> DVec3 {
+        self.samples_at(speeds, r)
+            .map(|s| crate::model::equilibrium::solve_dissipation(&s, &self.settings).omega_rad_s)
+            .unwrap_or(DVec3::ZERO)
+    }
+
+    /// The frictional power (mW) at `speeds` with the object turned by `r`.
+    pub fn power_at(&self, speeds: &[f64], r: DQuat) -> f64 {
+        self.samples_at(speeds, r)
+            .map(|s| {
+                let omega =
+                    crate::model::equilibrium::solve_dissipation(&s, &self.settings).omega_rad_s;
+                crate::model::equilibrium::frictional_power(&s, omega)
+            })
+            .unwrap_or(0.0)
+    }
+}
+
+/// Integrates a plan from the preset pose through `model`; returns the orientation at the
+/// start of every segment and at the end (one more than the segments).
+pub fn replay_on(model: &PlanModel, segments: &[PlanSegment]) -> Vec<DQuat> {
+    let mut path = vec![DQuat::IDENTITY];
+    for segment in segments {
+        let from = path[path.len() - 1];
+        path.push(model.turn(&segment.speeds_mm_s, segment.duration_s, from));
+    }
+    path
+}
+
+/// The frictional energy (mJ) of each segment of a plan through `model`:
+/// `power_at(speeds, orientation)` (mW) integrated along the segment (constant when the
+/// contacts do not move, as [`replay_energy_mj`]; otherwise in the same steps as
+/// [`PlanModel::turn`], at their midpoints).
+pub fn replay_energy_on(
+    model: &PlanModel,
+    segments: &[PlanSegment],
+    power_at: &dyn Fn(&[f64], DQuat) -> f64,
+) -> Vec<f64> {
+    if !model.contacts_move {
+        return segments
+            .iter()
+            .map(|segment| power_at(&segment.speeds_mm_s, DQuat::IDENTITY) * segment.duration_s)
+            .collect();
+    }
+    let path = replay_on(model, segments);
+    segments
+        .iter()
+        .zip(&path)
+        .map(|(segment, &from)| {
+            let mut energy = 0.0;
+            model.integrate(
+                &segment.speeds_mm_s,
+                segment.duration_s,
+                from,
+                &mut |half, dt| energy += power_at(&segment.speeds_mm_s, half) * dt,
+            );
+            energy
+        })
+        .collect()
+}
 
 /// Settings of the refinement.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -97,18 +262,23 @@ const STALLED_STEPS: u32 = 5;
 /// Angle each turn of an added commutator starts with (degrees).
 const COMMUTATOR_START_DEG: f64 = 3.0;
 
-/// A plan being refined: per segment its belt speeds, ω and duration.
+/// A plan being refined: per segment its belt speeds, ω (in the preset pose) and
+/// duration.
 struct Plan<'a> {
     speeds: Vec<Vec<f64>>,
     omegas: Vec<DVec3>,
     durations: Vec<f64>,
-    omega_of: &'a dyn Fn(&[f64]) -> DVec3,
+    model: PlanModel<'a>,
     target: DQuat,
 }
 
 impl Plan<'_> {
     fn error(&self) -> DVec3 {
-        error_vector(replay_omegas(&self.omegas, &self.durations), self.target)
+        error_vector(
+            self.model
+                .reached(&self.speeds, &self.omegas, &self.durations),
+            self.target,
+        )
     }
 
     /// A commutator X·Y·X⁻¹·Y⁻¹ of the two candidate speed vectors whose axes are closest
@@ -121,7 +291,7 @@ impl Plan<'_> {
             alone[ring] = *max;
             candidates.push(alone);
         }
-        let axes: Vec<DVec3> = candidates.iter().map(|s| (self.omega_of)(s)).collect();
+        let axes: Vec<DVec3> = candidates.iter().map(|s| self.model.omega(s)).collect();
         let mut best: Option<(f64, usize, usize)> = None;
         for i in 0..axes.len() {
             for j in i + 1..axes.len() {
@@ -165,29 +335,34 @@ impl Plan<'_> {
             // (a whole belt speed counts like a second of duration). Durations need no
             // new solve; a segment's speeds change only its own ω.
             let mut columns: Vec<(DVec3, f64)> = Vec::new();
-            let replay_error = |omegas: &[DVec3], durations: &[f64]| {
-                error_vector(replay_omegas(omegas, durations), self.target)
+            let model = self.model;
+            let target = self.target;
+            let replay_error = |speeds: &[Vec<f64>], omegas: &[DVec3], durations: &[f64]| {
+                error_vector(model.reached(speeds, omegas, durations), target)
             };
             for k in 0..self.durations.len() {
                 let h = 1e-4;
                 let (mut plus, mut minus) = (self.durations.clone(), self.durations.clone());
                 plus[k] += h;
                 minus[k] -= h;
-                let d = (replay_error(&self.omegas, &plus) - replay_error(&self.omegas, &minus))
+                let d = (replay_error(&self.speeds, &self.omegas, &plus)
+                    - replay_error(&self.speeds, &self.omegas, &minus))
                     / (2.0 * h);
                 columns.push((d, 1.0));
             }
             for k in 0..self.speeds.len() {
                 for ring in 0..self.speeds[k].len() {
                     let h = 1e-4 * speed_scale;
-                    let (mut up, mut down) = (self.speeds[k].clone(), self.speeds[k].clone());
-                    up[ring] += h;
-                    down[ring] -= h;
+                    let (mut up, mut down) = (self.speeds.clone(), self.speeds.clone());
+                    up[k][ring] += h;
+                    down[k][ring] -= h;
                     let (mut plus, mut minus) = (self.omegas.clone(), self.omegas.clone());
-                    plus[k] = (self.omega_of)(&up);
-                    minus[k] = (self.omega_of)(&down);
-                    let d = (replay_error(&plus, &self.durations)
-                        - replay_error(&minus, &self.durations))
+                    if !model.contacts_move {
+                        plus[k] = model.omega(&up[k]);
+                        minus[k] = model.omega(&down[k]);
+                    }
+                    let d = (replay_error(&up, &plus, &self.durations)
+                        - replay_error(&down, &minus, &self.durations))
                         / (2.0 * h);
                     columns.push((d, 1.0 / (speed_scale * speed_scale)));
                 }
@@ -218,8 +393,8 @@ impl Plan<'_> {
                         index += 1;
                     }
                 }
-                let omegas: Vec<DVec3> = speeds.iter().map(|s| (self.omega_of)(s)).collect();
-                let trial = replay_error(&omegas, &durations);
+                let omegas: Vec<DVec3> = speeds.iter().map(|s| model.omega(s)).collect();
+                let trial = replay_error(&speeds, &omegas, &durations);
                 if trial.is_finite() && trial.length() < error.length() {
                     (self.durations, self.speeds, self.omegas) = (durations, speeds, omegas);
                     error = trial;
@@ -254,16 +429,35 @@ pub fn refine_plan(
     max_speeds_mm_s: &[f64],
     settings: &RefineSettings,
 ) -> Refined {
+    let omega_at = |speeds: &[f64], _: DQuat| omega_of(speeds);
+    let model = PlanModel {
+        omega_at: &omega_at,
+        contacts_move: false,
+    };
+    refine_plan_on(&model, segments, target, max_speeds_mm_s, settings)
+}
+
+/// [`refine_plan`] through `model`: when the contacts move, every replay integrates the
+/// plan with the contacts re-found along the way, so the refined plan lands as the object
+/// really turns.
+pub fn refine_plan_on(
+    model: &PlanModel,
+    segments: &[PlanSegment],
+    target: DQuat,
+    max_speeds_mm_s: &[f64],
+    settings: &RefineSettings,
+) -> Refined {
     let speeds: Vec<Vec<f64>> = segments.iter().map(|s| s.speeds_mm_s.clone()).collect();
     let mut plan = Plan {
-        omegas: speeds.iter().map(|s| omega_of(s)).collect(),
+        omegas: speeds.iter().map(|s| model.omega(s)).collect(),
         speeds,
         durations: segments.iter().map(|s| s.duration_s).collect(),
-        omega_of,
+        model: *model,
         target,
     };
-    let start_error_deg =
-        rotation_angle_deg(replay_omegas(&plan.omegas, &plan.durations) * target.inverse());
+    let start_error_deg = rotation_angle_deg(
+        model.reached(&plan.speeds, &plan.omegas, &plan.durations) * target.inverse(),
+    );
     let tolerance_rad = settings.tolerance_deg.to_radians();
     let mut steps = 0;
     if !segments.is_empty() {
@@ -279,7 +473,7 @@ pub fn refine_plan(
     let error = plan.error();
     let (speeds, omegas, durations) = (plan.speeds, plan.omegas, plan.durations);
     let final_error_deg = error.length().to_degrees();
-    let refined = speeds
+    let mut refined: Vec<PlanSegment> = speeds
         .into_iter()
         .zip(omegas)
         .zip(durations)
@@ -291,6 +485,15 @@ pub fn refine_plan(
             angle_deg: (omega.length() * duration_s).to_degrees(),
         })
         .collect();
+    if model.contacts_move {
+        // Each segment's axis where it starts, and the angle it really turns.
+        let path = replay_on(model, &refined);
+        for (segment, ends) in refined.iter_mut().zip(path.windows(2)) {
+            let omega = (model.omega_at)(&segment.speeds_mm_s, ends[0]);
+            segment.axis = omega.normalize_or_zero().to_array();
+            segment.angle_deg = rotation_angle_deg(ends[1] * ends[0].inverse());
+        }
+    }
     Refined {
         segments: refined,
         final_error_deg,

@@ -254,25 +254,34 @@ impl ViewState {
             )
         })
         .ok_or(ExplorerError::Unreachable { angle_deg })?;
-        let settings = SolverSettings::default();
-        let omega_of = |speeds: &[f64]| {
-            equilibrium::solve_dissipation(&layout.samples(speeds), &settings).omega_rad_s
+        // The contacts re-found as the object turns, when they move (not on a sphere).
+        let turning = crate::sweep::refine::TurningLayout {
+            layout,
+            settings: SolverSettings::default(),
+        };
+        let omega_at = |speeds: &[f64], r: glam::DQuat| turning.omega_at(speeds, r);
+        let model = crate::sweep::refine::PlanModel {
+            omega_at: &omega_at,
+            contacts_move: layout.contacts_move(),
         };
         let max_speeds: Vec<f64> = layout.rings.iter().map(|r| r.max_speed_mm_s).collect();
-        let refined = crate::sweep::refine::refine_plan(
+        let refined = crate::sweep::refine::refine_plan_on(
+            &model,
             &grid,
             target,
-            &omega_of,
             &max_speeds,
             &crate::sweep::refine::RefineSettings::default(),
         );
+        // The animation turns each segment about its ω where the segment starts.
+        let path = crate::sweep::refine::replay_on(&model, &refined.segments);
         Ok(PlanView {
             axis,
             angle_deg,
             omegas_rad_s: refined
                 .segments
                 .iter()
-                .map(|s| omega_of(&s.speeds_mm_s))
+                .zip(&path)
+                .map(|(s, &from)| omega_at(&s.speeds_mm_s, from))
                 .collect(),
             total_time_s: refined.segments.iter().map(|s| s.duration_s).sum(),
             final_error_deg: refined.final_error_deg,
