@@ -663,6 +663,30 @@ fn solve_with_an_orientation_re_finds_the_contacts_on_the_turned_object() {
         text.contains("orientation   30.000 deg about [0, 0, 1]"),
         "{text}"
     );
+    // Turned 44° about z, the thumb's ray (+x) meets the cube 0.9 mm from an edge: the
+    // grasp is unusable there, said in the JSON and on stderr.
+    let near_edge = ringsweep(&[
+        "solve",
+        "cube-precision",
+        "--speeds",
+        speeds,
+        "--orientation",
+        "0,0,1,44",
+        "--json",
+    ]);
+    assert!(near_edge.status.success());
+    let report: serde_json::Value = serde_json::from_str(&stdout(&near_edge)).unwrap();
+    assert_eq!(report["usable"], false);
+    let thumb = &report["rings"][0];
+    assert_eq!(thumb["usable"], false);
+    assert!(thumb["edge_distance_mm"].as_f64().unwrap() < 1.0);
+    assert!(
+        stderr(&near_edge).contains("cannot hold the object"),
+        "{}",
+        stderr(&near_edge)
+    );
+    assert_eq!(cube["usable"], true);
+    assert!((cube["rings"][0]["normal_angle_deg"].as_f64().unwrap()).abs() < 1e-6);
     for (bad, says) in [
         ("0,0,1", "AX,AY,AZ,DEG"),
         ("0,0,0,30", "zero vector"),

@@ -252,6 +252,13 @@ fn a_cube_plan_lands_when_replayed_with_the_contacts_re_found() {
     let target = DQuat::from_axis_angle(target_axis, 90f64.to_radians());
     let report = plan(&dir, &path, "0,0,1,90").expect("the cube plan");
     assert_eq!(report["contacts_move"], true);
+    // Whether the rings can hold the cube all along is reported, place by place.
+    let unusable = report["grasp_unusable"].as_array().unwrap();
+    assert_eq!(
+        report["grasp_usable_throughout"].as_bool().unwrap(),
+        unusable.is_empty()
+    );
+    eprintln!("grasp problems along the cube plan: {unusable:?}");
     let reached = replayed_turning(&preset, &report, 0.25);
     let error = angle_deg(reached * target.inverse());
     let reported = report["final_error_deg"].as_f64().unwrap();

@@ -546,3 +546,25 @@ fn a_ring_can_say_the_belt_speed_the_explorer_starts_at_within_its_limit() {
         "{error}"
     );
 }
+
+#[test]
+fn grasp_limits_default_and_are_checked() {
+    let preset = load(VALID).unwrap();
+    assert_eq!(preset.grasp, ringsweep::model::GraspLimits::default());
+    let set = format!("{VALID}\n[grasp]\nedge_margin_mm = 4.5\nmax_normal_angle_deg = 40\n");
+    let preset = load(&set).unwrap();
+    assert_eq!(preset.grasp.edge_margin_mm, 4.5);
+    assert_eq!(preset.grasp.max_normal_angle_deg, 40.0);
+    for (bad, key) in [
+        ("edge_margin_mm = -1.0", "edge_margin_mm"),
+        ("max_normal_angle_deg = 95.0", "max_normal_angle_deg"),
+        ("max_normal_angle_deg = 0.0", "max_normal_angle_deg"),
+        ("margin = 1.0", "margin"),
+    ] {
+        let error = error_of(&format!("{VALID}\n[grasp]\n{bad}\n"));
+        assert!(
+            error.contains("case.toml") && error.contains(key),
+            "{bad}: {error}"
+        );
+    }
+}

@@ -16,7 +16,7 @@ use ringsweep::preset::{Preset, fmt_vec};
 use ringsweep::sweep::detour::{AxisChoice, CostWeights, DetourCost, PlanSegment, extract_plan};
 use ringsweep::sweep::refine::{
     PlanModel, RefineSettings, TurningLayout, refine_plan_on, replay_energy_on, replay_on,
-    rotation_angle_deg,
+    rotation_angle_deg, visit_path,
 };
 use ringsweep::sweep::schedule::{SetupResult, SweepSchedule};
 
@@ -108,6 +108,22 @@ struct PlanReport {
     ambiguous_segments: Vec<usize>,
     /// The widest spread of equally good axes over the segments (degrees).
     segment_ambiguity_max_deg: f64,
+    /// Whether every ring can hold the object at every orientation the replayed plan
+    /// passes through (`[grasp]` limits; always true for a sphere).
+    grasp_usable_throughout: bool,
+    /// Where it cannot: per segment (1-based) and ring, the first problem met.
+    grasp_unusable: Vec<UnusableGrasp>,
+}
+
+/// A ring that cannot hold the object somewhere along a plan segment.
+#[derive(Debug, Serialize)]
+struct UnusableGrasp {
+    /// The segment (1-based).
+    segment: usize,
+    /// The ring's label.
+    ring: String,
+    /// What is wrong there (an edge too near, a normal too steep).
+    problem: String,
 }
 
 /// `plan --pareto`: the non-dominated plans, fastest first.
@@ -296,6 +312,23 @@ impl Planner<'_> {
             .map(|a| a.ambiguity_deg)
             .fold(0.0, f64::max);
         let error = reached * target.inverse();
+        // The grasp at every orientation the replay passes through.
+        let mut grasp_unusable: Vec<UnusableGrasp> = Vec::new();
+        visit_path(&model, &segments, &mut |k, r| {
+            for (ring, grasp) in preset.layout.grasps(r, &preset.grasp).iter().enumerate() {
+                if let Some(problem) = grasp.problem
+                    && !grasp_unusable
+                        .iter()
+                        .any(|u| u.segment == k + 1 && u.ring == preset.labels[ring])
+                {
+                    grasp_unusable.push(UnusableGrasp {
+                        segment: k + 1,
+                        ring: preset.labels[ring].clone(),
+                        problem: problem.to_string(),
+                    });
+                }
+            }
+        });
         Ok(PlanReport {
             preset: preset.name.clone(),
             target_axis: axis.to_array(),
@@ -345,6 +378,8 @@ impl Planner<'_> {
                 .collect(),
             ambiguous_segments,
             segment_ambiguity_max_deg,
+            grasp_usable_throughout: grasp_unusable.is_empty(),
+            grasp_unusable,
         })
     }
 }
@@ -447,6 +482,14 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             "warning: segment(s) {} of this plan have no unique equilibrium (equally good axes span up to {:.1} deg); the plan assumes the middle of that set, which a hand with equal forces turns about, but a slightly uneven grip turns elsewhere",
             list.join(", "),
             report.segment_ambiguity_max_deg
+        );
+    }
+    for u in &report.grasp_unusable {
+        note!(
+            "warning: in segment {} ring `{}` cannot hold the object ({}); the plan does not avoid such orientations yet",
+            u.segment,
+            u.ring,
+            u.problem
         );
     }
     let missed = (!report.within_tolerance).then(|| {
@@ -594,6 +637,19 @@ fn print_text(report: &PlanReport) -> anyhow::Result<()> {
         },
         report.grid_deg
     );
+    if report.grasp_usable_throughout {
+        outln!("grasp            every ring holds the object all along the replayed plan");
+    } else {
+        let places: Vec<String> = report
+            .grasp_unusable
+            .iter()
+            .map(|u| format!("segment {} ring {}: {}", u.segment, u.ring, u.problem))
+            .collect();
+        outln!(
+            "grasp            NOT usable throughout: {}",
+            places.join("; ")
+        );
+    }
     outln!(
         "refinement       {} step(s) in {:.0} ms: the grid plan ended {:.3} deg off in {:.3} s",
         report.refinement_steps,

@@ -82,6 +82,15 @@ struct RingReport {
     sticking: bool,
     /// This ring's share of the frictional power, Σ μN/M |σ| over its samples (mW).
     power_mw: f64,
+    /// Whether the ring can hold the object here (`[grasp]` limits).
+    usable: bool,
+    /// Distance from the contact to the nearest edge or vertex (mm), `null` on a smooth
+    /// shape.
+    edge_distance_mm: Option<f64>,
+    /// Angle between the contact normal and the ring's ray (degrees).
+    normal_angle_deg: f64,
+    /// Why the grasp is unusable, `null` when it is usable.
+    grasp_problem: Option<String>,
 }
 
 /// The JSON report (keys are a user contract; see the README).
@@ -128,6 +137,8 @@ struct SolveReport {
     angle_to_paper_deg: Option<f64>,
     /// The object's orientation from its preset pose (identity without --orientation).
     orientation: OrientationReport,
+    /// Whether every ring can hold the object at this orientation.
+    usable: bool,
 }
 
 pub fn parse_speeds(text: &str, preset: &Preset) -> anyhow::Result<Vec<f64>> {
@@ -214,6 +225,7 @@ fn report(
     // Below the sweeps' stall floor the object does not turn: no axis to report.
     let negligible = preset.coverage.stall_rel * max_speed / max_radius.max(1e-300);
     let sticking_limit = settings.sticking_slip_rel * max_speed;
+    let grasps = preset.layout.grasps(q, &preset.grasp);
     let rings: Vec<RingReport> = preset
         .layout
         .geometry
@@ -243,9 +255,14 @@ fn report(
                 slip_speed_mm_s: centre.length(),
                 sticking,
                 power_mw,
+                usable: grasps[index].usable(),
+                edge_distance_mm: grasps[index].edge_distance_mm,
+                normal_angle_deg: grasps[index].normal_angle_deg,
+                grasp_problem: grasps[index].problem.map(|p| p.to_string()),
             }
         })
         .collect();
+    let usable = rings.iter().all(|r| r.usable);
     let speed = answer.omega_rad_s.length();
     let is_twist = matches!(preset.motion, Motion::Twist(_));
     let power_mw = rings.iter().map(|r| r.power_mw).sum();
@@ -295,6 +312,7 @@ fn report(
         omega_paper_rad_s: arr(paper.omega_rad_s),
         angle_to_paper_deg: angle_between_deg(answer.omega_rad_s, paper.omega_rad_s, negligible),
         orientation,
+        usable,
     }
 }
 
@@ -388,6 +406,21 @@ fn print_text(r: &SolveReport) -> anyhow::Result<()> {
             if ring.sticking { "yes" } else { "no" }
         );
     }
+    outln!();
+    for ring in &r.rings {
+        let edge = ring
+            .edge_distance_mm
+            .map(|d| format!("{d:.2} mm from the nearest edge, "))
+            .unwrap_or_default();
+        match &ring.grasp_problem {
+            Some(problem) => outln!("grasp {:<10} UNUSABLE: {problem}", ring.label),
+            None => outln!(
+                "grasp {:<10} holds ({edge}normal {:.1} deg from the ray)",
+                ring.label,
+                ring.normal_angle_deg
+            ),
+        }
+    }
     Ok(())
 }
 
@@ -454,6 +487,13 @@ pub fn run(args: &SolveArgs) -> anyhow::Result<()> {
             "preset {}: the solve at speeds {:?} mm/s gave a non-finite answer; the preset's magnitudes are outside what the solver carries",
             preset.name,
             speeds
+        );
+    }
+    for ring in report.rings.iter().filter(|r| !r.usable) {
+        note!(
+            "warning: ring `{}` cannot hold the object at this orientation: {}",
+            ring.label,
+            ring.grasp_problem.as_deref().unwrap_or_default()
         );
     }
     if args.json {

@@ -87,6 +87,18 @@ impl Layout {
         })
     }
 
+    /// Every ring's grasp with the object turned by `orientation` (see `model::grasp`).
+    pub fn grasps(
+        &self,
+        orientation: glam::DQuat,
+        limits: &super::grasp::GraspLimits,
+    ) -> Vec<super::grasp::RingGrasp> {
+        self.rings
+            .iter()
+            .map(|ring| self.shape.grasp(ring.direction, orientation, limits))
+            .collect()
+    }
+
     /// Whether the contacts move as the object turns (every shape but the sphere).
     pub fn contacts_move(&self) -> bool {
         !matches!(self.shape, Shape::Sphere { .. })

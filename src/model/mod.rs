@@ -2,6 +2,7 @@
 //! the CPU reference; nothing here knows about sweeps, GPUs or user interfaces.
 
 pub mod equilibrium;
+pub mod grasp;
 pub mod layout;
 pub mod linalg;
 pub mod min_power;
@@ -13,6 +14,7 @@ pub mod twist;
 use glam::DVec3;
 
 pub use equilibrium::{Equilibrium, EquilibriumModel, SolverSettings};
+pub use grasp::{GraspLimits, GraspProblem, RingGrasp};
 pub use layout::{ContactSample, Layout, LayoutError};
 pub use minimiser_set::{Ambiguity, SetEnd};
 pub use ring::{ContactModel, RingGeometry, RingSpec};

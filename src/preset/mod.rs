@@ -118,6 +118,8 @@ pub struct Preset {
     pub coverage: CoverageConfig,
     /// Detour costs (`[detour]`).
     pub detour: DetourConfig,
+    /// When a ring can hold the object (`[grasp]`: edge margin, steepest normal).
+    pub grasp: crate::model::GraspLimits,
     /// The TOML text it was loaded from.
     pub text: String,
 }
@@ -239,6 +241,7 @@ impl Preset {
             "sweep",
             "coverage",
             "detour",
+            "grasp",
         ])?;
         let name = top
             .string("name")?
@@ -283,6 +286,10 @@ impl Preset {
         let sweep = sweep_tables::read_sweep(top.sub_table("sweep")?, &labels)?;
         let coverage = sweep_tables::read_coverage(top.sub_table("coverage")?)?;
         let detour = sweep_tables::read_detour(top.sub_table("detour")?, coverage.nside)?;
+        let grasp = match top.sub_table("grasp")? {
+            Some(table) => read_grasp(&table)?,
+            None => crate::model::GraspLimits::default(),
+        };
         let layout = Layout::new(shape, rings, contact).map_err(|e| {
             let ring = TableReader {
                 origin,
@@ -311,6 +318,7 @@ impl Preset {
             sweep,
             coverage,
             detour,
+            grasp,
             text: text.to_owned(),
         })
     }
@@ -406,6 +414,33 @@ fn read_shape(object: &TableReader) -> Result<Shape, PresetError> {
                 )?,
             }
         }
+    })
+}
+
+fn read_grasp(grasp: &TableReader) -> Result<crate::model::GraspLimits, PresetError> {
+    grasp.deny_unknown(&["edge_margin_mm", "max_normal_angle_deg"])?;
+    let defaults = crate::model::GraspLimits::default();
+    let edge_margin_mm = grasp
+        .number("edge_margin_mm")?
+        .unwrap_or(defaults.edge_margin_mm);
+    if edge_margin_mm < 0.0 {
+        return Err(grasp.error(
+            "edge_margin_mm",
+            format!("must be ≥ 0 mm, found {edge_margin_mm}"),
+        ));
+    }
+    let max_normal_angle_deg = grasp
+        .number("max_normal_angle_deg")?
+        .unwrap_or(defaults.max_normal_angle_deg);
+    if !(max_normal_angle_deg > 0.0 && max_normal_angle_deg <= 90.0) {
+        return Err(grasp.error(
+            "max_normal_angle_deg",
+            format!("must be in (0, 90] degrees, found {max_normal_angle_deg}"),
+        ));
+    }
+    Ok(crate::model::GraspLimits {
+        edge_margin_mm,
+        max_normal_angle_deg,
     })
 }
 

@@ -136,6 +136,31 @@ impl TurningLayout<'_> {
     }
 }
 
+/// Visits the orientations a plan passes through, from the preset pose: each segment's
+/// start and end and, where the contacts move, the midpoint of every integration step
+/// ([`PlanModel::turn`]'s); `visit(segment index, orientation)`.
+pub fn visit_path(
+    model: &PlanModel,
+    segments: &[PlanSegment],
+    visit: &mut dyn FnMut(usize, DQuat),
+) {
+    let mut from = DQuat::IDENTITY;
+    for (k, segment) in segments.iter().enumerate() {
+        visit(k, from);
+        from = if model.contacts_move {
+            model.integrate(
+                &segment.speeds_mm_s,
+                segment.duration_s,
+                from,
+                &mut |half, _| visit(k, half),
+            )
+        } else {
+            model.turn(&segment.speeds_mm_s, segment.duration_s, from)
+        };
+        visit(k, from);
+    }
+}
+
 /// Integrates a plan from the preset pose through `model`; returns the orientation at the
 /// start of every segment and at the end (one more than the segments).
 pub fn replay_on(model: &PlanModel, segments: &[PlanSegment]) -> Vec<DQuat> {
