@@ -280,3 +280,67 @@ fn a_cube_plan_lands_when_replayed_with_the_contacts_re_found() {
         "held contacts land too ({frozen} deg): the test would not tell"
     );
 }
+
+/// `plan --tour all` on three rings (the paper's lettered-sphere experiment): every face
+/// comes up once, each leg lands, and replayed here leg after leg from where the last one
+/// ended, each face ends up within a degree of up; a cube is refused with the reason.
+#[test]
+fn a_tour_brings_every_face_up_once_and_each_leg_lands() {
+    let dir = temp_dir("tour");
+    let output = Command::new(env!("CARGO_BIN_EXE_ringsweep"))
+        .current_dir(&dir)
+        .env("XDG_RUNTIME_DIR", &dir)
+        .args(["plan", "three-rings-sphere", "--tour", "all", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let faces: Vec<&str> = report["faces_in_order"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_str().unwrap())
+        .collect();
+    let mut sorted = faces.clone();
+    sorted.sort_unstable();
+    assert_eq!(sorted, ["+x", "+y", "+z", "-x", "-y", "-z"]);
+    let preset = Preset::bundled("three-rings-sphere").unwrap();
+    let mut at = DQuat::IDENTITY;
+    let mut total = 0.0;
+    for (leg, face) in report["legs"].as_array().unwrap().iter().zip(&faces) {
+        let reached = replayed(&preset, leg) * at;
+        let direction = match *face {
+            "+x" => glam::DVec3::X,
+            "-x" => -glam::DVec3::X,
+            "+y" => glam::DVec3::Y,
+            "-y" => -glam::DVec3::Y,
+            "+z" => glam::DVec3::Z,
+            _ => -glam::DVec3::Z,
+        };
+        let off = (reached * direction)
+            .angle_between(glam::DVec3::Z)
+            .to_degrees();
+        assert!(off < 1.0, "face {face} ends {off} deg from up");
+        assert!(leg["final_error_deg"].as_f64().unwrap() <= 0.5);
+        total += leg["time_s"].as_f64().unwrap();
+        at = reached;
+    }
+    assert!((total - report["total_time_s"].as_f64().unwrap()).abs() < 1e-9);
+    eprintln!(
+        "tour {faces:?}: {:.2} s modelled ({:.2} s on the grid)",
+        report["total_time_s"].as_f64().unwrap(),
+        report["grid_total_time_s"].as_f64().unwrap()
+    );
+    let cube = Command::new(env!("CARGO_BIN_EXE_ringsweep"))
+        .current_dir(&dir)
+        .env("XDG_RUNTIME_DIR", &dir)
+        .args(["plan", "cube-precision", "--tour", "all"])
+        .output()
+        .unwrap();
+    assert!(!cube.status.success());
+    assert!(String::from_utf8_lossy(&cube.stderr).contains("--tour needs a sphere"));
+}

@@ -15,6 +15,7 @@ mod render;
 mod solve;
 mod study;
 mod sweep;
+mod tour;
 
 use clap::{Parser, Subcommand};
 

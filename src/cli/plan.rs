@@ -26,8 +26,21 @@ pub struct PlanArgs {
     /// Preset file, or the name of a bundled preset (its own tilts and directions are used).
     preset: String,
     /// Target rotation X,Y,Z,ANGLE_DEG: ANGLE_DEG about the hand-frame axis (X, Y, Z).
-    #[arg(long, allow_hyphen_values = true)]
-    target: String,
+    #[arg(long, allow_hyphen_values = true, required_unless_present = "tour")]
+    target: Option<String>,
+    /// Instead of one target: bring each of these faces up in the fastest order (object
+    /// frame: `all`, or a list such as +z,-z,+x,-x,+y,-y), as the paper's lettered-sphere
+    /// experiment (spheres only).
+    #[arg(long, conflicts_with_all = ["target", "pareto"])]
+    tour: Option<String>,
+    /// The direction a tour's face is brought to (hand frame, X,Y,Z).
+    #[arg(
+        long,
+        allow_hyphen_values = true,
+        default_value = "0,0,1",
+        requires = "tour"
+    )]
+    up: String,
     /// What the plan minimises: its time (s) or the frictional energy the belts lose (mJ).
     #[arg(long, default_value = "time", value_parser = ["time", "energy"])]
     cost: String,
@@ -268,12 +281,7 @@ impl Planner<'_> {
             omega_at: &omega_at,
             contacts_move,
         };
-        let max_speeds: Vec<f64> = preset
-            .layout
-            .rings
-            .iter()
-            .map(|r| r.max_speed_mm_s)
-            .collect();
+        let max_speeds = preset.layout.max_speeds_mm_s();
         let started = std::time::Instant::now();
         let refined = refine_plan_on(
             &model,
@@ -427,17 +435,47 @@ fn non_dominated(mut plans: Vec<PlanReport>) -> Vec<PlanReport> {
 
 /// Runs `ringsweep plan`.
 pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
-    let (axis, angle_deg) = parse_target(&args.target)?;
     if !(args.tolerance_deg.is_finite() && args.tolerance_deg > 0.0) {
         bail!(
             "--tolerance-deg: {} is not a positive number of degrees",
             args.tolerance_deg
         );
     }
+    let target = match (&args.target, &args.tour) {
+        (Some(target), _) => Some(parse_target(target)?),
+        (None, Some(_)) => None,
+        (None, None) => bail!("give --target X,Y,Z,ANGLE_DEG or --tour FACES"),
+    };
+    let up = match &args.tour {
+        Some(faces) => {
+            let values = super::parse_finite_list("--up", &args.up)?;
+            let [x, y, z] = values[..] else {
+                bail!("--up takes X,Y,Z (3 numbers), got {}", values.len());
+            };
+            let up = DVec3::new(x, y, z);
+            if up.length() == 0.0 {
+                bail!("--up: ({x}, {y}, {z}) is the zero vector");
+            }
+            super::tour::parse_faces(faces)?;
+            Some(up.normalize())
+        }
+        None => None,
+    };
     let preset = Preset::resolve(&args.preset)?;
     let choice = BackendChoice::from_name(&args.backend).context("--backend")?;
     let (backend, warning) = Backend::open(choice).context("--backend gpu")?;
     super::note_backend_warning(warning);
+    let (Some((axis, angle_deg)), None) = (target, up) else {
+        let faces = args.tour.as_deref().unwrap_or("all");
+        return super::tour::run_tour(
+            &preset,
+            &backend,
+            faces,
+            up.unwrap_or(DVec3::Z),
+            args.tolerance_deg,
+            args.json,
+        );
+    };
     // The preset's own setup: no tilt or contact variation.
     let (plan, result) =
         sweep_own_setup(&preset, &backend).with_context(|| format!("preset {}", preset.origin))?;

@@ -99,6 +99,11 @@ impl Layout {
             .collect()
     }
 
+    /// Every ring's largest belt speed (mm/s), in ring order.
+    pub fn max_speeds_mm_s(&self) -> Vec<f64> {
+        self.rings.iter().map(|r| r.max_speed_mm_s).collect()
+    }
+
     /// Whether the contacts move as the object turns (every shape but the sphere).
     pub fn contacts_move(&self) -> bool {
         !matches!(self.shape, Shape::Sphere { .. })

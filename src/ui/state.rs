@@ -264,7 +264,7 @@ impl ViewState {
             omega_at: &omega_at,
             contacts_move: layout.contacts_move(),
         };
-        let max_speeds: Vec<f64> = layout.rings.iter().map(|r| r.max_speed_mm_s).collect();
+        let max_speeds = layout.max_speeds_mm_s();
         let refined = crate::sweep::refine::refine_plan_on(
             &model,
             &grid,
