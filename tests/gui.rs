@@ -1222,3 +1222,50 @@ fn a_sweep_result_folder_opens_with_its_setups_metrics_and_maps() {
     assert!(shown.contains("manifest.json"), "{shown}");
     assert_eq!(other.state.preset.name, "two-rings-sphere");
 }
+
+/// The object's orientation control (non-spheres): the live ω is solved with the contacts
+/// re-found on the turned object, the scene says it is turned, and a cube turned 90° about
+/// a face axis gives its pose's ω again.
+#[test]
+fn turning_the_object_re_solves_on_its_turned_contacts() {
+    let mut explorer = explorer("cube-precision", View::Scene, &[]);
+    let before = explorer.state.solution.omega_rad_s;
+    explorer.state.orientation_axis = glam::DVec3::Z;
+    explorer.state.orientation_deg = 30.0;
+    explorer.state.resolve();
+    let turned_layout = explorer
+        .state
+        .preset
+        .layout
+        .turned(glam::DQuat::from_axis_angle(
+            glam::DVec3::Z,
+            30f64.to_radians(),
+        ))
+        .unwrap();
+    let direct = ringsweep::ui::state::LiveSolution::solve_on(
+        &explorer.state.preset,
+        &turned_layout,
+        &explorer.state.speeds_mm_s,
+    );
+    assert_eq!(explorer.state.solution.omega_rad_s, direct.omega_rad_s);
+    assert!((explorer.state.solution.omega_rad_s - before).length() > 1e-3);
+    let shown = frame_texts_of(&mut explorer);
+    assert!(shown.contains("object turned 30°"), "{shown}");
+    let mut renderer = ringsweep::ui::headless::HeadlessRenderer::new().unwrap();
+    let image = ringsweep::ui::headless::render_view(
+        &mut renderer,
+        &mut explorer.state,
+        View::Scene,
+        [900, 600],
+        1.0,
+    )
+    .unwrap();
+    let image = image::DynamicImage::ImageRgba8(image).to_rgb8();
+    common::assert_drawn(&image, "turned cube scene");
+    image
+        .save(std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("turned-cube-scene.png"))
+        .unwrap();
+    explorer.state.orientation_deg = 90.0;
+    explorer.state.resolve();
+    assert!((explorer.state.solution.omega_rad_s - before).length() < 1e-9);
+}

@@ -159,6 +159,36 @@ pub fn controls_ui(
         }
     }
 
+    if state.preset.layout.contacts_move() {
+        ui.label("orientation (axis, angle)");
+        let mut axis = state.orientation_axis;
+        let mut turned = vec3_editor_ui(
+            ui,
+            "orientation",
+            &mut axis,
+            0.01,
+            "The axis (hand frame) the object is turned about from its preset pose",
+        );
+        let mut angle = state.orientation_deg;
+        turned |= ui
+            .add(
+                Slider::new(&mut angle, -180.0..=180.0)
+                    .text("turned")
+                    .suffix("°"),
+            )
+            .on_hover_text(
+                "Turn the object from its preset pose: the contacts are re-found on the \
+                 turned object and ω is re-solved there (MODEL.md §5); the coverage and \
+                 detour maps stay those of the preset pose",
+            )
+            .changed();
+        if turned && axis.length() > 1e-9 {
+            state.orientation_axis = axis;
+            state.orientation_deg = angle;
+            state.resolve();
+        }
+    }
+
     ui.separator();
     ui.heading("Belt speeds");
     let mut speeds_changed = false;

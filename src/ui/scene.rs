@@ -12,7 +12,7 @@ use super::draw::{
 };
 use super::solid::Solids;
 use super::state::ViewState;
-use crate::model::Shape;
+use crate::model::{Layout, Shape};
 
 /// Radius of the drawn finger around its axis (mm, for the picture only).
 const FINGER_RADIUS_MM: f64 = 8.0;
@@ -61,9 +61,13 @@ pub fn scene_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) -> Result<bool, 
     if response.dragged() {
         match (dragged.0, response.interact_pointer_pos()) {
             (Some(ring), Some(pointer)) => {
-                if let Some(hit) =
-                    surface_under(&projection, &state.preset.layout.shape, pointer, extent)
-                {
+                if let Some(hit) = surface_under(
+                    &projection,
+                    &state.preset.layout.shape,
+                    state.orientation(),
+                    pointer,
+                    extent,
+                ) {
                     let mut rings = state.preset.layout.rings.clone();
                     rings[ring].direction = hit.normalize();
                     moved = state
@@ -83,10 +87,19 @@ pub fn scene_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) -> Result<bool, 
     let painter = ui.painter_at(rect);
     painter.rect_filled(rect, 0.0, Color32::from_rgb(246, 246, 244));
     draw_scene(&painter, &projection, state, dragged.0);
+    let turned = if state.is_turned() {
+        format!(
+            " (object turned {:.0}° about {}; the maps are of its preset pose)",
+            state.orientation_deg,
+            crate::model::fmt_vec(state.orientation_axis)
+        )
+    } else {
+        String::new()
+    };
     draw::view_title(
         &painter,
         rect,
-        &format!("{} — rings and resulting motion", state.preset.name),
+        &format!("{} — rings and resulting motion{turned}", state.preset.name),
         draw::TITLE_PT,
     );
     draw::fitted_text(
@@ -178,19 +191,15 @@ fn draw_scene(
     state: &ViewState,
     dragged: Option<usize>,
 ) {
-    let layout = &state.preset.layout;
+    // The object turned as the orientation says, with its contacts re-found.
+    let live = state.live_layout();
+    let layout = &live;
     let mut solids = Solids::default();
-    solids.add_shape(&layout.shape, OBJECT_COLOUR);
+    solids.add_shape_turned(&layout.shape, OBJECT_COLOUR, state.orientation());
     for ring in 0..layout.rings.len() {
-        add_finger_and_ring(&mut solids, state, ring);
+        add_finger_and_ring(&mut solids, layout, ring);
     }
     solids.paint(painter, projection);
-    let max_speed = layout
-        .rings
-        .iter()
-        .map(|r| r.max_speed_mm_s)
-        .fold(0.0, f64::max)
-        .max(1e-9);
     // Every arrow first, so that no label covers one.
     let mut labels = draw::Labels::default();
     let mut pending: Vec<(Pos2, String, Color32)> =
@@ -200,8 +209,8 @@ fn draw_scene(
             painter,
             projection,
             state,
+            layout,
             ring,
-            max_speed,
             dragged == Some(ring),
             &mut labels,
         ));
@@ -221,9 +230,9 @@ fn with_alpha(colour: Color32, alpha: f32) -> Color32 {
 }
 
 /// Where ring `ring`'s finger sits: the ends of its axis segment (mm).
-fn finger_ends(state: &ViewState, ring: usize) -> [DVec3; 2] {
-    let geometry = &state.preset.layout.geometry[ring];
-    let finger_axis = state.preset.layout.rings[ring].finger_axis.normalize();
+fn finger_ends(layout: &Layout, ring: usize) -> [DVec3; 2] {
+    let geometry = &layout.geometry[ring];
+    let finger_axis = layout.rings[ring].finger_axis.normalize();
     let centre = geometry.contact_mm + geometry.normal * (FINGER_RADIUS_MM + 2.0);
     [
         centre - finger_axis * FINGER_HALF_LENGTH_MM,
@@ -233,10 +242,10 @@ fn finger_ends(state: &ViewState, ring: usize) -> [DVec3; 2] {
 
 /// A ring's finger (a capsule along the finger axis) and the ring around it, touching the
 /// object at the contact.
-fn add_finger_and_ring(solids: &mut Solids, state: &ViewState, ring: usize) {
-    let geometry = &state.preset.layout.geometry[ring];
-    let finger_axis = state.preset.layout.rings[ring].finger_axis.normalize();
-    let ends = finger_ends(state, ring);
+fn add_finger_and_ring(solids: &mut Solids, layout: &Layout, ring: usize) {
+    let geometry = &layout.geometry[ring];
+    let finger_axis = layout.rings[ring].finger_axis.normalize();
+    let ends = finger_ends(layout, ring);
     solids.add_capsule(ends[0], ends[1], FINGER_RADIUS_MM, FINGER_COLOUR);
     let centre = geometry.contact_mm + geometry.normal * (FINGER_RADIUS_MM + 2.0);
     solids.add_torus(
@@ -254,12 +263,17 @@ fn contact_marks(
     painter: &Painter,
     projection: &Projection,
     state: &ViewState,
+    layout: &Layout,
     ring: usize,
-    max_speed_mm_s: f64,
     dragged: bool,
     labels: &mut draw::Labels,
 ) -> (Pos2, String, Color32) {
-    let geometry = &state.preset.layout.geometry[ring];
+    let geometry = &layout.geometry[ring];
+    let max_speed_mm_s = layout
+        .max_speeds_mm_s()
+        .into_iter()
+        .fold(0.0, f64::max)
+        .max(1e-9);
     let alpha = if projection.faces_viewer(geometry.normal) {
         1.0
     } else {
@@ -289,7 +303,7 @@ fn contact_marks(
         Stroke::new(1.5, with_alpha(Color32::WHITE, alpha)),
     );
     (
-        projection.screen(finger_ends(state, ring)[1]),
+        projection.screen(finger_ends(layout, ring)[1]),
         format!("{}  {:+.1} mm/s", state.preset.labels[ring], speed),
         INK,
     )
@@ -362,8 +376,7 @@ pub fn axis_triad(painter: &Painter, projection: &Projection, at: Pos2) {
 /// The front-facing contact nearest to `pointer`, within the pick radius.
 fn pick_contact(projection: &Projection, state: &ViewState, pointer: Pos2) -> Option<usize> {
     state
-        .preset
-        .layout
+        .live_layout()
         .geometry
         .iter()
         .enumerate()
@@ -380,11 +393,14 @@ fn pick_contact(projection: &Projection, state: &ViewState, pointer: Pos2) -> Op
 pub fn surface_under(
     projection: &Projection,
     shape: &Shape,
+    orientation: glam::DQuat,
     pointer: Pos2,
     extent: f64,
 ) -> Option<DVec3> {
     let (start, dir) = projection.ray(pointer, extent);
-    let inside = |p: DVec3| p.length() < 1e-9 || p.length() < shape.ray_cast(p).point_mm.length();
+    let inside = |p: DVec3| {
+        p.length() < 1e-9 || p.length() < shape.ray_cast_turned(p, orientation).point_mm.length()
+    };
     let steps = 256;
     let step = 2.0 * extent / f64::from(steps);
     let mut outside_t = 0.0;

@@ -100,6 +100,17 @@ impl Solids {
         }
     }
 
+    /// Adds `shape` turned by `orientation` (hand frame) from its pose.
+    pub fn add_shape_turned(&mut self, shape: &Shape, colour: Color32, orientation: glam::DQuat) {
+        let mut part = Solids::default();
+        part.add_shape(shape, colour);
+        self.facets.extend(part.facets.into_iter().map(|f| Facet {
+            corners: f.corners.map(|c| orientation * c),
+            normals: f.normals.map(|n| orientation * n),
+            colour: f.colour,
+        }));
+    }
+
     /// Adds an axis-aligned ellipsoid with semi-axes `half_extents_mm` about `centre`.
     pub fn add_ellipsoid(&mut self, centre: DVec3, half_extents_mm: DVec3, colour: Color32) {
         let h = half_extents_mm;

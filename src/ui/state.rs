@@ -36,8 +36,13 @@ pub struct LiveSolution {
 impl LiveSolution {
     /// Solves `preset`'s model for `speeds_mm_s` (one per ring).
     pub fn solve(preset: &Preset, speeds_mm_s: &[f64]) -> Self {
+        Self::solve_on(preset, &preset.layout, speeds_mm_s)
+    }
+
+    /// Solves `preset`'s model on `layout` (the preset's, or it with the object turned).
+    pub fn solve_on(preset: &Preset, layout: &Layout, speeds_mm_s: &[f64]) -> Self {
         let settings = SolverSettings::default();
-        let samples = preset.layout.samples(speeds_mm_s);
+        let samples = layout.samples(speeds_mm_s);
         let max_speed = speeds_mm_s.iter().fold(0.0_f64, |m, s| m.max(s.abs()));
         let max_radius = samples
             .iter()
@@ -153,6 +158,12 @@ pub struct ViewState {
     pub map_rect: Option<egui::Rect>,
     /// Where the tilt plots drew each setup's dot last (for clicks and readouts).
     pub plot_dots: Vec<super::plots::PlottedDot>,
+    /// The object's orientation from its preset pose: axis (hand frame) and angle (degrees).
+    /// The scene and the live ω follow it (contacts re-found on the turned object); the
+    /// coverage and detour maps stay those of the preset pose.
+    pub orientation_axis: DVec3,
+    /// See `orientation_axis`.
+    pub orientation_deg: f64,
     /// The last command picked on the coverage map: the axis and what it gave.
     pub command: Option<(DVec3, crate::sweep::inverse::BeltCommand)>,
 }
@@ -218,6 +229,8 @@ impl ViewState {
             detour_error_note: None,
             map_rect: None,
             plot_dots: Vec::new(),
+            orientation_axis: DVec3::Z,
+            orientation_deg: 0.0,
             command: None,
         }
     }
@@ -348,7 +361,33 @@ impl ViewState {
 
     /// Re-solves for the current speeds (after any change of layout or speeds).
     pub fn resolve(&mut self) {
-        self.solution = LiveSolution::solve(&self.preset, &self.speeds_mm_s);
+        self.solution =
+            LiveSolution::solve_on(&self.preset, &self.live_layout(), &self.speeds_mm_s);
+    }
+
+    /// The object's orientation from its preset pose.
+    pub fn orientation(&self) -> glam::DQuat {
+        let axis = self.orientation_axis.normalize_or(DVec3::Z);
+        glam::DQuat::from_axis_angle(axis, self.orientation_deg.to_radians())
+    }
+
+    /// Whether the object is shown turned from its preset pose (contacts that move, and a
+    /// non-zero angle).
+    pub fn is_turned(&self) -> bool {
+        self.preset.layout.contacts_move() && self.orientation_deg.rem_euclid(360.0) != 0.0
+    }
+
+    /// The layout the scene and the live ω use: the preset's, with the object turned by
+    /// the orientation (its pose's layout where a ring cannot be placed there).
+    pub fn live_layout(&self) -> Layout {
+        if self.is_turned() {
+            self.preset
+                .layout
+                .turned(self.orientation())
+                .unwrap_or_else(|_| self.preset.layout.clone())
+        } else {
+            self.preset.layout.clone()
+        }
     }
 
     /// Rebuilds the layout from edited ring specs and shape; on a bad ring the layout is
