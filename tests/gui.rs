@@ -718,14 +718,7 @@ fn clicking_the_coverage_map_commands_the_fastest_speeds_for_that_axis() {
     explorer.show_controls = false;
     let result = explorer.state.selected().unwrap().clone();
     let nside = explorer.state.nside();
-    // The fastest reached pixel: an axis the layout surely reaches.
-    let (pixel, _) = result
-        .map_speed_rad_s
-        .iter()
-        .enumerate()
-        .max_by(|a, b| a.1.total_cmp(b.1))
-        .unwrap();
-    let axis = ringsweep::healpix::pixel_to_vec_nest(nside, pixel as u32);
+    let axis = common::fastest_axis(&result, nside);
     let speeds_before = explorer.state.speeds_mm_s.clone();
     let mut harness = harness(explorer, VIEW_SNAPSHOT_SIZE);
     harness.run();

@@ -234,13 +234,7 @@ fn clicking_an_axis_on_the_window_map_commands_its_speeds() {
         ringsweep::ui::headless::render_explorer(&mut renderer, &mut expected, size, 1.0).unwrap();
     let map_rect = expected.state.map_rect.expect("the map view draws the map");
     let result = expected.state.selected().unwrap().clone();
-    let (pixel, _) = result
-        .map_speed_rad_s
-        .iter()
-        .enumerate()
-        .max_by(|a, b| a.1.total_cmp(b.1))
-        .unwrap();
-    let axis = ringsweep::healpix::pixel_to_vec_nest(expected.state.nside(), pixel as u32);
+    let axis = common::fastest_axis(&result, expected.state.nside());
     let at = ringsweep::ui::coverage::map_point(map_rect, axis).round();
     let clicked = ringsweep::ui::coverage::map_direction(map_rect, at).unwrap();
     let command = expected.state.command_axis(clicked).unwrap();

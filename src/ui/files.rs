@@ -331,27 +331,23 @@ impl Explorer {
     /// Undoes the last layout edit; false when there is none.
     pub fn undo(&mut self) -> bool {
         let now = self.edit_state();
-        match self.history.undo(now) {
-            Some(back) => {
-                self.restore(back);
-                self.set_info("undone".to_owned());
-                true
-            }
-            None => false,
-        }
+        let back = self.history.undo(now);
+        self.step_to(back, "undone")
     }
 
     /// Redoes the last undone edit; false when there is none.
     pub fn redo(&mut self) -> bool {
         let now = self.edit_state();
-        match self.history.redo(now) {
-            Some(forward) => {
-                self.restore(forward);
-                self.set_info("redone".to_owned());
-                true
-            }
-            None => false,
-        }
+        let forward = self.history.redo(now);
+        self.step_to(forward, "redone")
+    }
+
+    /// Restores `edit` (from undo or redo) and says so; false when there is none.
+    fn step_to(&mut self, edit: Option<EditState>, done: &str) -> bool {
+        let Some(edit) = edit else { return false };
+        self.restore(edit);
+        self.set_info(done.to_owned());
+        true
     }
 
     /// Whether the layout, speeds or name differ from what was last opened or saved.

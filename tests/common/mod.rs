@@ -257,3 +257,14 @@ pub fn assert_drawn(image: &image::RgbImage, what: &str) {
         "{what}: no text or lines ({dark} dark pixels)"
     );
 }
+
+/// The axis of a setup's fastest reached map pixel: an axis the layout surely reaches.
+pub fn fastest_axis(result: &ringsweep::sweep::schedule::SetupResult, nside: u32) -> glam::DVec3 {
+    let (pixel, _) = result
+        .map_speed_rad_s
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .expect("a map with pixels");
+    ringsweep::healpix::pixel_to_vec_nest(nside, pixel as u32)
+}
