@@ -583,7 +583,7 @@ pub struct SummaryRow {
     pub belt_width_mm: Vec<f64>,
     /// Largest belt speed per ring (mm/s).
     pub max_speed_mm_s: Vec<f64>,
-    /// The object: `sphere`, `box`, `cylinder` or `ellipsoid`.
+    /// The object: `sphere`, `box`, `cylinder`, `ellipsoid` or `mesh`.
     pub object_shape: String,
     /// Radius (mm) of a sphere or cylinder.
     pub object_radius_mm: Option<f64>,
@@ -595,6 +595,10 @@ pub struct SummaryRow {
     pub object_half_extent_y_mm: Option<f64>,
     /// See `object_half_extent_x_mm`.
     pub object_half_extent_z_mm: Option<f64>,
+    /// The mesh file of a mesh object (a path, or `bundled:NAME`).
+    pub object_mesh: Option<String>,
+    /// The factor the mesh file's coordinates are multiplied by to give mm.
+    pub object_mesh_scale: Option<f64>,
     /// Ring labels (JSON only; the CSV names its per-ring columns with them).
     pub labels: Vec<String>,
     /// The metrics (their refinement flattened in).
@@ -627,6 +631,11 @@ impl SummaryRow {
             Shape::Box { half_extents_mm } | Shape::Ellipsoid { half_extents_mm } => {
                 (None, None, Some(half_extents_mm))
             }
+            Shape::Mesh(_) => (None, None, None),
+        };
+        let mesh = match &layout.shape {
+            Shape::Mesh(mesh) => Some(mesh),
+            _ => None,
         };
         Self {
             setup: result.setup.index,
@@ -652,6 +661,8 @@ impl SummaryRow {
             object_half_extent_x_mm: half_extents.map(|e| e.x),
             object_half_extent_y_mm: half_extents.map(|e| e.y),
             object_half_extent_z_mm: half_extents.map(|e| e.z),
+            object_mesh: mesh.map(|m| m.source.to_string()),
+            object_mesh_scale: mesh.map(|m| m.scale),
             labels: labels.to_vec(),
             metrics: result.metrics,
             detour,
@@ -887,14 +898,19 @@ impl ManifestLayout {
         use crate::model::{ContactModel, Shape};
         let mut object = serde_json::Map::new();
         object.insert("shape".into(), layout.shape.kind_name().into());
-        match layout.shape {
-            Shape::Sphere { radius_mm } => {
+        match &layout.shape {
+            Shape::Mesh(mesh) => {
+                object.insert("mesh".into(), mesh.source.to_string().into());
+                object.insert("scale".into(), mesh.scale.into());
+                object.insert("triangles".into(), mesh.triangles.len().into());
+            }
+            &Shape::Sphere { radius_mm } => {
                 object.insert("radius_mm".into(), radius_mm.into());
             }
-            Shape::Box { half_extents_mm } | Shape::Ellipsoid { half_extents_mm } => {
+            &Shape::Box { half_extents_mm } | &Shape::Ellipsoid { half_extents_mm } => {
                 object.insert("half_extents_mm".into(), half_extents_mm.to_array().into());
             }
-            Shape::Cylinder {
+            &Shape::Cylinder {
                 radius_mm,
                 half_length_mm,
             } => {

@@ -255,6 +255,13 @@ impl Row<'_> {
             "ellipsoid" => Shape::Ellipsoid {
                 half_extents_mm: extents()?,
             },
+            "mesh" => {
+                let reference = self.field("object_mesh")?.as_str().unwrap_or_default();
+                let scale = self.optional("object_mesh_scale").unwrap_or(1.0);
+                let mesh = crate::model::Mesh::load(reference, Some(Path::new(".")), scale)
+                    .map_err(|e| content(self.path, format!("setups[{}]: {e}", self.index)))?;
+                Shape::Mesh(std::sync::Arc::new(mesh))
+            }
             other => {
                 return Err(content(
                     self.path,

@@ -413,7 +413,11 @@ fn a_ring_edit_that_breaks_the_geometry_is_refused_with_the_ring_named() {
     let before = state.preset.layout.clone();
     let mut rings = before.rings.clone();
     rings[0].finger_axis = rings[0].direction;
-    let error = ringsweep::error_chain(&state.rebuild_layout(before.shape, rings).unwrap_err());
+    let error = ringsweep::error_chain(
+        &state
+            .rebuild_layout(before.shape.clone(), rings)
+            .unwrap_err(),
+    );
     assert!(
         error.contains("thumb") && error.contains("parallel"),
         "{error}"
@@ -1086,7 +1090,7 @@ fn save_keeps_the_speeds_and_asks_before_overwriting_another_file() {
     explorer.state.resolve();
     let mut rings = explorer.state.preset.layout.rings.clone();
     rings[2].tilt_deg = 50.0;
-    let shape = explorer.state.preset.layout.shape;
+    let shape = explorer.state.preset.layout.shape.clone();
     explorer.state.rebuild_layout(shape, rings).unwrap();
     explorer.controls.path = other.display().to_string();
     let mut harness = harness(explorer, SNAPSHOT_SIZE);

@@ -746,7 +746,7 @@ fn random_sphere_layout(
         if collinear || grazing {
             continue;
         }
-        if let Ok(layout) = Layout::new(shape, rings, contact) {
+        if let Ok(layout) = Layout::new(shape.clone(), rings, contact) {
             return layout;
         }
     }

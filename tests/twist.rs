@@ -166,7 +166,7 @@ fn twist_solves_keep_the_rotation_mode_invariants() {
                 ..*r
             })
             .collect();
-        let rotated = Layout::new(layout.shape, rotated_rings, layout.contact).unwrap();
+        let rotated = Layout::new(layout.shape.clone(), rotated_rings, layout.contact).unwrap();
         let rotated_free: Vec<DVec3> = free.iter().map(|d| q * *d).collect();
         let turned = solve(&rotated, &speeds, &rotated_free);
         assert!(close(turned.omega_rad_s, q * base.omega_rad_s, size));

@@ -31,6 +31,9 @@ impl Default for GraspLimits {
 /// Why a ring cannot hold the object.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 pub enum GraspProblem {
+    /// The ring's ray does not meet the object (a mesh only).
+    #[error("the ray misses the object")]
+    Misses,
     /// The contact is too near an edge or vertex.
     #[error("contact {distance_mm:.2} mm from an edge (margin {margin_mm} mm)")]
     NearEdge {
@@ -59,6 +62,9 @@ pub struct RingGrasp {
     pub normal_angle_deg: f64,
     /// Why the grasp is unusable, if it is.
     pub problem: Option<GraspProblem>,
+    /// The piece of the surface the contact is on ([`super::SurfaceHit::face`]; `None`
+    /// when the ray misses).
+    pub face: Option<u32>,
 }
 
 impl RingGrasp {
@@ -73,9 +79,10 @@ impl Shape {
     /// vertex: a box's face edges, a cylinder's rims; `None` for the sphere and the
     /// ellipsoid, which have none.
     pub fn edge_distance_mm(&self, point_mm: DVec3) -> Option<f64> {
-        match *self {
+        match self {
             Shape::Sphere { .. } | Shape::Ellipsoid { .. } => None,
-            Shape::Box { half_extents_mm } => {
+            Shape::Mesh(mesh) => mesh.edge_distance_mm(point_mm),
+            &Shape::Box { half_extents_mm } => {
                 // The face the point is on is the axis it is farthest out along, relative
                 // to the half extent; its edges are where either other coordinate meets
                 // its half extent.
@@ -93,7 +100,7 @@ impl Shape {
                     .reduce(f64::min)
                     .map(|d| d.max(0.0))
             }
-            Shape::Cylinder {
+            &Shape::Cylinder {
                 radius_mm,
                 half_length_mm,
             } => {
@@ -116,7 +123,14 @@ impl Shape {
     /// turned by `orientation` from its pose.
     pub fn grasp(&self, direction: DVec3, orientation: DQuat, limits: &GraspLimits) -> RingGrasp {
         let d = direction.normalize();
-        let hit = self.ray_cast_turned(d, orientation);
+        let Some(hit) = self.ray_cast_turned(d, orientation) else {
+            return RingGrasp {
+                edge_distance_mm: None,
+                normal_angle_deg: 90.0,
+                problem: Some(GraspProblem::Misses),
+                face: None,
+            };
+        };
         let normal_angle_deg = hit.normal.dot(d).clamp(-1.0, 1.0).acos().to_degrees();
         let edge_distance_mm = self.edge_distance_mm(orientation.inverse() * hit.point_mm);
         let problem = match edge_distance_mm {
@@ -136,6 +150,7 @@ impl Shape {
             edge_distance_mm,
             normal_angle_deg,
             problem,
+            face: Some(hit.face),
         }
     }
 }

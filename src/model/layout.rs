@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 
-use super::ring::{ContactModel, ParallelFingerAxis, RingGeometry, RingSpec};
+use super::ring::{ContactModel, RingGeometry, RingGeometryError, RingSpec};
 use super::shape::Shape;
 
 /// One friction sample of a contact (MODEL.md §1, q_ij with weight c_ij).
@@ -28,7 +28,7 @@ pub struct LayoutError {
     /// Index of the ring (0-based).
     pub ring: usize,
     /// What is wrong with it.
-    pub source: ParallelFingerAxis,
+    pub source: RingGeometryError,
 }
 
 /// Rings on an object with a contact model: everything but the belt speeds.

@@ -5,6 +5,7 @@ pub mod equilibrium;
 pub mod grasp;
 pub mod layout;
 pub mod linalg;
+pub mod mesh;
 pub mod min_power;
 pub mod minimiser_set;
 pub mod ring;
@@ -16,8 +17,9 @@ use glam::DVec3;
 pub use equilibrium::{Equilibrium, EquilibriumModel, SolverSettings};
 pub use grasp::{GraspLimits, GraspProblem, RingGrasp};
 pub use layout::{ContactSample, Layout, LayoutError};
+pub use mesh::{Mesh, MeshError, MeshSource};
 pub use minimiser_set::{Ambiguity, SetEnd};
-pub use ring::{ContactModel, RingGeometry, RingSpec};
+pub use ring::{ContactModel, RingGeometry, RingGeometryError, RingSpec};
 pub use shape::{Shape, SurfaceHit};
 pub use twist::{Motion, TwistEquilibrium};
 

@@ -78,9 +78,23 @@ pub struct ParallelFingerAxis {
     pub normal: DVec3,
 }
 
+/// Why a ring's geometry cannot be built.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum RingGeometryError {
+    /// The belt direction is undefined.
+    #[error(transparent)]
+    Parallel(#[from] ParallelFingerAxis),
+    /// The ring's ray does not meet the object (only a mesh can be missed).
+    #[error("its ray along {direction} misses the object")]
+    RayMisses {
+        /// The ray direction (hand frame).
+        direction: DVec3,
+    },
+}
+
 impl RingGeometry {
     /// Computes the geometry of `ring` on `shape`.
-    pub fn new(shape: &Shape, ring: &RingSpec) -> Result<Self, ParallelFingerAxis> {
+    pub fn new(shape: &Shape, ring: &RingSpec) -> Result<Self, RingGeometryError> {
         Self::on_hit(shape.ray_cast(ring.direction), ring)
     }
 
@@ -91,11 +105,17 @@ impl RingGeometry {
         shape: &Shape,
         ring: &RingSpec,
         orientation: glam::DQuat,
-    ) -> Result<Self, ParallelFingerAxis> {
+    ) -> Result<Self, RingGeometryError> {
         Self::on_hit(shape.ray_cast_turned(ring.direction, orientation), ring)
     }
 
-    fn on_hit(hit: super::shape::SurfaceHit, ring: &RingSpec) -> Result<Self, ParallelFingerAxis> {
+    fn on_hit(
+        hit: Option<super::shape::SurfaceHit>,
+        ring: &RingSpec,
+    ) -> Result<Self, RingGeometryError> {
+        let hit = hit.ok_or(RingGeometryError::RayMisses {
+            direction: ring.direction,
+        })?;
         let n = hit.normal;
         let f = ring.finger_axis.normalize();
         let in_plane = f - f.dot(n) * n;
@@ -103,7 +123,8 @@ impl RingGeometry {
             return Err(ParallelFingerAxis {
                 finger_axis: ring.finger_axis,
                 normal: n,
-            });
+            }
+            .into());
         }
         let finger_tangent = in_plane.normalize();
         let around_finger = n.cross(finger_tangent);

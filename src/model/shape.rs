@@ -1,10 +1,14 @@
 //! Object shapes centred at the origin of the hand frame, and the ray cast that finds a
 //! ring's contact point (MODEL.md §1: the contact is where the ray t·d leaves the surface).
 
+use std::sync::Arc;
+
 use glam::DVec3;
 
+use super::mesh::Mesh;
+
 /// An object shape, centred at the origin (the object's rotation centre). Sizes in mm.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
     /// A sphere of the given radius.
     Sphere {
@@ -28,6 +32,8 @@ pub enum Shape {
         /// Semi-axes along x, y, z (mm).
         half_extents_mm: DVec3,
     },
+    /// A closed triangle mesh read from an OBJ or STL file (`model::mesh`).
+    Mesh(Arc<Mesh>),
 }
 
 /// Where a ray from the origin leaves the surface.
@@ -37,6 +43,11 @@ pub struct SurfaceHit {
     pub point_mm: DVec3,
     /// Outward unit surface normal n at p.
     pub normal: DVec3,
+    /// The smooth piece of the surface p lies on: a box face (2·axis, + 1 on the positive
+    /// side), the cylinder's side (0) or its caps (1 at +z, 2 at −z), a mesh's region
+    /// between its edges (`Mesh::face_of_triangle`); 0 on a sphere or an ellipsoid. A
+    /// contact that moves to another piece has crossed an edge.
+    pub face: u32,
 }
 
 impl Shape {
@@ -47,6 +58,7 @@ impl Shape {
             Shape::Box { .. } => "box",
             Shape::Cylinder { .. } => "cylinder",
             Shape::Ellipsoid { .. } => "ellipsoid",
+            Shape::Mesh(_) => "mesh",
         }
     }
 
@@ -54,15 +66,18 @@ impl Shape {
     /// surface. `direction` must be non-zero; it need not be normalised.
     ///
     /// On a box edge or a cylinder rim the normal of the face hit first (lowest axis
-    /// index for exact ties) is returned.
-    pub fn ray_cast(&self, direction: DVec3) -> SurfaceHit {
+    /// index for exact ties) is returned. Only a mesh can be missed (see
+    /// [`Mesh::ray_cast`]); the other shapes always give `Some`.
+    pub fn ray_cast(&self, direction: DVec3) -> Option<SurfaceHit> {
         let d = direction.normalize();
-        match *self {
-            Shape::Sphere { radius_mm } => SurfaceHit {
+        Some(match self {
+            Shape::Mesh(mesh) => return mesh.ray_cast(d),
+            &Shape::Sphere { radius_mm } => SurfaceHit {
                 point_mm: d * radius_mm,
                 normal: d,
+                face: 0,
             },
-            Shape::Box { half_extents_mm } => {
+            &Shape::Box { half_extents_mm } => {
                 let mut best_t = f64::MAX;
                 let mut best_axis = 0;
                 for axis in 0..3 {
@@ -79,9 +94,10 @@ impl Shape {
                 SurfaceHit {
                     point_mm: d * best_t,
                     normal,
+                    face: 2 * best_axis as u32 + u32::from(d[best_axis] > 0.0),
                 }
             }
-            Shape::Cylinder {
+            &Shape::Cylinder {
                 radius_mm,
                 half_length_mm,
             } => {
@@ -100,24 +116,27 @@ impl Shape {
                     SurfaceHit {
                         point_mm: d * t_side,
                         normal: DVec3::new(d.x / radial, d.y / radial, 0.0),
+                        face: 0,
                     }
                 } else {
                     SurfaceHit {
                         point_mm: d * t_cap,
                         normal: DVec3::new(0.0, 0.0, d.z.signum()),
+                        face: if d.z > 0.0 { 1 } else { 2 },
                     }
                 }
             }
-            Shape::Ellipsoid { half_extents_mm } => {
+            &Shape::Ellipsoid { half_extents_mm } => {
                 let scaled = d / half_extents_mm;
                 let t = 1.0 / scaled.length();
                 let point_mm = d * t;
                 SurfaceHit {
                     point_mm,
                     normal: (point_mm / (half_extents_mm * half_extents_mm)).normalize(),
+                    face: 0,
                 }
             }
-        }
+        })
     }
 }
 
@@ -125,12 +144,17 @@ impl Shape {
     /// [`Shape::ray_cast`] on the object turned by `orientation` (hand frame) from the pose
     /// this shape describes: the ray is cast in the object's own frame and the hit turned
     /// back (MODEL.md §5: contacts move as a non-spherical object turns).
-    pub fn ray_cast_turned(&self, direction: DVec3, orientation: glam::DQuat) -> SurfaceHit {
-        let hit = self.ray_cast(orientation.inverse() * direction);
-        SurfaceHit {
+    pub fn ray_cast_turned(
+        &self,
+        direction: DVec3,
+        orientation: glam::DQuat,
+    ) -> Option<SurfaceHit> {
+        let hit = self.ray_cast(orientation.inverse() * direction)?;
+        Some(SurfaceHit {
             point_mm: orientation * hit.point_mm,
             normal: orientation * hit.normal,
-        }
+            face: hit.face,
+        })
     }
 }
 
@@ -144,7 +168,9 @@ mod tests {
 
     #[test]
     fn sphere_hit_is_radius_along_direction() {
-        let hit = Shape::Sphere { radius_mm: 30.0 }.ray_cast(DVec3::new(0.0, 3.0, 4.0));
+        let hit = Shape::Sphere { radius_mm: 30.0 }
+            .ray_cast(DVec3::new(0.0, 3.0, 4.0))
+            .unwrap();
         assert_close(hit.point_mm, DVec3::new(0.0, 18.0, 24.0));
         assert_close(hit.normal, DVec3::new(0.0, 0.6, 0.8));
     }
@@ -154,10 +180,10 @@ mod tests {
         let shape = Shape::Box {
             half_extents_mm: DVec3::new(10.0, 20.0, 30.0),
         };
-        let hit = shape.ray_cast(DVec3::new(1.0, 1.0, 0.0));
+        let hit = shape.ray_cast(DVec3::new(1.0, 1.0, 0.0)).unwrap();
         assert_close(hit.point_mm, DVec3::new(10.0, 10.0, 0.0));
         assert_close(hit.normal, DVec3::X);
-        let hit = shape.ray_cast(DVec3::new(0.0, 0.0, -1.0));
+        let hit = shape.ray_cast(DVec3::new(0.0, 0.0, -1.0)).unwrap();
         assert_close(hit.point_mm, DVec3::new(0.0, 0.0, -30.0));
         assert_close(hit.normal, -DVec3::Z);
     }
@@ -168,10 +194,10 @@ mod tests {
             radius_mm: 10.0,
             half_length_mm: 50.0,
         };
-        let side = shape.ray_cast(DVec3::new(0.0, 1.0, 1.0));
+        let side = shape.ray_cast(DVec3::new(0.0, 1.0, 1.0)).unwrap();
         assert_close(side.point_mm, DVec3::new(0.0, 10.0, 10.0));
         assert_close(side.normal, DVec3::Y);
-        let cap = shape.ray_cast(DVec3::new(0.1, 0.0, 1.0));
+        let cap = shape.ray_cast(DVec3::new(0.1, 0.0, 1.0)).unwrap();
         assert_close(cap.point_mm, DVec3::new(5.0, 0.0, 50.0));
         assert_close(cap.normal, DVec3::Z);
     }
@@ -182,7 +208,8 @@ mod tests {
         let hit = Shape::Ellipsoid {
             half_extents_mm: half,
         }
-        .ray_cast(DVec3::new(1.0, 2.0, 3.0));
+        .ray_cast(DVec3::new(1.0, 2.0, 3.0))
+        .unwrap();
         let scaled = hit.point_mm / half;
         assert!((scaled.length_squared() - 1.0).abs() < 1e-12);
         let gradient = (hit.point_mm / (half * half)).normalize();

@@ -8,6 +8,14 @@ pub const BUNDLED: &[(&str, &str)] = &[
         include_str!("../../presets/cube-precision.toml"),
     ),
     (
+        "cube-three-rings",
+        include_str!("../../presets/cube-three-rings.toml"),
+    ),
+    (
+        "octahedron-three-rings",
+        include_str!("../../presets/octahedron-three-rings.toml"),
+    ),
+    (
         "pinch-sphere",
         include_str!("../../presets/pinch-sphere.toml"),
     ),

@@ -10,7 +10,9 @@ use std::path::Path;
 
 use glam::DVec3;
 
-use crate::model::{ContactModel, EquilibriumModel, Layout, Motion, RingSpec, Shape};
+use crate::model::{
+    ContactModel, EquilibriumModel, Layout, Motion, RingGeometryError, RingSpec, Shape,
+};
 use reader::TableReader;
 
 pub use crate::model::fmt_vec;
@@ -250,7 +252,7 @@ impl Preset {
 
         let object = top.sub_table("object")?;
         let object = top.required("object", object, "an [object] table")?;
-        let shape = read_shape(&object)?;
+        let shape = read_shape(&object, origin)?;
 
         let (equilibrium, contact, default_friction, motion) = match top.sub_table("model")? {
             Some(model) => read_model(&model)?,
@@ -296,15 +298,21 @@ impl Preset {
                 prefix: ring_prefix(e.ring, &labels[e.ring]),
                 table: ring_tables[e.ring],
             };
-            ring.error(
-                "finger_axis",
-                format!(
-                    "{} is parallel to the contact normal {} at direction {}; the belt direction is undefined",
-                    fmt_vec(e.source.finger_axis),
-                    fmt_vec(e.source.normal),
-                    fmt_vec(layout_direction(ring_tables[e.ring])),
+            match e.source {
+                RingGeometryError::Parallel(parallel) => ring.error(
+                    "finger_axis",
+                    format!(
+                        "{} is parallel to the contact normal {} at direction {}; the belt direction is undefined",
+                        fmt_vec(parallel.finger_axis),
+                        fmt_vec(parallel.normal),
+                        fmt_vec(layout_direction(ring_tables[e.ring])),
+                    ),
                 ),
-            )
+                RingGeometryError::RayMisses { direction } => ring.error(
+                    "direction",
+                    format!("the ray along {} misses the object's mesh", fmt_vec(direction)),
+                ),
+            }
         })?;
         Ok(Self {
             name,
@@ -350,10 +358,17 @@ fn syntax_error(text: &str, origin: &str, error: &toml::de::Error) -> PresetErro
     }
 }
 
-fn read_shape(object: &TableReader) -> Result<Shape, PresetError> {
+/// Reads `[object]`. A mesh's file is found relative to the folder of the preset named
+/// by `origin` (a bundled preset's meshes are bundled).
+fn read_shape(object: &TableReader, origin: &str) -> Result<Shape, PresetError> {
     let kind = object.string("shape")?;
-    let kind = object.required("shape", kind, "one of sphere, box, cylinder, ellipsoid")?;
+    let kind = object.required(
+        "shape",
+        kind,
+        "one of sphere, box, cylinder, ellipsoid, mesh",
+    )?;
     let keys: &[&str] = match kind.as_str() {
+        "mesh" => &["shape", "mesh", "scale"],
         "sphere" => &["shape", "radius_mm"],
         "box" | "ellipsoid" => &["shape", "half_extents_mm"],
         "cylinder" => &["shape", "radius_mm", "half_length_mm"],
@@ -361,7 +376,7 @@ fn read_shape(object: &TableReader) -> Result<Shape, PresetError> {
             return Err(object.error(
                 "shape",
                 format!(
-                    "unknown shape `{other}`; expected one of sphere, box, cylinder, ellipsoid"
+                    "unknown shape `{other}`; expected one of sphere, box, cylinder, ellipsoid, mesh"
                 ),
             ));
         }
@@ -394,6 +409,28 @@ fn read_shape(object: &TableReader) -> Result<Shape, PresetError> {
         Ok(h)
     };
     Ok(match kind.as_str() {
+        "mesh" => {
+            let file = object.string("mesh")?;
+            let file = object.required(
+                "mesh",
+                file,
+                "a .obj or .stl file, relative to the preset file (or bundled:NAME)",
+            )?;
+            let scale = object.positive("scale")?.unwrap_or(1.0);
+            object.within_range("scale", scale)?;
+            let preset_dir = match origin.strip_prefix("bundled:") {
+                Some(_) => None,
+                None => Some(
+                    Path::new(origin)
+                        .parent()
+                        .map(Path::to_path_buf)
+                        .unwrap_or_default(),
+                ),
+            };
+            let mesh = crate::model::Mesh::load(&file, preset_dir.as_deref(), scale)
+                .map_err(|e| object.error("mesh", e.to_string()))?;
+            Shape::Mesh(std::sync::Arc::new(mesh))
+        }
         "sphere" => Shape::Sphere {
             radius_mm: radius()?,
         },

@@ -252,6 +252,7 @@ pub fn accepted_range(key: &str) -> (f64, f64) {
         "max_speed_mm_s" => (1e-6, 1e6),
         "normal_force_n" => (1e-6, 1e6),
         "friction" => (1e-6, 1e3),
+        "scale" => (1e-6, 1e6),
         _ => (f64::MIN_POSITIVE, f64::MAX),
     }
 }

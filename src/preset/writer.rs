@@ -17,14 +17,22 @@ fn vec3(v: DVec3) -> Value {
 fn object_table(shape: &Shape) -> Table {
     let mut t = Table::new();
     t.insert("shape".into(), Value::String(shape.kind_name().into()));
-    match *shape {
-        Shape::Sphere { radius_mm } => {
+    match shape {
+        Shape::Mesh(mesh) => {
+            // A file by its resolved path (the saved preset may live elsewhere); a
+            // bundled mesh as `bundled:NAME`.
+            t.insert("mesh".into(), Value::String(mesh.source.to_string()));
+            if mesh.scale != 1.0 {
+                t.insert("scale".into(), Value::Float(mesh.scale));
+            }
+        }
+        &Shape::Sphere { radius_mm } => {
             t.insert("radius_mm".into(), Value::Float(radius_mm));
         }
-        Shape::Box { half_extents_mm } | Shape::Ellipsoid { half_extents_mm } => {
+        &Shape::Box { half_extents_mm } | &Shape::Ellipsoid { half_extents_mm } => {
             t.insert("half_extents_mm".into(), vec3(half_extents_mm));
         }
-        Shape::Cylinder {
+        &Shape::Cylinder {
             radius_mm,
             half_length_mm,
         } => {

@@ -29,8 +29,8 @@ pub enum SetupError {
         label: String,
         /// Direction in this setup.
         direction: String,
-        /// The geometry error.
-        source: LayoutError,
+        /// The geometry error (boxed: it is rare and large).
+        source: Box<LayoutError>,
     },
 }
 
@@ -188,14 +188,15 @@ impl SetupSpace {
         }
         let tilt_deg = rings.iter().map(|r| r.tilt_deg).collect();
         let directions: Vec<DVec3> = rings.iter().map(|r| r.direction).collect();
-        let layout = Layout::new(self.base.shape, rings, self.base.contact).map_err(|source| {
-            SetupError::Geometry {
-                setup: index,
-                label: self.labels[source.ring].clone(),
-                direction: fmt_vec(directions[source.ring]),
-                source,
-            }
-        })?;
+        let layout =
+            Layout::new(self.base.shape.clone(), rings, self.base.contact).map_err(|source| {
+                SetupError::Geometry {
+                    setup: index,
+                    label: self.labels[source.ring].clone(),
+                    direction: fmt_vec(directions[source.ring]),
+                    source: Box::new(source),
+                }
+            })?;
         Ok(Setup {
             index,
             tilt_deg,

@@ -54,9 +54,10 @@ fn vec3_editor_ui(ui: &mut Ui, id: &str, v: &mut DVec3, speed: f64, tip: &str) -
 /// The size a shape change keeps (mm): a sphere's radius, a cylinder's radius, the mean
 /// half extent of a box or an ellipsoid.
 fn typical_size_mm(shape: &Shape) -> f64 {
-    match *shape {
-        Shape::Sphere { radius_mm } | Shape::Cylinder { radius_mm, .. } => radius_mm,
-        Shape::Box { half_extents_mm } | Shape::Ellipsoid { half_extents_mm } => {
+    match shape {
+        Shape::Mesh(mesh) => mesh.bounding_radius_mm,
+        &Shape::Sphere { radius_mm } | &Shape::Cylinder { radius_mm, .. } => radius_mm,
+        &Shape::Box { half_extents_mm } | &Shape::Ellipsoid { half_extents_mm } => {
             half_extents_mm.element_sum() / 3.0
         }
     }
@@ -68,7 +69,7 @@ pub fn controls_ui(
     _fields: &mut ControlsState,
     state: &mut ViewState,
 ) -> Result<bool, ExplorerError> {
-    let mut shape = state.preset.layout.shape;
+    let mut shape = state.preset.layout.shape.clone();
     let mut rings = state.preset.layout.rings.clone();
     let mut layout_changed = false;
 
@@ -135,6 +136,19 @@ pub fn controls_ui(
                 *half_extents_mm = h.max(DVec3::splat(1.0));
                 layout_changed = true;
             }
+        }
+        Shape::Mesh(mesh) => {
+            ui.label(format!(
+                "{} triangles, {} edges, scale {}",
+                mesh.triangles.len(),
+                mesh.sharp_edges_mm.len(),
+                mesh.scale
+            ))
+            .on_hover_text(format!(
+                "A closed triangle mesh read from {} (its coordinates times the scale, in mm); \
+                 edit the file to change it",
+                mesh.source
+            ));
         }
         Shape::Cylinder {
             radius_mm,

@@ -71,7 +71,7 @@ pub fn scene_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) -> Result<bool, 
                     let mut rings = state.preset.layout.rings.clone();
                     rings[ring].direction = hit.normalize();
                     moved = state
-                        .rebuild_layout(state.preset.layout.shape, rings)
+                        .rebuild_layout(state.preset.layout.shape.clone(), rings)
                         .map(|()| true);
                 }
             }
@@ -399,7 +399,10 @@ pub fn surface_under(
 ) -> Option<DVec3> {
     let (start, dir) = projection.ray(pointer, extent);
     let inside = |p: DVec3| {
-        p.length() < 1e-9 || p.length() < shape.ray_cast_turned(p, orientation).point_mm.length()
+        p.length() < 1e-9
+            || shape
+                .ray_cast_turned(p, orientation)
+                .is_some_and(|hit| p.length() < hit.point_mm.length())
     };
     let steps = 256;
     let step = 2.0 * extent / f64::from(steps);

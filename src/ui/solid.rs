@@ -80,15 +80,21 @@ impl Solids {
 
     /// Adds the object `shape` (centred at the origin, in its preset pose).
     pub fn add_shape(&mut self, shape: &Shape, colour: Color32) {
-        match *shape {
-            Shape::Sphere { radius_mm } => {
+        match shape {
+            Shape::Mesh(mesh) => {
+                // Flat faces: each triangle with its own normal at all three corners.
+                for (t, &normal) in mesh.triangles.iter().zip(&mesh.normals) {
+                    self.push(t.map(|i| mesh.vertices_mm[i as usize]), [normal; 3], colour);
+                }
+            }
+            &Shape::Sphere { radius_mm } => {
                 self.add_ellipsoid(DVec3::ZERO, DVec3::splat(radius_mm), colour);
             }
-            Shape::Ellipsoid { half_extents_mm } => {
+            &Shape::Ellipsoid { half_extents_mm } => {
                 self.add_ellipsoid(DVec3::ZERO, half_extents_mm, colour);
             }
-            Shape::Box { half_extents_mm } => self.add_box(half_extents_mm, colour),
-            Shape::Cylinder {
+            &Shape::Box { half_extents_mm } => self.add_box(half_extents_mm, colour),
+            &Shape::Cylinder {
                 radius_mm,
                 half_length_mm,
             } => self.add_cylinder(

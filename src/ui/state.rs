@@ -444,14 +444,15 @@ impl ViewState {
 
 /// Radius of the smallest origin-centred ball that holds `shape` (mm).
 pub fn bounding_radius_mm(shape: &Shape) -> f64 {
-    match *shape {
-        Shape::Sphere { radius_mm } => radius_mm,
-        Shape::Box { half_extents_mm } => half_extents_mm.length(),
-        Shape::Cylinder {
+    match shape {
+        Shape::Mesh(mesh) => mesh.bounding_radius_mm,
+        &Shape::Sphere { radius_mm } => radius_mm,
+        &Shape::Box { half_extents_mm } => half_extents_mm.length(),
+        &Shape::Cylinder {
             radius_mm,
             half_length_mm,
         } => radius_mm.hypot(half_length_mm),
-        Shape::Ellipsoid { half_extents_mm } => half_extents_mm.max_element(),
+        &Shape::Ellipsoid { half_extents_mm } => half_extents_mm.max_element(),
     }
 }
 
@@ -492,7 +493,7 @@ pub enum ExplorerError {
         label: String,
         /// The underlying error.
         #[source]
-        source: crate::model::ring::ParallelFingerAxis,
+        source: crate::model::RingGeometryError,
     },
     /// The selected setup has no detours yet.
     #[error("no detours for this setup yet")]

@@ -94,7 +94,7 @@ pub fn random_layout(
                     .map_or(10.0, |(lo, hi)| rng.range(lo, hi)),
             })
             .collect();
-        if let Ok(layout) = Layout::new(shape, rings, contact) {
+        if let Ok(layout) = Layout::new(shape.clone(), rings, contact) {
             return layout;
         }
     }
