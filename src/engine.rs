@@ -8,12 +8,15 @@ use crate::gpu::detour::DetourKernel;
 use crate::gpu::sweep::{BatchRun, SweepKernels};
 use crate::gpu::{GpuContext, GpuError};
 use crate::preset::{DetourConfig, DirectionVariation, Preset, TiltSweep};
+use crate::sweep::coverage::{BatchInput, BatchOutput};
 use crate::sweep::cpu::batch::run_batch_cpu_until;
 use crate::sweep::cpu::detour::{solve_detours_cpu, solve_detours_cpu_until};
 use crate::sweep::detour::{
     CostWeights, DetourField, DetourProblem, DetourSetup, DetourStats, ReachableAxis, So3Grid,
     detour_map, detour_stats,
 };
+use crate::sweep::kernel_types::gpu_setup_data;
+use crate::sweep::orientations::OrientationReach;
 use crate::sweep::schedule::{PlanError, SetupResult, SweepSchedule};
 
 /// Which backend the user asked for.
@@ -153,6 +156,53 @@ impl Backend {
         }
     }
 
+    /// Runs one batch of setups: the solve kernel and the metric stage on the GPU, or the
+    /// CPU twin on a scoped thread. `progress(n)` gets the solves of this batch done so far;
+    /// `None` when `cancel` was set.
+    pub fn run_batch(
+        &self,
+        input: &BatchInput,
+        cancel: &AtomicBool,
+        progress: &mut dyn FnMut(u64),
+    ) -> Result<Option<BatchOutput>, EngineError> {
+        match self {
+            Backend::Gpu { ctx, kernels, .. } => {
+                let mut done = 0u64;
+                let mut report = |n: u64| {
+                    done += n;
+                    progress(done);
+                };
+                Ok(match kernels.run_batch(ctx, input, cancel, &mut report)? {
+                    BatchRun::Done(output) => Some(*output),
+                    BatchRun::Cancelled => None,
+                })
+            }
+            Backend::Cpu { .. } => {
+                // The batch runs on a scoped thread; this one reports its solves as they
+                // come (a batch can take many seconds on the CPU).
+                let solved = AtomicU64::new(0);
+                std::thread::scope(|scope| {
+                    let (sender, finished) = std::sync::mpsc::channel();
+                    let solved = &solved;
+                    scope.spawn(move || {
+                        let _ = sender.send(run_batch_cpu_until(input, cancel, solved));
+                    });
+                    loop {
+                        match finished.recv_timeout(CPU_PROGRESS_INTERVAL) {
+                            Ok(output) => break Ok(output),
+                            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                                progress(solved.load(Ordering::Relaxed));
+                            }
+                            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                                break Err(EngineError::CpuWorker);
+                            }
+                        }
+                    }
+                })
+            }
+        }
+    }
+
     /// The adapter, or the CPU description.
     pub fn adapter(&self) -> String {
         match self {
@@ -197,56 +247,24 @@ pub fn run_sweep(
         }
         let count = (plan.setups.end - first).min(u64::from(plan.batch_setups)) as u32;
         let (setups, input) = plan.batch(first, count)?;
-        let output = match backend {
-            Backend::Gpu { ctx, kernels, .. } => {
-                let mut report = |n: u64| {
-                    done += n;
-                    progress(done, total.max(done));
-                };
-                match kernels.run_batch(ctx, &input, cancel, &mut report)? {
-                    BatchRun::Done(output) => *output,
-                    BatchRun::Cancelled => return Ok(SweepStatus::Cancelled),
-                }
-            }
-            Backend::Cpu { .. } => {
-                // The batch runs on a scoped thread; this one reports its solves as they
-                // come (a batch can take many seconds on the CPU).
-                let solved = AtomicU64::new(0);
-                let output = std::thread::scope(|scope| {
-                    let (sender, finished) = std::sync::mpsc::channel();
-                    let (input, solved) = (&input, &solved);
-                    scope.spawn(move || {
-                        let _ = sender.send(run_batch_cpu_until(input, cancel, solved));
-                    });
-                    loop {
-                        match finished.recv_timeout(CPU_PROGRESS_INTERVAL) {
-                            Ok(output) => break Ok(output),
-                            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
-                                let now = done + solved.load(Ordering::Relaxed);
-                                progress(now, total.max(now));
-                            }
-                            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
-                                break Err(EngineError::CpuWorker);
-                            }
-                        }
-                    }
-                });
-                let Some(output) = output? else {
-                    return Ok(SweepStatus::Cancelled);
-                };
-                done += if output.refinement.is_empty() {
-                    u64::from(count) * u64::from(plan.samples_per_setup)
-                } else {
-                    output
-                        .refinement
-                        .iter()
-                        .map(|r| u64::from(r.speed_samples_used))
-                        .sum()
-                };
-                progress(done, total.max(done));
-                output
-            }
+        let before = done;
+        let Some(output) = backend.run_batch(&input, cancel, &mut |n| {
+            progress(before + n, total.max(before + n));
+        })?
+        else {
+            return Ok(SweepStatus::Cancelled);
         };
+        done = before
+            + if output.refinement.is_empty() {
+                u64::from(count) * u64::from(plan.samples_per_setup)
+            } else {
+                output
+                    .refinement
+                    .iter()
+                    .map(|r| u64::from(r.speed_samples_used))
+                    .sum()
+            };
+        progress(done, total.max(done));
         for result in plan.results(setups, &output) {
             on_setup(result).map_err(EngineError::Sink)?;
         }
@@ -374,6 +392,191 @@ fn nothing_reachable(axes: Vec<ReachableAxis>, config: &DetourConfig) -> DetourO
         map_90: vec![f32::NAN; pixels],
         map_180: vec![f32::NAN; pixels],
     }
+}
+
+/// The per-orientation reachability of the preset's own layout (MODEL.md §5,
+/// `sweep::orientations`): for every active cell of the `[detour]` SO(3) grid, the contacts
+/// re-found on the object turned by the cell's rotation and the grasp checked (CPU), then
+/// the turned layouts of the usable cells solved at every speed sample on `backend`, in
+/// batches, each cell's coverage map binned at the action pixels (`[detour] axis_nside`,
+/// no refinement, the metric stage on the coarsest target grid). `None` when `cancel` was
+/// set.
+pub fn orientation_reach(
+    preset: &Preset,
+    backend: &Backend,
+    cancel: &AtomicBool,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<Option<OrientationReach>, EngineError> {
+    use rayon::prelude::*;
+    let (own, schedule) = orientation_schedule(preset)?;
+    let grid = So3Grid::new(preset.detour.grid_deg);
+    let mut sources = OrientationReach::sources(grid);
+    if !preset.layout.contacts_move() {
+        // A sphere's contacts stay put: every orientation has the preset pose's map.
+        let c = (grid.n - 1) / 2;
+        let identity = c + grid.n * (c + grid.n * c);
+        for s in sources.iter_mut().filter(|s| s.is_some()) {
+            *s = Some(identity);
+        }
+    }
+    let started = Instant::now();
+    // With an edge margin no contact may cross an edge, so a plan from the preset pose
+    // only reaches orientations where every ring touches the piece of the surface it
+    // touches there (its face on a polyhedron); the rest are walls. Walls on cells, not
+    // only on steps: the value iteration interpolates between cells, and a wall as thin
+    // as an edge's band would leak.
+    let rule = crate::sweep::orientations::GraspRule::new(&preset.layout, preset.grasp);
+    let cells: Vec<(bool, Option<crate::model::Layout>)> = (0..grid.cell_count())
+        .into_par_iter()
+        .map(|i| {
+            if sources[i] != Some(i as u32) {
+                return (sources[i].is_some(), None);
+            }
+            let q = glam::DQuat::from_scaled_axis(grid.rotation_vector(i).as_dvec3());
+            let holds = rule.holds(&preset.layout, q);
+            (true, holds.then(|| preset.layout.turned(q).ok()).flatten())
+        })
+        .collect();
+    let actions = schedule.pixel_count() as usize;
+    // The last step into every usable cell about every action axis: from where it
+    // starts, can every ring hold the object, and does each stay on its piece of the
+    // surface?
+    let centres = crate::healpix::pixel_centres(preset.detour.axis_nside);
+    let delta = f64::from(grid.spacing_rad);
+    let blocked: Vec<bool> = (0..cells.len())
+        .into_par_iter()
+        .flat_map_iter(|i| {
+            let q = glam::DQuat::from_scaled_axis(grid.rotation_vector(i).as_dvec3());
+            let open = cells[i].1.is_some();
+            let (centres, rule) = (&centres, &rule);
+            (0..actions).map(move |a| {
+                !open
+                    || !rule.holds(
+                        &preset.layout,
+                        glam::DQuat::from_scaled_axis(-centres[a] * delta) * q,
+                    )
+            })
+        })
+        .collect();
+    let contacts_s = started.elapsed().as_secs_f64();
+    let mut reach = OrientationReach {
+        grid,
+        axis_nside: preset.detour.axis_nside,
+        active: cells.iter().map(|c| c.0).collect(),
+        usable: (0..cells.len())
+            .map(|i| sources[i].is_some_and(|j| cells[j as usize].1.is_some()))
+            .collect(),
+        source: sources
+            .iter()
+            .enumerate()
+            .map(|(i, s)| s.unwrap_or(i as u32))
+            .collect(),
+        speed_rad_s: vec![0.0; grid.cell_count() * actions],
+        winner: vec![0; grid.cell_count() * actions],
+        blocked,
+        solves: 0,
+        solve_s: 0.0,
+        contacts_s,
+    };
+    let usable: Vec<usize> = (0..cells.len()).filter(|&i| cells[i].1.is_some()).collect();
+    let total = usable.len() as u64 * u64::from(schedule.samples_per_setup);
+    let started = Instant::now();
+    progress(0, total);
+    for chunk in usable.chunks(schedule.batch_setups.max(1) as usize) {
+        let mut input = BatchInput {
+            params: schedule.params(chunk.len() as u32),
+            setups: Vec::new(),
+            samples: Vec::new(),
+            max_speeds_mm_s: Vec::new(),
+            cover: schedule.cover.clone(),
+            refine: crate::sweep::coverage::RefineRule::NONE,
+        };
+        for &cell in chunk {
+            let Some(layout) = &cells[cell].1 else {
+                continue;
+            };
+            let (mut record, samples, speeds) =
+                gpu_setup_data(layout, cell as u32, own.coverage.stall_rel);
+            record.sample_start = input.samples.len() as u32;
+            record.ring_start = input.max_speeds_mm_s.len() as u32;
+            input.setups.push(record);
+            input.samples.extend(samples);
+            input.max_speeds_mm_s.extend(speeds);
+        }
+        let before = reach.solves;
+        let Some(output) = backend.run_batch(&input, cancel, &mut |n| {
+            progress((before + n).min(total), total)
+        })?
+        else {
+            return Ok(None);
+        };
+        for (k, &cell) in chunk.iter().enumerate() {
+            let from = k * actions;
+            for a in 0..actions {
+                reach.speed_rad_s[cell * actions + a] =
+                    f32::from_bits(output.map_speed_bits[from + a]);
+                reach.winner[cell * actions + a] = output.map_winner[from + a];
+            }
+        }
+        reach.solves += chunk.len() as u64 * u64::from(schedule.samples_per_setup);
+        progress(reach.solves, total);
+    }
+    reach.solve_s = started.elapsed().as_secs_f64();
+    // The margin cells take the maps of the inside cells of their rotations.
+    for i in 0..cells.len() {
+        let j = reach.source[i] as usize;
+        if j != i && reach.active[i] {
+            for a in 0..actions {
+                reach.speed_rad_s[i * actions + a] = reach.speed_rad_s[j * actions + a];
+                reach.winner[i * actions + a] = reach.winner[j * actions + a];
+                reach.blocked[i * actions + a] = reach.blocked[j * actions + a];
+            }
+        }
+    }
+    Ok(Some(reach))
+}
+
+/// The preset's own setup as the per-orientation reachability sweeps it: coverage binned
+/// at the action pixels, `[detour] orientation_samples` speed samples, no refinement, the
+/// coarsest target grid; and its schedule.
+fn orientation_schedule(preset: &Preset) -> Result<(Preset, SweepSchedule), PlanError> {
+    let mut own = own_setup_preset(preset);
+    own.coverage.nside = preset.detour.axis_nside;
+    own.coverage.target_nside = 1;
+    own.coverage.refine_levels = 0;
+    own.sweep.speed_samples = preset.detour.orientation_samples;
+    let schedule = own.sweep_schedule(preset.equilibrium)?;
+    Ok((own, schedule))
+}
+
+/// The belt speeds (mm/s, per ring, signed) of sample `winner` (coded as
+/// `SetupResult::map_winner`) for the preset's layout turned to cell `cell` of `reach`.
+pub fn orientation_speeds(
+    preset: &Preset,
+    reach: &OrientationReach,
+    cell: usize,
+    winner: u32,
+) -> Vec<f64> {
+    let Ok((own, schedule)) = orientation_schedule(preset) else {
+        return vec![0.0; preset.layout.rings.len()];
+    };
+    let layout = preset
+        .layout
+        .turned(reach.rotation(cell))
+        .unwrap_or_else(|_| preset.layout.clone());
+    let (setup, _, max_speeds) = gpu_setup_data(&layout, cell as u32, own.coverage.stall_rel);
+    let sample = winner.saturating_sub(1) / 2;
+    let sign = if winner > 0 && (winner - 1) % 2 == 1 {
+        -1.0
+    } else {
+        1.0
+    };
+    let speeds =
+        crate::sweep::cpu::solve::speed_vector(&schedule.params(1), &setup, &max_speeds, sample);
+    speeds[..layout.rings.len()]
+        .iter()
+        .map(|s| f64::from(*s) * sign)
+        .collect()
 }
 
 /// `preset` with its `[sweep]` variation removed: one setup, its own tilts and directions.

@@ -204,6 +204,17 @@ fn strict_plans_fail_when_they_cannot_land() {
 /// classical Runge–Kutta (RK4) on Ṙ = [ω(R, s)]× R in steps of at most `step_deg`, ω the
 /// f64 solve on the layout turned by R (an integrator of its own, not the plan's).
 fn replayed_turning(preset: &Preset, plan: &serde_json::Value, step_deg: f64) -> DQuat {
+    replay_rk4(preset, plan, step_deg, &mut |_| {})
+}
+
+/// The RK4 replay of [`replayed_turning`], calling `visit` with every orientation it steps
+/// to.
+fn replay_rk4(
+    preset: &Preset,
+    plan: &serde_json::Value,
+    step_deg: f64,
+    visit: &mut dyn FnMut(DQuat),
+) -> DQuat {
     let settings = SolverSettings::default();
     let omega = |speeds: &[f64], r: DQuat| {
         let layout = preset.layout.turned(r).unwrap();
@@ -227,38 +238,78 @@ fn replayed_turning(preset: &Preset, plan: &serde_json::Value, step_deg: f64) ->
             let k3 = derivative(&speeds, q + k2 * (0.5 * h));
             let k4 = derivative(&speeds, q + k3 * h);
             q = (q + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)).normalize();
+            visit(q);
         }
     }
     q
 }
 
-/// The cube: a 50 mm cube held by three rings 120° apart with 18 mm belt patches
-/// (three-rings-sphere with the sphere replaced). Its contacts move as it turns; the plan
-/// for 90° about z, replayed here with the contacts re-found at every RK4 step (0.25°),
-/// lands within the grid resolution, and the plan's own final_error_deg is that replay.
+/// The cube (three-rings-sphere's hand on a 50 mm cube, 90° about z). Its contacts
+/// must cross the cube's edges to get there (every ring's ray ends on another face), so
+/// with the default 1 mm edge margin `plan` refuses it, naming the rings; with fingers
+/// allowed to roll over edges (`edge_margin_mm = 0`) the plan of the per-orientation
+/// value iteration, refined, lands when replayed here by an independent integration (RK4,
+/// contacts re-found at every stage) within the grid resolution, as it reports. A turn the
+/// cube can make without crossing an edge is planned with the default margin and every
+/// ring holds the cube all along the independent replay.
 #[test]
 fn a_cube_plan_lands_when_replayed_with_the_contacts_re_found() {
     let dir = temp_dir("cube");
-    let text = Preset::bundled("three-rings-sphere")
-        .unwrap()
-        .text
-        .replace("shape = \"sphere\"", "shape = \"box\"")
-        .replace("radius_mm = 30.0", "half_extents_mm = [25.0, 25.0, 25.0]");
-    let path = dir.join("cube.toml");
-    std::fs::write(&path, &text).unwrap();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("presets/cube-three-rings.toml");
+    let refused = Command::new(env!("CARGO_BIN_EXE_ringsweep"))
+        .current_dir(&dir)
+        .env("XDG_RUNTIME_DIR", &dir)
+        .args(["plan", path.to_str().unwrap(), "--target", "0,0,1,90"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(!refused.status.success(), "{stderr}");
+    for ring in ["thumb", "index", "middle"] {
+        assert!(
+            stderr.contains(&format!("ring `{ring}` touches another face")),
+            "{stderr}"
+        );
+    }
+    assert!(stderr.contains("edge_margin_mm = 1"), "{stderr}");
+
+    // A 12° turn about z keeps every contact on its face (each is at least 15° from an
+    // edge): planned with the default margin, every grasp usable along the replay.
     let preset = Preset::load(&path).unwrap();
+    let small = plan(&dir, &path, "0,0,1,12").expect("a 12 deg turn of the cube");
+    assert_eq!(small["grasp_usable_throughout"], true, "{small}");
+    assert!(
+        small["per_orientation"]["usable_fraction"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
+    let small_target = DQuat::from_axis_angle(glam::DVec3::Z, 12f64.to_radians());
+    let (reached, holds) = replayed_turning_holding(&preset, &small, 0.25);
+    assert!(
+        angle_deg(reached * small_target.inverse()) <= 0.5,
+        "{small}"
+    );
+    assert!(holds, "a ring lets go along the independent replay");
+
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("[object]", "[grasp]\nedge_margin_mm = 0.0\n\n[object]");
+    let rolling = dir.join("cube-rolling.toml");
+    std::fs::write(&rolling, &text).unwrap();
+    let preset = Preset::load(&rolling).unwrap();
     assert!(preset.layout.contacts_move());
     let target_axis = glam::DVec3::Z;
     let target = DQuat::from_axis_angle(target_axis, 90f64.to_radians());
-    let report = plan(&dir, &path, "0,0,1,90").expect("the cube plan");
+    let report = plan(&dir, &rolling, "0,0,1,90").expect("the cube plan");
     assert_eq!(report["contacts_move"], true);
-    // Whether the rings can hold the cube all along is reported, place by place.
-    let unusable = report["grasp_unusable"].as_array().unwrap();
+    let per_orientation = &report["per_orientation"];
     assert_eq!(
-        report["grasp_usable_throughout"].as_bool().unwrap(),
-        unusable.is_empty()
+        per_orientation["usable_fraction"].as_f64(),
+        Some(1.0),
+        "{report}"
     );
-    eprintln!("grasp problems along the cube plan: {unusable:?}");
+    assert!(per_orientation["solves"].as_u64().unwrap() > 1_000_000);
+    assert_eq!(report["grasp_usable_throughout"], true);
     let reached = replayed_turning(&preset, &report, 0.25);
     let error = angle_deg(reached * target.inverse());
     let reported = report["final_error_deg"].as_f64().unwrap();
@@ -279,6 +330,31 @@ fn a_cube_plan_lands_when_replayed_with_the_contacts_re_found() {
         frozen > 1.0,
         "held contacts land too ({frozen} deg): the test would not tell"
     );
+}
+
+/// [`replayed_turning`], and whether every ring holds the object (the preset's grasp
+/// limits, on the face it starts on) at every step of the replay.
+fn replayed_turning_holding(
+    preset: &Preset,
+    plan: &serde_json::Value,
+    step_deg: f64,
+) -> (DQuat, bool) {
+    let start: Vec<_> = preset
+        .layout
+        .grasps(DQuat::IDENTITY, &preset.grasp)
+        .iter()
+        .map(|g| g.face)
+        .collect();
+    let mut holds = true;
+    let reached = replay_rk4(preset, plan, step_deg, &mut |q| {
+        holds &= preset
+            .layout
+            .grasps(q, &preset.grasp)
+            .iter()
+            .zip(&start)
+            .all(|(g, face)| g.usable() && g.face == *face);
+    });
+    (reached, holds)
 }
 
 /// `plan --tour all` on three rings (the paper's lettered-sphere experiment): every face

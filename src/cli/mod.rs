@@ -11,6 +11,7 @@ mod merge;
 mod models;
 mod plan;
 mod progress;
+mod reach;
 mod render;
 mod solve;
 mod study;
@@ -63,6 +64,9 @@ enum Command {
     Bench(bench::BenchArgs),
     /// The best plan found to turn the object about a hand-frame axis, with belt commands.
     Plan(plan::PlanArgs),
+    /// Which axes the rings reach at every orientation of the object (contacts re-found
+    /// as it turns), with usable, full-rank and detour statistics and the time it took.
+    Reach(reach::ReachArgs),
     /// The fastest belt speeds that turn the object about a hand-frame axis.
     #[command(name = "command")]
     Inverse(command::CommandArgs),
@@ -91,6 +95,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Merge(args) => merge::run(&args),
         Command::Bench(args) => bench::run(&args),
         Command::Plan(args) => plan::run(&args),
+        Command::Reach(args) => reach::run(&args),
         Command::Inverse(args) => command::run(&args),
         Command::Study(args) => study::run(&args),
         Command::Compare(args) => compare::run(&args),

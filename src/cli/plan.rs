@@ -9,11 +9,17 @@ use serde::Serialize;
 use std::sync::atomic::AtomicBool;
 
 use ringsweep::engine::{
-    Backend, BackendChoice, DetourActions, detour_field_until, sweep_own_setup,
+    Backend, BackendChoice, DetourActions, detour_field_until, orientation_reach,
+    orientation_speeds, sweep_own_setup,
 };
 use ringsweep::model::equilibrium::{SolverSettings, solve_dissipation};
 use ringsweep::preset::{Preset, fmt_vec};
-use ringsweep::sweep::detour::{AxisChoice, CostWeights, DetourCost, PlanSegment, extract_plan};
+use ringsweep::sweep::detour::{
+    AxisChoice, CostWeights, DetourCost, DetourField, PlanSegment, extract_plan,
+};
+use ringsweep::sweep::orientations::{
+    self, OrientationProblem, OrientationReach, OrientationStats,
+};
 use ringsweep::sweep::refine::{
     PlanModel, RefineSettings, TurningLayout, refine_plan_on, replay_energy_on, replay_on,
     rotation_angle_deg, visit_path,
@@ -115,6 +121,10 @@ struct PlanReport {
     refinement_ms: f64,
     grid_deg: f64,
     value_iteration_sweeps: u32,
+    /// When the contacts move (time cost): the per-orientation reachability the value
+    /// iteration used.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    per_orientation: Option<PerOrientationReport>,
     backend: String,
     /// Segments (1-based) whose belt speeds have no unique equilibrium (equally good axes
     /// more than 0.5° apart): the plan relies on the middle of that set.
@@ -126,6 +136,38 @@ struct PlanReport {
     grasp_usable_throughout: bool,
     /// Where it cannot: per segment (1-based) and ring, the first problem met.
     grasp_unusable: Vec<UnusableGrasp>,
+}
+
+/// The per-orientation reachability behind a plan (MODEL.md §5).
+#[derive(Debug, Clone, Serialize)]
+pub struct PerOrientationReport {
+    #[serde(flatten)]
+    stats: OrientationStats,
+    /// SO(3) cells computed (those an interpolation can read).
+    cells: usize,
+    /// HEALPix nside of the action pixels.
+    axis_nside: u32,
+    /// Equilibrium solves (usable cells × speed samples) and their time on the backend.
+    solves: u64,
+    solve_s: f64,
+    solves_per_s: f64,
+    /// Time to re-find the contacts and check the grasp at every cell (CPU).
+    contacts_s: f64,
+}
+
+impl PerOrientationReport {
+    /// The report of `reach`.
+    pub fn of(reach: &OrientationReach) -> Self {
+        Self {
+            stats: reach.stats(),
+            cells: reach.active.iter().filter(|a| **a).count(),
+            axis_nside: reach.axis_nside,
+            solves: reach.solves,
+            solve_s: reach.solve_s,
+            solves_per_s: reach.solves as f64 / reach.solve_s.max(1e-9),
+            contacts_s: reach.contacts_s,
+        }
+    }
 }
 
 /// A ring that cannot hold the object somewhere along a plan segment.
@@ -192,9 +234,34 @@ struct Planner<'a> {
     axis: DVec3,
     angle_deg: f64,
     tolerance_deg: f64,
+    /// The per-orientation reachability and value function (computed once, for the
+    /// time cost, when the contacts move).
+    orientation: std::cell::OnceCell<(OrientationReach, OrientationProblem, DetourField)>,
 }
 
 impl Planner<'_> {
+    /// The per-orientation reachability of the preset, its value-iteration problem under
+    /// `cost` and the converged field (computed on the first call).
+    fn per_orientation(
+        &self,
+        cost: CostWeights,
+    ) -> anyhow::Result<&(OrientationReach, OrientationProblem, DetourField)> {
+        if let Some(done) = self.orientation.get() {
+            return Ok(done);
+        }
+        let never = AtomicBool::new(false);
+        let reach = orientation_reach(self.preset, self.backend, &never, &mut |_, _| {})?
+            .context("the per-orientation reachability was cancelled")?;
+        let Some(problem) = OrientationProblem::new(&reach, cost) else {
+            bail!(
+                "preset {}: no rotation is reachable from the preset pose (a ring cannot hold the object there, or every speed sample stalls)",
+                self.preset.name
+            );
+        };
+        let field = problem.solve(self.preset.detour.max_sweeps);
+        Ok(self.orientation.get_or_init(|| (reach, problem, field)))
+    }
+
     /// The scales of the Pareto costs: the fastest speed (rad/s) and the least positive
     /// energy per radian (mJ/rad) among the map's actions.
     fn pareto_scales(&self) -> ParetoScales {
@@ -217,52 +284,84 @@ impl Planner<'_> {
     /// the f64 model, and the replay of orientation and energy.
     fn plan(&self, cost_name: &str, cost: CostWeights) -> anyhow::Result<PlanReport> {
         let config = self.preset.detour;
-        let never = AtomicBool::new(false);
-        let Some(DetourActions { axes, field }) = detour_field_until(
-            &self.plan,
-            self.backend,
-            &self.result,
-            &config,
-            cost,
-            &never,
-        )?
-        else {
-            bail!("the value iteration was cancelled");
-        };
         let preset = self.preset;
         let (axis, angle_deg) = (self.axis, self.angle_deg);
         let turn_deg = reduced_angle_deg(angle_deg);
         let target = DQuat::from_axis_angle(axis, turn_deg.to_radians());
-        let Some(field) = &field else {
-            bail!(
-                "no rotation is reachable with preset {}: every speed sample stalls",
-                preset.name
-            );
-        };
-        // Near a half turn the rotation sits on the edge of the grid of rotation vectors,
-        // which may hold only one of its two equal forms (about the axis or its opposite)
-        // or neither: then the grid plans a slightly smaller turn (in quarter grid steps)
-        // and the refinement below lands the exact one.
-        let planned = if turn_deg == 0.0 {
-            Some(Vec::new())
-        } else {
-            let near_half_turn = 180.0 - turn_deg.abs() < config.grid_deg;
-            let shortfalls = if near_half_turn { 0..=4 } else { 0..=0 };
-            shortfalls
-                .flat_map(|k| {
-                    let angle = turn_deg.abs() - f64::from(k) * config.grid_deg / 4.0;
-                    let sign = turn_deg.signum();
-                    [axis * sign, -axis * sign]
-                        .map(|a| DQuat::from_axis_angle(a, angle.to_radians()))
+        // Grid targets: near a half turn the rotation sits on the edge of the grid of
+        // rotation vectors, which may hold only one of its two equal forms (about the
+        // axis or its opposite) or neither: then the grid plans a slightly smaller turn
+        // (in quarter grid steps) and the refinement below lands the exact one.
+        let near_half_turn = 180.0 - turn_deg.abs() < config.grid_deg;
+        let shortfalls = if near_half_turn { 0..=4 } else { 0..=0 };
+        let grid_targets: Vec<DQuat> = shortfalls
+            .flat_map(|k| {
+                let angle = turn_deg.abs() - f64::from(k) * config.grid_deg / 4.0;
+                let sign = turn_deg.signum();
+                [axis * sign, -axis * sign].map(|a| DQuat::from_axis_angle(a, angle.to_radians()))
+            })
+            .collect();
+        // When the contacts move and the cost is time, the value iteration uses the axes
+        // reachable at each orientation (sweep::orientations); otherwise the preset
+        // pose's coverage map at every orientation.
+        let per_orientation = preset.layout.contacts_move() && cost.per_mj == 0.0;
+        let (planned, fastest, value_iteration_sweeps, action_count) = if per_orientation {
+            let (reach, problem, field) = self.per_orientation(cost)?;
+            let rule = orientations::GraspRule::new(&preset.layout, preset.grasp);
+            let planned = if turn_deg == 0.0 {
+                Some(Vec::new())
+            } else {
+                grid_targets.iter().find_map(|&grid_target| {
+                    let holds = |q: DQuat| rule.holds(&preset.layout, q);
+                    orientations::descend(problem, reach, field, grid_target, &holds).map(|steps| {
+                        orientations::segments_of(&steps, reach, &|cell, winner| {
+                            orientation_speeds(preset, reach, cell, winner)
+                        })
+                    })
                 })
-                .find_map(|grid_target| extract_plan(field, &axes, cost, grid_target))
+            };
+            let fastest = f64::from(1.0 / problem.best_cost_per_rad);
+            (planned, fastest, field.sweeps, problem.axes.len())
+        } else {
+            let never = AtomicBool::new(false);
+            let Some(DetourActions { axes, field }) = detour_field_until(
+                &self.plan,
+                self.backend,
+                &self.result,
+                &config,
+                cost,
+                &never,
+            )?
+            else {
+                bail!("the value iteration was cancelled");
+            };
+            let Some(field) = &field else {
+                bail!(
+                    "no rotation is reachable with preset {}: every speed sample stalls",
+                    preset.name
+                );
+            };
+            let planned = if turn_deg == 0.0 {
+                Some(Vec::new())
+            } else {
+                grid_targets
+                    .iter()
+                    .find_map(|&grid_target| extract_plan(field, &axes, cost, grid_target))
+            };
+            let fastest = axes.iter().map(|a| a.speed_rad_s).fold(0.0, f64::max);
+            (planned, fastest, field.sweeps, axes.len())
         };
         let Some(grid_segments) = planned else {
             bail!(
-                "turning {angle_deg} deg about {} is unreachable with preset {} ({} reachable axis directions)",
+                "turning {angle_deg} deg about {} is unreachable with preset {} ({} reachable axis directions){}",
                 fmt_vec(axis),
                 preset.name,
-                axes.len()
+                action_count,
+                if per_orientation {
+                    why_no_usable_path(preset, target)
+                } else {
+                    String::new()
+                }
             );
         };
         // Refine against the f64 model until the replayed plan lands (docs/model.md).
@@ -296,7 +395,6 @@ impl Planner<'_> {
         let refinement_ms = started.elapsed().as_secs_f64() * 1e3;
         let grid_total_time_s: f64 = grid_segments.iter().map(|s| s.duration_s).sum();
         let segments = refined.segments;
-        let fastest = axes.iter().map(|a| a.speed_rad_s).fold(0.0, f64::max);
         let total_time_s: f64 = segments.iter().map(|s| s.duration_s).sum();
         let direct_time_s = turn_deg.to_radians().abs() / fastest;
         let reached = replay_on(&model, &segments)
@@ -364,7 +462,12 @@ impl Planner<'_> {
             refinement_steps: refined.steps,
             refinement_ms,
             grid_deg: config.grid_deg,
-            value_iteration_sweeps: field.sweeps,
+            value_iteration_sweeps,
+            per_orientation: self
+                .orientation
+                .get()
+                .filter(|_| per_orientation)
+                .map(|(reach, _, _)| PerOrientationReport::of(reach)),
             backend: self.backend.name().to_owned(),
             segments: segments
                 .into_iter()
@@ -389,6 +492,31 @@ impl Planner<'_> {
             grasp_usable_throughout: grasp_unusable.is_empty(),
             grasp_unusable,
         })
+    }
+}
+
+/// Why no plan through usable orientations reaches `target`: a ring that cannot hold the
+/// object there, or one that would have to cross an edge to get there.
+fn why_no_usable_path(preset: &Preset, target: DQuat) -> String {
+    let pose = preset.layout.grasps(DQuat::IDENTITY, &preset.grasp);
+    let at_target = preset.layout.grasps(target, &preset.grasp);
+    let margin = preset.grasp.edge_margin_mm;
+    let reasons: Vec<String> = preset
+        .labels
+        .iter()
+        .zip(pose.iter().zip(&at_target))
+        .filter_map(|(label, (start, end))| match end.problem {
+            Some(problem) => Some(format!("ring `{label}` cannot hold the object there ({problem})")),
+            None if margin > 0.0 && start.face != end.face => Some(format!(
+                "ring `{label}` touches another face there than at the preset pose, so its contact would cross an edge on the way, which [grasp] edge_margin_mm = {margin} forbids (0 lets the fingers roll over edges)"
+            )),
+            None => None,
+        })
+        .collect();
+    if reasons.is_empty() {
+        "; no chain of orientations where every ring holds the object leads there".to_owned()
+    } else {
+        format!(": {}", reasons.join("; "))
     }
 }
 
@@ -487,6 +615,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         axis,
         angle_deg,
         tolerance_deg: args.tolerance_deg,
+        orientation: std::cell::OnceCell::new(),
     };
     if args.pareto {
         return run_pareto(args, &planner);
@@ -497,7 +626,21 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     // and the energy plan never uses more energy.
     let energy = args.cost == "energy";
     let mut candidates = Vec::new();
-    for cost in [DetourCost::Time, DetourCost::Energy] {
+    // When the contacts move, time plans come from the per-orientation reachability
+    // (they keep every grasp usable); energy plans still use the preset pose's maps.
+    let contacts_move = preset.layout.contacts_move();
+    let costs: &[DetourCost] = match (contacts_move, energy) {
+        (true, false) => &[DetourCost::Time],
+        (true, true) => &[DetourCost::Energy],
+        (false, _) => &[DetourCost::Time, DetourCost::Energy],
+    };
+    if contacts_move && energy {
+        note!(
+            "note: the contacts of preset {} move as it turns; energy plans are planned on its preset pose's maps (time plans on the maps of every orientation), then refined and replayed with the contacts re-found",
+            preset.name
+        );
+    }
+    for &cost in costs {
         candidates.push(planner.plan(cost.name(), cost.into())?);
     }
     let key = |r: &PlanReport| {
@@ -524,10 +667,15 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     }
     for u in &report.grasp_unusable {
         note!(
-            "warning: in segment {} ring `{}` cannot hold the object ({}); the plan does not avoid such orientations yet",
+            "warning: in segment {} ring `{}` cannot hold the object ({}); {}",
             u.segment,
             u.ring,
-            u.problem
+            u.problem,
+            if report.per_orientation.is_some() {
+                "the grid plan kept every grasp usable, its refinement did not"
+            } else {
+                "this plan was not planned around such orientations"
+            }
         );
     }
     let missed = (!report.within_tolerance).then(|| {
@@ -675,6 +823,16 @@ fn print_text(report: &PlanReport) -> anyhow::Result<()> {
         },
         report.grid_deg
     );
+    if let Some(p) = &report.per_orientation {
+        outln!(
+            "orientations     planned on the axes reachable at each of {} orientations ({:.1} % usable: every ring holds the object on the piece of surface it starts on); {} solves in {:.2} s ({:.3e} solves/s)",
+            p.stats.orientations,
+            100.0 * p.stats.usable_fraction,
+            p.solves,
+            p.solve_s,
+            p.solves_per_s
+        );
+    }
     if report.grasp_usable_throughout {
         outln!("grasp            every ring holds the object all along the replayed plan");
     } else {

@@ -28,6 +28,7 @@ pub fn read_detour(
         "cost",
         "max_sweeps",
         "map_nside",
+        "orientation_samples",
     ])?;
     if let Some(enabled) = detour.boolean("enabled")? {
         config.enabled = enabled;
@@ -58,6 +59,9 @@ pub fn read_detour(
     }
     if let Some(targets) = detour.integer_in("targets", 1..=1_000_000)? {
         config.targets = targets as u32;
+    }
+    if let Some(samples) = detour.integer_in("orientation_samples", 16..=1 << 20)? {
+        config.orientation_samples = samples as u32;
     }
     if let Some(sweeps) = detour.integer_in("max_sweeps", 1..=100_000)? {
         config.max_sweeps = sweeps as u32;

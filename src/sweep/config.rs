@@ -45,6 +45,10 @@ pub mod detour_defaults {
     pub const MAX_SWEEPS: u32 = 400;
     /// `[detour] map_nside`: HEALPix nside of the detour maps.
     pub const MAP_NSIDE: u32 = 8;
+    /// `[detour] orientation_samples`: speed samples per orientation of the
+    /// per-orientation reachability (shapes whose contacts move). 2048 speed directions
+    /// are about 4.5° apart for three rings, finer than the 15° action pixels.
+    pub const ORIENTATION_SAMPLES: u32 = 2048;
 }
 
 /// What a plan's time counts.
@@ -88,6 +92,8 @@ pub struct DetourConfig {
     pub max_sweeps: u32,
     /// HEALPix nside of the 90° and 180° detour maps.
     pub map_nside: u32,
+    /// Speed samples per orientation of the per-orientation reachability.
+    pub orientation_samples: u32,
 }
 
 impl Default for DetourConfig {
@@ -100,6 +106,7 @@ impl Default for DetourConfig {
             cost: DetourCost::Time,
             max_sweeps: detour_defaults::MAX_SWEEPS,
             map_nside: detour_defaults::MAP_NSIDE,
+            orientation_samples: detour_defaults::ORIENTATION_SAMPLES,
         }
     }
 }

@@ -416,17 +416,27 @@ impl DetourStats {
     }
 }
 
+/// The `targets` random rotations the detour statistics are taken over, drawn from
+/// `seed`.
+pub fn statistics_targets(targets: u32, seed: u64) -> Vec<Vec4> {
+    let mut rng = SplitMix64::new(seed ^ 0x5DEE_CE66_D1CE_4E5B);
+    (0..targets).map(|_| random_rotation(&mut rng)).collect()
+}
+
 /// Statistics of `field` over `targets` random rotations drawn from `seed`.
 pub fn detour_stats(field: &DetourField, targets: u32, seed: u64) -> DetourStats {
-    let mut rng = SplitMix64::new(seed ^ 0x5DEE_CE66_D1CE_4E5B);
-    let mut factors = Vec::new();
-    let mut unreachable = 0u32;
-    for _ in 0..targets {
-        match detour_factor(field, random_rotation(&mut rng)) {
-            Some(rho) => factors.push(rho),
-            None => unreachable += 1,
-        }
-    }
+    let factors: Vec<Option<f64>> = statistics_targets(targets, seed)
+        .into_iter()
+        .map(|q| detour_factor(field, q))
+        .collect();
+    stats_of_factors(&factors, field)
+}
+
+/// The statistics of detour factors ρ per target (`None`: unreachable) found on `field`.
+pub fn stats_of_factors(per_target: &[Option<f64>], field: &DetourField) -> DetourStats {
+    let targets = per_target.len() as u32;
+    let mut factors: Vec<f64> = per_target.iter().flatten().copied().collect();
+    let unreachable = targets - factors.len() as u32;
     factors.sort_by(f64::total_cmp);
     let quantile = |p: f64| -> Option<f64> {
         if factors.is_empty() {
@@ -454,9 +464,9 @@ pub fn detour_stats(field: &DetourField, targets: u32, seed: u64) -> DetourStats
 /// `seed` (the targets of [`detour_stats`]): seconds under the time cost, millijoules
 /// under the energy cost; `None` when none is reachable.
 pub fn mean_cost(field: &DetourField, targets: u32, seed: u64) -> Option<f64> {
-    let mut rng = SplitMix64::new(seed ^ 0x5DEE_CE66_D1CE_4E5B);
-    let costs: Vec<f64> = (0..targets)
-        .filter_map(|_| field.value(random_rotation(&mut rng)))
+    let costs: Vec<f64> = statistics_targets(targets, seed)
+        .into_iter()
+        .filter_map(|q| field.value(q))
         .map(f64::from)
         .collect();
     (!costs.is_empty()).then(|| costs.iter().sum::<f64>() / costs.len() as f64)

@@ -9,6 +9,7 @@ pub mod cpu;
 pub mod detour;
 pub mod inverse;
 pub mod kernel_types;
+pub mod orientations;
 pub mod refine;
 pub mod schedule;
 pub mod setup;

@@ -6,17 +6,22 @@ use rayon::prelude::*;
 
 use crate::sweep::detour::*;
 
-/// D interpolated trilinearly at rotation vector `r` (|r| ≤ π).
-pub fn interpolate(grid: &So3Grid, values: &[f32], r: Vec3) -> f32 {
+/// The interpolation cell of rotation vector `r` (|r| ≤ π): the grid indices of its lowest
+/// corner and the fractions along each axis.
+pub fn interpolation_cell(grid: &So3Grid, r: Vec3) -> ([i64; 3], Vec3) {
     let n = grid.n as i64;
     let c = ((grid.n - 1) / 2) as f32;
     let g = r / grid.spacing_rad + Vec3::splat(c);
     let base = g.floor();
-    let f = g - base;
     // |r| ≤ π keeps the cell inside the grid; clamp against rounding at the edge.
-    let i0 = (base.x as i64).clamp(0, n - 2);
-    let j0 = (base.y as i64).clamp(0, n - 2);
-    let k0 = (base.z as i64).clamp(0, n - 2);
+    let corner = [base.x, base.y, base.z].map(|b| (b as i64).clamp(0, n - 2));
+    (corner, g - base)
+}
+
+/// D interpolated trilinearly at rotation vector `r` (|r| ≤ π).
+pub fn interpolate(grid: &So3Grid, values: &[f32], r: Vec3) -> f32 {
+    let n = grid.n as i64;
+    let ([i0, j0, k0], f) = interpolation_cell(grid, r);
     let at = |i: i64, j: i64, k: i64| values[(i + n * (j + n * k)) as usize];
     let x00 = at(i0, j0, k0) * (1.0 - f.x) + at(i0 + 1, j0, k0) * f.x;
     let x10 = at(i0, j0 + 1, k0) * (1.0 - f.x) + at(i0 + 1, j0 + 1, k0) * f.x;

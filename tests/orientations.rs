@@ -1,0 +1,214 @@
+//! Per-orientation reachability (MODEL.md §5, `sweep::orientations`): the per-cell value
+//! iteration reduces to the uniform one when every cell has the same actions, unusable
+//! cells are walls, a sphere has the same map everywhere, and the GPU and the CPU twin
+//! agree cell by cell on a turned cube.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::sync::atomic::AtomicBool;
+
+use glam::{DQuat, DVec3};
+use ringsweep::engine::orientation_reach;
+use ringsweep::healpix::pixel_centres;
+use ringsweep::preset::Preset;
+use ringsweep::sweep::cpu::detour::solve_detours_cpu;
+use ringsweep::sweep::detour::{
+    CostWeights, DetourCost, DetourProblem, DetourSetup, ReachableAxis, So3Grid,
+};
+use ringsweep::sweep::orientations::{GraspRule, OrientationProblem, OrientationReach, value_open};
+
+mod common;
+
+/// A synthetic reach: every active cell usable with the same speeds per action pixel.
+fn uniform_reach(grid: So3Grid, axis_nside: u32, speed: impl Fn(DVec3) -> f32) -> OrientationReach {
+    let centres = pixel_centres(axis_nside);
+    let cells = grid.cell_count();
+    let sources = OrientationReach::sources(grid);
+    let speeds: Vec<f32> = centres.iter().map(|c| speed(*c)).collect();
+    OrientationReach {
+        grid,
+        axis_nside,
+        active: sources.iter().map(Option::is_some).collect(),
+        usable: sources.iter().map(Option::is_some).collect(),
+        source: (0..cells as u32).collect(),
+        speed_rad_s: (0..cells).flat_map(|_| speeds.iter().copied()).collect(),
+        winner: vec![1; cells * centres.len()],
+        blocked: vec![false; cells * centres.len()],
+        solves: 0,
+        solve_s: 0.0,
+        contacts_s: 0.0,
+    }
+}
+
+/// With the same actions at every orientation the per-cell value iteration is the
+/// uniform one of `sweep::detour` (its CPU twin): the values agree wherever a rotation
+/// (|r| ≤ π) reads them.
+#[test]
+fn per_cell_value_iteration_with_equal_cells_is_the_uniform_one() {
+    let grid = So3Grid::new(20.0);
+    let nside = 2;
+    // Axes within 50° of ±x or ±y, faster nearer x.
+    let speed = |c: DVec3| {
+        let near = c.x.abs().max(c.y.abs());
+        if near > 50f64.to_radians().cos() {
+            (0.2 + 0.1 * c.x.abs()) as f32
+        } else {
+            0.0
+        }
+    };
+    let reach = uniform_reach(grid, nside, speed);
+    let problem = OrientationProblem::new(&reach, DetourCost::Time.into()).unwrap();
+    let field = problem.solve(400);
+    assert!(field.converged);
+    let axes: Vec<ReachableAxis> = pixel_centres(nside)
+        .into_iter()
+        .filter(|c| speed(*c) > 0.0)
+        .map(|axis| ReachableAxis {
+            axis,
+            speed_rad_s: f64::from(speed(axis)),
+            speeds_mm_s: vec![],
+            ambiguous: false,
+            power_mw: 0.0,
+            energy_per_rad_mj: 0.0,
+        })
+        .collect();
+    let DetourSetup::Relax(uniform) =
+        DetourProblem::setup(grid, &axes, CostWeights::from(DetourCost::Time))
+    else {
+        panic!("the axes span SO(3)");
+    };
+    let reference = solve_detours_cpu(&uniform, 400);
+    assert_eq!(problem.best_cost_per_rad, uniform.best_cost_per_rad);
+    let mut rng = ringsweep::rng::SplitMix64::new(3);
+    for _ in 0..200 {
+        let q = DQuat::from_axis_angle(rng.unit_vector(), rng.range(0.0, 3.1));
+        let a = value_open(&field, q).unwrap();
+        let b = reference
+            .value(glam::Vec4::new(
+                q.x as f32, q.y as f32, q.z as f32, q.w as f32,
+            ))
+            .unwrap();
+        assert!(
+            (a - b).abs() <= 1e-4 * b.max(1.0),
+            "{q}: per cell {a}, uniform {b}"
+        );
+    }
+}
+
+/// Unusable cells are walls: with every orientation turned more than 50° unusable, a
+/// 40° turn is reachable and a 120° one is not, whatever the actions.
+#[test]
+fn unusable_orientations_are_walls() {
+    let grid = So3Grid::new(15.0);
+    let mut reach = uniform_reach(grid, 2, |_| 0.5);
+    for i in 0..grid.cell_count() {
+        if grid.rotation_vector(i).length() > 50f32.to_radians() {
+            reach.usable[i] = false;
+        }
+    }
+    let problem = OrientationProblem::new(&reach, DetourCost::Time.into()).unwrap();
+    let field = problem.solve(400);
+    let holds = |q: DQuat| {
+        q.to_axis_angle()
+            .1
+            .min(std::f64::consts::TAU - q.to_axis_angle().1)
+            <= 50f64.to_radians()
+    };
+    let near = DQuat::from_axis_angle(DVec3::new(1.0, 2.0, 0.5).normalize(), 40f64.to_radians());
+    let far = DQuat::from_axis_angle(DVec3::Z, 120f64.to_radians());
+    assert!(value_open(&field, near).is_some());
+    let steps = ringsweep::sweep::orientations::descend(&problem, &reach, &field, near, &holds);
+    assert!(steps.is_some_and(|s| !s.is_empty()));
+    assert!(value_open(&field, far).is_none());
+    assert!(
+        ringsweep::sweep::orientations::descend(&problem, &reach, &field, far, &holds).is_none()
+    );
+}
+
+/// A sphere's contacts stay put: every orientation is usable and has the preset pose's
+/// map, solved once.
+#[test]
+fn a_sphere_has_one_map_at_every_orientation() {
+    let preset = Preset::bundled("three-rings-sphere").unwrap();
+    let reach = orientation_reach(
+        &preset,
+        &common::cpu_backend(),
+        &AtomicBool::new(false),
+        &mut |_, _| {},
+    )
+    .unwrap()
+    .unwrap();
+    let stats = reach.stats();
+    assert_eq!(stats.usable_fraction, 1.0);
+    assert_eq!(stats.full_rank_fraction, 1.0);
+    let actions = reach.actions();
+    let identity = reach.nearest_cell(DQuat::IDENTITY);
+    assert!(
+        reach.solves < 4096,
+        "one orientation solved, not {}",
+        reach.solves
+    );
+    for cell in (0..reach.grid.cell_count()).filter(|&c| reach.active[c]) {
+        assert_eq!(
+            reach.speed_rad_s[cell * actions..(cell + 1) * actions],
+            reach.speed_rad_s[identity * actions..(identity + 1) * actions]
+        );
+    }
+}
+
+/// The GPU backend and the CPU twin give the same per-orientation maps for a cube whose
+/// fingers may roll over its edges (every orientation usable), on a coarse grid; the
+/// grasp rule marks the same cells.
+#[test]
+fn gpu_and_cpu_twin_agree_on_every_orientation_of_a_cube() {
+    let Some(gpu) = common::gpu_backend() else {
+        return;
+    };
+    let mut preset = Preset::bundled("cube-three-rings").unwrap();
+    preset.grasp.edge_margin_mm = 0.0;
+    preset.detour.grid_deg = 40.0;
+    preset.detour.orientation_samples = 256;
+    let never = AtomicBool::new(false);
+    let on_gpu = orientation_reach(&preset, &gpu, &never, &mut |_, _| {})
+        .unwrap()
+        .unwrap();
+    let on_cpu = orientation_reach(&preset, &common::cpu_backend(), &never, &mut |_, _| {})
+        .unwrap()
+        .unwrap();
+    assert_eq!(on_gpu.usable, on_cpu.usable);
+    assert_eq!(on_gpu.blocked, on_cpu.blocked);
+    let (mut both, mut one) = (0usize, 0usize);
+    for (a, b) in on_gpu.speed_rad_s.iter().zip(&on_cpu.speed_rad_s) {
+        match (*a > 0.0, *b > 0.0) {
+            (true, true) => {
+                both += 1;
+                assert!((a - b).abs() <= 1e-3 * a.max(*b), "gpu {a} vs cpu {b}");
+            }
+            (false, false) => {}
+            _ => one += 1,
+        }
+    }
+    assert!(both > 1000, "{both} cell-pixels reached");
+    // An axis on a pixel border may fall either side in f32.
+    assert!(
+        one * 100 <= both,
+        "{one} of {both} cell-pixels reached by one backend only"
+    );
+    // The rule: with no edge margin every orientation of the cube is usable.
+    let rule = GraspRule::new(&preset.layout, preset.grasp);
+    assert!(!rule.edges_block());
+    assert!(on_cpu.stats().usable_fraction == 1.0);
+}
+
+/// `ringsweep reach` reports its statistics and timing as JSON.
+#[test]
+fn reach_reports_usable_full_rank_detours_and_solves_per_second() {
+    let (ok, report, stderr) =
+        common::ringsweep_json(&["reach", "octahedron-three-rings", "--json"]);
+    assert!(ok, "{stderr}");
+    let usable = report["usable_fraction"].as_f64().unwrap();
+    assert!(usable > 0.0 && usable < 1.0, "{report}");
+    assert!(report["full_rank_fraction"].as_f64().unwrap() <= usable);
+    assert!(report["solves"].as_u64().unwrap() > 0);
+    assert!(report["solves_per_s"].as_f64().unwrap() > 0.0);
+    assert!(report["detour"]["detour_mean"].as_f64().unwrap() >= 1.0);
+}
