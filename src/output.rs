@@ -240,6 +240,8 @@ pub struct DetourRow<'a> {
     pub map_180: &'a [f32],
     /// HEALPix nside of the maps.
     pub map_nside: u32,
+    /// The per-orientation statistics, when the sweep computes them.
+    pub orientation: Option<crate::sweep::orientations::OrientationSummary>,
 }
 
 /// Detour (and translation) figures are drawn for the setups with an index below this
@@ -256,6 +258,7 @@ impl SweepWriter {
         pixels: usize,
         detour_map_pixels: Option<usize>,
         twist: bool,
+        orientation: bool,
     ) -> Result<Self, OutputError> {
         let staging = create_staging(out_dir)?;
         let create = |name: &str| -> Result<BufWriter<File>, OutputError> {
@@ -273,7 +276,7 @@ impl SweepWriter {
         let json_path = staging.join("summary.json");
         json.write_all(b"{\"setups\": [")
             .map_err(io_error("cannot write", &json_path))?;
-        let header = SummaryRow::columns(labels, detour_map_pixels.is_some(), twist);
+        let header = SummaryRow::columns(labels, detour_map_pixels.is_some(), twist, orientation);
         let csv_path = staging.join("summary.csv");
         write_csv_record(&mut csv, &header).map_err(io_error("cannot write", &csv_path))?;
         let detour_maps = match detour_map_pixels {
@@ -332,7 +335,8 @@ impl SweepWriter {
         result: &SetupResult,
         detour: Option<DetourRow>,
     ) -> Result<(), OutputError> {
-        let row = SummaryRow::new(result, &self.labels, detour.as_ref().map(|d| *d.stats));
+        let mut row = SummaryRow::new(result, &self.labels, detour.as_ref().map(|d| *d.stats));
+        row.orientation = detour.as_ref().and_then(|d| d.orientation);
         let json_path = self.staging.join("summary.json");
         let separator = if self.rows == 0 { "\n  " } else { ",\n  " };
         let object = serde_json::to_value(&row).map_err(|e| OutputError {
@@ -607,6 +611,9 @@ pub struct SummaryRow {
     /// The detour statistics, when the sweep computes detours.
     #[serde(flatten)]
     pub detour: Option<crate::sweep::detour::DetourStats>,
+    /// The per-orientation statistics (`[detour] per_orientation`, contacts that move).
+    #[serde(flatten)]
+    pub orientation: Option<crate::sweep::orientations::OrientationSummary>,
     /// Twist mode's translation results.
     #[serde(flatten)]
     pub translation: Option<crate::sweep::coverage::TranslationMetrics>,
@@ -666,13 +673,19 @@ impl SummaryRow {
             labels: labels.to_vec(),
             metrics: result.metrics,
             detour,
+            orientation: None,
             translation: result.metrics.translation,
         }
     }
 
-    /// The CSV header of a sweep with these ring labels, with or without detour and
-    /// translation columns.
-    pub fn columns(labels: &[String], detours: bool, twist: bool) -> Vec<String> {
+    /// The CSV header of a sweep with these ring labels, with or without detour,
+    /// translation and per-orientation columns.
+    pub fn columns(
+        labels: &[String],
+        detours: bool,
+        twist: bool,
+        orientation: bool,
+    ) -> Vec<String> {
         let n = labels.len();
         let template = Self {
             tilt_deg: vec![0.0; n],
@@ -684,6 +697,14 @@ impl SummaryRow {
             max_speed_mm_s: vec![0.0; n],
             labels: labels.to_vec(),
             detour: detours.then(crate::sweep::detour::DetourStats::nothing_reachable),
+            orientation: orientation.then_some(crate::sweep::orientations::OrientationSummary {
+                orientation_usable_fraction: 0.0,
+                orientation_spanning_fraction: 0.0,
+                orientation_full_rank_fraction: 0.0,
+                orientation_detour_mean: None,
+                orientation_unreachable_fraction: 0.0,
+                orientation_solves: 0,
+            }),
             translation: twist.then_some(crate::sweep::coverage::TranslationMetrics {
                 pure_translation_fraction: 0.0,
                 pure_translation_speed_max_mm_s: 0.0,

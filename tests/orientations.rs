@@ -212,3 +212,59 @@ fn reach_reports_usable_full_rank_detours_and_solves_per_second() {
     assert!(report["solves_per_s"].as_f64().unwrap() > 0.0);
     assert!(report["detour"]["detour_mean"].as_f64().unwrap() >= 1.0);
 }
+
+/// `[detour] per_orientation = true` adds a setup's per-orientation statistics to the
+/// sweep summary (JSON and CSV), the same as `reach` reports for that layout.
+#[test]
+fn a_sweep_adds_per_orientation_columns_when_asked() {
+    let dir = std::env::temp_dir().join(format!(
+        "ringsweep-orientation-sweep-{}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = Preset::bundled("octahedron-three-rings")
+        .unwrap()
+        .text
+        .replace("[object]", "[detour]\nper_orientation = true\n\n[object]")
+        .replace("meshes/octahedron.obj", "bundled:meshes/octahedron.obj");
+    let path = dir.join("octahedron.toml");
+    std::fs::write(&path, text).unwrap();
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_ringsweep"))
+        .current_dir(&dir)
+        .env("XDG_RUNTIME_DIR", &dir)
+        .args(["sweep", path.to_str().unwrap(), "--out", "out"])
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/summary.json")).unwrap())
+            .unwrap();
+    let row = &summary["setups"][0];
+    let (ok, reach, stderr) =
+        common::ringsweep_json(&["reach", "octahedron-three-rings", "--json"]);
+    assert!(ok, "{stderr}");
+    assert_eq!(row["orientation_usable_fraction"], reach["usable_fraction"]);
+    assert_eq!(
+        row["orientation_full_rank_fraction"],
+        reach["full_rank_fraction"]
+    );
+    assert_eq!(
+        row["orientation_detour_mean"],
+        reach["detour"]["detour_mean"]
+    );
+    let csv = std::fs::read_to_string(dir.join("out/summary.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let values: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!(header.len(), values.len());
+    let column = header
+        .iter()
+        .position(|c| *c == "orientation_usable_fraction")
+        .unwrap();
+    let usable: f64 = values[column].parse().unwrap();
+    assert_eq!(Some(usable), reach["usable_fraction"].as_f64());
+}

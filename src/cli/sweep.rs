@@ -7,11 +7,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, bail};
 use clap::Args;
 
-use ringsweep::engine::{Backend, BackendChoice, SweepStatus, detours_for_until, run_sweep};
+use ringsweep::engine::{
+    Backend, BackendChoice, SweepStatus, detours_for_until, orientation_reach, run_sweep,
+};
 use ringsweep::healpix::pixel_spacing_deg;
 use ringsweep::model::EquilibriumModel;
 use ringsweep::output::{DetourRow, Manifest, SweepRun, SweepWriter};
 use ringsweep::preset::Preset;
+use ringsweep::sweep::orientations;
 use ringsweep::sweep::schedule::Shard;
 
 use super::progress::{Progress, compact};
@@ -177,6 +180,16 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         .enabled
         .then(|| ringsweep::healpix::pixel_count(detour.map_nside) as usize);
     let twist = !plan.free_directions.is_empty();
+    // Per-orientation statistics: asked for, and the contacts move (all setups share the
+    // shape).
+    let per_orientation = detour.enabled && detour.per_orientation && preset.layout.contacts_move();
+    if per_orientation {
+        note!(
+            "per-orientation statistics: every setup's reachability at every orientation of the {} deg grid, {} speed samples each ([detour] per_orientation = false skips them)",
+            detour.grid_deg,
+            detour.orientation_samples
+        );
+    }
     let mut writer = SweepWriter::create(
         &out,
         plan.setup_count(),
@@ -184,6 +197,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         plan.pixel_count() as usize,
         map_pixels,
         twist,
+        per_orientation,
     )?
     .with_figures(ringsweep::ui::figures::setup_figure_writer(
         scale,
@@ -216,11 +230,29 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
                     outcome.as_ref().map(|o| o.stats),
                 ));
             }
+            let orientation = if per_orientation {
+                let mut turning = preset.clone();
+                turning.layout = result.setup.layout.clone();
+                match orientation_reach(&turning, &backend, &cancel, &mut |_, _| {})? {
+                    Some(reach) => Some(orientations::summary(
+                        &reach,
+                        &turning.layout,
+                        preset.grasp,
+                        detour.max_sweeps,
+                        detour.targets,
+                        plan.seed,
+                    )),
+                    None => return Ok(()),
+                }
+            } else {
+                None
+            };
             let row = outcome.as_ref().map(|o| DetourRow {
                 stats: &o.stats,
                 map_90: &o.map_90,
                 map_180: &o.map_180,
                 map_nside: detour.map_nside,
+                orientation,
             });
             Ok(writer.push(&result, row)?)
         },

@@ -29,9 +29,13 @@ pub fn read_detour(
         "max_sweeps",
         "map_nside",
         "orientation_samples",
+        "per_orientation",
     ])?;
     if let Some(enabled) = detour.boolean("enabled")? {
         config.enabled = enabled;
+    }
+    if let Some(per_orientation) = detour.boolean("per_orientation")? {
+        config.per_orientation = per_orientation;
     }
     if let Some(grid) = detour.positive("grid_deg")? {
         if !(2.0..=45.0).contains(&grid) {

@@ -94,6 +94,9 @@ pub struct DetourConfig {
     pub map_nside: u32,
     /// Speed samples per orientation of the per-orientation reachability.
     pub orientation_samples: u32,
+    /// Whether `ringsweep sweep` adds the per-orientation statistics of every setup whose
+    /// contacts move (a per-orientation reachability per setup: seconds to a minute each).
+    pub per_orientation: bool,
 }
 
 impl Default for DetourConfig {
@@ -107,6 +110,7 @@ impl Default for DetourConfig {
             max_sweeps: detour_defaults::MAX_SWEEPS,
             map_nside: detour_defaults::MAP_NSIDE,
             orientation_samples: detour_defaults::ORIENTATION_SAMPLES,
+            per_orientation: false,
         }
     }
 }

@@ -216,6 +216,49 @@ impl OrientationReach {
     }
 }
 
+/// A setup's per-orientation statistics as sweep summary columns (`[detour]
+/// per_orientation = true`, shapes whose contacts move).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct OrientationSummary {
+    /// [`OrientationStats::usable_fraction`].
+    pub orientation_usable_fraction: f64,
+    /// [`OrientationStats::spanning_fraction`].
+    pub orientation_spanning_fraction: f64,
+    /// [`OrientationStats::full_rank_fraction`].
+    pub orientation_full_rank_fraction: f64,
+    /// Mean detour factor over the random targets reachable through usable orientations.
+    pub orientation_detour_mean: Option<f64>,
+    /// Share of the random targets no plan through usable orientations reaches.
+    pub orientation_unreachable_fraction: f64,
+    /// Equilibrium solves the per-orientation reachability took.
+    pub orientation_solves: u64,
+}
+
+/// The per-orientation summary of `reach` for `layout` under `limits`: statistics, and
+/// detours (time cost) over `targets` random rotations from `seed`.
+pub fn summary(
+    reach: &OrientationReach,
+    layout: &crate::model::Layout,
+    limits: crate::model::GraspLimits,
+    max_sweeps: u32,
+    targets: u32,
+    seed: u64,
+) -> OrientationSummary {
+    let stats = reach.stats();
+    let rule = GraspRule::new(layout, limits);
+    let holds = |q: DQuat| rule.holds(layout, q);
+    let detours = OrientationProblem::new(reach, crate::sweep::detour::DetourCost::Time.into())
+        .map(|problem| detour_stats(&problem.solve(max_sweeps), targets, seed, &holds));
+    OrientationSummary {
+        orientation_usable_fraction: stats.usable_fraction,
+        orientation_spanning_fraction: stats.spanning_fraction,
+        orientation_full_rank_fraction: stats.full_rank_fraction,
+        orientation_detour_mean: detours.and_then(|d| d.detour_mean),
+        orientation_unreachable_fraction: detours.map_or(1.0, |d| d.unreachable_fraction),
+        orientation_solves: reach.solves,
+    }
+}
+
 /// How many independent directions `axes` span (0 to 3), axes closer than
 /// [`PARALLEL_SIN`] counting as one.
 fn rank(axes: &[DVec3]) -> usize {

@@ -42,9 +42,16 @@ pub fn export_results(state: &ViewState, dir: &std::path::Path) -> Result<String
             source: Box::new(source),
         })?;
     let setups = state.results.len() as u64;
-    let mut writer =
-        crate::output::SweepWriter::create(&out, setups, &preset.labels, pixels, None, twist)?
-            .with_figures(figures::setup_figure_writer(1.0, &preset.text));
+    let mut writer = crate::output::SweepWriter::create(
+        &out,
+        setups,
+        &preset.labels,
+        pixels,
+        None,
+        twist,
+        false,
+    )?
+    .with_figures(figures::setup_figure_writer(1.0, &preset.text));
     // Setups past MAX_SETUP_MAPS kept their metrics only: their map rows are NaN ("not
     // kept"), never 0, which would read as "not reached".
     let mut maps_dropped = 0usize;
