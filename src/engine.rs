@@ -610,6 +610,46 @@ pub fn sweep_own_setup(
     Ok((plan, result))
 }
 
+/// The preset's own setup with the object turned by `orientation` from its preset pose
+/// (its contacts re-found there, `Layout::turned`) swept on `backend`, with its detours
+/// (the contacts held where they are at that orientation): the maps the explorer shows
+/// for a turned object.
+pub fn sweep_turned(
+    preset: &Preset,
+    orientation: glam::DQuat,
+    backend: &Backend,
+) -> Result<(SetupResult, DetourOutcome), EngineError> {
+    let own = own_setup_preset(preset);
+    let plan = own.sweep_schedule(own.equilibrium)?;
+    let (mut setups, mut input) = plan.batch(0, 1)?;
+    let turned = preset.layout.turned(orientation).map_err(|source| {
+        PlanError::Setup(crate::sweep::setup::SetupError::Geometry {
+            setup: 0,
+            label: preset.labels.get(source.ring).cloned().unwrap_or_default(),
+            direction: crate::preset::fmt_vec(preset.layout.rings[source.ring].direction),
+            source: Box::new(source),
+        })
+    })?;
+    let (record, samples, speeds) = gpu_setup_data(&turned, 0, own.coverage.stall_rel);
+    input.setups = vec![record];
+    input.samples = samples;
+    input.max_speeds_mm_s = speeds;
+    let Some(setup) = setups.first_mut() else {
+        return Err(EngineError::NoSetup);
+    };
+    setup.layout = turned;
+    let output = backend
+        .run_batch(&input, &AtomicBool::new(false), &mut |_| {})?
+        .ok_or(EngineError::NoSetup)?;
+    let result = plan
+        .results(setups, &output)
+        .into_iter()
+        .next()
+        .ok_or(EngineError::NoSetup)?;
+    let detours = detours_for(&plan, backend, &result, &own.detour)?;
+    Ok((result, detours))
+}
+
 /// [`sweep_own_setup`] with its detours: what `plan` and `compare` work from.
 pub fn own_setup(
     preset: &Preset,

@@ -1266,3 +1266,46 @@ fn turning_the_object_re_solves_on_its_turned_contacts() {
     explorer.state.resolve();
     assert!((explorer.state.solution.omega_rad_s - before).length() < 1e-9);
 }
+
+/// The coverage and detour views follow the orientation control: turned 30° about z the
+/// cube's maps are those of its own setup swept with the contacts re-found there (and
+/// differ from the preset pose's); turned 90° about z the cube touches the rings where it
+/// did, and the maps are the preset pose's again. Plans refuse to start off the pose.
+#[test]
+fn the_coverage_and_detour_views_follow_the_orientation() {
+    let mut explorer = common::swept_explorer("cube-precision", View::Map, &[]);
+    let pose = explorer.state.selected().unwrap().clone();
+    explorer.state.orientation_axis = glam::DVec3::Z;
+    explorer.state.orientation_deg = 30.0;
+    explorer.state.resolve();
+    assert!(
+        explorer.state.selected().is_none(),
+        "no maps before they are swept"
+    );
+    explorer.wait_for_jobs();
+    let q = glam::DQuat::from_axis_angle(glam::DVec3::Z, 30f64.to_radians());
+    let (direct, detours) =
+        ringsweep::engine::sweep_turned(&explorer.state.preset, q, &common::cpu_backend()).unwrap();
+    let shown = explorer.state.selected().unwrap().clone();
+    assert_eq!(shown.map_speed_rad_s, direct.map_speed_rad_s);
+    assert_eq!(shown.metrics, direct.metrics);
+    assert_ne!(shown.map_speed_rad_s, pose.map_speed_rad_s);
+    assert_eq!(
+        explorer.state.selected_detours().unwrap().stats,
+        detours.stats
+    );
+    let texts = frame_texts_of(&mut explorer);
+    assert!(texts.contains("turned 30° about"), "{texts}");
+    assert!(matches!(
+        explorer.state.plan_turn(glam::DVec3::X, 90.0, 0.0),
+        Err(ringsweep::ui::state::ExplorerError::Turned)
+    ));
+    explorer.state.orientation_deg = 90.0;
+    explorer.state.resolve();
+    explorer.wait_for_jobs();
+    let quarter = explorer.state.selected().unwrap();
+    assert_eq!(quarter.metrics.coverage_5deg, pose.metrics.coverage_5deg);
+    for (a, b) in quarter.map_speed_rad_s.iter().zip(&pose.map_speed_rad_s) {
+        assert!((a - b).abs() <= 1e-4 * a.abs().max(*b), "{a} vs {b}");
+    }
+}

@@ -25,6 +25,8 @@ pub struct Explorer {
     pub(super) compare_jobs: Vec<Option<SweepJob>>,
     pub(super) export_job: Option<OneShot<String>>,
     pub(super) detour_job: Option<OneShot<(usize, crate::engine::DetourOutcome)>>,
+    /// The maps of the turned object being computed.
+    pub(super) turned_job: Option<OneShot<super::state::TurnedMaps>>,
     pub(super) status: Option<Status>,
     /// The path fields of the top bar.
     pub controls: controls::ControlsState,
@@ -53,6 +55,7 @@ impl Explorer {
             compare_jobs: Vec::new(),
             export_job: None,
             detour_job: None,
+            turned_job: None,
             status: None,
             controls,
             history: Default::default(),
@@ -109,6 +112,7 @@ impl Explorer {
             || self.compare_jobs.iter().any(Option::is_some)
             || self.export_job.is_some()
             || self.detour_job.is_some()
+            || self.turned_job.is_some()
     }
 
     /// Starts a sweep of the current preset (as edited) in the background.
@@ -229,6 +233,42 @@ impl Explorer {
         ));
     }
 
+    /// Starts the maps of the turned object when a coverage or detour view needs them
+    /// (the object turned from its preset pose, contacts that move): the preset's own
+    /// setup with the contacts re-found at that orientation, swept like any setup.
+    pub fn ensure_turned_maps(&mut self, ctx: &egui::Context) {
+        let wanted = matches!(
+            self.view,
+            View::Coverage | View::Map | View::Detours | View::Dashboard | View::Energy
+        );
+        if !wanted
+            || !self.state.is_turned()
+            || self.turned_job.is_some()
+            || self.state.current_turned_maps().is_some()
+            || self.state.turned_error.is_some()
+        {
+            return;
+        }
+        let preset = self.state.preset.clone();
+        let orientation = self.state.orientation();
+        let backend = self.backend.clone();
+        let ctx = ctx.clone();
+        self.turned_job = Some(OneShot::start(
+            0,
+            move || ctx.request_repaint(),
+            move |_| {
+                let backend = backend.get()?;
+                let (result, detours) =
+                    crate::engine::sweep_turned(&preset, orientation, &backend)?;
+                Ok(super::state::TurnedMaps {
+                    orientation,
+                    result: Arc::new(result),
+                    detours: Arc::new(detours),
+                })
+            },
+        ));
+    }
+
     /// Blocks until every background job has ended, applying their results (used by the
     /// headless renderer and tests; the window polls instead).
     pub fn wait_for_jobs(&mut self) {
@@ -236,6 +276,7 @@ impl Explorer {
         loop {
             self.poll_jobs();
             self.ensure_detours(&ctx);
+            self.ensure_turned_maps(&ctx);
             if !self.is_busy() {
                 break;
             }
@@ -305,6 +346,14 @@ impl Explorer {
             Some(Err(error)) => self.state.detour_error = Some(crate::error_chain(&*error)),
             None => {}
         }
+        match OneShot::take_outcome(&mut self.turned_job) {
+            Some(Ok(maps)) => {
+                self.state.turned_maps = Some(maps);
+                self.state.turned_error = None;
+            }
+            Some(Err(error)) => self.state.turned_error = Some(crate::error_chain(&*error)),
+            None => {}
+        }
         match OneShot::take_outcome(&mut self.export_job) {
             Some(Ok(text)) => self.set_info(text),
             Some(Err(error)) => self.set_error(crate::error_chain(&*error)),
@@ -324,6 +373,7 @@ impl Explorer {
     pub fn ui(&mut self, ui: &mut Ui) {
         self.poll_jobs();
         self.ensure_detours(ui.ctx());
+        self.ensure_turned_maps(ui.ctx());
         apply_style(ui.ctx());
         self.shortcuts(ui.ctx());
         let before = self.edit_state();

@@ -192,13 +192,16 @@ pub fn controls_ui(
             )
             .on_hover_text(
                 "Turn the object from its preset pose: the contacts are re-found on the \
-                 turned object and ω is re-solved there (MODEL.md §5); the coverage and \
-                 detour maps stay those of the preset pose",
+                 turned object and ω is re-solved there (MODEL.md §5); the coverage, energy \
+                 and detour maps are swept again at this orientation (detours with the \
+                 contacts held there; `ringsweep plan` and `reach` let them move)",
             )
             .changed();
         if turned && axis.length() > 1e-9 {
             state.orientation_axis = axis;
             state.orientation_deg = angle;
+            state.turned_error = None;
+            state.plan = None;
             state.resolve();
         }
     }

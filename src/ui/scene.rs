@@ -89,7 +89,7 @@ pub fn scene_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) -> Result<bool, 
     draw_scene(&painter, &projection, state, dragged.0);
     let turned = if state.is_turned() {
         format!(
-            " (object turned {:.0}° about {}; the maps are of its preset pose)",
+            " (object turned {:.0}° about {}; the maps are of this orientation)",
             state.orientation_deg,
             crate::model::fmt_vec(state.orientation_axis)
         )

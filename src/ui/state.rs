@@ -148,6 +148,11 @@ pub struct ViewState {
     pub compare: Vec<ComparePane>,
     /// Detour costs of one setup (its index in `results`), once computed.
     pub detours: Option<(usize, Arc<DetourOutcome>)>,
+    /// The maps of the preset's own setup with the object turned as the orientation
+    /// control says (shapes whose contacts move), once computed.
+    pub turned_maps: Option<TurnedMaps>,
+    /// Why the turned maps could not be computed (cleared when the orientation changes).
+    pub turned_error: Option<String>,
     /// Why detours are missing, when they failed.
     pub detour_error: Option<String>,
     /// The plan picked on the detour maps, which the scene animates.
@@ -224,6 +229,8 @@ impl ViewState {
             results_stale: false,
             compare: Vec::new(),
             detours: None,
+            turned_maps: None,
+            turned_error: None,
             detour_error: None,
             plan: None,
             detour_error_note: None,
@@ -243,6 +250,9 @@ impl ViewState {
         angle_deg: f64,
         now_s: f64,
     ) -> Result<PlanView, ExplorerError> {
+        if self.is_turned() {
+            return Err(ExplorerError::Turned);
+        }
         let outcome = self.selected_detours().ok_or(ExplorerError::NoDetours)?;
         let field = outcome
             .field
@@ -326,7 +336,7 @@ impl ViewState {
         let starts = starts_from_map(&plan, result, axis);
         let stall_rad_s = self.solution.stall_rad_s;
         let found = command_for_axis(
-            &self.preset.layout,
+            &self.live_layout(),
             self.preset.equilibrium,
             axis,
             stall_rad_s,
@@ -405,13 +415,27 @@ impl ViewState {
         })?;
         self.preset.layout = layout;
         self.detours = None;
+        self.turned_maps = None;
         self.plan = None;
         self.resolve();
         Ok(())
     }
 
-    /// Detours of the selected setup, if computed.
+    /// The turned maps for the current orientation, when the object is turned and they
+    /// are computed.
+    pub fn current_turned_maps(&self) -> Option<&TurnedMaps> {
+        let q = self.orientation();
+        self.turned_maps
+            .as_ref()
+            .filter(|m| self.is_turned() && m.orientation.dot(q).abs() > 1.0 - 1e-12)
+    }
+
+    /// Detours of the selected setup, if computed (of the turned maps when the object is
+    /// turned).
     pub fn selected_detours(&self) -> Option<&DetourOutcome> {
+        if self.is_turned() {
+            return self.current_turned_maps().map(|m| m.detours.as_ref());
+        }
         let selected = self
             .selected_setup
             .min(self.results.len().saturating_sub(1));
@@ -421,8 +445,12 @@ impl ViewState {
         }
     }
 
-    /// The result the coverage views show, if any.
+    /// The result the coverage views show, if any: with the object turned, the maps of
+    /// that orientation once computed.
     pub fn selected(&self) -> Option<&SetupResult> {
+        if self.is_turned() {
+            return self.current_turned_maps().map(|m| m.result.as_ref());
+        }
         self.results
             .get(
                 self.selected_setup
@@ -440,6 +468,17 @@ impl ViewState {
     pub fn object_radius_mm(&self) -> f64 {
         bounding_radius_mm(&self.preset.layout.shape)
     }
+}
+
+/// The maps of the preset's own setup at one orientation of the object.
+#[derive(Clone, Debug)]
+pub struct TurnedMaps {
+    /// The orientation (from the preset pose).
+    pub orientation: glam::DQuat,
+    /// Its coverage, energy and metrics.
+    pub result: Arc<SetupResult>,
+    /// Its detours, the contacts held where they are at that orientation.
+    pub detours: Arc<DetourOutcome>,
 }
 
 /// Radius of the smallest origin-centred ball that holds `shape` (mm).
@@ -498,6 +537,11 @@ pub enum ExplorerError {
     /// The selected setup has no detours yet.
     #[error("no detours for this setup yet")]
     NoDetours,
+    /// Plans start at the preset pose.
+    #[error(
+        "plans start at the preset pose: turn the object back to 0° to plan here (`ringsweep plan` plans a turning object with the axes of every orientation)"
+    )]
+    Turned,
     /// The selected setup reaches no rotation.
     #[error("no rotation is reachable in this setup")]
     NothingReachable,

@@ -88,6 +88,16 @@ pub(super) fn placeholder_ui(ui: &mut Ui, rect: Rect, title: &str, text: &str) {
 }
 
 pub(super) fn waiting_text(state: &ViewState) -> String {
+    if state.is_turned() {
+        return match &state.turned_error {
+            Some(error) => format!("no maps at this orientation: {error}"),
+            None => format!(
+                "sweeping the object turned {:.0}° about {} (contacts re-found there) …",
+                state.orientation_deg,
+                crate::model::fmt_vec(state.orientation_axis)
+            ),
+        };
+    }
     match &state.sweep_state {
         SweepState::Running { done, total } => format!(
             "sweeping … {:.0} % ({} of {} solves)",
@@ -110,6 +120,14 @@ pub(super) fn setup_title(state: &ViewState, what: &str) -> String {
 }
 
 pub(super) fn setup_title_plain(state: &ViewState, what: &str) -> String {
+    if state.is_turned() {
+        return format!(
+            "{what} — {}, turned {:.0}° about {}",
+            state.preset.name,
+            state.orientation_deg,
+            crate::model::fmt_vec(state.orientation_axis)
+        );
+    }
     match state.selected() {
         Some(result) if state.results.len() > 1 => format!(
             "{what} — {}, setup {} (tilt {})",
