@@ -12,6 +12,10 @@ pub const BUNDLED: &[(&str, &str)] = &[
         include_str!("../../presets/cube-three-rings.toml"),
     ),
     (
+        "lettered-sphere",
+        include_str!("../../presets/lettered-sphere.toml"),
+    ),
+    (
         "octahedron-three-rings",
         include_str!("../../presets/octahedron-three-rings.toml"),
     ),
