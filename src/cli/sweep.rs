@@ -175,6 +175,12 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
             detour.targets,
             detour.cost.name()
         );
+        if preset.layout.contacts_move() && !detour.per_orientation {
+            note!(
+                "note: the contacts of preset {} move as it turns, but the detour columns hold them where they are at the preset pose; [detour] per_orientation = true adds detours with the contacts re-found at every orientation (ringsweep reach shows them for the preset's own setup)",
+                preset.name
+            );
+        }
     }
     let map_pixels = detour
         .enabled

@@ -318,7 +318,14 @@ pub(super) const DETOUR_LABEL: &str =
 
 /// ρ for 90° and 180° turns about every axis, side by side, unreachable axes grey.
 pub(super) fn detour_ui(ui: &mut Ui, rect: Rect, state: &mut ViewState) {
-    let title = setup_title(state, "Detours");
+    let title = setup_title(
+        state,
+        if state.preset.layout.contacts_move() {
+            "Detours (contacts held where they are at this pose)"
+        } else {
+            "Detours"
+        },
+    );
     if !state.preset.detour.enabled {
         placeholder_ui(
             ui,
