@@ -268,3 +268,115 @@ fn a_sweep_adds_per_orientation_columns_when_asked() {
     let usable: f64 = values[column].parse().unwrap();
     assert_eq!(Some(usable), reach["usable_fraction"].as_f64());
 }
+
+/// A 30 mm icosphere mesh (1280 triangles, no edges) is a sphere whose contacts are
+/// re-found by BVH ray casts at every orientation: its per-orientation reachability and
+/// detours match the analytic sphere's (which solves one orientation) to within the
+/// faceting.
+#[test]
+fn an_icosphere_mesh_reaches_what_the_sphere_reaches() {
+    let (vertices, triangles) = icosphere(3);
+    let scaled: Vec<[f64; 3]> = vertices.iter().map(|v| (*v * 30.0).to_array()).collect();
+    let mesh = ringsweep::model::Mesh::from_triangles(
+        ringsweep::model::MeshSource::Bundled("icosphere".into()),
+        1.0,
+        &scaled,
+        &triangles,
+    )
+    .unwrap();
+    assert!(mesh.sharp_edges_mm.is_empty());
+    let mut sphere = Preset::bundled("three-rings-sphere").unwrap();
+    sphere.detour.grid_deg = 30.0;
+    sphere.detour.orientation_samples = 512;
+    let mut meshed = sphere.clone();
+    meshed.layout = ringsweep::model::Layout::new(
+        ringsweep::model::Shape::Mesh(std::sync::Arc::new(mesh)),
+        sphere.layout.rings.clone(),
+        sphere.layout.contact,
+    )
+    .unwrap();
+    assert!(meshed.layout.contacts_move());
+    let cpu = common::cpu_backend();
+    let never = AtomicBool::new(false);
+    let stats = |preset: &Preset| {
+        let reach = orientation_reach(preset, &cpu, &never, &mut |_, _| {})
+            .unwrap()
+            .unwrap();
+        ringsweep::sweep::orientations::summary(&reach, &preset.layout, preset.grasp, 400, 256, 1)
+    };
+    let (a, b) = (stats(&sphere), stats(&meshed));
+    assert_eq!(b.orientation_usable_fraction, 1.0);
+    assert!(
+        b.orientation_solves > 100 * a.orientation_solves,
+        "the mesh is solved at every orientation"
+    );
+    let (da, db) = (
+        a.orientation_detour_mean.unwrap(),
+        b.orientation_detour_mean.unwrap(),
+    );
+    assert!((da - db).abs() <= 0.03 * da, "sphere {da}, icosphere {db}");
+}
+
+/// An icosphere of unit radius subdivided `levels` times (20 · 4^levels triangles).
+fn icosphere(levels: u32) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+    let t = (1.0 + 5f64.sqrt()) / 2.0;
+    let mut vertices: Vec<DVec3> = [
+        [-1.0, t, 0.0],
+        [1.0, t, 0.0],
+        [-1.0, -t, 0.0],
+        [1.0, -t, 0.0],
+        [0.0, -1.0, t],
+        [0.0, 1.0, t],
+        [0.0, -1.0, -t],
+        [0.0, 1.0, -t],
+        [t, 0.0, -1.0],
+        [t, 0.0, 1.0],
+        [-t, 0.0, -1.0],
+        [-t, 0.0, 1.0],
+    ]
+    .iter()
+    .map(|v| DVec3::from_array(*v).normalize())
+    .collect();
+    let mut triangles: Vec<[u32; 3]> = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    for _ in 0..levels {
+        let mut middle = std::collections::HashMap::new();
+        let mut mid = |a: u32, b: u32, vertices: &mut Vec<DVec3>| -> u32 {
+            *middle.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                vertices.push(((vertices[a as usize] + vertices[b as usize]) / 2.0).normalize());
+                vertices.len() as u32 - 1
+            })
+        };
+        let mut next = Vec::new();
+        for [a, b, c] in triangles {
+            let (ab, bc, ca) = (
+                mid(a, b, &mut vertices),
+                mid(b, c, &mut vertices),
+                mid(c, a, &mut vertices),
+            );
+            next.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
+        }
+        triangles = next;
+    }
+    (vertices, triangles)
+}
