@@ -230,17 +230,7 @@ fn a_sweep_adds_per_orientation_columns_when_asked() {
         .replace("meshes/octahedron.obj", "bundled:meshes/octahedron.obj");
     let path = dir.join("octahedron.toml");
     std::fs::write(&path, text).unwrap();
-    let output = std::process::Command::new(env!("CARGO_BIN_EXE_ringsweep"))
-        .current_dir(&dir)
-        .env("XDG_RUNTIME_DIR", &dir)
-        .args(["sweep", path.to_str().unwrap(), "--out", "out"])
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    common::ringsweep_ok(&dir, &["sweep", path.to_str().unwrap(), "--out", "out"]);
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("out/summary.json")).unwrap())
             .unwrap();

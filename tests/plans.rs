@@ -11,6 +11,8 @@ use ringsweep::model::equilibrium::{SolverSettings, solve_dissipation};
 use ringsweep::preset::Preset;
 use ringsweep::rng::SplitMix64;
 
+mod common;
+
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("ringsweep-plans-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -256,12 +258,10 @@ fn replay_rk4(
 fn a_cube_plan_lands_when_replayed_with_the_contacts_re_found() {
     let dir = temp_dir("cube");
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("presets/cube-three-rings.toml");
-    let refused = Command::new(env!("CARGO_BIN_EXE_ringsweep"))
-        .current_dir(&dir)
-        .env("XDG_RUNTIME_DIR", &dir)
-        .args(["plan", path.to_str().unwrap(), "--target", "0,0,1,90"])
-        .output()
-        .unwrap();
+    let refused = common::ringsweep_in(
+        &dir,
+        &["plan", path.to_str().unwrap(), "--target", "0,0,1,90"],
+    );
     let stderr = String::from_utf8_lossy(&refused.stderr);
     assert!(!refused.status.success(), "{stderr}");
     for ring in ["thumb", "index", "middle"] {
@@ -363,16 +363,9 @@ fn replayed_turning_holding(
 #[test]
 fn a_tour_brings_every_face_up_once_and_each_leg_lands() {
     let dir = temp_dir("tour");
-    let output = Command::new(env!("CARGO_BIN_EXE_ringsweep"))
-        .current_dir(&dir)
-        .env("XDG_RUNTIME_DIR", &dir)
-        .args(["plan", "three-rings-sphere", "--tour", "all", "--json"])
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
+    let output = common::ringsweep_ok(
+        &dir,
+        &["plan", "three-rings-sphere", "--tour", "all", "--json"],
     );
     let report: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
     let faces: Vec<&str> = report["faces_in_order"]

@@ -207,15 +207,32 @@ pub fn cpu_backend() -> Backend {
 pub fn ringsweep_json(args: &[&str]) -> (bool, serde_json::Value, String) {
     let dir = std::env::temp_dir().join(format!("ringsweep-run-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let output = std::process::Command::new(env!("CARGO_BIN_EXE_ringsweep"))
-        .current_dir(&dir)
-        .env("XDG_RUNTIME_DIR", &dir)
-        .args(args)
-        .output()
-        .unwrap();
+    let output = ringsweep_in(&dir, args);
     let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
     let json = serde_json::from_slice(&output.stdout).unwrap_or(serde_json::Value::Null);
     (output.status.success(), json, stderr)
+}
+
+/// Runs the `ringsweep` binary with `args` in `dir` (also its XDG_RUNTIME_DIR).
+pub fn ringsweep_in(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_ringsweep"))
+        .current_dir(dir)
+        .env("XDG_RUNTIME_DIR", dir)
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// [`ringsweep_in`], asserting that it succeeds (its stderr in the message otherwise).
+pub fn ringsweep_ok(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
+    let output = ringsweep_in(dir, args);
+    assert!(
+        output.status.success(),
+        "ringsweep {}: {}",
+        args.join(" "),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    output
 }
 
 /// An .npy file of little-endian f32 in C order, read by the npyz crate (not by
