@@ -54,13 +54,13 @@ struct Params {
     pad0: u32,
 }
 
-// The metric stage's step (cover: pass 0 or 1; gap: the flooding round) and grid; twin:
-// sweep::kernel_types::GpuCoverParams.
+// The metric stage's round (gap: the flooding round), target grid, and the setups of the
+// chunk the bucket kernels work on; twin: sweep::kernel_types::GpuCoverParams.
 struct CoverParams {
     step: u32,
     target_nside: u32,
-    pad0: u32,
-    pad1: u32,
+    first_setup: u32,
+    setup_count: u32,
 }
 
 struct Eval {

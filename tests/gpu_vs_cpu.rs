@@ -493,3 +493,82 @@ fn energy_maps_agree_with_brute_force() {
     }
     assert!(compared > 1000, "only {compared} pixels compared");
 }
+
+/// The GPU's cover stage (bucket the axes by lookup pixel, then gather per target, its
+/// walk stopped by least distance codes) gives the keys of the CPU twin's fold (every
+/// axis into every target of its neighbourhood list): the same targets keyed, 99 % of
+/// keys bit for bit, and the rest one distance code (a fraction of 0.001°) apart — the
+/// f32 rounding of (1 − cos)·KEY_SCALE, which the GPU may fuse. Three setups of one
+/// chunk: an arc and a cap, 2700 axes crowded into a 0.06° cap beside scattered ones,
+/// and a handful of axes among stalls.
+#[test]
+fn the_gpu_cover_stage_gives_the_keys_of_the_cpu_fold() {
+    let Some((ctx, kernels)) = gpu() else { return };
+    let mut rng = SplitMix64::new(31);
+    // The axes are given, not solved: the layout only shapes the batch.
+    let layouts = vec![random_layout(&mut rng); 3];
+    let per_setup = 4096u32;
+    let mut input = input_for(&layouts, MODEL_DISSIPATION, per_setup);
+    let tables = std::sync::Arc::new(ringsweep::sweep::cover::CoverTables::new(16));
+    input.params.target_count = tables.target_count() as u32;
+    input.cover = tables.clone();
+    let unit = |v: DVec3| v.normalize().as_vec3().to_array();
+    let eval = |axis: [f32; 3]| ringsweep::sweep::kernel_types::GpuEval {
+        axis,
+        speed_rad_s: 1.0,
+        ..Default::default()
+    };
+    let mut evals = Vec::new();
+    for setup in 0..3 {
+        let centre = rng.unit_vector();
+        let other = rng.unit_vector().cross(centre).normalize();
+        for k in 0..per_setup {
+            let axis = match (setup, k % 3) {
+                (0, 0) => {
+                    let angle = rng.range(0.0, 2.0);
+                    unit(centre * angle.cos() + other * angle.sin())
+                }
+                (0, _) => unit(centre + 0.6 * rng.unit_vector()),
+                (1, 0) => unit(rng.unit_vector()),
+                (1, _) => unit(centre + 0.001 * rng.unit_vector()),
+                _ => unit(centre + 0.3 * rng.unit_vector()),
+            };
+            let stalled = setup == 2 && k % 64 != 0;
+            evals.push(if stalled {
+                Default::default()
+            } else {
+                eval(axis)
+            });
+        }
+    }
+    let gpu_keys = kernels.cover_keys(&ctx, &input, &evals).unwrap();
+    let targets = tables.target_count();
+    assert_eq!(gpu_keys.len(), 3 * targets);
+    let mut cpu_keys = vec![0u32; 3 * targets];
+    for (setup, keys) in cpu_keys.chunks_mut(targets).enumerate() {
+        let chunk = &evals[setup * per_setup as usize..(setup + 1) * per_setup as usize];
+        tables.fold(chunk, keys);
+    }
+    let code = |key: u32| 65535 - i64::from(key >> 16);
+    for setup in 0..3 {
+        let range = setup * targets..(setup + 1) * targets;
+        let mut rounded = 0;
+        for j in range.clone() {
+            let (g, c) = (gpu_keys[j], cpu_keys[j]);
+            assert_eq!(g == 0, c == 0, "setup {setup}, target {}", j - range.start);
+            if g != c {
+                assert!(
+                    (code(g) - code(c)).abs() <= 1,
+                    "setup {setup}, target {}: {g:#x} vs {c:#x}",
+                    j - range.start
+                );
+                rounded += 1;
+            }
+        }
+        assert!(
+            rounded * 100 <= targets,
+            "setup {setup}: {rounded} keys rounded apart"
+        );
+        assert!(cpu_keys[range].iter().any(|&k| k != 0));
+    }
+}

@@ -13,7 +13,16 @@ pub const COMMON: &str = include_str!("../../shaders/common.wgsl");
 pub const KERNELS: &[(&str, &str)] = &[
     ("solve", include_str!("../../shaders/solve.wgsl")),
     ("select", include_str!("../../shaders/select.wgsl")),
-    ("cover", include_str!("../../shaders/cover.wgsl")),
+    (
+        "cover_count",
+        include_str!("../../shaders/cover_count.wgsl"),
+    ),
+    ("cover_scan", include_str!("../../shaders/cover_scan.wgsl")),
+    ("cover_fill", include_str!("../../shaders/cover_fill.wgsl")),
+    (
+        "cover_gather",
+        include_str!("../../shaders/cover_gather.wgsl"),
+    ),
     ("gap", include_str!("../../shaders/gap.wgsl")),
     ("pairs", include_str!("../../shaders/pairs.wgsl")),
     ("refine", include_str!("../../shaders/refine.wgsl")),

@@ -9,11 +9,12 @@ use wgpu::util::DeviceExt;
 use super::context::{GpuContext, GpuError};
 use super::shaders::{Specialisation, assemble};
 use crate::sweep::coverage::{
-    BatchInput, BatchOutput, CALM_LEVELS, EVALS_PER_CHUNK, Refinement, convergence_metrics,
+    BatchInput, BatchOutput, CALM_LEVELS, EVALS_PER_CHUNK, LIST_BUDGET_BYTES, Refinement,
+    convergence_metrics,
 };
 use crate::sweep::cpu::batch::refinement_list;
 
-use crate::sweep::cover::JUMP_STEPS;
+use crate::sweep::cover::{BUCKET_ROW, JUMP_STEPS};
 use crate::sweep::kernel_types::{
     GpuCoverParams, GpuEval, GpuMetrics, GpuParams, METRIC_WORDS, STATS_PER_SETUP, WORKGROUP_SIZE,
 };
@@ -22,7 +23,10 @@ use crate::sweep::kernel_types::{
 pub struct SweepKernels {
     solve: std::sync::Mutex<std::collections::HashMap<Specialisation, wgpu::ComputePipeline>>,
     select: wgpu::ComputePipeline,
-    cover: wgpu::ComputePipeline,
+    cover_count: wgpu::ComputePipeline,
+    cover_scan: wgpu::ComputePipeline,
+    cover_fill: wgpu::ComputePipeline,
+    cover_gather: wgpu::ComputePipeline,
     gap: wgpu::ComputePipeline,
     refine: wgpu::ComputePipeline,
     pairs: wgpu::ComputePipeline,
@@ -91,7 +95,9 @@ fn zeroed(ctx: &GpuContext, label: &str, words: u64) -> wgpu::Buffer {
     ctx.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some(label),
         size: (words.max(1)) * 4,
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        usage: wgpu::BufferUsages::STORAGE
+            | wgpu::BufferUsages::COPY_SRC
+            | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     })
 }
@@ -373,20 +379,7 @@ impl SweepKernels {
                 message: format!("solve_and_read takes at most one chunk, got {count} evaluations"),
             });
         }
-        let params = GpuParams {
-            eval_start: 0,
-            eval_count: count as u32,
-            part_start: 0,
-            part_count: count as u32,
-            ..p
-        };
-        let params_buf = ctx
-            .device
-            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("params"),
-                contents: bytemuck::bytes_of(&params),
-                usage: wgpu::BufferUsages::UNIFORM,
-            });
+        let (_, params_buf) = one_chunk(ctx, p, count as u32);
         let buffers = SolveBuffers::new(ctx, input, count);
         let solve = self.batch_solve_pipeline(ctx, input)?;
         let no_list = storage(ctx, "level_list", bytemuck::bytes_of(&0u32));
@@ -423,7 +416,10 @@ impl SweepKernels {
         Ok(Self {
             solve: Default::default(),
             select: build("select")?,
-            cover: build("cover")?,
+            cover_count: build("cover_count")?,
+            cover_scan: build("cover_scan")?,
+            cover_fill: build("cover_fill")?,
+            cover_gather: build("cover_gather")?,
             gap: build("gap")?,
             refine: build("refine")?,
             pairs: build("pairs")?,
@@ -465,7 +461,7 @@ impl SweepKernels {
         }
         let chunk = u64::from(self.chunk_evals).min(total_evals.max(1));
         let buffers = SolveBuffers::new(ctx, input, chunk);
-        let stage = self.stage(ctx, input, &buffers, setups);
+        let stage = self.stage(ctx, input, &buffers, setups, chunk);
         let params_buf = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("params"),
             size: std::mem::size_of::<GpuParams>() as u64,
@@ -482,14 +478,21 @@ impl SweepKernels {
         // Per setup a fan word, then one flag bit per evaluation (refine.wgsl).
         let flag_words = |entries: u64| setups + entries.div_ceil(32).max(1);
         let level0_flags = zeroed(ctx, "flags", flag_words(total_evals));
+        let level0_first: Vec<u32> = (0..setups)
+            .map(|i| (i * u64::from(p.setup_stride)) as u32)
+            .collect();
+        let level0_first = storage(ctx, "setup_first", bytemuck::cast_slice(&level0_first));
         let binds = self.level_binds(
             ctx,
             &solve,
             &buffers,
             &stage,
             &params_buf,
-            &no_list,
-            &level0_flags,
+            LevelBuffers {
+                list: &no_list,
+                flags: &level0_flags,
+                setup_first: &level0_first,
+            },
         );
         let n = u64::from(p.setup_stride);
         let most_setups = (chunk / n).max(1);
@@ -511,12 +514,16 @@ impl SweepKernels {
                 eval_count: count as u32,
                 ..p
             };
+            let span = ChunkSetups {
+                first: (start / n) as u32,
+                count: ((start + count - 1) / n - start / n + 1) as u32,
+            };
             if !self.dispatch_chunk(
                 ctx,
                 &solve,
-                &binds,
+                (&binds, &stage),
                 &params_buf,
-                &params,
+                (&params, span),
                 refining,
                 true,
                 &mut parts,
@@ -559,9 +566,12 @@ impl SweepKernels {
                 })
                 .collect();
             loop {
-                // The next list, per setup, padded to whole workgroups.
+                // The next list, per setup, padded to whole workgroups; setups whose lists
+                // would take it past LIST_BUDGET_BYTES wait for the next pass (each setup's
+                // refinement is its own, so the order of the passes does not matter).
                 let mut entries: Vec<u32> = Vec::new();
                 let mut spans: Vec<Option<(usize, Vec<u32>)>> = Vec::new();
+                let mut deferred = vec![false; setups as usize];
                 for i in 0..setups as usize {
                     let Some(samples) = &last[i] else {
                         spans.push(None);
@@ -581,12 +591,19 @@ impl SweepKernels {
                         spans.push(None);
                         continue;
                     }
+                    let padded =
+                        list.len().div_ceil(WORKGROUP_SIZE as usize) * WORKGROUP_SIZE as usize;
+                    if !entries.is_empty()
+                        && (entries.len() / 2 + padded) as u64 * 8 > LIST_BUDGET_BYTES
+                    {
+                        deferred[i] = true;
+                        spans.push(None);
+                        continue;
+                    }
                     let at = entries.len() / 2;
                     for &s in &list {
                         entries.extend([i as u32, s]);
                     }
-                    let padded =
-                        list.len().div_ceil(WORKGROUP_SIZE as usize) * WORKGROUP_SIZE as usize;
                     for _ in list.len()..padded {
                         entries.extend([i as u32, u32::MAX]);
                     }
@@ -601,14 +618,22 @@ impl SweepKernels {
                 let total = (entries.len() / 2) as u64;
                 let list_buf = storage(ctx, "level_list", bytemuck::cast_slice(&entries));
                 let level_flags = zeroed(ctx, "flags", flag_words(total));
+                let first: Vec<u32> = spans
+                    .iter()
+                    .map(|span| span.as_ref().map_or(0, |(at, _)| *at as u32))
+                    .collect();
+                let setup_first = storage(ctx, "setup_first", bytemuck::cast_slice(&first));
                 let binds = self.level_binds(
                     ctx,
                     &solve,
                     &buffers,
                     &stage,
                     &params_buf,
-                    &list_buf,
-                    &level_flags,
+                    LevelBuffers {
+                        list: &list_buf,
+                        flags: &level_flags,
+                        setup_first: &setup_first,
+                    },
                 );
                 let list_chunk =
                     (chunk / u64::from(WORKGROUP_SIZE)).max(1) * u64::from(WORKGROUP_SIZE);
@@ -624,12 +649,17 @@ impl SweepKernels {
                         list_mode: 1,
                         ..p
                     };
+                    let first = entries[2 * start as usize];
+                    let span = ChunkSetups {
+                        first,
+                        count: entries[2 * (start + count - 1) as usize] - first + 1,
+                    };
                     if !self.dispatch_chunk(
                         ctx,
                         &solve,
-                        &binds,
+                        (&binds, &stage),
                         &params_buf,
-                        &params,
+                        (&params, span),
                         true,
                         false,
                         &mut parts,
@@ -650,7 +680,9 @@ impl SweepKernels {
                 let (now, flags) = self.reduce(ctx, &stage, &p, setups, Some(&level_flags))?;
                 for (i, span) in spans.into_iter().enumerate() {
                     let Some((at, list)) = span else {
-                        last[i] = None;
+                        if !deferred[i] {
+                            last[i] = None;
+                        }
                         continue;
                     };
                     let r = &mut refinement[i];
@@ -726,18 +758,13 @@ impl SweepKernels {
         input: &BatchInput,
         buffers: &SolveBuffers,
         setups: u64,
+        chunk: u64,
     ) -> Stage {
         let p = input.params;
         let cover = &input.cover;
         let map_words = setups * u64::from(p.pixel_count);
         let target_words = setups * u64::from(p.target_count);
         let targets = storage(ctx, "targets", bytemuck::cast_slice(&cover.targets));
-        let near_offsets = storage(
-            ctx,
-            "near_offsets",
-            bytemuck::cast_slice(&cover.near_offsets),
-        );
-        let near = storage(ctx, "near", bytemuck::cast_slice(&cover.near));
         let jumps = storage(ctx, "jumps", bytemuck::cast_slice(&cover.jumps));
         let seed_centres = storage(
             ctx,
@@ -764,7 +791,8 @@ impl SweepKernels {
                     contents: bytemuck::bytes_of(&GpuCoverParams {
                         step,
                         target_nside: cover.target_nside,
-                        pad: [0; 2],
+                        first_setup: 0,
+                        setup_count: 0,
                     }),
                     usage: wgpu::BufferUsages::UNIFORM,
                 })
@@ -807,9 +835,39 @@ impl SweepKernels {
                 &seed_centres,
             ],
         );
+        let buckets = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("buckets"),
+            size: setups * u64::from(BUCKET_ROW) * 4,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let chunk_params = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("chunk_cover_params"),
+            size: std::mem::size_of::<GpuCoverParams>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let scan_bind = bind(ctx, &self.cover_scan, &[&buckets]);
         Stage {
-            near_offsets,
-            near,
+            targets,
+            gather: storage(ctx, "gather", bytemuck::cast_slice(&cover.gather)),
+            tile_offsets: storage(
+                ctx,
+                "tile_offsets",
+                bytemuck::cast_slice(&cover.tile_offsets),
+            ),
+            tiles: storage(ctx, "tiles", bytemuck::cast_slice(&cover.tiles)),
+            gather_targets: storage(
+                ctx,
+                "gather_targets",
+                bytemuck::cast_slice(&cover.gather_targets),
+            ),
+            buckets,
+            slots: zeroed(ctx, "slots", chunk * 4),
+            records: zeroed(ctx, "records", chunk * 8),
+            chunk_params,
+            target_nside: cover.target_nside,
+            scan_bind,
             keys,
             map_winner: zeroed(ctx, "map_winner", map_words),
             energy_winner: zeroed(ctx, "energy_winner", map_words),
@@ -819,8 +877,7 @@ impl SweepKernels {
         }
     }
 
-    /// The bind groups of one level (its list, or the one-word stand-in, and its flags).
-    #[allow(clippy::too_many_arguments)]
+    /// The bind groups of one level.
     fn level_binds(
         &self,
         ctx: &GpuContext,
@@ -828,9 +885,13 @@ impl SweepKernels {
         buffers: &SolveBuffers,
         stage: &Stage,
         params_buf: &wgpu::Buffer,
-        list: &wgpu::Buffer,
-        flags: &wgpu::Buffer,
+        level: LevelBuffers,
     ) -> LevelBinds {
+        let LevelBuffers {
+            list,
+            flags,
+            setup_first,
+        } = level;
         LevelBinds {
             solve: buffers.bind(ctx, solve, params_buf, list),
             select: bind(
@@ -846,16 +907,47 @@ impl SweepKernels {
                     &stage.energy_winner,
                 ],
             ),
-            cover: bind(
+            cover_count: bind(
                 ctx,
-                &self.cover,
+                &self.cover_count,
                 &[
                     params_buf,
+                    &stage.chunk_params,
                     &buffers.evals,
-                    &stage.near_offsets,
-                    &stage.near,
-                    &stage.keys,
                     list,
+                    &stage.buckets,
+                    &stage.slots,
+                ],
+            ),
+            cover_fill: bind(
+                ctx,
+                &self.cover_fill,
+                &[
+                    params_buf,
+                    &stage.chunk_params,
+                    &buffers.evals,
+                    list,
+                    &stage.buckets,
+                    &stage.slots,
+                    setup_first,
+                    &stage.records,
+                ],
+            ),
+            cover_gather: bind(
+                ctx,
+                &self.cover_gather,
+                &[
+                    params_buf,
+                    &stage.chunk_params,
+                    &stage.buckets,
+                    &stage.records,
+                    setup_first,
+                    &stage.targets,
+                    &stage.gather_targets,
+                    &stage.tile_offsets,
+                    &stage.tiles,
+                    &stage.gather,
+                    &stage.keys,
                 ],
             ),
             pairs: bind(
@@ -871,18 +963,19 @@ impl SweepKernels {
         }
     }
 
-    /// Dispatches one chunk: solve, select and cover in parts of at most `parts.evals`
-    /// evaluations (each submitted and waited for; `progress` hears of each part's
-    /// evaluations when given, and `cancel` is checked after each), then pairs (level 0)
-    /// and refine on the whole chunk. Returns false when cancelled.
+    /// Dispatches one chunk: solve, select and cover_count in parts of at most
+    /// `parts.evals` evaluations (each submitted and waited for; `progress` hears of each
+    /// part's evaluations when given, and `cancel` is checked after each), then on the
+    /// whole chunk the rest of the cover stage (scan, fill, gather over the chunk's
+    /// setups), pairs (level 0) and refine. Returns false when cancelled.
     #[allow(clippy::too_many_arguments)]
     fn dispatch_chunk(
         &self,
         ctx: &GpuContext,
         solve: &wgpu::ComputePipeline,
-        binds: &LevelBinds,
+        (binds, stage): (&LevelBinds, &Stage),
         params_buf: &wgpu::Buffer,
-        params: &GpuParams,
+        (params, setups): (&GpuParams, ChunkSetups),
         refining: bool,
         level0: bool,
         parts: &mut Parts,
@@ -907,6 +1000,16 @@ impl SweepKernels {
                     message: e.to_string(),
                 })
         };
+        ctx.queue.write_buffer(
+            &stage.chunk_params,
+            0,
+            bytemuck::bytes_of(&GpuCoverParams {
+                step: 0,
+                target_nside: stage.target_nside,
+                first_setup: setups.first,
+                setup_count: setups.count,
+            }),
+        );
         let mut part_start = 0u32;
         while part_start < params.eval_count {
             let started = std::time::Instant::now();
@@ -920,9 +1023,16 @@ impl SweepKernels {
                 .write_buffer(params_buf, 0, bytemuck::bytes_of(&part));
             let groups = part_count.div_ceil(WORKGROUP_SIZE);
             let mut encoder = ctx.device.create_command_encoder(&Default::default());
+            if part_start == 0 {
+                encoder.clear_buffer(
+                    &stage.buckets,
+                    0,
+                    Some(u64::from(setups.count) * u64::from(BUCKET_ROW) * 4),
+                );
+            }
             run(&mut encoder, solve, &binds.solve, groups);
             run(&mut encoder, &self.select, &binds.select, groups);
-            run(&mut encoder, &self.cover, &binds.cover, groups);
+            run(&mut encoder, &self.cover_count, &binds.cover_count, groups);
             submit(encoder)?;
             part_start += part_count;
             parts.adapt(started.elapsed().as_secs_f64());
@@ -942,6 +1052,7 @@ impl SweepKernels {
             .write_buffer(params_buf, 0, bytemuck::bytes_of(&whole));
         let groups = params.eval_count.div_ceil(WORKGROUP_SIZE);
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        self.encode_cover_chunk(&mut encoder, (binds, stage), setups, params.eval_count);
         if level0 {
             let blocks = params
                 .eval_count
@@ -958,6 +1069,106 @@ impl SweepKernels {
         }
         submit(encoder)?;
         Ok(true)
+    }
+
+    /// The cover stage of a chunk once cover_count has run on all its evaluations: the
+    /// bucket offsets, the records, and the gather into the targets' keys.
+    fn encode_cover_chunk(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        (binds, stage): (&LevelBinds, &Stage),
+        setups: ChunkSetups,
+        eval_count: u32,
+    ) {
+        let pairs = (stage.gather_targets.size() / 8) as u32;
+        for (pipeline, group, x, y) in [
+            (&self.cover_scan, &stage.scan_bind, setups.count, 1),
+            (
+                &self.cover_fill,
+                &binds.cover_fill,
+                eval_count.div_ceil(WORKGROUP_SIZE),
+                1,
+            ),
+            (
+                &self.cover_gather,
+                &binds.cover_gather,
+                pairs.div_ceil(WORKGROUP_SIZE),
+                setups.count,
+            ),
+        ] {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, group, &[]);
+            pass.dispatch_workgroups(x, y, 1);
+        }
+    }
+
+    /// Runs only the cover kernels on `evals` — given, not solved: setup-major,
+    /// `setup_stride` per setup of `input`, at most one chunk — and reads back every
+    /// target's key (setup-major). For agreement tests with the CPU twin's
+    /// `CoverTables::fold`.
+    pub fn cover_keys(
+        &self,
+        ctx: &GpuContext,
+        input: &BatchInput,
+        evals: &[GpuEval],
+    ) -> Result<Vec<u32>, GpuError> {
+        let p = with_stride(input.params);
+        let setups = input.setups.len() as u64;
+        let count = evals.len() as u64;
+        if count != setups * u64::from(p.setup_stride) || count > u64::from(self.chunk_evals) {
+            return Err(GpuError::TooLarge {
+                message: format!(
+                    "cover_keys takes setup_stride evaluations per setup in one chunk, got {count}"
+                ),
+            });
+        }
+        let buffers = SolveBuffers::new(ctx, input, count);
+        ctx.queue
+            .write_buffer(&buffers.evals, 0, bytemuck::cast_slice(evals));
+        let stage = self.stage(ctx, input, &buffers, setups, count);
+        let solve = self.batch_solve_pipeline(ctx, input)?;
+        let (params, params_buf) = one_chunk(ctx, p, count as u32);
+        let span = ChunkSetups {
+            first: 0,
+            count: setups as u32,
+        };
+        ctx.queue.write_buffer(
+            &stage.chunk_params,
+            0,
+            bytemuck::bytes_of(&GpuCoverParams {
+                step: 0,
+                target_nside: stage.target_nside,
+                first_setup: span.first,
+                setup_count: span.count,
+            }),
+        );
+        let no_list = storage(ctx, "level_list", bytemuck::bytes_of(&0u32));
+        let flags = zeroed(ctx, "flags", 1);
+        let first: Vec<u32> = (0..setups as u32).map(|i| i * p.setup_stride).collect();
+        let setup_first = storage(ctx, "setup_first", bytemuck::cast_slice(&first));
+        let binds = self.level_binds(
+            ctx,
+            &solve,
+            &buffers,
+            &stage,
+            &params_buf,
+            LevelBuffers {
+                list: &no_list,
+                flags: &flags,
+                setup_first: &setup_first,
+            },
+        );
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&self.cover_count);
+            pass.set_bind_group(0, &binds.cover_count, &[]);
+            pass.dispatch_workgroups(params.eval_count.div_ceil(WORKGROUP_SIZE), 1, 1);
+        }
+        self.encode_cover_chunk(&mut encoder, (&binds, &stage), span, params.eval_count);
+        ctx.queue.submit([encoder.finish()]);
+        Ok(read_back(ctx, &[&stage.keys])?.pop().unwrap_or_default())
     }
 
     /// The metric reduction now (gap flooding, then metrics), read back with `flags`.
@@ -994,6 +1205,26 @@ impl SweepKernels {
     }
 }
 
+/// The parameters of a batch run as one chunk and one part of `count` evaluations, and
+/// their uniform buffer.
+fn one_chunk(ctx: &GpuContext, p: GpuParams, count: u32) -> (GpuParams, wgpu::Buffer) {
+    let params = GpuParams {
+        eval_start: 0,
+        eval_count: count,
+        part_start: 0,
+        part_count: count,
+        ..p
+    };
+    let buffer = ctx
+        .device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("params"),
+            contents: bytemuck::bytes_of(&params),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+    (params, buffer)
+}
+
 /// Bit `index` of a bit array.
 fn bit(words: &[u32], index: u64) -> bool {
     words
@@ -1005,15 +1236,46 @@ fn bit(words: &[u32], index: u64) -> bool {
 struct LevelBinds {
     solve: wgpu::BindGroup,
     select: wgpu::BindGroup,
-    cover: wgpu::BindGroup,
+    cover_count: wgpu::BindGroup,
+    cover_fill: wgpu::BindGroup,
+    cover_gather: wgpu::BindGroup,
     pairs: wgpu::BindGroup,
     refine: wgpu::BindGroup,
 }
 
+/// A level's buffers beside the batch's: its list (or the one-word stand-in), its
+/// refinement flags, and per setup the index of its first evaluation in the level.
+struct LevelBuffers<'a> {
+    list: &'a wgpu::Buffer,
+    flags: &'a wgpu::Buffer,
+    setup_first: &'a wgpu::Buffer,
+}
+
+/// The setups (batch-local) a chunk's evaluations belong to: `first` and the `count`
+/// from it.
+#[derive(Clone, Copy)]
+struct ChunkSetups {
+    first: u32,
+    count: u32,
+}
+
 /// The metric stage's buffers of a batch and its reduction's bind groups.
 struct Stage {
-    near_offsets: wgpu::Buffer,
-    near: wgpu::Buffer,
+    targets: wgpu::Buffer,
+    gather: wgpu::Buffer,
+    tile_offsets: wgpu::Buffer,
+    tiles: wgpu::Buffer,
+    gather_targets: wgpu::Buffer,
+    /// Per setup of a chunk: bucket counts, then offsets (BUCKET_ROW words).
+    buckets: wgpu::Buffer,
+    /// Per evaluation of a chunk: the bucket slots and seed pixels of a and −a.
+    slots: wgpu::Buffer,
+    /// Two records per evaluation of a chunk (a and −a), bucket by bucket.
+    records: wgpu::Buffer,
+    /// The chunk's setups (GpuCoverParams).
+    chunk_params: wgpu::Buffer,
+    target_nside: u32,
+    scan_bind: wgpu::BindGroup,
     keys: wgpu::Buffer,
     map_winner: wgpu::Buffer,
     energy_winner: wgpu::Buffer,

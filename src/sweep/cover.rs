@@ -1,7 +1,7 @@
 //! The metric stage of a sweep (MODEL.md §4): the distance from every target direction to
 //! the reached axes, at a cost that grows with the reached axes times the size of a 10°
-//! cap, not with axes × targets. Its CPU twins (`shaders/cover.wgsl`, `shaders/gap.wgsl`) are `sweep::cpu::cover` and
-//! `sweep::cpu::gap`.
+//! cap, not with axes × targets. The CPU twins of its kernels (`shaders/cover_*.wgsl`,
+//! `shaders/gap.wgsl`) are `sweep::cpu::cover` and `sweep::cpu::gap`.
 //!
 //! - **Near targets, exactly.** Each reached axis a visits only the targets in the
 //!   neighbourhood list of its HEALPix pixel at [`LOOKUP_NSIDE`]: the targets whose
@@ -18,6 +18,21 @@
 //!   ((65535 − q) << 16 | seed pixel) per visit keeps both. The coverage counts at 2°, 5°
 //!   and 10° compare q with the thresholds quantised the same way: exact for the axes
 //!   reached, up to that rounding.
+//! - **On the GPU, gathered.** Folding each axis into ~30 targets costs the GPU an atomic
+//!   per target, which llvmpipe runs lane by lane; the kernels compute the same keys the
+//!   other way round. `cover_count` puts each axis a (and −a, each with its seed pixel)
+//!   into the bucket of its lookup pixel, `cover_scan` turns the bucket counts into
+//!   offsets, `cover_fill` writes the axes bucket by bucket, and `cover_gather` walks,
+//!   per target, the inverse of the neighbourhood lists ([`CoverTables::tiles`],
+//!   [`CoverTables::gather`]): its tiles at [`TILE_NSIDE`] and in each the lookup pixels
+//!   whose list holds it, each with the least distance code an axis there can have,
+//!   skipping tiles that hold no axis and stopping once that bound exceeds the key's. No
+//!   axis it skips could raise the key, so the keys are the fold's
+//!   (`CoverTables::gather_fold` mirrors the kernels on the CPU and a test checks it
+//!   equals `fold`; the GPU's differ from the CPU's only by f32 rounding, a test checks
+//!   that too). On the bundled tilt sweep it makes the whole GPU sweep about 12 %
+//!   faster; axes crowd (three rings reach bands, a few thousand seed pixels), so a
+//!   target near them still visits a few hundred.
 //! - **Far targets, by jump flooding.** `max_gap_deg` needs the nearest axis of targets
 //!   farther than NEAR_DEG from everything. Each target starts from its own seed pixel
 //!   (if any) and takes, over [`JUMP_STEPS`] rounds, the nearest (by its centre) of the
@@ -38,6 +53,12 @@ pub const JUMP_STEPS: [u32; 7] = [16, 8, 4, 2, 1, 1, 1];
 pub const SEED_NSIDE: u32 = 64;
 /// HEALPix nside of the neighbourhood lists (a seed pixel's parent: pixel >> 2).
 pub const LOOKUP_NSIDE: u32 = SEED_NSIDE / 2;
+/// Words per setup of the GPU's bucket offsets: one per lookup pixel (the GPU's buckets)
+/// and the total.
+pub const BUCKET_ROW: u32 = 12 * LOOKUP_NSIDE * LOOKUP_NSIDE + 1;
+/// HEALPix nside of the tiles the gather skips whole (a lookup pixel's ancestor:
+/// pixel >> 4, 16 lookup pixels).
+pub const TILE_NSIDE: u32 = LOOKUP_NSIDE / 4;
 /// Distances are quantised on [0°, KEY_RANGE_DEG]; every list lies inside it.
 pub const KEY_RANGE_DEG: f64 = 16.0;
 /// q = round((1 − cos) · KEY_SCALE), KEY_SCALE = 65534 / (1 − cos KEY_RANGE_DEG).
@@ -74,8 +95,10 @@ pub fn key_within(key: u32, threshold_code: u32) -> bool {
 pub fn wgsl_cover_constants() -> String {
     let [c2, c5, c10] = super::coverage::coverage_cos();
     format!(
-        "const KEY_SCALE: f32 = {:e};\nconst SEED_NSIDE: u32 = {SEED_NSIDE}u;\nconst CODE_2DEG: u32 = {}u;\nconst CODE_5DEG: u32 = {}u;\nconst CODE_10DEG: u32 = {}u;\n",
+        "const KEY_SCALE: f32 = {:e};\nconst SEED_NSIDE: u32 = {SEED_NSIDE}u;\nconst LOOKUP_PIXELS: u32 = {}u;\nconst BUCKET_ROW: u32 = {BUCKET_ROW}u;\nconst TILE_PIXELS: u32 = {}u;\nconst CODE_2DEG: u32 = {}u;\nconst CODE_5DEG: u32 = {}u;\nconst CODE_10DEG: u32 = {}u;\n",
         key_scale(),
+        pixel_count(LOOKUP_NSIDE),
+        (LOOKUP_NSIDE / TILE_NSIDE).pow(2),
         quantise(c2),
         quantise(c5),
         quantise(c10)
@@ -101,6 +124,21 @@ pub struct CoverTables {
     pub seed_centres: Vec<[f32; 4]>,
     /// The neighbourhood radius NEAR_DEG + r (degrees).
     pub near_radius_deg: f64,
+    /// The targets the GPU's gather walks, each with its antipode ([target, antipode],
+    /// target < antipode): the antipode's key has the same distance code (its nearest
+    /// axis is the negation of the target's), so one walk keys both.
+    pub gather_targets: Vec<[u32; 2]>,
+    /// CSR offsets into `tiles`: target t's are `tiles[tile_offsets[t]..tile_offsets[t + 1]]`.
+    pub tile_offsets: Vec<u32>,
+    /// The inverse of the neighbourhood lists, for the GPU's gather, by tile: per target,
+    /// each pixel at [`TILE_NSIDE`] holding a lookup pixel whose list holds the target, as
+    /// [tile, least code of its pixels, first and end of its pixels in `gather`], in
+    /// increasing least code.
+    pub tiles: Vec<[u32; 4]>,
+    /// Per (target, tile), its lookup pixels whose list holds the target, as [lookup
+    /// pixel, lower bound of the distance code of any axis in that pixel], in increasing
+    /// bound.
+    pub gather: Vec<[u32; 2]>,
 }
 
 /// One entry of a neighbourhood list: a target's direction and, in `indices`, its index
@@ -138,6 +176,54 @@ pub fn pixel_radius_deg(nside: u32) -> f64 {
         worst = worst.max(d.angle_between(c));
     }
     (worst * 1.05).to_degrees()
+}
+
+/// The gather lists (`CoverTables::tiles` with its CSR offsets, and `gather`): the
+/// neighbourhood lists inverted, per target the lookup pixels whose list holds it, with
+/// the least distance code an axis in that pixel can have from it — from the angle to
+/// the pixel's centre less its radius, floored and lowered by 2
+/// codes for the f32 rounding of the code the kernels compute — grouped by tile and
+/// sorted by that bound, so that a gather skips tiles that hold no axis and stops at the
+/// first tile or pixel that cannot beat the target's key.
+fn gather_lists(
+    near_offsets: &[u32],
+    near: &[NearTarget],
+    targets: &[[f32; 4]],
+) -> (Vec<u32>, Vec<[u32; 4]>, Vec<[u32; 2]>) {
+    let scale = f64::from(key_scale());
+    let radius = pixel_radius_deg(LOOKUP_NSIDE).to_radians();
+    let shift = 2 * (LOOKUP_NSIDE / TILE_NSIDE).trailing_zeros();
+    let mut per_target: Vec<Vec<[u32; 2]>> = vec![Vec::new(); targets.len()];
+    for (p, centre) in pixel_centres(LOOKUP_NSIDE).iter().enumerate() {
+        for entry in &near[near_offsets[p] as usize..near_offsets[p + 1] as usize] {
+            let t = targets[entry.index() as usize];
+            let direction = DVec3::new(f64::from(t[0]), f64::from(t[1]), f64::from(t[2]));
+            let least = (centre.angle_between(direction) - radius).max(0.0);
+            let code = ((1.0 - least.cos()) * scale).floor().max(0.0) as u32;
+            per_target[entry.index() as usize].push([p as u32, code.saturating_sub(2)]);
+        }
+    }
+    let (mut tile_offsets, mut tiles, mut gather) = (vec![0u32], Vec::new(), Vec::new());
+    for mut list in per_target {
+        // By tile, by bound within it; then the tiles by their least bound.
+        list.sort_unstable_by_key(|&[s, code]| (s >> shift, code, s));
+        let mut groups: Vec<&[[u32; 2]]> = list
+            .chunk_by(|a, b| a[0] >> shift == b[0] >> shift)
+            .collect();
+        groups.sort_by_key(|group| (group[0][1], group[0][0] >> shift));
+        for group in groups {
+            let first = gather.len() as u32;
+            gather.extend_from_slice(group);
+            tiles.push([
+                group[0][0] >> shift,
+                group[0][1],
+                first,
+                gather.len() as u32,
+            ]);
+        }
+        tile_offsets.push(tiles.len() as u32);
+    }
+    (tile_offsets, tiles, gather)
 }
 
 /// A unit vector perpendicular to `d` (east on the sphere, or x at the poles).
@@ -203,6 +289,11 @@ impl CoverTables {
             }));
             near_offsets.push(near.len() as u32);
         }
+        let (tile_offsets, tiles, gather) = gather_lists(&near_offsets, &near, &targets);
+        let gather_targets = (0..n as u32)
+            .filter(|&j| j < antipode[j as usize])
+            .map(|j| [j, antipode[j as usize]])
+            .collect();
         let spacing = crate::healpix::pixel_spacing_deg(target_nside).to_radians();
         let mut jumps = Vec::with_capacity(JUMP_STEPS.len() * n * 8);
         for &k in &JUMP_STEPS {
@@ -232,6 +323,10 @@ impl CoverTables {
                 })
                 .collect(),
             near_radius_deg,
+            gather_targets,
+            tile_offsets,
+            tiles,
+            gather,
         }
     }
 
@@ -298,6 +393,36 @@ mod tests {
             }
         }
         axes
+    }
+
+    /// The gather the GPU runs (buckets by lookup pixel, lists walked by least code)
+    /// gives exactly the keys of folding every axis into its neighbourhood list: on
+    /// arcs and caps, on axes crowded into a 0.05° cap (many per bucket), with stalls,
+    /// and when a second batch of axes folds into keys that already hold the first's.
+    #[test]
+    fn the_gather_gives_exactly_the_keys_of_the_fold() {
+        let tables = CoverTables::new(16);
+        let mut rng = SplitMix64::new(11);
+        for case in 0..6 {
+            let mut axes = random_axes(&mut rng, [5, 300, 4000, 20_000, 2000, 9000][case]);
+            if case >= 4 {
+                let centre = rng.unit_vector();
+                axes.extend(
+                    (0..3000).map(|_| (centre + 0.001 * rng.unit_vector()).normalize().as_vec3()),
+                );
+            }
+            let mut batch = evals(&axes);
+            batch[0].speed_rad_s = 0.0;
+            let (first, second) = batch.split_at(batch.len() / 3);
+            let mut folded = vec![0u32; tables.target_count()];
+            let mut gathered = folded.clone();
+            for part in [first, second] {
+                tables.fold(part, &mut folded);
+                tables.gather_fold(part, &mut gathered);
+                assert_eq!(folded, gathered, "case {case}");
+            }
+            assert!(folded.iter().any(|&k| k != 0));
+        }
     }
 
     #[test]

@@ -172,29 +172,27 @@ pub fn convergence_metrics(m: &GpuMetrics, targets: u32) -> [f64; 3] {
     ]
 }
 
-/// The largest batch (in setups) that fits the chunk and memory budgets.
-pub fn batch_setups(
-    samples_per_setup: u32,
-    pixel_count: u32,
-    target_count: u32,
-    refine_budget: u32,
-) -> u32 {
+/// The largest batch (in setups) that fits the chunk and memory budgets. (A refinement
+/// level's list is kept within [`LIST_BUDGET_BYTES`] by deferring setups to a later
+/// pass of the level, so it does not limit the batch.)
+pub fn batch_setups(samples_per_setup: u32, pixel_count: u32, target_count: u32) -> u32 {
     // The GPU pads each setup to whole workgroups (GpuParams::setup_stride).
     let stride = samples_per_setup.max(1).div_ceil(WORKGROUP_SIZE) * WORKGROUP_SIZE;
     let by_chunk = (EVALS_PER_CHUNK / stride).max(1);
     let by_map = (MAP_BUDGET_BYTES / (u64::from(pixel_count) * MAP_BYTES_PER_PIXEL)).max(1) as u32;
     let by_targets = (TARGET_BUDGET_BYTES / (u64::from(target_count) * TARGET_BYTES)).max(1) as u32;
-    // A refinement level's list holds at most refine_budget samples per setup, 8 bytes
-    // each.
-    let by_list = (LIST_BUDGET_BYTES / (u64::from(refine_budget.max(1)) * 8)).max(1) as u32;
+    // The GPU's cover buckets: BUCKET_ROW words per setup of a chunk.
+    let by_buckets =
+        (TARGET_BUDGET_BYTES / (u64::from(super::cover::BUCKET_ROW) * 4)).max(1) as u32;
     by_chunk
         .min(by_map)
         .min(by_targets)
-        .min(by_list)
+        .min(by_buckets)
         .clamp(1, 65_535)
 }
 
-/// Bytes a batch's refinement list may take.
+/// Bytes a refinement level's list may take on the GPU (8 per sample): the setups whose
+/// lists do not fit wait for the next pass of the level.
 pub const LIST_BUDGET_BYTES: u64 = 64 << 20;
 
 /// The metrics of one setup (MODEL.md §4), as written to summary.json / summary.csv (in

@@ -296,8 +296,10 @@ pub struct GpuCoverParams {
     pub step: u32,
     /// Target grid nside.
     pub target_nside: u32,
-    /// Padding.
-    pub pad: [u32; 2],
+    /// The bucket kernels' first setup of the chunk (batch-local).
+    pub first_setup: u32,
+    /// The bucket kernels' number of setups in the chunk (from `first_setup`).
+    pub setup_count: u32,
 }
 const _: () = assert!(std::mem::size_of::<GpuCoverParams>() == 16);
 

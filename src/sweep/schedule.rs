@@ -227,15 +227,10 @@ impl SweepSchedule {
             ..g
         });
         let samples_per_setup = grid.map_or(spec.sweep.speed_samples, |g| g.level0_count());
-        let refine_budget = match grid {
-            Some(g) if g.max_level > 0 => samples_per_setup.saturating_mul(coverage.refine_budget),
-            _ => samples_per_setup,
-        };
         let batch = batch_setups(
             samples_per_setup,
             pixel_count(coverage.nside),
             cover.target_count() as u32,
-            refine_budget,
         );
         Ok(Self {
             model,

@@ -56,7 +56,7 @@ impl SetupState {
     }
 
     /// Folds solved samples (`samples[i]` solved as `results[i]`) into the maps, keys and
-    /// counters: the binning of solve.wgsl, select.wgsl and cover.wgsl.
+    /// counters: the binning of solve.wgsl, select.wgsl and cover_*.wgsl.
     fn fold(
         &mut self,
         input: &BatchInput,

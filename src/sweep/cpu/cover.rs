@@ -1,5 +1,5 @@
-//! CPU twin of `shaders/cover.wgsl`: the exact distances of the targets near each reached
-//! axis (`sweep::cover` describes the stage and its tables).
+//! CPU twin of the GPU's cover kernels (`shaders/cover_*.wgsl`): the exact distances of
+//! the targets near each reached axis (`sweep::cover` describes the stage and its tables).
 
 use crate::healpix::vec_to_pixel_nest;
 use crate::sweep::cover::*;
@@ -7,8 +7,8 @@ use crate::sweep::kernel_types::GpuEval;
 use glam::Vec3;
 
 impl CoverTables {
-    /// Twin of `cover.wgsl`: folds the reached axes of `evals` (each a and −a) into the
-    /// targets' keys.
+    /// The twin of the cover kernels: folds the reached axes of `evals` (each a and −a)
+    /// into the keys of the targets in the neighbourhood list of its lookup pixel.
     pub fn fold(&self, evals: &[GpuEval], keys: &mut [u32]) {
         let cos_near = crate::sweep::coverage::coverage_cos()[2];
         for eval in evals.iter().filter(|e| e.speed_rad_s > 0.0) {
@@ -29,6 +29,62 @@ impl CoverTables {
                     }
                 }
             }
+        }
+    }
+
+    /// The same keys as [`fold`](Self::fold), computed the way the GPU does
+    /// (`shaders/cover_*.wgsl`): axes (a and −a, each with its own seed pixel and its
+    /// negation's) into buckets by lookup pixel, then per pair of antipodal targets the
+    /// lower one's tiles and their pixels walked, skipping tiles without an axis, until a
+    /// tile's or a pixel's least code exceeds the key's; each axis x found keys the target
+    /// with x's seed pixel and the antipode (−x, at the same distance from it) with −x's.
+    /// A test checks that it equals `fold`.
+    pub fn gather_fold(&self, evals: &[GpuEval], keys: &mut [u32]) {
+        let cos_near = crate::sweep::coverage::coverage_cos()[2];
+        // Per bucket: (axis, its seed pixel, its negation's).
+        let mut buckets: Vec<Vec<(Vec3, u32, u32)>> = vec![Vec::new(); (BUCKET_ROW - 1) as usize];
+        for eval in evals.iter().filter(|e| e.speed_rad_s > 0.0) {
+            let a = Vec3::from_array(eval.axis);
+            let (seed, seed_opposite) = (
+                vec_to_pixel_nest(SEED_NSIDE, a),
+                vec_to_pixel_nest(SEED_NSIDE, -a),
+            );
+            buckets[(seed >> 2) as usize].push((a, seed, seed_opposite));
+            buckets[(seed_opposite >> 2) as usize].push((-a, seed_opposite, seed));
+        }
+        let per_tile = (LOOKUP_NSIDE / TILE_NSIDE).pow(2);
+        let empty = |tile: u32| {
+            (tile * per_tile..(tile + 1) * per_tile).all(|p| buckets[p as usize].is_empty())
+        };
+        let code = |key: u32| 65535 - (key >> 16);
+        for &[t, antipode] in &self.gather_targets {
+            let (t, antipode) = (t as usize, antipode as usize);
+            let direction = self.target(t as u32);
+            let (mut best, mut best_antipode) = (keys[t], keys[antipode]);
+            for &[tile, least_code, first, end] in
+                &self.tiles[self.tile_offsets[t] as usize..self.tile_offsets[t + 1] as usize]
+            {
+                if least_code > code(best) {
+                    break;
+                }
+                if empty(tile) {
+                    continue;
+                }
+                for &[pixel, least_code] in &self.gather[first as usize..end as usize] {
+                    if least_code > code(best) {
+                        break;
+                    }
+                    for &(x, seed, seed_opposite) in &buckets[pixel as usize] {
+                        let c = x.dot(direction);
+                        if c >= cos_near {
+                            best = best.max(key(c, seed));
+                            best_antipode = best_antipode.max(key(c, seed_opposite));
+                        }
+                    }
+                }
+            }
+            keys[t] = best;
+            keys[antipode] = best_antipode;
         }
     }
 }

@@ -1,0 +1,80 @@
+// cover_gather: one invocation per (pair of antipodal targets, setup of the chunk) folds
+// the chunk's axes near the lower target t into its key and its antipode's: the largest
+// ((65535 − q) << 16 | seed pixel) over the axes x within 10° of t and the key it had,
+// q = round((1 − cos) · KEY_SCALE), with x's seed pixel for t and −x's for the antipode
+// (−x is as far from it as x from t, and the axes come in pairs ±a). The target's tiles
+// (TILE_NSIDE pixels, by increasing least code) and in each its lookup pixels whose
+// neighbourhood list holds the target (by increasing least code) are walked, skipping
+// tiles that hold no axis, until a tile's or a pixel's least code exceeds the key's: no
+// axis there can beat it. The same keys as folding every axis into every target of its
+// neighbourhood list (CPU twin: sweep::cover::CoverTables::fold;
+// CoverTables::gather_fold mirrors this kernel).
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<uniform> cover: CoverParams;
+@group(0) @binding(2) var<storage, read> buckets: array<u32>;
+@group(0) @binding(3) var<storage, read> records: array<vec4<u32>>;
+@group(0) @binding(4) var<storage, read> setup_first: array<u32>;
+@group(0) @binding(5) var<storage, read> targets: array<vec4<f32>>;
+// Per pair: the lower target and its antipode.
+@group(0) @binding(6) var<storage, read> gather_targets: array<vec2<u32>>;
+@group(0) @binding(7) var<storage, read> tile_offsets: array<u32>;
+// Per entry: tile, least code, first and end of its pixels in `gather`.
+@group(0) @binding(8) var<storage, read> tiles: array<vec4<u32>>;
+// Per entry: lookup pixel, least code.
+@group(0) @binding(9) var<storage, read> gather: array<vec2<u32>>;
+@group(0) @binding(10) var<storage, read_write> target_keys: array<u32>;
+
+// The distance code of a key; 65535 for no key, which no bound exceeds.
+fn code_of(key: u32) -> u32 {
+    return 65535u - (key >> 16u);
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x >= arrayLength(&gather_targets)) {
+        return;
+    }
+    let pair = gather_targets[gid.x];
+    let t = pair.x;
+    let row = gid.y * BUCKET_ROW;
+    let setup_local = cover.first_setup + gid.y;
+    let base = 2u * (max(setup_first[setup_local], params.eval_start) - params.eval_start);
+    let j = setup_local * params.target_count + t;
+    let j_antipode = setup_local * params.target_count + pair.y;
+    let direction = targets[t].xyz;
+    let old = target_keys[j];
+    var best = old;
+    var best_antipode = target_keys[j_antipode];
+    for (var k = tile_offsets[t]; k < tile_offsets[t + 1u]; k = k + 1u) {
+        let tile = tiles[k];
+        if (tile.y > code_of(best)) {
+            break;
+        }
+        let first = row + tile.x * TILE_PIXELS;
+        if (buckets[first + TILE_PIXELS] == buckets[first]) {
+            continue;
+        }
+        for (var e = tile.z; e < tile.w; e = e + 1u) {
+            let entry = gather[e];
+            if (entry.y > code_of(best)) {
+                break;
+            }
+            let end = base + buckets[row + entry.x + 1u];
+            for (var r = base + buckets[row + entry.x]; r < end; r = r + 1u) {
+                let record = records[r];
+                let c = dot(bitcast<vec3<f32>>(record.xyz), direction);
+                if (c < COS_10DEG) {
+                    continue;
+                }
+                let code = (65535u - u32(round(clamp((1.0 - c) * KEY_SCALE, 0.0, 65534.0)))) << 16u;
+                best = max(best, code | (record.w & 0xffffu));
+                best_antipode = max(best_antipode, code | (record.w >> 16u));
+            }
+        }
+    }
+    if (best != old) {
+        target_keys[j] = best;
+        target_keys[j_antipode] = best_antipode;
+    }
+}
