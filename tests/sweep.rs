@@ -327,3 +327,22 @@ fn gpu_progress_moves_within_a_chunk_and_a_cancel_stops_it_between_parts() {
     assert!(matches!(run, ringsweep::gpu::sweep::BatchRun::Cancelled));
     assert!(seen < 1 << 18, "the whole chunk ran: {seen}");
 }
+
+/// A refinement level whose list does not fit its budget runs in passes, the setups that
+/// do not fit waiting for the next: a batch of six tilts with a budget of one sample per
+/// pass (one setup each) gives exactly the batch of one pass per level.
+#[test]
+fn a_level_split_into_passes_gives_the_same_batch() {
+    let Some(gpu) = gpu_backend() else { return };
+    let mut preset = Preset::bundled("three-rings-tilt-sweep").unwrap();
+    preset.sweep.speed_samples = 1024;
+    let plan = preset.sweep_schedule(preset.equilibrium).unwrap();
+    let (_, input) = plan.batch(0, 6).unwrap();
+    let never = AtomicBool::new(false);
+    let whole = gpu.run_batch(&input, &never, &mut |_| {}).unwrap().unwrap();
+    let mut tight = input.clone();
+    tight.refine.list_budget_bytes = 8;
+    let passes = gpu.run_batch(&tight, &never, &mut |_| {}).unwrap().unwrap();
+    assert!(whole.refinement.iter().filter(|r| r.levels > 1).count() >= 2);
+    assert_eq!(whole, passes);
+}

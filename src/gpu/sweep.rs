@@ -9,8 +9,7 @@ use wgpu::util::DeviceExt;
 use super::context::{GpuContext, GpuError};
 use super::shaders::{Specialisation, assemble};
 use crate::sweep::coverage::{
-    BatchInput, BatchOutput, CALM_LEVELS, EVALS_PER_CHUNK, LIST_BUDGET_BYTES, Refinement,
-    convergence_metrics,
+    BatchInput, BatchOutput, CALM_LEVELS, EVALS_PER_CHUNK, Refinement, convergence_metrics,
 };
 use crate::sweep::cpu::batch::refinement_list;
 
@@ -567,7 +566,7 @@ impl SweepKernels {
                 .collect();
             loop {
                 // The next list, per setup, padded to whole workgroups; setups whose lists
-                // would take it past LIST_BUDGET_BYTES wait for the next pass (each setup's
+                // would take it past the list budget wait for the next pass (each setup's
                 // refinement is its own, so the order of the passes does not matter).
                 let mut entries: Vec<u32> = Vec::new();
                 let mut spans: Vec<Option<(usize, Vec<u32>)>> = Vec::new();
@@ -594,7 +593,7 @@ impl SweepKernels {
                     let padded =
                         list.len().div_ceil(WORKGROUP_SIZE as usize) * WORKGROUP_SIZE as usize;
                     if !entries.is_empty()
-                        && (entries.len() / 2 + padded) as u64 * 8 > LIST_BUDGET_BYTES
+                        && (entries.len() / 2 + padded) as u64 * 8 > rule.list_budget_bytes
                     {
                         deferred[i] = true;
                         spans.push(None);

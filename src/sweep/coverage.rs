@@ -129,6 +129,9 @@ pub struct RefineRule {
     pub gap_tolerance_deg: f64,
     /// Most samples per setup, every level included.
     pub budget: u32,
+    /// Most bytes of one pass of a level's list on the GPU (8 per sample; the setups
+    /// that do not fit wait for the next pass): [`LIST_BUDGET_BYTES`].
+    pub list_budget_bytes: u64,
 }
 
 impl RefineRule {
@@ -137,6 +140,7 @@ impl RefineRule {
         tolerance: 1.0,
         gap_tolerance_deg: 180.0,
         budget: 0,
+        list_budget_bytes: LIST_BUDGET_BYTES,
     };
 
     /// Whether going from `before` to `after` (coverage_5deg, coverage_10deg, max_gap_deg)

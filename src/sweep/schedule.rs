@@ -307,6 +307,7 @@ impl SweepSchedule {
                 budget: self
                     .samples_per_setup
                     .saturating_mul(self.coverage.refine_budget),
+                list_budget_bytes: crate::sweep::coverage::LIST_BUDGET_BYTES,
             },
             _ => RefineRule::NONE,
         }
