@@ -1,7 +1,9 @@
-// gap: one round of jump flooding for the far targets of the metric stage. Each (target,
-// setup) keeps the nearest (by |cos| to its centre) of its own seed pixel and those its
-// eight neighbours at this round's jump distance hold (seed pixel + 1; 0: none). Round 0
-// starts from the targets' keys. x: target, y: setup of the batch. CPU twin:
+// gap: one round of jump flooding for the far targets of the metric stage. Each far
+// (target, setup) — one without a key: no axis within 10° — keeps the nearest (by |cos|
+// to its centre) of its own seed pixel and those its eight neighbours at this round's
+// jump distance hold (seed pixel + 1; 0: none); a target with a key holds its key's
+// seed pixel throughout (its distance is its key's, exactly). Round 0 starts from the
+// targets' keys. x: target, y: setup of the batch. CPU twin:
 // sweep::cover::CoverTables::flood.
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -11,6 +13,7 @@
 @group(0) @binding(4) var<storage, read> seed_centres: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read> flood_in: array<u32>;
 @group(0) @binding(6) var<storage, read_write> flood_out: array<u32>;
+@group(0) @binding(7) var<storage, read> target_keys: array<u32>;
 
 // Seed pixel + 1 of a flooding value (round 0 reads keys: their low 16 bits).
 fn seed_of(value: u32) -> u32 {
@@ -34,6 +37,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let base = gid.y * params.target_count;
+    let key = target_keys[base + t];
+    if (key != 0u) {
+        flood_out[base + t] = (key & 0xffffu) + 1u;
+        return;
+    }
     let direction = target_dirs[t].xyz;
     var best = seed_of(flood_in[base + t]);
     var best_score = score(best, direction);

@@ -46,7 +46,9 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
         if (seed > 0u) {
             far = abs(dot(seed_centres[seed - 1u].xyz, target_dirs[t].xyz));
         }
-        w = min(w, max(key_cos(key), far));
+        // A target with a key is as far as its key says (exactly); one without, as its
+        // flooded seed.
+        w = min(w, select(far, key_cos(key), key != 0u));
     }
     var r = 0u;
     var m = 0.0;

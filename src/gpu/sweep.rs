@@ -816,6 +816,7 @@ impl SweepKernels {
                         &seed_centres,
                         from,
                         &flood[round % 2],
+                        &keys,
                     ],
                 )
             })

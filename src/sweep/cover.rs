@@ -34,12 +34,14 @@
 //!   faster; axes crowd (three rings reach bands, a few thousand seed pixels), so a
 //!   target near them still visits a few hundred.
 //! - **Far targets, by jump flooding.** `max_gap_deg` needs the nearest axis of targets
-//!   farther than NEAR_DEG from everything. Each target starts from its own seed pixel
-//!   (if any) and takes, over [`JUMP_STEPS`] rounds, the nearest (by its centre) of the
-//!   seeds its eight neighbours at distance k·spacing hold (k = 16, 8, 4, 2, 1, 1, 1: jump
-//!   flooding with extra unit rounds; Rong & Tan 2006). A seed centre is within 0.7° of
-//!   its axis; the flooding's own errors are rare and a fraction of the target spacing
-//!   (checked against brute force in tests).
+//!   farther than NEAR_DEG from everything. Each such far target starts from nothing
+//!   and takes, over [`JUMP_STEPS`] rounds, the nearest (by its centre) of its own seed
+//!   and the seeds its eight neighbours at distance k·spacing hold (k = 16, 8, 4, 2, 1,
+//!   1, 1: jump flooding with extra unit rounds; Rong & Tan 2006); a target with a key
+//!   holds its key's seed pixel throughout, and its distance is its key's (exact: a seed
+//!   centre, within 0.7° of its axis, could otherwise look nearer than the nearest axis).
+//!   The flooding's own errors are rare and a fraction of the target spacing (checked
+//!   against brute force in tests).
 
 use glam::{DVec3, Vec3};
 
@@ -425,12 +427,22 @@ mod tests {
         }
     }
 
+    /// Coverage counts exact and the largest gap within a degree of brute force; and
+    /// where every target has an axis within 10° (a band around a great circle, as a
+    /// full three-ring layout reaches, and scattered axes), the gap is exact: a target's
+    /// distance is its key's, not a seed pixel centre's, which can lie up to 0.7° nearer.
     #[test]
     fn near_counts_are_exact_and_the_gap_is_within_a_degree_of_brute_force() {
         let tables = CoverTables::new(16);
         let mut rng = SplitMix64::new(7);
-        for case in 0..6 {
-            let axes = random_axes(&mut rng, [3, 20, 200, 1000, 4000, 9000][case]);
+        for case in 0..8 {
+            let axes = if case < 6 {
+                random_axes(&mut rng, [3, 20, 200, 1000, 4000, 9000][case])
+            } else {
+                (0..[3000, 30_000][case - 6])
+                    .map(|_| rng.unit_vector().as_vec3())
+                    .collect()
+            };
             let mut keys = vec![0u32; tables.target_count()];
             tables.fold(&evals(&axes), &mut keys);
             let flooded = tables.flood(&keys);
@@ -458,9 +470,12 @@ mod tests {
                     .to_degrees()
             };
             let (ours, truth) = (gap(&nearest), gap(&exact));
+            let all_near = keys.iter().all(|&k| k != 0);
+            assert_eq!(all_near, case >= 6, "case {case}");
+            let bound = if all_near { 0.01 } else { 1.0 };
             assert!(
-                (ours - truth).abs() <= 1.0,
-                "case {case}: max gap {ours:.2}°, brute force {truth:.2}°"
+                (ours - truth).abs() <= bound,
+                "case {case}: max gap {ours:.3}°, brute force {truth:.3}°"
             );
         }
     }

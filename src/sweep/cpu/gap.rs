@@ -5,7 +5,8 @@ use crate::sweep::cover::*;
 
 impl CoverTables {
     /// Twin of `gap.wgsl`: jump flooding from the targets' keys; returns per target its
-    /// nearest seed pixel + 1 (0: no axis anywhere).
+    /// nearest seed pixel + 1 (0: no axis anywhere). Only targets without a key (no
+    /// axis within NEAR_DEG) take their neighbours' seeds; one with a key holds its own.
     pub fn flood(&self, keys: &[u32]) -> Vec<u32> {
         let mut current: Vec<u32> = keys
             .iter()
@@ -14,7 +15,11 @@ impl CoverTables {
         let mut next = current.clone();
         for round in 0..JUMP_STEPS.len() {
             for (t, out) in next.iter_mut().enumerate() {
-                *out = self.flood_one(round, t, &current);
+                *out = if keys[t] == 0 {
+                    self.flood_one(round, t, &current)
+                } else {
+                    current[t]
+                };
             }
             std::mem::swap(&mut current, &mut next);
         }
@@ -48,7 +53,7 @@ impl CoverTables {
                 let far = self
                     .seed(seed)
                     .map_or(0.0, |c| c.dot(self.target(t as u32)).abs());
-                key_cos(k).max(far)
+                if k == 0 { far } else { key_cos(k) }
             })
             .collect()
     }
