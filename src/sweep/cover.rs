@@ -23,16 +23,17 @@
 //!   other way round. `cover_count` puts each axis a (and −a, each with its seed pixel)
 //!   into the bucket of its lookup pixel, `cover_scan` turns the bucket counts into
 //!   offsets, `cover_fill` writes the axes bucket by bucket, and `cover_gather` walks,
-//!   per target, the inverse of the neighbourhood lists ([`CoverTables::tiles`],
+//!   per pair of antipodal targets (one walk keys both: the antipode's nearest axis is
+//!   the negation of the target's), the inverse of the neighbourhood lists ([`CoverTables::tiles`],
 //!   [`CoverTables::gather`]): its tiles at [`TILE_NSIDE`] and in each the lookup pixels
 //!   whose list holds it, each with the least distance code an axis there can have,
 //!   skipping tiles that hold no axis and stopping once that bound exceeds the key's. No
 //!   axis it skips could raise the key, so the keys are the fold's
 //!   (`CoverTables::gather_fold` mirrors the kernels on the CPU and a test checks it
 //!   equals `fold`; the GPU's differ from the CPU's only by f32 rounding, a test checks
-//!   that too). On the bundled tilt sweep it makes the whole GPU sweep about 12 %
-//!   faster; axes crowd (three rings reach bands, a few thousand seed pixels), so a
-//!   target near them still visits a few hundred.
+//!   that too). Axes crowd (three rings reach bands of a few thousand seed pixels),
+//!   so a target beside a band still reads a few hundred of them; on the bundled tilt
+//!   sweep the stage takes about a third of the solves' time (README, Performance).
 //! - **Far targets, by jump flooding.** `max_gap_deg` needs the nearest axis of targets
 //!   farther than NEAR_DEG from everything. Each such far target starts from nothing
 //!   and takes, over [`JUMP_STEPS`] rounds, the nearest (by its centre) of its own seed
