@@ -27,6 +27,18 @@ fn fan(a: Eval, b: Eval) -> bool {
     return a.ambiguous == 0.0 && b.ambiguous == 0.0 && a.speed_rad_s > 0.0 && b.speed_rad_s > 0.0 && dot(a.axis, b.axis) < params.fan_cos;
 }
 
+// Flags both ends of a neighbour pair that differs (each pair is examined once, by its
+// lower end: the same flags as every cell looking at all its neighbours).
+fn compare(eval: Eval, entry: u32, other: Eval, other_entry: u32, setup_of_entry: u32) {
+    if (differs(eval, other)) {
+        atomicOr(&flags[params.batch_setups + entry / 32u], 1u << (entry % 32u));
+        atomicOr(&flags[params.batch_setups + other_entry / 32u], 1u << (other_entry % 32u));
+    }
+    if (fan(eval, other) && atomicLoad(&flags[setup_of_entry]) == 0u) {
+        atomicOr(&flags[setup_of_entry], 1u);
+    }
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let local = gid.x;
@@ -35,12 +47,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let entry = params.eval_start + local;
     let eval = evals[local];
-    var flagged = false;
-    var fanned = false;
-    var setup_of_entry = 0u;
     if (params.list_mode == 0u) {
         let setup_local = entry / params.setup_stride;
-        setup_of_entry = setup_local;
         let sample = entry % params.setup_stride;
         if (sample >= params.samples_per_setup) {
             return;
@@ -50,19 +58,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         var stride = 1u;
         for (var j = 0u; j < dims; j = j + 1u) {
             let k = (sample / stride) % m;
-            if (k > 0u) {
-                let n = entry - stride;
-                if (n >= params.eval_start) {
-                    flagged = flagged || differs(eval, evals[n - params.eval_start]);
-                    fanned = fanned || fan(eval, evals[n - params.eval_start]);
-                }
-            }
-            if (k + 1u < m) {
-                let n = entry + stride;
-                if (n < params.eval_start + params.eval_count) {
-                    flagged = flagged || differs(eval, evals[n - params.eval_start]);
-                    fanned = fanned || fan(eval, evals[n - params.eval_start]);
-                }
+            let n = entry + stride;
+            if (k + 1u < m && n < params.eval_start + params.eval_count) {
+                compare(eval, entry, evals[n - params.eval_start], n, setup_local);
             }
             stride = stride * m;
         }
@@ -71,21 +69,16 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             return;
         }
         let setup_local = level_list[2u * entry];
-        setup_of_entry = setup_local;
         let dims = setups[setup_local].ring_count - 1u;
         let block = 1u << dims;
         let rank = local % block;
         let start = local - rank;
         for (var j = 0u; j < dims; j = j + 1u) {
-            let sibling = evals[start + (rank ^ (1u << j))];
-            flagged = flagged || differs(eval, sibling);
-            fanned = fanned || fan(eval, sibling);
+            let bit = 1u << j;
+            if ((rank & bit) == 0u) {
+                let other = start + (rank | bit);
+                compare(eval, entry, evals[other], params.eval_start + other, setup_local);
+            }
         }
-    }
-    if (flagged) {
-        atomicOr(&flags[params.batch_setups + entry / 32u], 1u << (entry % 32u));
-    }
-    if (fanned && atomicLoad(&flags[setup_of_entry]) == 0u) {
-        atomicOr(&flags[setup_of_entry], 1u);
     }
 }
