@@ -48,10 +48,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let row = (cover.step * params.target_count + t) * 8u;
     for (var q = 0u; q < 8u; q = q + 1u) {
         let candidate = seed_of(flood_in[base + jumps[row + q]]);
-        let s = score(candidate, direction);
-        if (s > best_score) {
-            best_score = s;
-            best = candidate;
+        // The seed it holds already, or none, cannot score higher (neighbours share
+        // their seeds after the first rounds: this skips most centre loads).
+        if (candidate != best && candidate != 0u) {
+            let s = score(candidate, direction);
+            if (s > best_score) {
+                best_score = s;
+                best = candidate;
+            }
         }
     }
     flood_out[base + t] = best;
