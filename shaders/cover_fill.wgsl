@@ -1,5 +1,5 @@
 // cover_fill: one invocation per evaluation of the chunk puts a and −a, each with its
-// own seed pixel and its negation's, at the slots cover_count took in their buckets. Setup s's
+// own seed pixel and its negation's, at the slots select took in their buckets. Setup s's
 // records start at twice the chunk-local index of its first evaluation (setup_first:
 // per setup of the batch, the index of its first evaluation in the level), so that the
 // regions of the chunk's setups do not overlap.

@@ -3,6 +3,13 @@
 // (later chunks have larger samples, so a raised maximum also takes its winner). The
 // same for the energy map: the evaluation with the least energy per radian wins.
 // CPU twin: sweep::coverage::select.
+//
+// In the same pass, the first of the metric stage's kernels for exact near distances
+// (this, cover_scan, cover_fill, cover_gather; sweep::cover describes the stage): a
+// reached axis a goes into the bucket of its lookup pixel (the parent of its seed pixel
+// at SEED_NSIDE) and −a into that of −a's, in its setup's row of bucket counts; the
+// slots it took and both seed pixels are kept for cover_fill. Together the four compute
+// exactly the keys of the CPU twin sweep::cover::CoverTables::fold.
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> evals: array<Eval>;
@@ -12,6 +19,11 @@
 // The energy map (solve's energy_keys) and its winners, chosen the same way.
 @group(0) @binding(5) var<storage, read> energy_keys: array<u32>;
 @group(0) @binding(6) var<storage, read_write> energy_winner: array<atomic<u32>>;
+@group(0) @binding(7) var<uniform> cover: CoverParams;
+// Per setup of the chunk (from cover.first_setup), BUCKET_ROW words.
+@group(0) @binding(8) var<storage, read_write> buckets: array<atomic<u32>>;
+// Per evaluation of the chunk: (slot of a, slot of −a, seed pixel of a, of −a).
+@group(0) @binding(9) var<storage, read_write> slots: array<vec4<u32>>;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
@@ -31,6 +43,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         setup_local = level_list[2u * e];
         sample = level_list[2u * e + 1u];
     }
+    let row = (setup_local - cover.first_setup) * BUCKET_ROW;
+    let seed = healpix_pixel(SEED_NSIDE, eval.axis);
+    let seed_opposite = healpix_pixel(SEED_NSIDE, -eval.axis);
+    let slot = atomicAdd(&buckets[row + (seed >> 2u)], 1u);
+    let slot_opposite = atomicAdd(&buckets[row + (seed_opposite >> 2u)], 1u);
+    slots[local] = vec4<u32>(slot, slot_opposite, seed, seed_opposite);
+
     let bits = bitcast<u32>(eval.speed_rad_s);
     let base = setup_local * params.pixel_count;
     let plus = base + healpix_pixel(params.nside, eval.axis);

@@ -13,10 +13,6 @@ pub const COMMON: &str = include_str!("../../shaders/common.wgsl");
 pub const KERNELS: &[(&str, &str)] = &[
     ("solve", include_str!("../../shaders/solve.wgsl")),
     ("select", include_str!("../../shaders/select.wgsl")),
-    (
-        "cover_count",
-        include_str!("../../shaders/cover_count.wgsl"),
-    ),
     ("cover_scan", include_str!("../../shaders/cover_scan.wgsl")),
     ("cover_fill", include_str!("../../shaders/cover_fill.wgsl")),
     (

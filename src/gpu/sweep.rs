@@ -22,7 +22,6 @@ use crate::sweep::kernel_types::{
 pub struct SweepKernels {
     solve: std::sync::Mutex<std::collections::HashMap<Specialisation, wgpu::ComputePipeline>>,
     select: wgpu::ComputePipeline,
-    cover_count: wgpu::ComputePipeline,
     cover_scan: wgpu::ComputePipeline,
     cover_fill: wgpu::ComputePipeline,
     cover_gather: wgpu::ComputePipeline,
@@ -415,7 +414,6 @@ impl SweepKernels {
         Ok(Self {
             solve: Default::default(),
             select: build("select")?,
-            cover_count: build("cover_count")?,
             cover_scan: build("cover_scan")?,
             cover_fill: build("cover_fill")?,
             cover_gather: build("cover_gather")?,
@@ -905,16 +903,7 @@ impl SweepKernels {
                     list,
                     &buffers.energy_keys,
                     &stage.energy_winner,
-                ],
-            ),
-            cover_count: bind(
-                ctx,
-                &self.cover_count,
-                &[
-                    params_buf,
                     &stage.chunk_params,
-                    &buffers.evals,
-                    list,
                     &stage.buckets,
                     &stage.slots,
                 ],
@@ -963,7 +952,7 @@ impl SweepKernels {
         }
     }
 
-    /// Dispatches one chunk: solve, select and cover_count in parts of at most
+    /// Dispatches one chunk: solve and select (with the bucket counts) in parts of at most
     /// `parts.evals` evaluations (each submitted and waited for; `progress` hears of each
     /// part's evaluations when given, and `cancel` is checked after each), then on the
     /// whole chunk the rest of the cover stage (scan, fill, gather over the chunk's
@@ -1032,7 +1021,6 @@ impl SweepKernels {
             }
             run(&mut encoder, solve, &binds.solve, groups);
             run(&mut encoder, &self.select, &binds.select, groups);
-            run(&mut encoder, &self.cover_count, &binds.cover_count, groups);
             submit(encoder)?;
             part_start += part_count;
             parts.adapt(started.elapsed().as_secs_f64());
@@ -1071,7 +1059,7 @@ impl SweepKernels {
         Ok(true)
     }
 
-    /// The cover stage of a chunk once cover_count has run on all its evaluations: the
+    /// The cover stage of a chunk once select has counted all its evaluations: the
     /// bucket offsets, the records, and the gather into the targets' keys.
     fn encode_cover_chunk(
         &self,
@@ -1162,8 +1150,8 @@ impl SweepKernels {
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&self.cover_count);
-            pass.set_bind_group(0, &binds.cover_count, &[]);
+            pass.set_pipeline(&self.select);
+            pass.set_bind_group(0, &binds.select, &[]);
             pass.dispatch_workgroups(params.eval_count.div_ceil(WORKGROUP_SIZE), 1, 1);
         }
         self.encode_cover_chunk(&mut encoder, (&binds, &stage), span, params.eval_count);
@@ -1236,7 +1224,6 @@ fn bit(words: &[u32], index: u64) -> bool {
 struct LevelBinds {
     solve: wgpu::BindGroup,
     select: wgpu::BindGroup,
-    cover_count: wgpu::BindGroup,
     cover_fill: wgpu::BindGroup,
     cover_gather: wgpu::BindGroup,
     pairs: wgpu::BindGroup,

@@ -20,8 +20,8 @@
 //!   reached, up to that rounding.
 //! - **On the GPU, gathered.** Folding each axis into ~30 targets costs the GPU an atomic
 //!   per target, which llvmpipe runs lane by lane; the kernels compute the same keys the
-//!   other way round. `cover_count` puts each axis a (and −a, each with its seed pixel)
-//!   into the bucket of its lookup pixel, `cover_scan` turns the bucket counts into
+//!   other way round. `select` (in the pass that picks the map's winners) puts each axis a
+//!   (and −a, each with its seed pixel) into the bucket of its lookup pixel, `cover_scan` turns the bucket counts into
 //!   offsets, `cover_fill` writes the axes bucket by bucket, and `cover_gather` walks,
 //!   per pair of antipodal targets (one walk keys both: the antipode's nearest axis is
 //!   the negation of the target's), the inverse of the neighbourhood lists ([`CoverTables::tiles`],
