@@ -74,6 +74,29 @@ struct Eval {
     pad1: f32,
 }
 
+// The texel of entry `index` of a table stored as a texture, TEXTURE_WIDTH entries per row.
+fn texel(index: u32) -> vec2<u32> {
+    return vec2<u32>(index % TEXTURE_WIDTH, index / TEXTURE_WIDTH);
+}
+
+// Evaluation `local` of the chunk from `copy`, the evaluation buffer copied into texels
+// (two per evaluation: axis and |ω|, then energy and ambiguity).
+fn load_eval(copy: texture_2d<u32>, local: u32) -> Eval {
+    let a = textureLoad(copy, texel(2u * local), 0);
+    let b = textureLoad(copy, texel(2u * local + 1u), 0);
+    return Eval(bitcast<vec3<f32>>(a.xyz), bitcast<f32>(a.w), bitcast<f32>(b.x), bitcast<f32>(b.y), 0.0, 0.0);
+}
+
+// Its axis and |ω| only (one texel).
+fn load_axis_speed(copy: texture_2d<u32>, local: u32) -> vec4<f32> {
+    return bitcast<vec4<f32>>(textureLoad(copy, texel(2u * local), 0));
+}
+
+// Entry `e` of a level's list (setup, sample) from its copy in texels.
+fn list_entry(list: texture_2d<u32>, e: u32) -> vec2<u32> {
+    return textureLoad(list, texel(e), 0).xy;
+}
+
 // Energy-map word (twin: kernel_types::energy_key): the complement of the f32 bits, so
 // atomicMax on zeroed words keeps the least energy and 0 means "not reached".
 fn energy_key(energy_mj_per_rad: f32) -> u32 {

@@ -12,18 +12,30 @@
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<uniform> cover: CoverParams;
-@group(0) @binding(2) var<storage, read> buckets: array<u32>;
-@group(0) @binding(3) var<storage, read> records: array<vec4<u32>>;
-@group(0) @binding(4) var<storage, read> setup_first: array<u32>;
-@group(0) @binding(5) var<storage, read> targets: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> setup_first: array<u32>;
+@group(0) @binding(3) var<storage, read_write> target_keys: array<u32>;
+// The tables and the records are texels (see texel()).
+// cover_scan's bucket offsets.
+@group(0) @binding(4) var buckets: texture_2d<u32>;
+// The targets' directions (f32 bits).
+@group(0) @binding(5) var targets: texture_2d<u32>;
 // Per pair: the lower target and its antipode.
-@group(0) @binding(6) var<storage, read> gather_targets: array<vec2<u32>>;
-@group(0) @binding(7) var<storage, read> tile_offsets: array<u32>;
+@group(0) @binding(6) var gather_targets: texture_2d<u32>;
+@group(0) @binding(7) var tile_offsets: texture_2d<u32>;
 // Per entry: tile, least code, first and end of its pixels in `gather`.
-@group(0) @binding(8) var<storage, read> tiles: array<vec4<u32>>;
+@group(0) @binding(8) var tiles: texture_2d<u32>;
 // Per entry: lookup pixel, least code.
-@group(0) @binding(9) var<storage, read> gather: array<vec2<u32>>;
-@group(0) @binding(10) var<storage, read_write> target_keys: array<u32>;
+@group(0) @binding(9) var gather: texture_2d<u32>;
+// cover_fill's records.
+@group(0) @binding(10) var records: texture_2d<u32>;
+
+fn bucket(index: u32) -> u32 {
+    return textureLoad(buckets, texel(index), 0).x;
+}
+
+fn tile_offset(t: u32) -> u32 {
+    return textureLoad(tile_offsets, texel(t), 0).x;
+}
 
 // The distance code of a key; 65535 for no key, which no bound exceeds.
 fn code_of(key: u32) -> u32 {
@@ -32,37 +44,38 @@ fn code_of(key: u32) -> u32 {
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    if (gid.x >= arrayLength(&gather_targets)) {
+    if (gid.x >= params.target_count / 2u) {
         return;
     }
-    let pair = gather_targets[gid.x];
+    let pair = textureLoad(gather_targets, texel(gid.x), 0).xy;
     let t = pair.x;
     let row = gid.y * BUCKET_ROW;
     let setup_local = cover.first_setup + gid.y;
     let base = 2u * (max(setup_first[setup_local], params.eval_start) - params.eval_start);
     let j = setup_local * params.target_count + t;
     let j_antipode = setup_local * params.target_count + pair.y;
-    let direction = targets[t].xyz;
+    let direction = bitcast<vec3<f32>>(textureLoad(targets, texel(t), 0).xyz);
     let old = target_keys[j];
     var best = old;
     var best_antipode = target_keys[j_antipode];
-    for (var k = tile_offsets[t]; k < tile_offsets[t + 1u]; k = k + 1u) {
-        let tile = tiles[k];
+    let tiles_end = tile_offset(t + 1u);
+    for (var k = tile_offset(t); k < tiles_end; k = k + 1u) {
+        let tile = textureLoad(tiles, texel(k), 0);
         if (tile.y > code_of(best)) {
             break;
         }
         let first = row + tile.x * TILE_PIXELS;
-        if (buckets[first + TILE_PIXELS] == buckets[first]) {
+        if (bucket(first + TILE_PIXELS) == bucket(first)) {
             continue;
         }
         for (var e = tile.z; e < tile.w; e = e + 1u) {
-            let entry = gather[e];
+            let entry = textureLoad(gather, texel(e), 0).xy;
             if (entry.y > code_of(best)) {
                 break;
             }
-            let end = base + buckets[row + entry.x + 1u];
-            for (var r = base + buckets[row + entry.x]; r < end; r = r + 1u) {
-                let record = records[r];
+            let end = base + bucket(row + entry.x + 1u);
+            for (var r = base + bucket(row + entry.x); r < end; r = r + 1u) {
+                let record = textureLoad(records, texel(r), 0);
                 let c = dot(bitcast<vec3<f32>>(record.xyz), direction);
                 if (c < COS_10DEG) {
                     continue;

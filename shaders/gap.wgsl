@@ -8,26 +8,35 @@
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<uniform> cover: CoverParams;
-@group(0) @binding(2) var<storage, read> target_dirs: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> jumps: array<u32>;
-@group(0) @binding(4) var<storage, read> seed_centres: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read> flood_in: array<u32>;
-@group(0) @binding(6) var<storage, read_write> flood_out: array<u32>;
-@group(0) @binding(7) var<storage, read> target_keys: array<u32>;
+// Texels (see texel()): the targets' directions (f32 bits), their jumps (two texels of
+// four per round and target), the seed pixels' centres (f32 bits), the targets' keys
+// (copied), the last round's seeds (unread in round 0) and this round's.
+@group(0) @binding(2) var target_dirs: texture_2d<u32>;
+@group(0) @binding(3) var jumps: texture_2d<u32>;
+@group(0) @binding(4) var seed_centres: texture_2d<u32>;
+@group(0) @binding(5) var target_keys: texture_2d<u32>;
+@group(0) @binding(6) var flood_in: texture_2d<u32>;
+@group(0) @binding(7) var flood_out: texture_storage_2d<r32uint, write>;
 
-// Seed pixel + 1 of a flooding value (round 0 reads keys: their low 16 bits).
-fn seed_of(value: u32) -> u32 {
+fn key_at(j: u32) -> u32 {
+    return textureLoad(target_keys, texel(j), 0).x;
+}
+
+// Seed pixel + 1 held by (target, setup) j after the last round (round 0: its key's; 0:
+// none).
+fn seed_at(j: u32) -> u32 {
     if (cover.step == 0u) {
-        return select(0u, (value & 0xffffu) + 1u, value != 0u);
+        let key = key_at(j);
+        return select(0u, (key & 0xffffu) + 1u, key != 0u);
     }
-    return value;
+    return textureLoad(flood_in, texel(j), 0).x;
 }
 
 fn score(seed: u32, t: vec3<f32>) -> f32 {
     if (seed == 0u) {
         return -1.0;
     }
-    return abs(dot(seed_centres[seed - 1u].xyz, t));
+    return abs(dot(bitcast<vec3<f32>>(textureLoad(seed_centres, texel(seed - 1u), 0).xyz), t));
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
@@ -37,17 +46,20 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let base = gid.y * params.target_count;
-    let key = target_keys[base + t];
+    let key = key_at(base + t);
     if (key != 0u) {
-        flood_out[base + t] = (key & 0xffffu) + 1u;
+        textureStore(flood_out, texel(base + t), vec4<u32>((key & 0xffffu) + 1u, 0u, 0u, 0u));
         return;
     }
-    let direction = target_dirs[t].xyz;
-    var best = seed_of(flood_in[base + t]);
+    let direction = bitcast<vec3<f32>>(textureLoad(target_dirs, texel(t), 0).xyz);
+    var best = seed_at(base + t);
     var best_score = score(best, direction);
-    let row = (cover.step * params.target_count + t) * 8u;
+    let row = (cover.step * params.target_count + t) * 2u;
+    let near = textureLoad(jumps, texel(row), 0);
+    let far = textureLoad(jumps, texel(row + 1u), 0);
     for (var q = 0u; q < 8u; q = q + 1u) {
-        let candidate = seed_of(flood_in[base + jumps[row + q]]);
+        let jump = select(far[q & 3u], near[q & 3u], q < 4u);
+        let candidate = seed_at(base + jump);
         // The seed it holds already, or none, cannot score higher (neighbours share
         // their seeds after the first rounds: this skips most centre loads).
         if (candidate != best && candidate != 0u) {
@@ -58,5 +70,5 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             }
         }
     }
-    flood_out[base + t] = best;
+    textureStore(flood_out, texel(base + t), vec4<u32>(best, 0u, 0u, 0u));
 }

@@ -7,9 +7,11 @@
 @group(0) @binding(1) var<storage, read> target_best: array<u32>;
 @group(0) @binding(2) var<storage, read> map_bits: array<u32>;
 @group(0) @binding(3) var<storage, read_write> metrics_out: array<u32>;
-@group(0) @binding(4) var<storage, read> flooded: array<u32>;
-@group(0) @binding(5) var<storage, read> target_dirs: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read> seed_centres: array<vec4<f32>>;
+// Texels (see texel()): the flooded seeds, the targets' directions and the seed pixels'
+// centres (f32 bits).
+@group(0) @binding(4) var flooded: texture_2d<u32>;
+@group(0) @binding(5) var target_dirs: texture_2d<u32>;
+@group(0) @binding(6) var seed_centres: texture_2d<u32>;
 
 // Twin: sweep::cover::key_within.
 fn key_within(key: u32, code: u32) -> bool {
@@ -41,10 +43,11 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
         c2 = c2 + select(0u, 1u, key_within(key, CODE_2DEG));
         c5 = c5 + select(0u, 1u, key_within(key, CODE_5DEG));
         c10 = c10 + select(0u, 1u, key_within(key, CODE_10DEG));
-        let seed = flooded[setup_local * params.target_count + t];
+        let seed = textureLoad(flooded, texel(setup_local * params.target_count + t), 0).x;
         var far = 0.0;
         if (seed > 0u) {
-            far = abs(dot(seed_centres[seed - 1u].xyz, target_dirs[t].xyz));
+            let centre = bitcast<vec3<f32>>(textureLoad(seed_centres, texel(seed - 1u), 0).xyz);
+            far = abs(dot(centre, bitcast<vec3<f32>>(textureLoad(target_dirs, texel(t), 0).xyz)));
         }
         // A target with a key is as far as its key says (exactly); one without, as its
         // flooded seed.

@@ -5,15 +5,15 @@
 // workgroups, so a block never straddles two). CPU twin: sweep::coverage::pairs.
 
 @group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read> evals: array<Eval>;
-@group(0) @binding(2) var<storage, read_write> stats: array<atomic<u32>>;
+@group(0) @binding(1) var<storage, read_write> stats: array<atomic<u32>>;
+// The chunk's evaluations (a copy in texels, see texel()).
+@group(0) @binding(2) var evals: texture_2d<u32>;
 
 fn axis_or_none(local: u32) -> vec4<f32> {
     if (local >= params.eval_count) {
         return vec4<f32>(0.0);
     }
-    let e = evals[local];
-    return vec4<f32>(e.axis, e.speed_rad_s);
+    return load_axis_speed(evals, local);
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
@@ -52,9 +52,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         if (j < params.eval_start) {
             continue;
         }
-        let b = evals[j - params.eval_start];
-        if (b.speed_rad_s > 0.0) {
-            let x = b.axis;
+        let b = load_axis_speed(evals, j - params.eval_start);
+        if (b.w > 0.0) {
+            let x = b.xyz;
             smallest_lo = min(smallest_lo, abs(vec4<f32>(dot(a[0].xyz, x), dot(a[1].xyz, x), dot(a[2].xyz, x), dot(a[3].xyz, x))));
             smallest_hi = min(smallest_hi, abs(vec4<f32>(dot(a[4].xyz, x), dot(a[5].xyz, x), dot(a[6].xyz, x), dot(a[7].xyz, x))));
         }

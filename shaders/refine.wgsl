@@ -9,10 +9,11 @@
 // is bit e of `flags`. CPU twin: sweep::speed_grid::level0_flags and sibling_flags.
 
 @group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read> evals: array<Eval>;
-@group(0) @binding(2) var<storage, read> setups: array<Setup>;
-@group(0) @binding(3) var<storage, read> level_list: array<u32>;
-@group(0) @binding(4) var<storage, read_write> flags: array<atomic<u32>>;
+@group(0) @binding(1) var<storage, read> setups: array<Setup>;
+@group(0) @binding(2) var<storage, read_write> flags: array<atomic<u32>>;
+// Texels (see texel()): the chunk's evaluations and the level's list (copies).
+@group(0) @binding(3) var evals: texture_2d<u32>;
+@group(0) @binding(4) var level_list: texture_2d<u32>;
 
 // Both turn and their ω are further apart than the refinement angle; twin:
 // sweep::speed_grid::differs.
@@ -46,7 +47,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let entry = params.eval_start + local;
-    let eval = evals[local];
+    let eval = load_eval(evals, local);
     if (params.list_mode == 0u) {
         let setup_local = entry / params.setup_stride;
         let sample = entry % params.setup_stride;
@@ -60,15 +61,16 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             let k = (sample / stride) % m;
             let n = entry + stride;
             if (k + 1u < m && n < params.eval_start + params.eval_count) {
-                compare(eval, entry, evals[n - params.eval_start], n, setup_local);
+                compare(eval, entry, load_eval(evals, n - params.eval_start), n, setup_local);
             }
             stride = stride * m;
         }
     } else {
-        if (level_list[2u * entry + 1u] == 0xffffffffu) {
+        let listed = list_entry(level_list, entry);
+        if (listed.y == 0xffffffffu) {
             return;
         }
-        let setup_local = level_list[2u * entry];
+        let setup_local = listed.x;
         let dims = setups[setup_local].ring_count - 1u;
         let block = 1u << dims;
         let rank = local % block;
@@ -77,7 +79,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             let bit = 1u << j;
             if ((rank & bit) == 0u) {
                 let other = start + (rank | bit);
-                compare(eval, entry, evals[other], params.eval_start + other, setup_local);
+                compare(eval, entry, load_eval(evals, other), params.eval_start + other, setup_local);
             }
         }
     }

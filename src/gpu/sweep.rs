@@ -9,14 +9,33 @@ use wgpu::util::DeviceExt;
 use super::context::{GpuContext, GpuError};
 use super::shaders::{Specialisation, assemble};
 use crate::sweep::coverage::{
-    BatchInput, BatchOutput, CALM_LEVELS, EVALS_PER_CHUNK, Refinement, convergence_metrics,
+    BatchInput, BatchOutput, CALM_LEVELS, EVALS_PER_CHUNK, LIST_BUDGET_BYTES, Refinement,
+    TARGET_BUDGET_BYTES, convergence_metrics,
 };
 use crate::sweep::cpu::batch::refinement_list;
 
 use crate::sweep::cover::{BUCKET_ROW, JUMP_STEPS};
 use crate::sweep::kernel_types::{
-    GpuCoverParams, GpuEval, GpuMetrics, GpuParams, METRIC_WORDS, STATS_PER_SETUP, WORKGROUP_SIZE,
+    GpuCoverParams, GpuEval, GpuMetrics, GpuParams, METRIC_WORDS, STATS_PER_SETUP, TEXTURE_WIDTH,
+    WORKGROUP_SIZE,
 };
+
+// The textures of a batch stay within the 8192 rows every WebGPU device allows: a chunk's
+// records and evaluation copy (two texels per evaluation), a level's list and the
+// targets' and buckets' words (by their budgets).
+const _: () = {
+    const fn rows(texels: u64) -> u64 {
+        texels.div_ceil(TEXTURE_WIDTH as u64)
+    }
+    assert!(TEXTURE_WIDTH <= 8192);
+    assert!(rows(2 * EVALS_PER_CHUNK as u64) <= 8192);
+    assert!(rows(LIST_BUDGET_BYTES / 8) <= 8192);
+    assert!(rows(TARGET_BUDGET_BYTES / 4) <= 8192);
+};
+
+/// Texels of an evaluation in its copy (rgba32uint): axis and |ω|, then energy and
+/// ambiguity (`load_eval` in common.wgsl).
+const TEXELS_PER_EVAL: u64 = (std::mem::size_of::<GpuEval>() / 16) as u64;
 
 /// The compiled kernels (solve once per samples-per-setup count, on demand).
 pub struct SweepKernels {
@@ -128,11 +147,8 @@ impl SolveBuffers {
                 "max_speeds",
                 bytemuck::cast_slice(&input.max_speeds_mm_s),
             ),
-            evals: zeroed(
-                ctx,
-                "evals",
-                eval_slots * (std::mem::size_of::<GpuEval>() / 4) as u64,
-            ),
+            // Whole rows of texels for `copy_rows`.
+            evals: zeroed(ctx, "evals", whole_rows(eval_slots * TEXELS_PER_EVAL) * 4),
             map_bits: zeroed(
                 ctx,
                 "map_bits",
@@ -189,17 +205,133 @@ impl SolveBuffers {
     }
 }
 
+/// Texture rows (TEXTURE_WIDTH texels each) that hold `texels`.
+fn rows(texels: u64) -> u32 {
+    texels.div_ceil(u64::from(TEXTURE_WIDTH)).max(1) as u32
+}
+
+/// `texels` rounded up to whole texture rows: what a buffer copied into a texture
+/// (`copy_rows`) must hold.
+fn whole_rows(texels: u64) -> u64 {
+    u64::from(rows(texels)) * u64::from(TEXTURE_WIDTH)
+}
+
+/// A zero-initialised 2-D texture for `texels` entries of a table, TEXTURE_WIDTH per row
+/// (`texel` in common.wgsl): the metric stage reads its tables and records as texels,
+/// which llvmpipe fetches about ten times faster than storage-buffer words.
+fn texture(
+    ctx: &GpuContext,
+    label: &str,
+    format: wgpu::TextureFormat,
+    texels: u64,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    ctx.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: TEXTURE_WIDTH,
+            height: rows(texels),
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    })
+}
+
+/// A read-only table as a texture of `format` (whose texels are 32-bit words), filled
+/// from `words` and zero-padded to whole rows.
+fn table(
+    ctx: &GpuContext,
+    label: &str,
+    format: wgpu::TextureFormat,
+    words: &[u32],
+) -> wgpu::Texture {
+    let texel_words = (format.block_copy_size(None).unwrap_or(4) / 4) as usize;
+    let texels = words.len().div_ceil(texel_words) as u64;
+    let mut data = words.to_vec();
+    data.resize(whole_rows(texels) as usize * texel_words, 0);
+    let texture = texture(
+        ctx,
+        label,
+        format,
+        texels,
+        wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+    );
+    ctx.queue.write_texture(
+        texture.as_image_copy(),
+        bytemuck::cast_slice(&data),
+        wgpu::TexelCopyBufferLayout {
+            offset: 0,
+            bytes_per_row: Some(TEXTURE_WIDTH * texel_words as u32 * 4),
+            rows_per_image: None,
+        },
+        texture.size(),
+    );
+    texture
+}
+
+fn view(texture: &wgpu::Texture) -> wgpu::TextureView {
+    texture.create_view(&Default::default())
+}
+
+/// Copies the first `texels` texels' worth of `buffer` (whole rows: see `whole_rows`) into
+/// `texture`.
+fn copy_rows(
+    encoder: &mut wgpu::CommandEncoder,
+    buffer: &wgpu::Buffer,
+    texture: &wgpu::Texture,
+    texels: u64,
+) {
+    let texel_bytes = texture.format().block_copy_size(None).unwrap_or(4);
+    encoder.copy_buffer_to_texture(
+        wgpu::TexelCopyBufferInfo {
+            buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(TEXTURE_WIDTH * texel_bytes),
+                rows_per_image: None,
+            },
+        },
+        texture.as_image_copy(),
+        wgpu::Extent3d {
+            width: TEXTURE_WIDTH,
+            height: rows(texels),
+            depth_or_array_layers: 1,
+        },
+    );
+}
+
 fn bind(
     ctx: &GpuContext,
     pipeline: &wgpu::ComputePipeline,
     buffers: &[&wgpu::Buffer],
 ) -> wgpu::BindGroup {
+    bind_with_textures(ctx, pipeline, buffers, &[])
+}
+
+/// Binds `buffers` at bindings 0, 1, … and then `textures` at the bindings after them.
+fn bind_with_textures(
+    ctx: &GpuContext,
+    pipeline: &wgpu::ComputePipeline,
+    buffers: &[&wgpu::Buffer],
+    textures: &[&wgpu::TextureView],
+) -> wgpu::BindGroup {
     let entries: Vec<wgpu::BindGroupEntry> = buffers
         .iter()
+        .map(|b| b.as_entire_binding())
+        .chain(
+            textures
+                .iter()
+                .map(|view| wgpu::BindingResource::TextureView(view)),
+        )
         .enumerate()
-        .map(|(i, b)| wgpu::BindGroupEntry {
+        .map(|(i, resource)| wgpu::BindGroupEntry {
             binding: i as u32,
-            resource: b.as_entire_binding(),
+            resource,
         })
         .collect();
     ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -391,7 +523,9 @@ impl SweepKernels {
         }
         ctx.queue.submit([encoder.finish()]);
         let words = read_back(ctx, &[&buffers.evals])?;
-        Ok(bytemuck::cast_slice(&words[0]).to_vec())
+        // The buffer is padded to whole texture rows (copy_evals).
+        let evals: &[GpuEval] = bytemuck::cast_slice(&words[0]);
+        Ok(evals[..count as usize].to_vec())
     }
 
     /// Compiles the kernels for `ctx`.
@@ -472,6 +606,12 @@ impl SweepKernels {
 
         // Level 0: setup-major, in chunks of whole setups.
         let no_list = storage(ctx, "level_list", bytemuck::bytes_of(&0u32));
+        let no_list_copy = table(
+            ctx,
+            "level_list_copy",
+            wgpu::TextureFormat::Rg32Uint,
+            &[0, 0],
+        );
         // Per setup a fan word, then one flag bit per evaluation (refine.wgsl).
         let flag_words = |entries: u64| setups + entries.div_ceil(32).max(1);
         let level0_flags = zeroed(ctx, "flags", flag_words(total_evals));
@@ -487,6 +627,7 @@ impl SweepKernels {
             &params_buf,
             LevelBuffers {
                 list: &no_list,
+                list_copy: &no_list_copy,
                 flags: &level0_flags,
                 setup_first: &level0_first,
             },
@@ -614,6 +755,12 @@ impl SweepKernels {
                 }
                 let total = (entries.len() / 2) as u64;
                 let list_buf = storage(ctx, "level_list", bytemuck::cast_slice(&entries));
+                let list_copy = table(
+                    ctx,
+                    "level_list_copy",
+                    wgpu::TextureFormat::Rg32Uint,
+                    &entries,
+                );
                 let level_flags = zeroed(ctx, "flags", flag_words(total));
                 let first: Vec<u32> = spans
                     .iter()
@@ -628,6 +775,7 @@ impl SweepKernels {
                     &params_buf,
                     LevelBuffers {
                         list: &list_buf,
+                        list_copy: &list_copy,
                         flags: &level_flags,
                         setup_first: &setup_first,
                     },
@@ -761,17 +909,31 @@ impl SweepKernels {
         let cover = &input.cover;
         let map_words = setups * u64::from(p.pixel_count);
         let target_words = setups * u64::from(p.target_count);
-        let targets = storage(ctx, "targets", bytemuck::cast_slice(&cover.targets));
-        let jumps = storage(ctx, "jumps", bytemuck::cast_slice(&cover.jumps));
-        let seed_centres = storage(
+        let uint = wgpu::TextureFormat::R32Uint;
+        let read_write =
+            wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING;
+        let copied = wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::TEXTURE_BINDING;
+        let targets = table(
+            ctx,
+            "targets",
+            wgpu::TextureFormat::Rgba32Uint,
+            bytemuck::cast_slice(&cover.targets),
+        );
+        // Each target's eight jumps of a round as two texels.
+        let jumps = table(ctx, "jumps", wgpu::TextureFormat::Rgba32Uint, &cover.jumps);
+        let seed_centres = table(
             ctx,
             "seed_centres",
+            wgpu::TextureFormat::Rgba32Uint,
             bytemuck::cast_slice(&cover.seed_centres),
         );
-        let keys = zeroed(ctx, "target_keys", target_words);
+        // The keys are gathered into in place (a buffer) and read by the flooding through
+        // a copy (a texture): whole rows of both.
+        let keys = zeroed(ctx, "target_keys", whole_rows(target_words));
+        let keys_copy = texture(ctx, "target_keys_copy", uint, target_words, copied);
         let flood = [
-            zeroed(ctx, "flood_a", target_words),
-            zeroed(ctx, "flood_b", target_words),
+            texture(ctx, "flood_a", uint, target_words, read_write),
+            texture(ctx, "flood_b", uint, target_words, read_write),
         ];
         let metrics = zeroed(ctx, "metrics", setups * u64::from(METRIC_WORDS));
         let params_buf = ctx
@@ -794,49 +956,40 @@ impl SweepKernels {
                     usage: wgpu::BufferUsages::UNIFORM,
                 })
         };
-        // Round r reads the seeds of round r − 1 (round 0: the targets' keys) and writes
-        // the other flood buffer; the last round's are the final ones.
+        // Round r reads the seeds of round r − 1 (round 0: the targets' keys, flood_in
+        // unread) and writes the other flooding texture; the last round's are the final
+        // ones.
         let gap_rounds: Vec<wgpu::BindGroup> = (0..JUMP_STEPS.len())
             .map(|round| {
-                let from = if round == 0 {
-                    &keys
-                } else {
-                    &flood[(round - 1) % 2]
-                };
-                bind(
+                bind_with_textures(
                     ctx,
                     &self.gap,
+                    &[&params_buf, &cover_uniform(round as u32)],
                     &[
-                        &params_buf,
-                        &cover_uniform(round as u32),
-                        &targets,
-                        &jumps,
-                        &seed_centres,
-                        from,
-                        &flood[round % 2],
-                        &keys,
+                        &view(&targets),
+                        &view(&jumps),
+                        &view(&seed_centres),
+                        &view(&keys_copy),
+                        &view(&flood[(round + 1) % 2]),
+                        &view(&flood[round % 2]),
                     ],
                 )
             })
             .collect();
         let flooded = &flood[(JUMP_STEPS.len() - 1) % 2];
-        let metrics_bind = bind(
+        let metrics_bind = bind_with_textures(
             ctx,
             &self.metrics,
-            &[
-                &params_buf,
-                &keys,
-                &buffers.map_bits,
-                &metrics,
-                flooded,
-                &targets,
-                &seed_centres,
-            ],
+            &[&params_buf, &keys, &buffers.map_bits, &metrics],
+            &[&view(flooded), &view(&targets), &view(&seed_centres)],
         );
+        let bucket_words = setups * u64::from(BUCKET_ROW);
         let buckets = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("buckets"),
-            size: setups * u64::from(BUCKET_ROW) * 4,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            size: whole_rows(bucket_words) * 4,
+            usage: wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_DST
+                | wgpu::BufferUsages::COPY_SRC,
             mapped_at_creation: false,
         });
         let chunk_params = ctx.device.create_buffer(&wgpu::BufferDescriptor {
@@ -848,25 +1001,50 @@ impl SweepKernels {
         let scan_bind = bind(ctx, &self.cover_scan, &[&buckets]);
         Stage {
             targets,
-            gather: storage(ctx, "gather", bytemuck::cast_slice(&cover.gather)),
-            tile_offsets: storage(
+            gather: table(
                 ctx,
-                "tile_offsets",
-                bytemuck::cast_slice(&cover.tile_offsets),
+                "gather",
+                wgpu::TextureFormat::Rg32Uint,
+                bytemuck::cast_slice(&cover.gather),
             ),
-            tiles: storage(ctx, "tiles", bytemuck::cast_slice(&cover.tiles)),
-            gather_targets: storage(
+            tile_offsets: table(ctx, "tile_offsets", uint, &cover.tile_offsets),
+            tiles: table(
+                ctx,
+                "tiles",
+                wgpu::TextureFormat::Rgba32Uint,
+                bytemuck::cast_slice(&cover.tiles),
+            ),
+            gather_targets: table(
                 ctx,
                 "gather_targets",
+                wgpu::TextureFormat::Rg32Uint,
                 bytemuck::cast_slice(&cover.gather_targets),
             ),
+            target_pairs: cover.gather_targets.len() as u32,
             buckets,
+            buckets_copy: texture(ctx, "buckets_copy", uint, bucket_words, copied),
+            evals: buffers.evals.clone(),
+            evals_copy: texture(
+                ctx,
+                "evals_copy",
+                wgpu::TextureFormat::Rgba32Uint,
+                TEXELS_PER_EVAL * chunk,
+                copied,
+            ),
             slots: zeroed(ctx, "slots", chunk * 4),
-            records: zeroed(ctx, "records", chunk * 8),
+            records: texture(
+                ctx,
+                "records",
+                wgpu::TextureFormat::Rgba32Uint,
+                2 * chunk,
+                read_write,
+            ),
             chunk_params,
             target_nside: cover.target_nside,
             scan_bind,
             keys,
+            keys_copy,
+            target_words,
             map_winner: zeroed(ctx, "map_winner", map_words),
             energy_winner: zeroed(ctx, "energy_winner", map_words),
             metrics,
@@ -887,12 +1065,13 @@ impl SweepKernels {
     ) -> LevelBinds {
         let LevelBuffers {
             list,
+            list_copy,
             flags,
             setup_first,
         } = level;
         LevelBinds {
             solve: buffers.bind(ctx, solve, params_buf, list),
-            select: bind(
+            select: bind_with_textures(
                 ctx,
                 &self.select,
                 &[
@@ -907,47 +1086,44 @@ impl SweepKernels {
                     &stage.buckets,
                     &stage.slots,
                 ],
+                &[],
             ),
-            cover_fill: bind(
+            cover_fill: bind_with_textures(
                 ctx,
                 &self.cover_fill,
+                &[params_buf, &stage.chunk_params, &stage.slots, setup_first],
                 &[
-                    params_buf,
-                    &stage.chunk_params,
-                    &buffers.evals,
-                    list,
-                    &stage.buckets,
-                    &stage.slots,
-                    setup_first,
-                    &stage.records,
+                    &view(&stage.evals_copy),
+                    &view(list_copy),
+                    &view(&stage.buckets_copy),
+                    &view(&stage.records),
                 ],
             ),
-            cover_gather: bind(
+            cover_gather: bind_with_textures(
                 ctx,
                 &self.cover_gather,
+                &[params_buf, &stage.chunk_params, setup_first, &stage.keys],
                 &[
-                    params_buf,
-                    &stage.chunk_params,
-                    &stage.buckets,
-                    &stage.records,
-                    setup_first,
-                    &stage.targets,
-                    &stage.gather_targets,
-                    &stage.tile_offsets,
-                    &stage.tiles,
-                    &stage.gather,
-                    &stage.keys,
+                    &view(&stage.buckets_copy),
+                    &view(&stage.targets),
+                    &view(&stage.gather_targets),
+                    &view(&stage.tile_offsets),
+                    &view(&stage.tiles),
+                    &view(&stage.gather),
+                    &view(&stage.records),
                 ],
             ),
-            pairs: bind(
+            pairs: bind_with_textures(
                 ctx,
                 &self.pairs,
-                &[params_buf, &buffers.evals, &buffers.stats],
+                &[params_buf, &buffers.stats],
+                &[&view(&stage.evals_copy)],
             ),
-            refine: bind(
+            refine: bind_with_textures(
                 ctx,
                 &self.refine,
-                &[params_buf, &buffers.evals, &buffers.setups, list, flags],
+                &[params_buf, &buffers.setups, flags],
+                &[&view(&stage.evals_copy), &view(list_copy)],
             ),
         }
     }
@@ -1068,9 +1244,25 @@ impl SweepKernels {
         setups: ChunkSetups,
         eval_count: u32,
     ) {
-        let pairs = (stage.gather_targets.size() / 8) as u32;
+        copy_rows(
+            encoder,
+            &stage.evals,
+            &stage.evals_copy,
+            u64::from(eval_count) * TEXELS_PER_EVAL,
+        );
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&self.cover_scan);
+            pass.set_bind_group(0, &stage.scan_bind, &[]);
+            pass.dispatch_workgroups(setups.count, 1, 1);
+        }
+        copy_rows(
+            encoder,
+            &stage.buckets,
+            &stage.buckets_copy,
+            u64::from(setups.count) * u64::from(BUCKET_ROW),
+        );
         for (pipeline, group, x, y) in [
-            (&self.cover_scan, &stage.scan_bind, setups.count, 1),
             (
                 &self.cover_fill,
                 &binds.cover_fill,
@@ -1080,7 +1272,7 @@ impl SweepKernels {
             (
                 &self.cover_gather,
                 &binds.cover_gather,
-                pairs.div_ceil(WORKGROUP_SIZE),
+                stage.target_pairs.div_ceil(WORKGROUP_SIZE),
                 setups.count,
             ),
         ] {
@@ -1132,6 +1324,12 @@ impl SweepKernels {
             }),
         );
         let no_list = storage(ctx, "level_list", bytemuck::bytes_of(&0u32));
+        let no_list_copy = table(
+            ctx,
+            "level_list_copy",
+            wgpu::TextureFormat::Rg32Uint,
+            &[0, 0],
+        );
         let flags = zeroed(ctx, "flags", 1);
         let first: Vec<u32> = (0..setups as u32).map(|i| i * p.setup_stride).collect();
         let setup_first = storage(ctx, "setup_first", bytemuck::cast_slice(&first));
@@ -1143,6 +1341,7 @@ impl SweepKernels {
             &params_buf,
             LevelBuffers {
                 list: &no_list,
+                list_copy: &no_list_copy,
                 flags: &flags,
                 setup_first: &setup_first,
             },
@@ -1156,7 +1355,9 @@ impl SweepKernels {
         }
         self.encode_cover_chunk(&mut encoder, (&binds, &stage), span, params.eval_count);
         ctx.queue.submit([encoder.finish()]);
-        Ok(read_back(ctx, &[&stage.keys])?.pop().unwrap_or_default())
+        let mut keys = read_back(ctx, &[&stage.keys])?.pop().unwrap_or_default();
+        keys.truncate(stage.target_words as usize);
+        Ok(keys)
     }
 
     /// The metric reduction now (gap flooding, then metrics), read back with `flags`.
@@ -1169,6 +1370,12 @@ impl SweepKernels {
         flags: Option<&wgpu::Buffer>,
     ) -> Result<(Vec<GpuMetrics>, Vec<u32>), GpuError> {
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        copy_rows(
+            &mut encoder,
+            &stage.keys,
+            &stage.keys_copy,
+            stage.target_words,
+        );
         for group in &stage.gap_rounds {
             let mut pass = encoder.begin_compute_pass(&Default::default());
             pass.set_pipeline(&self.gap);
@@ -1234,6 +1441,8 @@ struct LevelBinds {
 /// refinement flags, and per setup the index of its first evaluation in the level.
 struct LevelBuffers<'a> {
     list: &'a wgpu::Buffer,
+    /// The list again, as texels (rg32uint), for the kernels after the solve.
+    list_copy: &'a wgpu::Texture,
     flags: &'a wgpu::Buffer,
     setup_first: &'a wgpu::Buffer,
 }
@@ -1248,22 +1457,36 @@ struct ChunkSetups {
 
 /// The metric stage's buffers of a batch and its reduction's bind groups.
 struct Stage {
-    targets: wgpu::Buffer,
-    gather: wgpu::Buffer,
-    tile_offsets: wgpu::Buffer,
-    tiles: wgpu::Buffer,
-    gather_targets: wgpu::Buffer,
+    // The tables of `CoverTables`, as textures (`table`).
+    targets: wgpu::Texture,
+    gather: wgpu::Texture,
+    tile_offsets: wgpu::Texture,
+    tiles: wgpu::Texture,
+    gather_targets: wgpu::Texture,
+    /// Number of pairs of antipodal targets (`gather_targets`).
+    target_pairs: u32,
     /// Per setup of a chunk: bucket counts, then offsets (BUCKET_ROW words).
     buckets: wgpu::Buffer,
+    /// The offsets, copied for cover_fill and cover_gather to read as texels.
+    buckets_copy: wgpu::Texture,
+    /// The solve's evaluation buffer (SolveBuffers::evals).
+    evals: wgpu::Buffer,
+    /// The chunk's evaluations, copied once it is solved for the kernels after select
+    /// (TEXELS_PER_EVAL per evaluation: `load_eval` in common.wgsl).
+    evals_copy: wgpu::Texture,
     /// Per evaluation of a chunk: the bucket slots and seed pixels of a and −a.
     slots: wgpu::Buffer,
     /// Two records per evaluation of a chunk (a and −a), bucket by bucket.
-    records: wgpu::Buffer,
+    records: wgpu::Texture,
     /// The chunk's setups (GpuCoverParams).
     chunk_params: wgpu::Buffer,
     target_nside: u32,
     scan_bind: wgpu::BindGroup,
     keys: wgpu::Buffer,
+    /// The keys, copied for the flooding to read as texels.
+    keys_copy: wgpu::Texture,
+    /// Setups × targets: the words of `keys` in use.
+    target_words: u64,
     map_winner: wgpu::Buffer,
     energy_winner: wgpu::Buffer,
     metrics: wgpu::Buffer,

@@ -119,6 +119,10 @@ fn counter_offsets() -> [(&'static str, usize); 7] {
 }
 /// Words per setup in the metrics buffer (see [`GpuMetrics`]).
 pub const METRIC_WORDS: u32 = 8;
+/// Texels per row of the textures the metric stage reads its large tables and records
+/// through (`texel` in common.wgsl): llvmpipe fetches a texel (four words) about ten
+/// times faster than it loads one storage-buffer word, which it does lane by lane.
+pub const TEXTURE_WIDTH: u32 = 4096;
 /// Orthogonality partners: each reached axis is paired with the reached axes of the
 /// setup's first PAIR_PARTNERS speed samples (exact when speed_samples ≤ PAIR_PARTNERS;
 /// otherwise a lower bound that a random subset this large makes tight).
@@ -165,6 +169,7 @@ pub fn wgsl_constants() -> String {
          const MODEL_PAPER: u32 = {MODEL_PAPER}u;\n\
          const STATS_PER_SETUP: u32 = {STATS_PER_SETUP}u;\n\
          const METRIC_WORDS: u32 = {METRIC_WORDS}u;\n\
+         const TEXTURE_WIDTH: u32 = {TEXTURE_WIDTH}u;\n\
          const METRICS_WORKGROUP_SIZE: u32 = {METRICS_WORKGROUP_SIZE}u;\n\
          const PAIR_PARTNERS: u32 = {PAIR_PARTNERS}u;\n\
          const AXES_PER_INVOCATION: u32 = {AXES_PER_INVOCATION}u;\n"
