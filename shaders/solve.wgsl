@@ -9,23 +9,58 @@
 // (also generated) compiles the twist-mode solve in; rotation sweeps go without it.
 
 @group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read> setups: array<Setup>;
-@group(0) @binding(2) var<storage, read> samples: array<Sample>;
-@group(0) @binding(3) var<storage, read> max_speeds: array<f32>;
-@group(0) @binding(4) var<storage, read_write> evals: array<Eval>;
-@group(0) @binding(5) var<storage, read_write> map_bits: array<atomic<u32>>;
-@group(0) @binding(6) var<storage, read_write> stats: array<atomic<u32>>;
+@group(0) @binding(1) var<storage, read_write> evals: array<Eval>;
+@group(0) @binding(2) var<storage, read_write> map_bits: array<atomic<u32>>;
+@group(0) @binding(3) var<storage, read_write> stats: array<atomic<u32>>;
 // Twist mode: per setup × pixel, the largest |v| (f32 bits) with v̂ in the pixel.
-@group(0) @binding(7) var<storage, read_write> translation_bits: array<atomic<u32>>;
+@group(0) @binding(4) var<storage, read_write> translation_bits: array<atomic<u32>>;
 // Per setup × pixel: the largest |ω| (f32 bits) reached by an unambiguous solve (one whose
 // equally good axes span at most AMBIGUOUS_SOLVE_DEG).
-@group(0) @binding(8) var<storage, read_write> unambiguous_bits: array<atomic<u32>>;
+@group(0) @binding(5) var<storage, read_write> unambiguous_bits: array<atomic<u32>>;
 // List mode: (setup of the batch, sample) per entry, each setup's entries padded to whole
 // workgroups with sample 0xffffffff (one word when not in list mode).
-@group(0) @binding(9) var<storage, read> level_list: array<u32>;
+@group(0) @binding(6) var<storage, read> level_list: array<u32>;
 // Per setup × pixel: the least energy per radian (energy_key words) over the solves
 // whose axis lies in the pixel (MODEL.md §8).
-@group(0) @binding(10) var<storage, read_write> energy_keys: array<atomic<u32>>;
+@group(0) @binding(7) var<storage, read_write> energy_keys: array<atomic<u32>>;
+// The batch's setups, contact samples and rings' largest belt speeds, as texels (see
+// texel(); llvmpipe fetches texels far faster than it loads storage words).
+@group(0) @binding(8) var setup_table: texture_2d<u32>;
+@group(0) @binding(9) var sample_table: texture_2d<u32>;
+@group(0) @binding(10) var max_speed_table: texture_2d<u32>;
+
+fn load_setup(i: u32) -> Setup {
+    let a = textureLoad(setup_table, texel(2u * i), 0);
+    let b = textureLoad(setup_table, texel(2u * i + 1u), 0);
+    return Setup(a.x, a.y, a.z, a.w, bitcast<f32>(b.x), bitcast<f32>(b.y), bitcast<f32>(b.z), b.w);
+}
+
+fn load_sample(i: u32) -> Sample {
+    let point = textureLoad(sample_table, texel(6u * i), 0);
+    let normal = textureLoad(sample_table, texel(6u * i + 1u), 0);
+    let belt = textureLoad(sample_table, texel(6u * i + 2u), 0);
+    let gram_diag = textureLoad(sample_table, texel(6u * i + 3u), 0);
+    let gram_off = textureLoad(sample_table, texel(6u * i + 4u), 0);
+    let alone = textureLoad(sample_table, texel(6u * i + 5u), 0);
+    return Sample(
+        bitcast<vec3<f32>>(point.xyz),
+        bitcast<f32>(point.w),
+        bitcast<vec3<f32>>(normal.xyz),
+        normal.w,
+        bitcast<vec3<f32>>(belt.xyz),
+        bitcast<f32>(belt.w),
+        bitcast<vec3<f32>>(gram_diag.xyz),
+        0.0,
+        bitcast<vec3<f32>>(gram_off.xyz),
+        0.0,
+        bitcast<vec3<f32>>(alone.xyz),
+        0.0,
+    );
+}
+
+fn max_speed_of(ring: u32) -> f32 {
+    return bitcast<f32>(textureLoad(max_speed_table, texel(ring), 0).x);
+}
 
 // This invocation's contact samples: point q, normal n, belt velocity u = s û (its own
 // speeds), weight c, G = BᵀB (diagonal, off-diagonal), and the paper's r and ω_i.
@@ -57,7 +92,7 @@ fn load_samples(setup: Setup, sample: u32) -> f32 {
         for (var i = 0u; i < MAX_RINGS; i = i + 1u) {
             var speed = 0.0;
             if (i < rings) {
-                speed = unit[i] * max_speeds[setup.ring_start + i];
+                speed = unit[i] * max_speed_of(setup.ring_start + i);
             }
             speeds[i] = speed;
             max_speed = max(max_speed, abs(speed));
@@ -67,7 +102,7 @@ fn load_samples(setup: Setup, sample: u32) -> f32 {
         for (var i = 0u; i < MAX_RINGS; i = i + 1u) {
             var speed = 0.0;
             if (i < rings) {
-                let limit = max_speeds[setup.ring_start + i];
+                let limit = max_speed_of(setup.ring_start + i);
                 if (i == face / 2u) {
                     speed = select(-limit, limit, face % 2u == 0u);
                 } else {
@@ -80,7 +115,7 @@ fn load_samples(setup: Setup, sample: u32) -> f32 {
         }
     }
     for (var j = 0u; j < SAMPLE_COUNT; j = j + 1u) {
-        let s = samples[setup.sample_start + j];
+        let s = load_sample(setup.sample_start + j);
         q[j] = s.point_mm;
         n[j] = s.normal;
         u[j] = s.belt_dir * speeds[s.ring];
@@ -641,7 +676,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
             return;
         }
     }
-    let setup = setups[setup_local];
+    let setup = load_setup(setup_local);
     let max_speed = load_samples(setup, sample);
     var outcome: Outcome;
     var velocity = vec3<f32>(0.0);

@@ -121,9 +121,13 @@ fn zeroed(ctx: &GpuContext, label: &str, words: u64) -> wgpu::Buffer {
 
 /// The buffers the solve kernel reads and writes for one batch.
 struct SolveBuffers {
+    /// The setups (refine reads their ring counts).
     setups: wgpu::Buffer,
-    samples: wgpu::Buffer,
-    max_speeds: wgpu::Buffer,
+    // The solve's inputs as texels (`table`): setups (two each), contact samples (six
+    // each) and the rings' largest belt speeds.
+    setup_table: wgpu::Texture,
+    sample_table: wgpu::Texture,
+    max_speed_table: wgpu::Texture,
     evals: wgpu::Buffer,
     map_bits: wgpu::Buffer,
     stats: wgpu::Buffer,
@@ -139,12 +143,15 @@ impl SolveBuffers {
     /// Uploads `input` and allocates zeroed outputs, the evaluation buffer for `eval_slots`.
     fn new(ctx: &GpuContext, input: &BatchInput, eval_slots: u64) -> Self {
         let setups = input.setups.len() as u64;
+        let rgba = wgpu::TextureFormat::Rgba32Uint;
         Self {
             setups: storage(ctx, "setups", bytemuck::cast_slice(&input.setups)),
-            samples: storage(ctx, "samples", bytemuck::cast_slice(&input.samples)),
-            max_speeds: storage(
+            setup_table: table(ctx, "setups", rgba, bytemuck::cast_slice(&input.setups)),
+            sample_table: table(ctx, "samples", rgba, bytemuck::cast_slice(&input.samples)),
+            max_speed_table: table(
                 ctx,
                 "max_speeds",
+                wgpu::TextureFormat::R32Uint,
                 bytemuck::cast_slice(&input.max_speeds_mm_s),
             ),
             // Whole rows of texels for `copy_rows`.
@@ -185,14 +192,11 @@ impl SolveBuffers {
         params: &wgpu::Buffer,
         list: &wgpu::Buffer,
     ) -> wgpu::BindGroup {
-        bind(
+        bind_with_textures(
             ctx,
             solve,
             &[
                 params,
-                &self.setups,
-                &self.samples,
-                &self.max_speeds,
                 &self.evals,
                 &self.map_bits,
                 &self.stats,
@@ -200,6 +204,11 @@ impl SolveBuffers {
                 &self.unambiguous_bits,
                 list,
                 &self.energy_keys,
+            ],
+            &[
+                &view(&self.setup_table),
+                &view(&self.sample_table),
+                &view(&self.max_speed_table),
             ],
         )
     }
