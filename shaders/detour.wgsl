@@ -22,10 +22,22 @@ struct DetourAxis {
 
 
 @group(0) @binding(0) var<uniform> detour: DetourParams;
-@group(0) @binding(1) var<storage, read> detour_axes: array<DetourAxis>;
-@group(0) @binding(2) var<storage, read> values_in: array<f32>;
-@group(0) @binding(3) var<storage, read_write> values_out: array<f32>;
-@group(0) @binding(4) var<storage, read_write> change: array<atomic<u32>>;
+@group(0) @binding(1) var<storage, read_write> values_out: array<f32>;
+@group(0) @binding(2) var<storage, read_write> change: array<atomic<u32>>;
+// As texels (see texel(); llvmpipe fetches texels far faster than it loads storage
+// words): the axes (two each: step_back, then step_cost) and the last sweep's values.
+@group(0) @binding(3) var detour_axes: texture_2d<u32>;
+@group(0) @binding(4) var values_in: texture_2d<u32>;
+
+fn load_axis(a: u32) -> DetourAxis {
+    let step_back = bitcast<vec4<f32>>(textureLoad(detour_axes, texel(2u * a), 0));
+    let cost = bitcast<f32>(textureLoad(detour_axes, texel(2u * a + 1u), 0).x);
+    return DetourAxis(step_back, cost, 0.0, 0.0, 0.0);
+}
+
+fn value_in(index: u32) -> f32 {
+    return bitcast<f32>(textureLoad(values_in, texel(index), 0).x);
+}
 
 fn rotation_vector_of_cell(index: u32) -> vec3<f32> {
     let n = detour.n;
@@ -65,7 +77,7 @@ fn rotation_vector_from_quat(q_in: vec4<f32>) -> vec3<f32> {
 
 fn value_at(i: i32, j: i32, k: i32) -> f32 {
     let n = i32(detour.n);
-    return values_in[u32(i + n * (j + n * k))];
+    return value_in(u32(i + n * (j + n * k)));
 }
 
 fn interpolate(r: vec3<f32>) -> f32 {
@@ -92,7 +104,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (index >= detour.n * detour.n * detour.n) {
         return;
     }
-    let old = values_in[index];
+    let old = value_in(index);
     let r = rotation_vector_of_cell(index);
     if (length(r) <= detour.terminal_radius_rad) {
         values_out[index] = old;
@@ -101,7 +113,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let q = quat_from_rotation_vector(r);
     var best = DETOUR_UNREACHABLE;
     for (var a = 0u; a < detour.axis_count; a = a + 1u) {
-        let axis = detour_axes[a];
+        let axis = load_axis(a);
         let previous = quat_mul(axis.step_back, q);
         best = min(best, interpolate(rotation_vector_from_quat(previous)) + axis.step_cost);
     }

@@ -6,7 +6,7 @@ use wgpu::util::DeviceExt;
 
 use super::context::{GpuContext, GpuError};
 use super::shaders::{Specialisation, assemble};
-use super::sweep::read_back;
+use super::sweep::{bind_with_textures, copy_rows, read_back, table, texture, view, whole_rows};
 use crate::sweep::detour::{
     CONVERGENCE_STEP_FRACTION, DETOUR_WORKGROUP_SIZE, DetourField, DetourProblem,
 };
@@ -47,28 +47,40 @@ impl DetourKernel {
         let usage = wgpu::BufferUsages::STORAGE
             | wgpu::BufferUsages::COPY_SRC
             | wgpu::BufferUsages::COPY_DST;
+        // The sweeps write a buffer; the next reads it through a copy in texels
+        // (copy_rows: whole rows).
+        let mut padded: Vec<u32> = initial.iter().map(|v| v.to_bits()).collect();
+        padded.resize(whole_rows(cells) as usize, 0);
         let values = [
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("detour values a"),
-                contents: bytemuck::cast_slice(&initial),
+                contents: bytemuck::cast_slice(&padded),
                 usage,
             }),
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("detour values b"),
-                contents: bytemuck::cast_slice(&initial),
+                contents: bytemuck::cast_slice(&padded),
                 usage,
             }),
         ];
+        let values_in = texture(
+            ctx,
+            "detour values in",
+            wgpu::TextureFormat::R32Uint,
+            cells,
+            wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::TEXTURE_BINDING,
+        );
         let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("detour params"),
             contents: bytemuck::bytes_of(&problem.params()),
             usage: wgpu::BufferUsages::UNIFORM,
         });
-        let axes = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("detour axes"),
-            contents: bytemuck::cast_slice(&problem.axes),
-            usage: wgpu::BufferUsages::STORAGE,
-        });
+        let axes = table(
+            ctx,
+            "detour axes",
+            wgpu::TextureFormat::Rgba32Uint,
+            bytemuck::cast_slice(&problem.axes),
+        );
         // One change word per sweep of a check window.
         let changes: Vec<wgpu::Buffer> = (0..SWEEPS_PER_CHECK)
             .map(|_| {
@@ -80,34 +92,14 @@ impl DetourKernel {
                 })
             })
             .collect();
-        let layout = self.pipeline.get_bind_group_layout(0);
+        // A sweep from values[from] writes values[1 − from].
         let group = |from: usize, slot: usize| {
-            device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: None,
-                layout: &layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: params.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: axes.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 2,
-                        resource: values[from].as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 3,
-                        resource: values[1 - from].as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 4,
-                        resource: changes[slot].as_entire_binding(),
-                    },
-                ],
-            })
+            bind_with_textures(
+                ctx,
+                &self.pipeline,
+                &[&params, &values[1 - from], &changes[slot]],
+                &[&view(&axes), &view(&values_in)],
+            )
         };
         let groups: Vec<[wgpu::BindGroup; 2]> = (0..SWEEPS_PER_CHECK as usize)
             .map(|slot| [group(0, slot), group(1, slot)])
@@ -129,6 +121,7 @@ impl DetourKernel {
             }
             let mut encoder = device.create_command_encoder(&Default::default());
             for slot_groups in groups.iter().take(window as usize) {
+                copy_rows(&mut encoder, &values[current], &values_in, cells);
                 let mut pass = encoder.begin_compute_pass(&Default::default());
                 pass.set_pipeline(&self.pipeline);
                 pass.set_bind_group(0, &slot_groups[current], &[]);
@@ -152,6 +145,7 @@ impl DetourKernel {
             .pop()
             .unwrap_or_default()
             .into_iter()
+            .take(cells as usize)
             .map(f32::from_bits)
             .collect();
         Ok(Some(DetourField {

@@ -221,14 +221,14 @@ fn rows(texels: u64) -> u32 {
 
 /// `texels` rounded up to whole texture rows: what a buffer copied into a texture
 /// (`copy_rows`) must hold.
-fn whole_rows(texels: u64) -> u64 {
+pub(super) fn whole_rows(texels: u64) -> u64 {
     u64::from(rows(texels)) * u64::from(TEXTURE_WIDTH)
 }
 
 /// A zero-initialised 2-D texture for `texels` entries of a table, TEXTURE_WIDTH per row
 /// (`texel` in common.wgsl): the metric stage reads its tables and records as texels,
 /// which llvmpipe fetches about ten times faster than storage-buffer words.
-fn texture(
+pub(super) fn texture(
     ctx: &GpuContext,
     label: &str,
     format: wgpu::TextureFormat,
@@ -253,7 +253,7 @@ fn texture(
 
 /// A read-only table as a texture of `format` (whose texels are 32-bit words), filled
 /// from `words` and zero-padded to whole rows.
-fn table(
+pub(super) fn table(
     ctx: &GpuContext,
     label: &str,
     format: wgpu::TextureFormat,
@@ -283,13 +283,13 @@ fn table(
     texture
 }
 
-fn view(texture: &wgpu::Texture) -> wgpu::TextureView {
+pub(super) fn view(texture: &wgpu::Texture) -> wgpu::TextureView {
     texture.create_view(&Default::default())
 }
 
 /// Copies the first `texels` texels' worth of `buffer` (whole rows: see `whole_rows`) into
 /// `texture`.
-fn copy_rows(
+pub(super) fn copy_rows(
     encoder: &mut wgpu::CommandEncoder,
     buffer: &wgpu::Buffer,
     texture: &wgpu::Texture,
@@ -323,7 +323,7 @@ fn bind(
 }
 
 /// Binds `buffers` at bindings 0, 1, … and then `textures` at the bindings after them.
-fn bind_with_textures(
+pub(super) fn bind_with_textures(
     ctx: &GpuContext,
     pipeline: &wgpu::ComputePipeline,
     buffers: &[&wgpu::Buffer],
