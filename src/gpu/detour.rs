@@ -1,5 +1,6 @@
 //! The GPU backend of the detour value iteration: values ping-pong between two buffers,
-//! one dispatch per Jacobi sweep; only the per-sweep largest change is read back until the
+//! one dispatch per Jacobi sweep, each reading the last sweep's values (and the axes) as
+//! texels copied from them; only the per-sweep largest change is read back until the
 //! field has converged.
 
 use wgpu::util::DeviceExt;

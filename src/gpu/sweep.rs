@@ -1,6 +1,8 @@
-//! The GPU backend of a sweep batch: buffers, the five kernels in chunked dispatches, and
-//! the readback of the per-setup summaries (coverage maps, counters, metrics) — never of
-//! the per-evaluation records, which stay on the device.
+//! The GPU backend of a sweep batch: buffers, the kernels in chunked dispatches, and the
+//! readback of the per-setup summaries (coverage maps, counters, metrics) — never of the
+//! per-evaluation records, which stay on the device. Large read-only inputs are bound as
+//! textures (`table`, `copy_rows`; `texel()` in common.wgsl): llvmpipe fetches a texel
+//! about ten times faster than it loads storage-buffer words, and real GPUs cache them.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
