@@ -79,6 +79,11 @@ fn texel(index: u32) -> vec2<u32> {
     return vec2<u32>(index % TEXTURE_WIDTH, index / TEXTURE_WIDTH);
 }
 
+// Word `index` of a table of one word per texel (r32uint).
+fn word_at(table: texture_2d<u32>, index: u32) -> u32 {
+    return textureLoad(table, texel(index), 0).x;
+}
+
 // Evaluation `local` of the chunk from `copy`, the evaluation buffer copied into texels
 // (two per evaluation: axis and |ω|, then energy and ambiguity).
 fn load_eval(copy: texture_2d<u32>, local: u32) -> Eval {

@@ -17,10 +17,6 @@
 // Per record: the axis's f32 bits (xyz) and its seed pixel | its negation's << 16.
 @group(0) @binding(7) var records: texture_storage_2d<rgba32uint, write>;
 
-fn bucket(index: u32) -> u32 {
-    return textureLoad(buckets, texel(index), 0).x;
-}
-
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let local = gid.x;
@@ -40,12 +36,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let s = slots[local];
     textureStore(
         records,
-        texel(base + bucket(row + (s.z >> 2u)) + s.x),
+        texel(base + word_at(buckets, row + (s.z >> 2u)) + s.x),
         vec4<u32>(bitcast<vec3<u32>>(eval.xyz), s.z | (s.w << 16u)),
     );
     textureStore(
         records,
-        texel(base + bucket(row + (s.w >> 2u)) + s.y),
+        texel(base + word_at(buckets, row + (s.w >> 2u)) + s.y),
         vec4<u32>(bitcast<vec3<u32>>(-eval.xyz), s.w | (s.z << 16u)),
     );
 }

@@ -29,14 +29,6 @@
 // cover_fill's records.
 @group(0) @binding(10) var records: texture_2d<u32>;
 
-fn bucket(index: u32) -> u32 {
-    return textureLoad(buckets, texel(index), 0).x;
-}
-
-fn tile_offset(t: u32) -> u32 {
-    return textureLoad(tile_offsets, texel(t), 0).x;
-}
-
 // The distance code of a key; 65535 for no key, which no bound exceeds.
 fn code_of(key: u32) -> u32 {
     return 65535u - (key >> 16u);
@@ -58,14 +50,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let old = target_keys[j];
     var best = old;
     var best_antipode = target_keys[j_antipode];
-    let tiles_end = tile_offset(t + 1u);
-    for (var k = tile_offset(t); k < tiles_end; k = k + 1u) {
+    let tiles_end = word_at(tile_offsets, t + 1u);
+    for (var k = word_at(tile_offsets, t); k < tiles_end; k = k + 1u) {
         let tile = textureLoad(tiles, texel(k), 0);
         if (tile.y > code_of(best)) {
             break;
         }
         let first = row + tile.x * TILE_PIXELS;
-        if (bucket(first + TILE_PIXELS) == bucket(first)) {
+        if (word_at(buckets, first + TILE_PIXELS) == word_at(buckets, first)) {
             continue;
         }
         for (var e = tile.z; e < tile.w; e = e + 1u) {
@@ -73,8 +65,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             if (entry.y > code_of(best)) {
                 break;
             }
-            let end = base + bucket(row + entry.x + 1u);
-            for (var r = base + bucket(row + entry.x); r < end; r = r + 1u) {
+            let end = base + word_at(buckets, row + entry.x + 1u);
+            for (var r = base + word_at(buckets, row + entry.x); r < end; r = r + 1u) {
                 let record = textureLoad(records, texel(r), 0);
                 let c = dot(bitcast<vec3<f32>>(record.xyz), direction);
                 if (c < COS_10DEG) {

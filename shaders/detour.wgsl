@@ -36,7 +36,7 @@ fn load_axis(a: u32) -> DetourAxis {
 }
 
 fn value_in(index: u32) -> f32 {
-    return bitcast<f32>(textureLoad(values_in, texel(index), 0).x);
+    return bitcast<f32>(word_at(values_in, index));
 }
 
 fn rotation_vector_of_cell(index: u32) -> vec3<f32> {

@@ -18,18 +18,14 @@
 @group(0) @binding(6) var flood_in: texture_2d<u32>;
 @group(0) @binding(7) var flood_out: texture_storage_2d<r32uint, write>;
 
-fn key_at(j: u32) -> u32 {
-    return textureLoad(target_keys, texel(j), 0).x;
-}
-
 // Seed pixel + 1 held by (target, setup) j after the last round (round 0: its key's; 0:
 // none).
 fn seed_at(j: u32) -> u32 {
     if (cover.step == 0u) {
-        let key = key_at(j);
+        let key = word_at(target_keys, j);
         return select(0u, (key & 0xffffu) + 1u, key != 0u);
     }
-    return textureLoad(flood_in, texel(j), 0).x;
+    return word_at(flood_in, j);
 }
 
 fn score(seed: u32, t: vec3<f32>) -> f32 {
@@ -46,7 +42,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let base = gid.y * params.target_count;
-    let key = key_at(base + t);
+    let key = word_at(target_keys, base + t);
     if (key != 0u) {
         textureStore(flood_out, texel(base + t), vec4<u32>((key & 0xffffu) + 1u, 0u, 0u, 0u));
         return;

@@ -43,7 +43,7 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
         c2 = c2 + select(0u, 1u, key_within(key, CODE_2DEG));
         c5 = c5 + select(0u, 1u, key_within(key, CODE_5DEG));
         c10 = c10 + select(0u, 1u, key_within(key, CODE_10DEG));
-        let seed = textureLoad(flooded, texel(setup_local * params.target_count + t), 0).x;
+        let seed = word_at(flooded, setup_local * params.target_count + t);
         var far = 0.0;
         if (seed > 0u) {
             let centre = bitcast<vec3<f32>>(textureLoad(seed_centres, texel(seed - 1u), 0).xyz);

@@ -59,7 +59,7 @@ fn load_sample(i: u32) -> Sample {
 }
 
 fn max_speed_of(ring: u32) -> f32 {
-    return bitcast<f32>(textureLoad(max_speed_table, texel(ring), 0).x);
+    return bitcast<f32>(word_at(max_speed_table, ring));
 }
 
 // This invocation's contact samples: point q, normal n, belt velocity u = s û (its own
