@@ -100,13 +100,20 @@ impl SpeedGrid {
     /// The cell of `sample`.
     pub fn cell(&self, sample: u32) -> Cell {
         let s = u64::from(sample);
+        // The level whose samples [first, first + count) hold s (the deepest holds the rest).
         let mut level = 0;
-        while level < self.max_level && offset(self.rings, self.m, level + 1) <= s {
+        let mut first = 0u64;
+        loop {
+            let next = first.saturating_add(count(self.rings, self.m, level));
+            if level >= self.max_level || s < next {
+                break;
+            }
+            first = next;
             level += 1;
         }
         let resolution = u64::from(self.m) << level;
         let face_cells = resolution.pow(self.dims());
-        let local = s - offset(self.rings, self.m, level);
+        let local = s - first;
         let mut rest = local % face_cells;
         let mut k = [0u32; MAX_DIMS];
         for slot in k.iter_mut().take(self.dims() as usize) {
@@ -162,18 +169,29 @@ impl SpeedGrid {
         if !self.is_grid() || cell.level >= self.max_level || self.dims() == 0 {
             return None;
         }
+        // The first child (rank 0: every coordinate's lower half), then coordinate j's
+        // upper half one stride of the child level's resolution^j further.
+        let mut k = [0u32; MAX_DIMS];
+        for (j, slot) in k.iter_mut().enumerate().take(self.dims() as usize) {
+            *slot = 2 * cell.k[j];
+        }
+        let first = self.sample(&Cell {
+            level: cell.level + 1,
+            face: cell.face,
+            k,
+        });
+        let resolution = u64::from(self.m) << (cell.level + 1);
+        let strides: Vec<u64> = (0..self.dims()).map(|j| resolution.pow(j)).collect();
         Some(
             (0..self.children_per_cell())
                 .map(|b| {
-                    let mut k = [0u32; MAX_DIMS];
-                    for (j, slot) in k.iter_mut().enumerate().take(self.dims() as usize) {
-                        *slot = 2 * cell.k[j] + ((b >> j) & 1);
-                    }
-                    self.sample(&Cell {
-                        level: cell.level + 1,
-                        face: cell.face,
-                        k,
-                    })
+                    let up: u64 = strides
+                        .iter()
+                        .enumerate()
+                        .filter(|(j, _)| (b >> j) & 1 == 1)
+                        .map(|(_, stride)| stride)
+                        .sum();
+                    (u64::from(first) + up) as u32
                 })
                 .collect(),
         )
