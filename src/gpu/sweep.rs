@@ -6,6 +6,7 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use rayon::prelude::*;
 use wgpu::util::DeviceExt;
 
 use super::context::{GpuContext, GpuError};
@@ -158,10 +159,11 @@ impl SolveBuffers {
             ),
             // Whole rows of texels for `copy_rows`.
             evals: zeroed(ctx, "evals", whole_rows(eval_slots * TEXELS_PER_EVAL) * 4),
+            // The maps in whole rows: select reads copies (copy_rows).
             map_bits: zeroed(
                 ctx,
                 "map_bits",
-                setups * u64::from(input.params.pixel_count),
+                whole_rows(setups * u64::from(input.params.pixel_count)),
             ),
             stats: zeroed(ctx, "stats", setups * u64::from(STATS_PER_SETUP)),
             unambiguous_bits: zeroed(
@@ -172,7 +174,7 @@ impl SolveBuffers {
             energy_keys: zeroed(
                 ctx,
                 "energy_keys",
-                setups * u64::from(input.params.pixel_count),
+                whole_rows(setups * u64::from(input.params.pixel_count)),
             ),
             translation: zeroed(
                 ctx,
@@ -721,12 +723,21 @@ impl SweepKernels {
                 let mut entries: Vec<u32> = Vec::new();
                 let mut spans: Vec<Option<(usize, Vec<u32>)>> = Vec::new();
                 let mut deferred = vec![false; setups as usize];
-                for i in 0..setups as usize {
-                    let Some(samples) = &last[i] else {
+                // The lists on the host's threads (the device waits for them).
+                let lists: Vec<Option<Vec<u32>>> = last
+                    .par_iter()
+                    .zip(&last_flags)
+                    .map(|(samples, flags)| {
+                        samples
+                            .as_ref()
+                            .map(|samples| refinement_list(&grid, samples, flags))
+                    })
+                    .collect();
+                for (i, list) in lists.into_iter().enumerate() {
+                    let Some(list) = list else {
                         spans.push(None);
                         continue;
                     };
-                    let list = refinement_list(&grid, samples, &last_flags[i]);
                     let r = &mut refinement[i];
                     if list.is_empty() {
                         // Nothing left to refine, unless flagged cells are at the deepest
@@ -881,11 +892,15 @@ impl SweepKernels {
         )?
         .into_iter();
         let mut next = || words.next().unwrap_or_default();
-        let map_speed_bits = next();
+        // The maps are padded to whole texture rows.
+        let map_words = stage.map_words as usize;
+        let mut map_speed_bits = next();
+        map_speed_bits.truncate(map_words);
         let map_winner = next();
         let stats = bytemuck::pod_collect_to_vec(&next());
         let unambiguous_speed_bits = next();
-        let energy_keys = next();
+        let mut energy_keys = next();
+        energy_keys.truncate(map_words);
         let energy_winner = next();
         let translation_bits = if p.free_count > 0 {
             read_back(ctx, &[&buffers.translation])?
@@ -1035,6 +1050,11 @@ impl SweepKernels {
             buckets,
             buckets_copy: texture(ctx, "buckets_copy", uint, bucket_words, copied),
             evals: buffers.evals.clone(),
+            map_bits: buffers.map_bits.clone(),
+            energy_keys: buffers.energy_keys.clone(),
+            map_copy: texture(ctx, "map_copy", uint, map_words, copied),
+            energy_copy: texture(ctx, "energy_copy", uint, map_words, copied),
+            map_words,
             evals_copy: texture(
                 ctx,
                 "evals_copy",
@@ -1087,17 +1107,18 @@ impl SweepKernels {
                 &self.select,
                 &[
                     params_buf,
-                    &buffers.evals,
-                    &buffers.map_bits,
                     &stage.map_winner,
-                    list,
-                    &buffers.energy_keys,
                     &stage.energy_winner,
                     &stage.chunk_params,
                     &stage.buckets,
                     &stage.slots,
                 ],
-                &[],
+                &[
+                    &view(&stage.evals_copy),
+                    &view(&stage.map_copy),
+                    &view(&stage.energy_copy),
+                    &view(list_copy),
+                ],
             ),
             cover_fill: bind_with_textures(
                 ctx,
@@ -1139,11 +1160,11 @@ impl SweepKernels {
         }
     }
 
-    /// Dispatches one chunk: solve and select (with the bucket counts) in parts of at most
-    /// `parts.evals` evaluations (each submitted and waited for; `progress` hears of each
-    /// part's evaluations when given, and `cancel` is checked after each), then on the
-    /// whole chunk the rest of the cover stage (scan, fill, gather over the chunk's
-    /// setups), pairs (level 0) and refine. Returns false when cancelled.
+    /// Dispatches one chunk: the solve in parts of at most `parts.evals` evaluations (each
+    /// submitted and waited for; `progress` hears of each part's evaluations when given,
+    /// and `cancel` is checked after each), then on the whole chunk the cover stage
+    /// (select with the bucket counts, scan, fill, gather over the chunk's setups), pairs
+    /// (level 0) and refine. Returns false when cancelled.
     #[allow(clippy::too_many_arguments)]
     fn dispatch_chunk(
         &self,
@@ -1199,15 +1220,7 @@ impl SweepKernels {
                 .write_buffer(params_buf, 0, bytemuck::bytes_of(&part));
             let groups = part_count.div_ceil(WORKGROUP_SIZE);
             let mut encoder = ctx.device.create_command_encoder(&Default::default());
-            if part_start == 0 {
-                encoder.clear_buffer(
-                    &stage.buckets,
-                    0,
-                    Some(u64::from(setups.count) * u64::from(BUCKET_ROW) * 4),
-                );
-            }
             run(&mut encoder, solve, &binds.solve, groups);
-            run(&mut encoder, &self.select, &binds.select, groups);
             submit(encoder)?;
             part_start += part_count;
             parts.adapt(started.elapsed().as_secs_f64());
@@ -1246,8 +1259,9 @@ impl SweepKernels {
         Ok(true)
     }
 
-    /// The cover stage of a chunk once select has counted all its evaluations: the
-    /// bucket offsets, the records, and the gather into the targets' keys.
+    /// The cover stage of a chunk once it is solved: the copies of its evaluations and of
+    /// the maps, select (winners and bucket counts), the bucket offsets, the records, and
+    /// the gather into the targets' keys.
     fn encode_cover_chunk(
         &self,
         encoder: &mut wgpu::CommandEncoder,
@@ -1261,6 +1275,24 @@ impl SweepKernels {
             &stage.evals_copy,
             u64::from(eval_count) * TEXELS_PER_EVAL,
         );
+        copy_rows(encoder, &stage.map_bits, &stage.map_copy, stage.map_words);
+        copy_rows(
+            encoder,
+            &stage.energy_keys,
+            &stage.energy_copy,
+            stage.map_words,
+        );
+        encoder.clear_buffer(
+            &stage.buckets,
+            0,
+            Some(u64::from(setups.count) * u64::from(BUCKET_ROW) * 4),
+        );
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&self.select);
+            pass.set_bind_group(0, &binds.select, &[]);
+            pass.dispatch_workgroups(eval_count.div_ceil(WORKGROUP_SIZE), 1, 1);
+        }
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
             pass.set_pipeline(&self.cover_scan);
@@ -1358,12 +1390,6 @@ impl SweepKernels {
             },
         );
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        {
-            let mut pass = encoder.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&self.select);
-            pass.set_bind_group(0, &binds.select, &[]);
-            pass.dispatch_workgroups(params.eval_count.div_ceil(WORKGROUP_SIZE), 1, 1);
-        }
         self.encode_cover_chunk(&mut encoder, (&binds, &stage), span, params.eval_count);
         ctx.queue.submit([encoder.finish()]);
         let mut keys = read_back(ctx, &[&stage.keys])?.pop().unwrap_or_default();
@@ -1482,9 +1508,16 @@ struct Stage {
     buckets_copy: wgpu::Texture,
     /// The solve's evaluation buffer (SolveBuffers::evals).
     evals: wgpu::Buffer,
-    /// The chunk's evaluations, copied once it is solved for the kernels after select
+    /// The chunk's evaluations, copied once it is solved for the kernels after the solve
     /// (TEXELS_PER_EVAL per evaluation: `load_eval` in common.wgsl).
     evals_copy: wgpu::Texture,
+    /// The solve's speed and energy maps (SolveBuffers::map_bits, energy_keys), and their
+    /// copies for select once a chunk is solved; `map_words` of each in use.
+    map_bits: wgpu::Buffer,
+    energy_keys: wgpu::Buffer,
+    map_copy: wgpu::Texture,
+    energy_copy: wgpu::Texture,
+    map_words: u64,
     /// Per evaluation of a chunk: the bucket slots and seed pixels of a and −a.
     slots: wgpu::Buffer,
     /// Two records per evaluation of a chunk (a and −a), bucket by bucket.
