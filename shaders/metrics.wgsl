@@ -4,11 +4,11 @@
 // output words follow struct GpuMetrics in src/sweep/kernel_types.rs.
 
 @group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read> target_best: array<u32>;
-@group(0) @binding(2) var<storage, read> map_bits: array<u32>;
-@group(0) @binding(3) var<storage, read_write> metrics_out: array<u32>;
-// Texels (see texel()): the flooded seeds, the targets' directions and the seed pixels'
-// centres (f32 bits).
+@group(0) @binding(1) var<storage, read_write> metrics_out: array<u32>;
+// Texels (see texel()): the targets' keys and the speed map (copies), the flooded seeds,
+// the targets' directions and the seed pixels' centres (f32 bits).
+@group(0) @binding(2) var target_best: texture_2d<u32>;
+@group(0) @binding(3) var map_bits: texture_2d<u32>;
 @group(0) @binding(4) var flooded: texture_2d<u32>;
 @group(0) @binding(5) var target_dirs: texture_2d<u32>;
 @group(0) @binding(6) var seed_centres: texture_2d<u32>;
@@ -39,7 +39,7 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
     var c10 = 0u;
     var w = 1.0;
     for (var t = lid; t < params.target_count; t = t + METRICS_WORKGROUP_SIZE) {
-        let key = target_best[setup_local * params.target_count + t];
+        let key = word_at(target_best, setup_local * params.target_count + t);
         c2 = c2 + select(0u, 1u, key_within(key, CODE_2DEG));
         c5 = c5 + select(0u, 1u, key_within(key, CODE_5DEG));
         c10 = c10 + select(0u, 1u, key_within(key, CODE_10DEG));
@@ -57,7 +57,7 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
     var m = 0.0;
     var s = 0.0;
     for (var p = lid; p < params.pixel_count; p = p + METRICS_WORKGROUP_SIZE) {
-        let bits = map_bits[setup_local * params.pixel_count + p];
+        let bits = word_at(map_bits, setup_local * params.pixel_count + p);
         if (bits > 0u) {
             let speed = bitcast<f32>(bits);
             r = r + 1u;

@@ -11,9 +11,10 @@ use wgpu::util::DeviceExt;
 
 use super::context::{GpuContext, GpuError};
 use super::shaders::{Specialisation, assemble};
+use crate::sweep::config::MAX_COVERAGE_NSIDE;
 use crate::sweep::coverage::{
-    BatchInput, BatchOutput, CALM_LEVELS, EVALS_PER_CHUNK, LIST_BUDGET_BYTES, Refinement,
-    TARGET_BUDGET_BYTES, convergence_metrics,
+    BatchInput, BatchOutput, CALM_LEVELS, EVALS_PER_CHUNK, LIST_BUDGET_BYTES, MAP_BUDGET_BYTES,
+    MAP_BYTES_PER_PIXEL, Refinement, TARGET_BUDGET_BYTES, convergence_metrics,
 };
 use crate::sweep::cpu::batch::refinement_list;
 
@@ -24,8 +25,9 @@ use crate::sweep::kernel_types::{
 };
 
 // The textures of a batch stay within the 8192 rows every WebGPU device allows: a chunk's
-// records and evaluation copy (two texels per evaluation), a level's list and the
-// targets' and buckets' words (by their budgets).
+// records and evaluation copy (two texels per evaluation), a level's list, the targets'
+// and buckets' words (by their budgets) and the maps' copies (by the map budget, or one
+// setup at the largest nside).
 const _: () = {
     const fn rows(texels: u64) -> u64 {
         texels.div_ceil(TEXTURE_WIDTH as u64)
@@ -34,6 +36,8 @@ const _: () = {
     assert!(rows(2 * EVALS_PER_CHUNK as u64) <= 8192);
     assert!(rows(LIST_BUDGET_BYTES / 8) <= 8192);
     assert!(rows(TARGET_BUDGET_BYTES / 4) <= 8192);
+    assert!(rows(MAP_BUDGET_BYTES / MAP_BYTES_PER_PIXEL) <= 8192);
+    assert!(rows(12 * (MAX_COVERAGE_NSIDE * MAX_COVERAGE_NSIDE) as u64) <= 8192);
 };
 
 /// Texels of an evaluation in its copy (rgba32uint): axis and |ω|, then energy and
@@ -1003,11 +1007,18 @@ impl SweepKernels {
             })
             .collect();
         let flooded = &flood[(JUMP_STEPS.len() - 1) % 2];
+        let map_copy = texture(ctx, "map_copy", uint, map_words, copied);
         let metrics_bind = bind_with_textures(
             ctx,
             &self.metrics,
-            &[&params_buf, &keys, &buffers.map_bits, &metrics],
-            &[&view(flooded), &view(&targets), &view(&seed_centres)],
+            &[&params_buf, &metrics],
+            &[
+                &view(&keys_copy),
+                &view(&map_copy),
+                &view(flooded),
+                &view(&targets),
+                &view(&seed_centres),
+            ],
         );
         let bucket_words = setups * u64::from(BUCKET_ROW);
         let buckets = ctx.device.create_buffer(&wgpu::BufferDescriptor {
@@ -1052,7 +1063,7 @@ impl SweepKernels {
             evals: buffers.evals.clone(),
             map_bits: buffers.map_bits.clone(),
             energy_keys: buffers.energy_keys.clone(),
-            map_copy: texture(ctx, "map_copy", uint, map_words, copied),
+            map_copy,
             energy_copy: texture(ctx, "energy_copy", uint, map_words, copied),
             map_words,
             evals_copy: texture(
@@ -1413,6 +1424,12 @@ impl SweepKernels {
             &stage.keys_copy,
             stage.target_words,
         );
+        copy_rows(
+            &mut encoder,
+            &stage.map_bits,
+            &stage.map_copy,
+            stage.map_words,
+        );
         for group in &stage.gap_rounds {
             let mut pass = encoder.begin_compute_pass(&Default::default());
             pass.set_pipeline(&self.gap);
@@ -1512,7 +1529,8 @@ struct Stage {
     /// (TEXELS_PER_EVAL per evaluation: `load_eval` in common.wgsl).
     evals_copy: wgpu::Texture,
     /// The solve's speed and energy maps (SolveBuffers::map_bits, energy_keys), and their
-    /// copies for select once a chunk is solved; `map_words` of each in use.
+    /// copies for select once a chunk is solved (and the speed map's again for metrics);
+    /// `map_words` of each in use.
     map_bits: wgpu::Buffer,
     energy_keys: wgpu::Buffer,
     map_copy: wgpu::Texture,
