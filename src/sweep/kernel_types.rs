@@ -276,10 +276,10 @@ pub struct GpuParams {
     /// A cell refines when a neighbour's ω is more than the map resolution away:
     /// cos of that angle.
     pub refine_cos: f32,
-    /// The part of the chunk this dispatch of solve, select and cover covers: its first
-    /// evaluation, counted from the chunk's (a multiple of WORKGROUP_SIZE). A chunk is
-    /// dispatched in parts so that progress moves and a cancel is seen between them; the
-    /// kernels that look across the chunk (pairs, refine) run on the whole of it.
+    /// The part of the chunk this dispatch of solve covers: its first evaluation, counted
+    /// from the chunk's (a multiple of WORKGROUP_SIZE). A chunk is solved in parts so that
+    /// progress moves and a cancel is seen between them; the kernels after the solve
+    /// (select, the cover stage, pairs, refine) run once on the whole of it.
     pub part_start: u32,
     /// Evaluations in this part.
     pub part_count: u32,
