@@ -182,6 +182,90 @@ fn solve_symmetric(a: f32, b: f32, c3: f32, d: f32, e: f32, f: f32, r: vec3<f32>
     ) / det;
 }
 
+// The sample whose smoothed friction is stiffest, largest k = c / sqrt(|σ|² + ε²): the one
+// nearest to sticking. Twin: sweep::cpu::solve::most_stuck.
+fn most_stuck(omega: vec3<f32>, eps: f32) -> u32 {
+    var stuck = 0u;
+    var stiffest = -1.0;
+    for (var j = 0u; j < SAMPLE_COUNT; j = j + 1u) {
+        let sigma = slip(j, omega);
+        let k = c[j] / sqrt(dot(sigma, sigma) + eps * eps);
+        if (k > stiffest) {
+            stiffest = k;
+            stuck = j;
+        }
+    }
+    return stuck;
+}
+
+// H⁻¹ g for the Newton step, H = `rest` (every sample but `stuck`) + the stuck sample's
+// term + regularisation, solved in the frame (ẑ = q̂, e₁, e₂) where the stuck term lives
+// in the (e₁, e₂) block only, by the Schur complement on ẑ: in f32 that term's rounding
+// would otherwise swamp the other contacts' curvature along ẑ, turning about the stuck
+// point. Twin (and the reasons): sweep::cpu::solve::split_newton_solve.
+fn split_newton_solve(rest: array<f32, 6>, g: vec3<f32>, stuck: u32, omega: vec3<f32>, eps: f32, lambda: f32, lambda_z: f32) -> vec3<f32> {
+    let qs = q[stuck];
+    let q_length = length(qs);
+    if (q_length == 0.0) {
+        // A sample at the origin adds nothing (G = 0, t = 0).
+        return solve_symmetric(rest[0] + lambda, rest[1], rest[2], rest[3] + lambda, rest[4], rest[5] + lambda, g);
+    }
+    let z = qs / q_length;
+    // Any unit vector ⟂ ẑ (the same choice as the twin's).
+    var helper = vec3<f32>(0.0, 1.0, 0.0);
+    if (abs(z.x) < 0.9) {
+        helper = vec3<f32>(1.0, 0.0, 0.0);
+    }
+    let e1 = normalize(cross(z, helper));
+    let e2 = cross(z, e1);
+    let row0 = vec3<f32>(rest[0], rest[1], rest[2]);
+    let row1 = vec3<f32>(rest[1], rest[3], rest[4]);
+    let row2 = vec3<f32>(rest[2], rest[4], rest[5]);
+    let rz = vec3<f32>(dot(row0, z), dot(row1, z), dot(row2, z));
+    let r1 = vec3<f32>(dot(row0, e1), dot(row1, e1), dot(row2, e1));
+    let r2 = vec3<f32>(dot(row0, e2), dot(row1, e2), dot(row2, e2));
+    // The stuck term in the (e₁, e₂) block: k (|q|² I − m mᵀ) − (k / s²) t tᵀ, m = n × q.
+    let sigma = slip(stuck, omega);
+    let s2 = dot(sigma, sigma) + eps * eps;
+    let k = c[stuck] / sqrt(s2);
+    let kt = k / s2;
+    let m = cross(n[stuck], qs);
+    let t = cross(sigma, qs);
+    let m1 = dot(m, e1);
+    let m2 = dot(m, e2);
+    let t1 = dot(t, e1);
+    let t2 = dot(t, e2);
+    let q2 = q_length * q_length;
+    let a11 = dot(r1, e1) + k * (q2 - m1 * m1) - kt * t1 * t1 + lambda;
+    let a12 = dot(r1, e2) - k * m1 * m2 - kt * t1 * t2;
+    let a22 = dot(r2, e2) + k * (q2 - m2 * m2) - kt * t2 * t2 + lambda;
+    let hzz = dot(rz, z) + lambda_z;
+    let hz1 = dot(rz, e1);
+    let hz2 = dot(rz, e2);
+    let gz = dot(g, z);
+    let g1 = dot(g, e1);
+    let g2 = dot(g, e2);
+    let det = a11 * a22 - a12 * a12;
+    if (det == 0.0) {
+        return vec3<f32>(0.0);
+    }
+    // A⁻¹ applied to (b1, b2), A the (e₁, e₂) block.
+    let y1 = (a22 * hz1 - a12 * hz2) / det;
+    let y2 = (a11 * hz2 - a12 * hz1) / det;
+    let w1 = (a22 * g1 - a12 * g2) / det;
+    let w2 = (a11 * g2 - a12 * g1) / det;
+    let schur = hzz - (hz1 * y1 + hz2 * y2);
+    var dz = 0.0;
+    if (schur > 0.0) {
+        dz = (gz - (hz1 * w1 + hz2 * w2)) / schur;
+    }
+    let b1 = g1 - hz1 * dz;
+    let b2 = g2 - hz2 * dz;
+    let d1 = (a22 * b1 - a12 * b2) / det;
+    let d2 = (a11 * b2 - a12 * b1) / det;
+    return z * dz + e1 * d1 + e2 * d2;
+}
+
 // Warm start Σ r c ω_i / Σ r c; twin: sweep::solve::paper_first_iterate.
 fn paper_first_iterate() -> vec3<f32> {
     var sum = vec3<f32>(0.0);
@@ -213,33 +297,42 @@ fn solve_dissipation(setup: Setup, max_speed: f32) -> Outcome {
             break;
         }
         iterations = iterations + 1u;
+        let stuck = most_stuck(omega, eps);
+        // The Hessian of every sample but the most stuck one (split_newton_solve).
         var h0 = 0.0; var h1 = 0.0; var h2 = 0.0; var h3 = 0.0; var h4 = 0.0; var h5 = 0.0;
         var g = vec3<f32>(0.0);
         var trace = 0.0;
+        var trace_rest = 0.0;
         for (var j = 0u; j < SAMPLE_COUNT; j = j + 1u) {
             let sigma = slip(j, omega);
             let s2 = dot(sigma, sigma) + eps * eps;
             let k = c[j] / sqrt(s2);
             let t = cross(sigma, q[j]);
-            let kt = k / s2;
+            g = g + t * k;
             let gd = gram_diag[j];
             let go = gram_off[j];
+            let gram_trace = k * (gd.x + gd.y + gd.z);
+            trace = trace + gram_trace;
+            if (j == stuck) {
+                continue;
+            }
+            trace_rest = trace_rest + gram_trace;
+            let kt = k / s2;
             h0 = h0 + (k * gd.x - kt * t.x * t.x);
             h1 = h1 + (k * go.x - kt * t.x * t.y);
             h2 = h2 + (k * go.y - kt * t.x * t.z);
             h3 = h3 + (k * gd.y - kt * t.y * t.y);
             h4 = h4 + (k * go.z - kt * t.y * t.z);
             h5 = h5 + (k * gd.z - kt * t.z * t.z);
-            g = g + t * k;
-            trace = trace + k * (gd.x + gd.y + gd.z);
         }
         let last_stage = eps <= final_eps;
         if (last_stage && length(g) <= RESIDUAL_TOLERANCE * setup.lever_n_mm) {
             converged = true;
             break;
         }
-        let lambda = REGULARISATION * trace;
-        let direction = -solve_symmetric(h0 + lambda, h1, h2, h3 + lambda, h4, h5 + lambda, g);
+        let direction = -split_newton_solve(
+            array<f32, 6>(h0, h1, h2, h3, h4, h5), g, stuck, omega, eps,
+            REGULARISATION * trace, REGULARISATION * trace_rest);
         let slope = dot(g, direction);
         var step = 1.0;
         var accepted = false;

@@ -119,6 +119,74 @@ fn difference(a: DVec3, b: DVec3) -> (f64, f64) {
     (angle, (a.length() - b.length()).abs() / scale)
 }
 
+/// Three point contacts at 45° tilt (the bundled tilt sweep's layout there) with speeds
+/// where one contact sticks while the other two slip: the solves the sweep's refinement
+/// asks for. The f32 twin's Newton step once crawled along the turns about the stuck
+/// point (its term's f32 rounding hid the other contacts' curvature there) and stopped at
+/// the iteration cap up to 44° from the f64 answer, at 10, 4.90, 2.40 mm/s among others;
+/// `split_newton_solve` solves that direction apart. Every unique solve of the grid now
+/// lands within 0.2° and 0.5 % of the f64 reference.
+#[test]
+fn cpu_twin_follows_a_sticking_contact_to_the_f64_answer() {
+    use ringsweep::sweep::cpu::solve::solve_dissipation;
+    use ringsweep::sweep::kernel_types::MAX_RINGS;
+    let specs = [
+        DVec3::new(1.0, 0.0, 0.2),
+        DVec3::new(-0.5, 0.866, 0.2),
+        DVec3::new(-0.5, -0.866, 0.2),
+    ]
+    .into_iter()
+    .map(|direction| common::ring(direction, DVec3::Z, 45.0))
+    .collect();
+    let layout = Layout::new(
+        ringsweep::model::Shape::Sphere { radius_mm: 30.0 },
+        specs,
+        ContactModel::Point,
+    )
+    .unwrap();
+    let input = input_for(std::slice::from_ref(&layout), MODEL_DISSIPATION, 1);
+    let setup = &input.setups[0];
+    let (samples, _) = setup_data(&input, setup);
+    let (mut solves, mut worst) = (0, (0.0f64, 0.0f64, [0.0f32; 3]));
+    for i in 0..=8 {
+        for j in 0..=8 {
+            for sign in [1.0f32, -1.0] {
+                let speeds = [
+                    10.0 * sign,
+                    (4.5 + 0.1 * i as f32) * sign,
+                    (2.0 + 0.1 * j as f32) * sign,
+                ];
+                let speeds64: Vec<f64> = speeds.iter().map(|&s| f64::from(s)).collect();
+                let reference = equilibrium::solve_dissipation(
+                    &layout.samples(&speeds64),
+                    &SolverSettings::default(),
+                );
+                if reference.ambiguity.unbounded || reference.ambiguity.ambiguity_deg > 0.1 {
+                    continue;
+                }
+                let mut all = [0.0f32; MAX_RINGS];
+                all[..3].copy_from_slice(&speeds);
+                let outcome = solve_dissipation(samples, setup, &all);
+                let (angle, speed) =
+                    difference(outcome.omega_rad_s.as_dvec3(), reference.omega_rad_s);
+                solves += 1;
+                if angle > worst.0 {
+                    worst = (angle, speed, speeds);
+                }
+                assert!(
+                    angle < 0.2 && speed < 0.005,
+                    "at {speeds:?} mm/s the f32 twin is {angle:.3}° and {:.3} % from the f64 \
+                     answer ({} iterations)",
+                    100.0 * speed,
+                    outcome.iterations
+                );
+            }
+        }
+    }
+    eprintln!("{solves} unique solves, worst {worst:?}");
+    assert!(solves > 100, "only {solves} unique solves");
+}
+
 /// f32 twin vs the f64 reference: within 0.05° in axis and 0.1 % in speed for 99 % of
 /// evaluations, and within 1° / 2 % for all (f32 Newton near sticking contacts).
 #[test]

@@ -152,6 +152,99 @@ fn solve_symmetric(m: [f32; 6], r: Vec3) -> Vec3 {
     ) / det
 }
 
+/// The sample whose smoothed friction is stiffest, largest k = c / sqrt(|σ|² + ε²): the
+/// one nearest to sticking. Twin of `most_stuck` in solve.wgsl.
+fn most_stuck(samples: &[GpuSample], speeds: &[f32; MAX_RINGS], omega: Vec3, eps: f32) -> usize {
+    let mut stuck = 0;
+    let mut stiffest = -1.0f32;
+    for (j, s) in samples.iter().enumerate() {
+        let sigma = slip(s, belt_velocity(s, speeds), omega);
+        let k = s.weight_n / (sigma.length_squared() + eps * eps).sqrt();
+        if k > stiffest {
+            stiffest = k;
+            stuck = j;
+        }
+    }
+    stuck
+}
+
+/// H⁻¹ g for the Newton step, H the sum of `rest`, the stuck sample's term
+/// k (G − t tᵀ / s²) and the regularisation. A sticking contact's term is of order
+/// c |q|² / ε, so in f32 its
+/// rounding swamps the curvature of the other contacts along the one direction it does
+/// not stiffen: turning about its own point, ẑ = q̂ (G q = 0 and t · q = 0 exactly). The
+/// Newton step along that line was then far too short and the solve crawled (measured on
+/// the point-contact tilt sweep: 11 % of the refinement solves ran into the iteration cap,
+/// some 44° from the f64 answer; 7.5 % still do, at the answer but unable to certify it
+/// through the f32 noise). So the system is solved in the frame (ẑ, e₁, e₂),
+/// where the stuck term lives in the (e₁, e₂) block only, by the Schur complement on ẑ.
+/// The regularisation is λ · tr(A) on the (e₁, e₂) block and λ · tr(A without the stuck
+/// sample) along ẑ, the scale of the curvature there. Twin of `split_newton_solve` in
+/// solve.wgsl.
+fn split_newton_solve(
+    rest: [f32; 6],
+    g: Vec3,
+    stuck: &GpuSample,
+    sigma: Vec3,
+    eps: f32,
+    lambda: f32,
+    lambda_z: f32,
+) -> Vec3 {
+    let q = v3(stuck.point_mm);
+    let q_length = q.length();
+    if q_length == 0.0 {
+        // A sample at the origin adds nothing (G = 0, t = 0).
+        let mut h = rest;
+        h[0] += lambda;
+        h[3] += lambda;
+        h[5] += lambda;
+        return solve_symmetric(h, g);
+    }
+    let z = q / q_length;
+    // Any unit vector ⟂ ẑ (the same choice as the shader's).
+    let helper = if z.x.abs() < 0.9 { Vec3::X } else { Vec3::Y };
+    let e1 = z.cross(helper).normalize();
+    let e2 = z.cross(e1);
+    let apply = |v: Vec3| {
+        Vec3::new(
+            rest[0] * v.x + rest[1] * v.y + rest[2] * v.z,
+            rest[1] * v.x + rest[3] * v.y + rest[4] * v.z,
+            rest[2] * v.x + rest[4] * v.y + rest[5] * v.z,
+        )
+    };
+    let (rz, r1, r2) = (apply(z), apply(e1), apply(e2));
+    // The stuck term in the (e₁, e₂) block: k (|q|² I − m mᵀ) − (k / s²) t tᵀ, m = n × q.
+    let s2 = sigma.length_squared() + eps * eps;
+    let k = stuck.weight_n / s2.sqrt();
+    let kt = k / s2;
+    let m = v3(stuck.normal).cross(q);
+    let t = sigma.cross(q);
+    let (m1, m2, t1, t2) = (m.dot(e1), m.dot(e2), t.dot(e1), t.dot(e2));
+    let q2 = q_length * q_length;
+    let a11 = r1.dot(e1) + k * (q2 - m1 * m1) - kt * t1 * t1 + lambda;
+    let a12 = r1.dot(e2) - k * m1 * m2 - kt * t1 * t2;
+    let a22 = r2.dot(e2) + k * (q2 - m2 * m2) - kt * t2 * t2 + lambda;
+    let hzz = rz.dot(z) + lambda_z;
+    let (hz1, hz2) = (rz.dot(e1), rz.dot(e2));
+    let (gz, g1, g2) = (g.dot(z), g.dot(e1), g.dot(e2));
+    let det = a11 * a22 - a12 * a12;
+    if det == 0.0 {
+        return Vec3::ZERO;
+    }
+    // A⁻¹ applied to (b1, b2), A the (e₁, e₂) block.
+    let block_solve = |b1: f32, b2: f32| ((a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det);
+    let (y1, y2) = block_solve(hz1, hz2);
+    let (w1, w2) = block_solve(g1, g2);
+    let schur = hzz - (hz1 * y1 + hz2 * y2);
+    let dz = if schur > 0.0 {
+        (gz - (hz1 * w1 + hz2 * w2)) / schur
+    } else {
+        0.0
+    };
+    let (d1, d2) = block_solve(g1 - hz1 * dz, g2 - hz2 * dz);
+    z * dz + e1 * d1 + e2 * d2
+}
+
 fn max_belt_speed(samples: &[GpuSample], speeds: &[f32; MAX_RINGS]) -> f32 {
     samples
         .iter()
@@ -195,15 +288,25 @@ pub fn solve_dissipation(
     let mut converged = false;
     while iterations < DISSIPATION_MAX_ITERATIONS {
         iterations += 1;
-        // Hessian (xx, xy, xz, yy, yz, zz), gradient, trace of the IRLS matrix.
+        let stuck = most_stuck(samples, speeds, omega, eps);
+        // Hessian (xx, xy, xz, yy, yz, zz) of every sample but the most stuck one,
+        // gradient, traces of the IRLS matrix (all samples; all but the stuck one).
         let mut h = [0.0f32; 6];
         let mut g = Vec3::ZERO;
         let mut trace = 0.0;
-        for s in samples {
+        let mut trace_rest = 0.0;
+        for (j, s) in samples.iter().enumerate() {
             let sigma = slip(s, belt_velocity(s, speeds), omega);
             let s2 = sigma.length_squared() + eps * eps;
             let k = s.weight_n / s2.sqrt();
             let t = sigma.cross(v3(s.point_mm));
+            g += t * k;
+            let gram_trace = k * (s.gram_diag[0] + s.gram_diag[1] + s.gram_diag[2]);
+            trace += gram_trace;
+            if j == stuck {
+                continue;
+            }
+            trace_rest += gram_trace;
             let kt = k / s2;
             h[0] += k * s.gram_diag[0] - kt * t.x * t.x;
             h[1] += k * s.gram_off[0] - kt * t.x * t.y;
@@ -211,19 +314,23 @@ pub fn solve_dissipation(
             h[3] += k * s.gram_diag[1] - kt * t.y * t.y;
             h[4] += k * s.gram_off[2] - kt * t.y * t.z;
             h[5] += k * s.gram_diag[2] - kt * t.z * t.z;
-            g += t * k;
-            trace += k * (s.gram_diag[0] + s.gram_diag[1] + s.gram_diag[2]);
         }
         let last_stage = eps <= final_eps;
         if last_stage && g.length() <= RESIDUAL_TOLERANCE * setup.lever_n_mm {
             converged = true;
             break;
         }
-        let lambda = REGULARISATION * trace;
-        h[0] += lambda;
-        h[3] += lambda;
-        h[5] += lambda;
-        let direction = -solve_symmetric(h, g);
+        let sample = &samples[stuck];
+        let sigma = slip(sample, belt_velocity(sample, speeds), omega);
+        let direction = -split_newton_solve(
+            h,
+            g,
+            sample,
+            sigma,
+            eps,
+            REGULARISATION * trace,
+            REGULARISATION * trace_rest,
+        );
         let slope = g.dot(direction);
         let mut step = 1.0;
         let mut accepted = false;
