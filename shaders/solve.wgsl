@@ -292,12 +292,15 @@ fn solve_dissipation(setup: Setup, max_speed: f32) -> Outcome {
     var power = smoothed_power(omega, eps);
     var iterations = 0u;
     var converged = false;
+    // The most stuck sample at the last iterate, found while accumulating (twin).
+    var stuck = most_stuck(omega, eps);
     loop {
         if (iterations >= DISSIPATION_MAX_ITERATIONS) {
             break;
         }
         iterations = iterations + 1u;
-        let stuck = most_stuck(omega, eps);
+        var next_stuck = stuck;
+        var stiffest = -1.0;
         // The Hessian of every sample but the most stuck one (split_newton_solve).
         var h0 = 0.0; var h1 = 0.0; var h2 = 0.0; var h3 = 0.0; var h4 = 0.0; var h5 = 0.0;
         var g = vec3<f32>(0.0);
@@ -307,6 +310,10 @@ fn solve_dissipation(setup: Setup, max_speed: f32) -> Outcome {
             let sigma = slip(j, omega);
             let s2 = dot(sigma, sigma) + eps * eps;
             let k = c[j] / sqrt(s2);
+            if (k > stiffest) {
+                stiffest = k;
+                next_stuck = j;
+            }
             let t = cross(sigma, q[j]);
             g = g + t * k;
             let gd = gram_diag[j];
@@ -333,6 +340,7 @@ fn solve_dissipation(setup: Setup, max_speed: f32) -> Outcome {
         let direction = -split_newton_solve(
             array<f32, 6>(h0, h1, h2, h3, h4, h5), g, stuck, omega, eps,
             REGULARISATION * trace, REGULARISATION * trace_rest);
+        stuck = next_stuck;
         let slope = dot(g, direction);
         var step = 1.0;
         var accepted = false;

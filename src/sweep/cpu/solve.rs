@@ -286,9 +286,13 @@ pub fn solve_dissipation(
     let mut power = smoothed_power(samples, speeds, omega, eps);
     let mut iterations = 0;
     let mut converged = false;
+    // The most stuck sample at the last iterate (any choice gives the same step; this one
+    // keeps it well conditioned), found while accumulating.
+    let mut stuck = most_stuck(samples, speeds, omega, eps);
     while iterations < DISSIPATION_MAX_ITERATIONS {
         iterations += 1;
-        let stuck = most_stuck(samples, speeds, omega, eps);
+        let mut next_stuck = stuck;
+        let mut stiffest = -1.0f32;
         // Hessian (xx, xy, xz, yy, yz, zz) of every sample but the most stuck one,
         // gradient, traces of the IRLS matrix (all samples; all but the stuck one).
         let mut h = [0.0f32; 6];
@@ -299,6 +303,10 @@ pub fn solve_dissipation(
             let sigma = slip(s, belt_velocity(s, speeds), omega);
             let s2 = sigma.length_squared() + eps * eps;
             let k = s.weight_n / s2.sqrt();
+            if k > stiffest {
+                stiffest = k;
+                next_stuck = j;
+            }
             let t = sigma.cross(v3(s.point_mm));
             g += t * k;
             let gram_trace = k * (s.gram_diag[0] + s.gram_diag[1] + s.gram_diag[2]);
@@ -331,6 +339,7 @@ pub fn solve_dissipation(
             REGULARISATION * trace,
             REGULARISATION * trace_rest,
         );
+        stuck = next_stuck;
         let slope = g.dot(direction);
         let mut step = 1.0;
         let mut accepted = false;
