@@ -198,18 +198,59 @@ fn most_stuck(omega: vec3<f32>, eps: f32) -> u32 {
     return stuck;
 }
 
-// H⁻¹ g for the Newton step, H = `rest` (every sample but `stuck`) + the stuck sample's
-// term + regularisation, solved in the frame (ẑ = q̂, e₁, e₂) where the stuck term lives
-// in the (e₁, e₂) block only, by the Schur complement on ẑ: in f32 that term's rounding
+// H⁻¹ g for the Newton step, H = Σ k (G − t tᵀ / s²) + λ tr(A) I, with the term of the
+// most stuck sample kept apart and solved in the frame (ẑ = q̂, e₁, e₂) where it lives in
+// the (e₁, e₂) block only, by the Schur complement on ẑ: in f32 that term's rounding
 // would otherwise swamp the other contacts' curvature along ẑ, turning about the stuck
-// point. Twin (and the reasons): sweep::cpu::solve::split_newton_solve.
-fn split_newton_solve(rest: array<f32, 6>, g: vec3<f32>, stuck: u32, omega: vec3<f32>, eps: f32, lambda: f32, lambda_z: f32) -> vec3<f32> {
-    let qs = q[stuck];
-    let q_length = length(qs);
-    if (q_length == 0.0) {
-        // A sample at the origin adds nothing (G = 0, t = 0).
-        return solve_symmetric(rest[0] + lambda, rest[1], rest[2], rest[3] + lambda, rest[4], rest[5] + lambda, g);
+// point. While the stuck term outweighs the others less than STUCK_SPLIT_RATIO times (by
+// trace), the plain solve in the world frame. Taken after SPLIT_AFTER_ITERATIONS of the
+// last stage only. Twin (and the reasons): sweep::cpu::solve::split_newton_solve.
+fn split_newton_solve(omega: vec3<f32>, eps: f32, g: vec3<f32>, trace: f32) -> vec3<f32> {
+    let stuck = most_stuck(omega, eps);
+    // The Hessian and IRLS trace of the other samples.
+    var rest = array<f32, 6>(0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    var trace_rest = 0.0;
+    for (var j = 0u; j < SAMPLE_COUNT; j = j + 1u) {
+        if (j == stuck) {
+            continue;
+        }
+        let sigma_j = slip(j, omega);
+        let s2_j = dot(sigma_j, sigma_j) + eps * eps;
+        let k_j = c[j] / sqrt(s2_j);
+        let t_j = cross(sigma_j, q[j]);
+        let kt_j = k_j / s2_j;
+        let gd = gram_diag[j];
+        let go = gram_off[j];
+        rest[0] = rest[0] + (k_j * gd.x - kt_j * t_j.x * t_j.x);
+        rest[1] = rest[1] + (k_j * go.x - kt_j * t_j.x * t_j.y);
+        rest[2] = rest[2] + (k_j * go.y - kt_j * t_j.x * t_j.z);
+        rest[3] = rest[3] + (k_j * gd.y - kt_j * t_j.y * t_j.y);
+        rest[4] = rest[4] + (k_j * go.z - kt_j * t_j.y * t_j.z);
+        rest[5] = rest[5] + (k_j * gd.z - kt_j * t_j.z * t_j.z);
+        trace_rest = trace_rest + k_j * (gd.x + gd.y + gd.z);
     }
+    let lambda = REGULARISATION * trace;
+    let qs = q[stuck];
+    let sigma = slip(stuck, omega);
+    let s2 = dot(sigma, sigma) + eps * eps;
+    let k = c[stuck] / sqrt(s2);
+    let kt = k / s2;
+    let t = cross(sigma, qs);
+    if (trace - trace_rest <= STUCK_SPLIT_RATIO * trace_rest) {
+        // The plain solve in the world frame.
+        let gd = gram_diag[stuck];
+        let go = gram_off[stuck];
+        return solve_symmetric(
+            rest[0] + (k * gd.x - kt * t.x * t.x) + lambda,
+            rest[1] + (k * go.x - kt * t.x * t.y),
+            rest[2] + (k * go.y - kt * t.x * t.z),
+            rest[3] + (k * gd.y - kt * t.y * t.y) + lambda,
+            rest[4] + (k * go.z - kt * t.y * t.z),
+            rest[5] + (k * gd.z - kt * t.z * t.z) + lambda,
+            g);
+    }
+    // tr(G) > 0, so q ≠ 0.
+    let q_length = length(qs);
     let z = qs / q_length;
     // Any unit vector ⟂ ẑ (the same choice as the twin's).
     var helper = vec3<f32>(0.0, 1.0, 0.0);
@@ -225,12 +266,7 @@ fn split_newton_solve(rest: array<f32, 6>, g: vec3<f32>, stuck: u32, omega: vec3
     let r1 = vec3<f32>(dot(row0, e1), dot(row1, e1), dot(row2, e1));
     let r2 = vec3<f32>(dot(row0, e2), dot(row1, e2), dot(row2, e2));
     // The stuck term in the (e₁, e₂) block: k (|q|² I − m mᵀ) − (k / s²) t tᵀ, m = n × q.
-    let sigma = slip(stuck, omega);
-    let s2 = dot(sigma, sigma) + eps * eps;
-    let k = c[stuck] / sqrt(s2);
-    let kt = k / s2;
     let m = cross(n[stuck], qs);
-    let t = cross(sigma, qs);
     let m1 = dot(m, e1);
     let m2 = dot(m, e2);
     let t1 = dot(t, e1);
@@ -239,7 +275,7 @@ fn split_newton_solve(rest: array<f32, 6>, g: vec3<f32>, stuck: u32, omega: vec3
     let a11 = dot(r1, e1) + k * (q2 - m1 * m1) - kt * t1 * t1 + lambda;
     let a12 = dot(r1, e2) - k * m1 * m2 - kt * t1 * t2;
     let a22 = dot(r2, e2) + k * (q2 - m2 * m2) - kt * t2 * t2 + lambda;
-    let hzz = dot(rz, z) + lambda_z;
+    let hzz = dot(rz, z) + REGULARISATION * trace_rest;
     let hz1 = dot(rz, e1);
     let hz2 = dot(rz, e2);
     let gz = dot(g, z);
@@ -292,55 +328,51 @@ fn solve_dissipation(setup: Setup, max_speed: f32) -> Outcome {
     var power = smoothed_power(omega, eps);
     var iterations = 0u;
     var converged = false;
-    // The most stuck sample at the last iterate, found while accumulating (twin).
-    var stuck = most_stuck(omega, eps);
+    // Iterations of the last smoothing stage so far.
+    var last_stage_iterations = 0u;
     loop {
         if (iterations >= DISSIPATION_MAX_ITERATIONS) {
             break;
         }
         iterations = iterations + 1u;
-        var next_stuck = stuck;
-        var stiffest = -1.0;
-        // The Hessian of every sample but the most stuck one (split_newton_solve).
         var h0 = 0.0; var h1 = 0.0; var h2 = 0.0; var h3 = 0.0; var h4 = 0.0; var h5 = 0.0;
         var g = vec3<f32>(0.0);
         var trace = 0.0;
-        var trace_rest = 0.0;
         for (var j = 0u; j < SAMPLE_COUNT; j = j + 1u) {
             let sigma = slip(j, omega);
             let s2 = dot(sigma, sigma) + eps * eps;
             let k = c[j] / sqrt(s2);
-            if (k > stiffest) {
-                stiffest = k;
-                next_stuck = j;
-            }
             let t = cross(sigma, q[j]);
-            g = g + t * k;
+            let kt = k / s2;
             let gd = gram_diag[j];
             let go = gram_off[j];
-            let gram_trace = k * (gd.x + gd.y + gd.z);
-            trace = trace + gram_trace;
-            if (j == stuck) {
-                continue;
-            }
-            trace_rest = trace_rest + gram_trace;
-            let kt = k / s2;
             h0 = h0 + (k * gd.x - kt * t.x * t.x);
             h1 = h1 + (k * go.x - kt * t.x * t.y);
             h2 = h2 + (k * go.y - kt * t.x * t.z);
             h3 = h3 + (k * gd.y - kt * t.y * t.y);
             h4 = h4 + (k * go.z - kt * t.y * t.z);
             h5 = h5 + (k * gd.z - kt * t.z * t.z);
+            g = g + t * k;
+            trace = trace + k * (gd.x + gd.y + gd.z);
         }
         let last_stage = eps <= final_eps;
         if (last_stage && length(g) <= RESIDUAL_TOLERANCE * setup.lever_n_mm) {
             converged = true;
             break;
         }
-        let direction = -split_newton_solve(
-            array<f32, 6>(h0, h1, h2, h3, h4, h5), g, stuck, omega, eps,
-            REGULARISATION * trace, REGULARISATION * trace_rest);
-        stuck = next_stuck;
+        if (last_stage) {
+            last_stage_iterations = last_stage_iterations + 1u;
+        }
+        var direction: vec3<f32>;
+        // Point contacts only (patches do not crawl: none of the tilt sweep's patch solves
+        // reached the cap), so that patch kernels carry no split code: lavapipe runs the
+        // point kernel a fifth slower for it, taken or not.
+        if (POINT_CONTACTS && last_stage_iterations > SPLIT_AFTER_ITERATIONS) {
+            direction = -split_newton_solve(omega, eps, g, trace);
+        } else {
+            let lambda = REGULARISATION * trace;
+            direction = -solve_symmetric(h0 + lambda, h1, h2, h3 + lambda, h4, h5 + lambda, g);
+        }
         let slope = dot(g, direction);
         var step = 1.0;
         var accepted = false;

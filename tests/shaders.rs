@@ -41,6 +41,7 @@ fn every_shader_validates_as_assembled() {
                 Specialisation {
                     sample_count,
                     twist,
+                    point_contacts: !twist,
                 },
             )
             .unwrap();

@@ -34,6 +34,9 @@ pub struct Specialisation {
     /// Twist mode: compile the (ω, v) solve; rotation-only kernels leave it out, so it
     /// costs them no registers.
     pub twist: bool,
+    /// One contact sample per ring: compile the split Newton step for sticking point
+    /// contacts (`split_newton_solve`), which patch kernels leave out.
+    pub point_contacts: bool,
 }
 
 impl Specialisation {
@@ -41,6 +44,7 @@ impl Specialisation {
     pub const NONE: Self = Self {
         sample_count: 1,
         twist: false,
+        point_contacts: false,
     };
 }
 
@@ -49,12 +53,13 @@ impl Specialisation {
 pub fn assemble(name: &str, spec: Specialisation) -> Option<String> {
     KERNELS.iter().find(|(n, _)| *n == name).map(|(_, kernel)| {
         format!(
-            "{}{}{}const SAMPLE_COUNT: u32 = {}u;\nconst TWIST: bool = {};\nconst DETOUR_WORKGROUP_SIZE: u32 = {DETOUR_WORKGROUP_SIZE}u;\nconst DETOUR_UNREACHABLE: f32 = {UNREACHABLE:e};\n{COMMON}\n{kernel}",
+            "{}{}{}const SAMPLE_COUNT: u32 = {}u;\nconst TWIST: bool = {};\nconst POINT_CONTACTS: bool = {};\nconst DETOUR_WORKGROUP_SIZE: u32 = {DETOUR_WORKGROUP_SIZE}u;\nconst DETOUR_UNREACHABLE: f32 = {UNREACHABLE:e};\n{COMMON}\n{kernel}",
             wgsl_constants(),
             wgsl_coverage_constants(),
             wgsl_cover_constants(),
             spec.sample_count.max(1),
-            spec.twist
+            spec.twist,
+            spec.point_contacts
         )
     })
 }

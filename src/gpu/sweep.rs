@@ -449,6 +449,7 @@ impl SweepKernels {
             Specialisation {
                 sample_count: count,
                 twist: input.params.free_count > 0,
+                point_contacts: input.setups.iter().all(|s| s.sample_count == s.ring_count),
             },
         )
     }

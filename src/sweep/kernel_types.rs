@@ -30,6 +30,15 @@ pub const RESIDUAL_TOLERANCE: f32 = 1e-6;
 pub const SMOOTHING_REL: f32 = 1e-4;
 /// λ of H + λ tr(A) I (larger than the f64 reference's: f32 has 7 digits).
 pub const REGULARISATION: f32 = 1e-6;
+/// The Newton step solves the most stuck sample's direction apart
+/// (`sweep::cpu::solve::split_newton_solve`) once that sample's term outweighs all the
+/// others' this many times (by the trace of the IRLS matrix); below it, f32 keeps the
+/// others' curvature and the plain 3 × 3 solve is taken.
+pub const STUCK_SPLIT_RATIO: f32 = 100.0;
+/// ... and only with point contacts, after this many iterations of the last smoothing
+/// stage: most solves end within them, and the split step's two extra passes over the
+/// samples are then spent on the solves that crawl.
+pub const SPLIT_AFTER_ITERATIONS: u32 = 3;
 /// Most step halvings per line search.
 pub const LINE_SEARCH_HALVINGS: u32 = 16;
 /// First smoothing stage: ε = CONTINUATION_START_REL · max|u| (as the f64 reference).
@@ -152,6 +161,8 @@ pub fn wgsl_constants() -> String {
          const RESIDUAL_TOLERANCE: f32 = {RESIDUAL_TOLERANCE:e};\n\
          const SMOOTHING_REL: f32 = {SMOOTHING_REL:e};\n\
          const REGULARISATION: f32 = {REGULARISATION:e};\n\
+         const STUCK_SPLIT_RATIO: f32 = {STUCK_SPLIT_RATIO:e};\n\
+         const SPLIT_AFTER_ITERATIONS: u32 = {SPLIT_AFTER_ITERATIONS}u;\n\
          const LINE_SEARCH_HALVINGS: u32 = {LINE_SEARCH_HALVINGS}u;\n\
          const CONTINUATION_START_REL: f32 = {CONTINUATION_START_REL:e};\n\
          const CONTINUATION_FACTOR: f32 = {CONTINUATION_FACTOR:e};\n\

@@ -168,38 +168,87 @@ fn most_stuck(samples: &[GpuSample], speeds: &[f32; MAX_RINGS], omega: Vec3, eps
     stuck
 }
 
-/// H⁻¹ g for the Newton step, H the sum of `rest`, the stuck sample's term
-/// k (G − t tᵀ / s²) and the regularisation. A sticking contact's term is of order
-/// c |q|² / ε, so in f32 its
-/// rounding swamps the curvature of the other contacts along the one direction it does
-/// not stiffen: turning about its own point, ẑ = q̂ (G q = 0 and t · q = 0 exactly). The
-/// Newton step along that line was then far too short and the solve crawled (measured on
-/// the point-contact tilt sweep: 11 % of the refinement solves ran into the iteration cap,
-/// some 44° from the f64 answer; 7.5 % still do, at the answer but unable to certify it
-/// through the f32 noise). So the system is solved in the frame (ẑ, e₁, e₂),
-/// where the stuck term lives in the (e₁, e₂) block only, by the Schur complement on ẑ.
-/// The regularisation is λ · tr(A) on the (e₁, e₂) block and λ · tr(A without the stuck
-/// sample) along ẑ, the scale of the curvature there. Twin of `split_newton_solve` in
-/// solve.wgsl.
+/// H⁻¹ g for the Newton step, H = Σ k (G − t tᵀ / s²) + λ tr(A) I, with the term of the
+/// most stuck sample (`most_stuck`) kept apart. A sticking contact's term is of order
+/// c |q|² / ε, so in f32 its rounding swamps the other contacts' curvature along the one
+/// direction it does not stiffen: turning about its own point, ẑ = q̂ (G q = 0 and
+/// t · q = 0 exactly). The plain Newton step along that line is then far too short and
+/// the solve crawls (measured on the point-contact tilt sweep: 11 % of the refinement
+/// solves ran into the iteration cap, some 44° from the f64 answer). So the system is
+/// solved in the frame (ẑ, e₁, e₂), where the stuck term lives in the (e₁, e₂) block
+/// only, by the Schur complement on ẑ. The regularisation is λ tr(A) on the (e₁, e₂)
+/// block and λ tr(A of the other samples) along ẑ, the scale of the curvature there
+/// (`trace`: tr(A) of all). While the stuck term outweighs the others less than
+/// STUCK_SPLIT_RATIO times, f32 keeps their curvature and the plain solve in the world
+/// frame is taken. `solve_dissipation` calls this only for point contacts (patches do not
+/// crawl: none of the tilt sweep's patch solves reached the cap) and after
+/// SPLIT_AFTER_ITERATIONS of the last stage: it costs two more passes over the samples.
+/// Twin of `split_newton_solve` in solve.wgsl.
 fn split_newton_solve(
-    rest: [f32; 6],
-    g: Vec3,
-    stuck: &GpuSample,
-    sigma: Vec3,
+    samples: &[GpuSample],
+    speeds: &[f32; MAX_RINGS],
+    omega: Vec3,
     eps: f32,
-    lambda: f32,
-    lambda_z: f32,
+    g: Vec3,
+    trace: f32,
 ) -> Vec3 {
+    let stuck_index = most_stuck(samples, speeds, omega, eps);
+    // The Hessian and IRLS trace of the other samples.
+    let mut rest = [0.0f32; 6];
+    let mut trace_rest = 0.0;
+    for (j, s) in samples.iter().enumerate() {
+        if j == stuck_index {
+            continue;
+        }
+        let sigma = slip(s, belt_velocity(s, speeds), omega);
+        let s2 = sigma.length_squared() + eps * eps;
+        let k = s.weight_n / s2.sqrt();
+        let t = sigma.cross(v3(s.point_mm));
+        let kt = k / s2;
+        rest[0] += k * s.gram_diag[0] - kt * t.x * t.x;
+        rest[1] += k * s.gram_off[0] - kt * t.x * t.y;
+        rest[2] += k * s.gram_off[1] - kt * t.x * t.z;
+        rest[3] += k * s.gram_diag[1] - kt * t.y * t.y;
+        rest[4] += k * s.gram_off[2] - kt * t.y * t.z;
+        rest[5] += k * s.gram_diag[2] - kt * t.z * t.z;
+        trace_rest += k * (s.gram_diag[0] + s.gram_diag[1] + s.gram_diag[2]);
+    }
+    let stuck = &samples[stuck_index];
+    let sigma = slip(stuck, belt_velocity(stuck, speeds), omega);
+    let lambda = REGULARISATION * trace;
     let q = v3(stuck.point_mm);
-    let q_length = q.length();
-    if q_length == 0.0 {
-        // A sample at the origin adds nothing (G = 0, t = 0).
+    let s2 = sigma.length_squared() + eps * eps;
+    let k = stuck.weight_n / s2.sqrt();
+    let kt = k / s2;
+    let t = sigma.cross(q);
+    if trace - trace_rest <= STUCK_SPLIT_RATIO * trace_rest {
+        let gram = [
+            stuck.gram_diag[0],
+            stuck.gram_off[0],
+            stuck.gram_off[1],
+            stuck.gram_diag[1],
+            stuck.gram_off[2],
+            stuck.gram_diag[2],
+        ];
+        let products = [
+            t.x * t.x,
+            t.x * t.y,
+            t.x * t.z,
+            t.y * t.y,
+            t.y * t.z,
+            t.z * t.z,
+        ];
         let mut h = rest;
+        for i in 0..6 {
+            h[i] += k * gram[i] - kt * products[i];
+        }
         h[0] += lambda;
         h[3] += lambda;
         h[5] += lambda;
         return solve_symmetric(h, g);
     }
+    // tr(G) > 0, so q ≠ 0.
+    let q_length = q.length();
     let z = q / q_length;
     // Any unit vector ⟂ ẑ (the same choice as the shader's).
     let helper = if z.x.abs() < 0.9 { Vec3::X } else { Vec3::Y };
@@ -214,17 +263,13 @@ fn split_newton_solve(
     };
     let (rz, r1, r2) = (apply(z), apply(e1), apply(e2));
     // The stuck term in the (e₁, e₂) block: k (|q|² I − m mᵀ) − (k / s²) t tᵀ, m = n × q.
-    let s2 = sigma.length_squared() + eps * eps;
-    let k = stuck.weight_n / s2.sqrt();
-    let kt = k / s2;
     let m = v3(stuck.normal).cross(q);
-    let t = sigma.cross(q);
     let (m1, m2, t1, t2) = (m.dot(e1), m.dot(e2), t.dot(e1), t.dot(e2));
     let q2 = q_length * q_length;
     let a11 = r1.dot(e1) + k * (q2 - m1 * m1) - kt * t1 * t1 + lambda;
     let a12 = r1.dot(e2) - k * m1 * m2 - kt * t1 * t2;
     let a22 = r2.dot(e2) + k * (q2 - m2 * m2) - kt * t2 * t2 + lambda;
-    let hzz = rz.dot(z) + lambda_z;
+    let hzz = rz.dot(z) + REGULARISATION * trace_rest;
     let (hz1, hz2) = (rz.dot(e1), rz.dot(e2));
     let (gz, g1, g2) = (g.dot(z), g.dot(e1), g.dot(e2));
     let det = a11 * a22 - a12 * a12;
@@ -286,35 +331,19 @@ pub fn solve_dissipation(
     let mut power = smoothed_power(samples, speeds, omega, eps);
     let mut iterations = 0;
     let mut converged = false;
-    // The most stuck sample at the last iterate (any choice gives the same step; this one
-    // keeps it well conditioned), found while accumulating.
-    let mut stuck = most_stuck(samples, speeds, omega, eps);
+    // Iterations of the last smoothing stage so far.
+    let mut last_stage_iterations = 0;
     while iterations < DISSIPATION_MAX_ITERATIONS {
         iterations += 1;
-        let mut next_stuck = stuck;
-        let mut stiffest = -1.0f32;
-        // Hessian (xx, xy, xz, yy, yz, zz) of every sample but the most stuck one,
-        // gradient, traces of the IRLS matrix (all samples; all but the stuck one).
+        // Hessian (xx, xy, xz, yy, yz, zz), gradient, trace of the IRLS matrix.
         let mut h = [0.0f32; 6];
         let mut g = Vec3::ZERO;
         let mut trace = 0.0;
-        let mut trace_rest = 0.0;
-        for (j, s) in samples.iter().enumerate() {
+        for s in samples {
             let sigma = slip(s, belt_velocity(s, speeds), omega);
             let s2 = sigma.length_squared() + eps * eps;
             let k = s.weight_n / s2.sqrt();
-            if k > stiffest {
-                stiffest = k;
-                next_stuck = j;
-            }
             let t = sigma.cross(v3(s.point_mm));
-            g += t * k;
-            let gram_trace = k * (s.gram_diag[0] + s.gram_diag[1] + s.gram_diag[2]);
-            trace += gram_trace;
-            if j == stuck {
-                continue;
-            }
-            trace_rest += gram_trace;
             let kt = k / s2;
             h[0] += k * s.gram_diag[0] - kt * t.x * t.x;
             h[1] += k * s.gram_off[0] - kt * t.x * t.y;
@@ -322,24 +351,28 @@ pub fn solve_dissipation(
             h[3] += k * s.gram_diag[1] - kt * t.y * t.y;
             h[4] += k * s.gram_off[2] - kt * t.y * t.z;
             h[5] += k * s.gram_diag[2] - kt * t.z * t.z;
+            g += t * k;
+            trace += k * (s.gram_diag[0] + s.gram_diag[1] + s.gram_diag[2]);
         }
         let last_stage = eps <= final_eps;
         if last_stage && g.length() <= RESIDUAL_TOLERANCE * setup.lever_n_mm {
             converged = true;
             break;
         }
-        let sample = &samples[stuck];
-        let sigma = slip(sample, belt_velocity(sample, speeds), omega);
-        let direction = -split_newton_solve(
-            h,
-            g,
-            sample,
-            sigma,
-            eps,
-            REGULARISATION * trace,
-            REGULARISATION * trace_rest,
-        );
-        stuck = next_stuck;
+        if last_stage {
+            last_stage_iterations += 1;
+        }
+        let lambda = REGULARISATION * trace;
+        // Point contacts only (one sample per ring), as the shader's POINT_CONTACTS.
+        let point_contacts = setup.sample_count == setup.ring_count;
+        let direction = if point_contacts && last_stage_iterations > SPLIT_AFTER_ITERATIONS {
+            -split_newton_solve(samples, speeds, omega, eps, g, trace)
+        } else {
+            h[0] += lambda;
+            h[3] += lambda;
+            h[5] += lambda;
+            -solve_symmetric(h, g)
+        };
         let slope = g.dot(direction);
         let mut step = 1.0;
         let mut accepted = false;
