@@ -14,20 +14,22 @@
 @group(0) @binding(1) var<uniform> cover: CoverParams;
 @group(0) @binding(2) var<storage, read> setup_first: array<u32>;
 @group(0) @binding(3) var<storage, read_write> target_keys: array<u32>;
+// The chunk's setups (batch-local, ascending; y indexes them): those with evaluations in it.
+@group(0) @binding(4) var<storage, read> chunk_setups: array<u32>;
 // The tables and the records are texels (see texel()).
 // cover_scan's bucket offsets.
-@group(0) @binding(4) var buckets: texture_2d<u32>;
+@group(0) @binding(5) var buckets: texture_2d<u32>;
 // The targets' directions (f32 bits).
-@group(0) @binding(5) var targets: texture_2d<u32>;
+@group(0) @binding(6) var targets: texture_2d<u32>;
 // Per pair: the lower target and its antipode.
-@group(0) @binding(6) var gather_targets: texture_2d<u32>;
-@group(0) @binding(7) var tile_offsets: texture_2d<u32>;
+@group(0) @binding(7) var gather_targets: texture_2d<u32>;
+@group(0) @binding(8) var tile_offsets: texture_2d<u32>;
 // Per entry: tile, least code, first and end of its pixels in `gather`.
-@group(0) @binding(8) var tiles: texture_2d<u32>;
+@group(0) @binding(9) var tiles: texture_2d<u32>;
 // Per entry: lookup pixel, least code.
-@group(0) @binding(9) var gather: texture_2d<u32>;
+@group(0) @binding(10) var gather: texture_2d<u32>;
 // cover_fill's records.
-@group(0) @binding(10) var records: texture_2d<u32>;
+@group(0) @binding(11) var records: texture_2d<u32>;
 
 // The distance code of a key; 65535 for no key, which no bound exceeds.
 fn code_of(key: u32) -> u32 {
@@ -41,8 +43,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let pair = textureLoad(gather_targets, texel(gid.x), 0).xy;
     let t = pair.x;
-    let row = gid.y * BUCKET_ROW;
-    let setup_local = cover.first_setup + gid.y;
+    let setup_local = chunk_setups[gid.y];
+    let row = (setup_local - cover.first_setup) * BUCKET_ROW;
     let base = 2u * (max(setup_first[setup_local], params.eval_start) - params.eval_start);
     let j = setup_local * params.target_count + t;
     let j_antipode = setup_local * params.target_count + pair.y;

@@ -3,20 +3,22 @@
 // to its centre) of its own seed pixel and those its eight neighbours at this round's
 // jump distance hold (seed pixel + 1; 0: none); a target with a key holds its key's
 // seed pixel throughout (its distance is its key's, exactly). Round 0 starts from the
-// targets' keys. x: target, y: setup of the batch. CPU twin:
+// targets' keys. x: target, y: the setups reduced (reduce_setups). CPU twin:
 // sweep::cover::CoverTables::flood.
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<uniform> cover: CoverParams;
+// The batch-local setups this reduction floods: those whose keys changed since the last.
+@group(0) @binding(2) var<storage, read> reduce_setups: array<u32>;
 // Texels (see texel()): the targets' directions (f32 bits), their jumps (two texels of
 // four per round and target), the seed pixels' centres (f32 bits), the targets' keys
 // (copied), the last round's seeds (unread in round 0) and this round's.
-@group(0) @binding(2) var target_dirs: texture_2d<u32>;
-@group(0) @binding(3) var jumps: texture_2d<u32>;
-@group(0) @binding(4) var seed_centres: texture_2d<u32>;
-@group(0) @binding(5) var target_keys: texture_2d<u32>;
-@group(0) @binding(6) var flood_in: texture_2d<u32>;
-@group(0) @binding(7) var flood_out: texture_storage_2d<r32uint, write>;
+@group(0) @binding(3) var target_dirs: texture_2d<u32>;
+@group(0) @binding(4) var jumps: texture_2d<u32>;
+@group(0) @binding(5) var seed_centres: texture_2d<u32>;
+@group(0) @binding(6) var target_keys: texture_2d<u32>;
+@group(0) @binding(7) var flood_in: texture_2d<u32>;
+@group(0) @binding(8) var flood_out: texture_storage_2d<r32uint, write>;
 
 // Seed pixel + 1 held by (target, setup) j after the last round (round 0: its key's; 0:
 // none).
@@ -41,7 +43,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (t >= params.target_count) {
         return;
     }
-    let base = gid.y * params.target_count;
+    let base = reduce_setups[gid.y] * params.target_count;
     let key = word_at(target_keys, base + t);
     if (key != 0u) {
         textureStore(flood_out, texel(base + t), vec4<u32>((key & 0xffffu) + 1u, 0u, 0u, 0u));

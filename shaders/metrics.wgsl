@@ -1,17 +1,18 @@
-// metrics: one workgroup per setup of the batch reduces its target bests (coverage
+// metrics: one workgroup per setup of the reduction (reduce_setups, as gap) reduces its target bests (coverage
 // counts within 2°, 5°, 10°), the flooded nearest axes (the worst target) and its coverage
 // map (pixels reached, largest and summed |ω|). CPU twin: sweep::coverage::metrics. The
 // output words follow struct GpuMetrics in src/sweep/kernel_types.rs.
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read_write> metrics_out: array<u32>;
+@group(0) @binding(2) var<storage, read> reduce_setups: array<u32>;
 // Texels (see texel()): the targets' keys and the speed map (copies), the flooded seeds,
 // the targets' directions and the seed pixels' centres (f32 bits).
-@group(0) @binding(2) var target_best: texture_2d<u32>;
-@group(0) @binding(3) var map_bits: texture_2d<u32>;
-@group(0) @binding(4) var flooded: texture_2d<u32>;
-@group(0) @binding(5) var target_dirs: texture_2d<u32>;
-@group(0) @binding(6) var seed_centres: texture_2d<u32>;
+@group(0) @binding(3) var target_best: texture_2d<u32>;
+@group(0) @binding(4) var map_bits: texture_2d<u32>;
+@group(0) @binding(5) var flooded: texture_2d<u32>;
+@group(0) @binding(6) var target_dirs: texture_2d<u32>;
+@group(0) @binding(7) var seed_centres: texture_2d<u32>;
 
 // Twin: sweep::cover::key_within.
 fn key_within(key: u32, code: u32) -> bool {
@@ -33,7 +34,7 @@ var<workgroup> speed_sum: array<f32, METRICS_WORKGROUP_SIZE>;
 
 @compute @workgroup_size(METRICS_WORKGROUP_SIZE)
 fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
-    let setup_local = wid.x;
+    let setup_local = reduce_setups[wid.x];
     var c2 = 0u;
     var c5 = 0u;
     var c10 = 0u;

@@ -671,15 +671,14 @@ impl SweepKernels {
                 ..p
             };
             let span = ChunkSetups {
-                first: (start / n) as u32,
-                count: ((start + count - 1) / n - start / n + 1) as u32,
+                setups: ((start / n) as u32..=((start + count - 1) / n) as u32).collect(),
             };
             if !self.dispatch_chunk(
                 ctx,
                 &solve,
                 (&binds, &stage),
                 &params_buf,
-                (&params, span),
+                (&params, &span),
                 refining,
                 true,
                 &mut parts,
@@ -696,8 +695,14 @@ impl SweepKernels {
                 chunk_setups_now = (chunk_setups_now / 2).max(1);
             }
         }
-        let (mut metrics, flags) =
-            self.reduce(ctx, &stage, &p, setups, refining.then_some(&level0_flags))?;
+        let every_setup: Vec<u32> = (0..setups as u32).collect();
+        let (mut metrics, flags) = self.reduce(
+            ctx,
+            &stage,
+            &p,
+            &every_setup,
+            refining.then_some(&level0_flags),
+        )?;
 
         // Refinement levels: each setup's flagged cells' children, as a list.
         let mut refinement: Vec<Refinement> = (0..setups)
@@ -821,17 +826,20 @@ impl SweepKernels {
                         list_mode: 1,
                         ..p
                     };
-                    let first = entries[2 * start as usize];
-                    let span = ChunkSetups {
-                        first,
-                        count: entries[2 * (start + count - 1) as usize] - first + 1,
-                    };
+                    let mut span = ChunkSetups { setups: Vec::new() };
+                    for entry in
+                        entries[2 * start as usize..2 * (start + count) as usize].chunks_exact(2)
+                    {
+                        if span.setups.last() != Some(&entry[0]) {
+                            span.setups.push(entry[0]);
+                        }
+                    }
                     if !self.dispatch_chunk(
                         ctx,
                         &solve,
                         (&binds, &stage),
                         &params_buf,
-                        (&params, span),
+                        (&params, &span),
                         true,
                         false,
                         &mut parts,
@@ -849,7 +857,11 @@ impl SweepKernels {
                         .map(|(_, list)| list.len() as u64)
                         .sum(),
                 );
-                let (now, flags) = self.reduce(ctx, &stage, &p, setups, Some(&level_flags))?;
+                // Only the setups of this pass have new keys: the others' metrics stand.
+                let reduced: Vec<u32> = (0..setups as u32)
+                    .filter(|&i| spans[i as usize].is_some())
+                    .collect();
+                let (now, flags) = self.reduce(ctx, &stage, &p, &reduced, Some(&level_flags))?;
                 for (i, span) in spans.into_iter().enumerate() {
                     let Some((at, list)) = span else {
                         if !deferred[i] {
@@ -967,6 +979,17 @@ impl SweepKernels {
             texture(ctx, "flood_b", uint, target_words, read_write),
         ];
         let metrics = zeroed(ctx, "metrics", setups * u64::from(METRIC_WORDS));
+        // Batch-local setup lists, written before each reduction and each chunk.
+        let setup_list = |label: &str| {
+            ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: setups * 4,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            })
+        };
+        let reduce_setups = setup_list("reduce_setups");
+        let chunk_setups = setup_list("chunk_setups");
         let params_buf = ctx
             .device
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -995,7 +1018,7 @@ impl SweepKernels {
                 bind_with_textures(
                     ctx,
                     &self.gap,
-                    &[&params_buf, &cover_uniform(round as u32)],
+                    &[&params_buf, &cover_uniform(round as u32), &reduce_setups],
                     &[
                         &view(&targets),
                         &view(&jumps),
@@ -1012,7 +1035,7 @@ impl SweepKernels {
         let metrics_bind = bind_with_textures(
             ctx,
             &self.metrics,
-            &[&params_buf, &metrics],
+            &[&params_buf, &metrics, &reduce_setups],
             &[
                 &view(&keys_copy),
                 &view(&map_copy),
@@ -1036,7 +1059,11 @@ impl SweepKernels {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let scan_bind = bind(ctx, &self.cover_scan, &[&buckets]);
+        let scan_bind = bind(
+            ctx,
+            &self.cover_scan,
+            &[&buckets, &chunk_params, &chunk_setups],
+        );
         Stage {
             targets,
             gather: table(
@@ -1083,6 +1110,8 @@ impl SweepKernels {
                 read_write,
             ),
             chunk_params,
+            chunk_setups,
+            reduce_setups,
             target_nside: cover.target_nside,
             scan_bind,
             keys,
@@ -1146,7 +1175,13 @@ impl SweepKernels {
             cover_gather: bind_with_textures(
                 ctx,
                 &self.cover_gather,
-                &[params_buf, &stage.chunk_params, setup_first, &stage.keys],
+                &[
+                    params_buf,
+                    &stage.chunk_params,
+                    setup_first,
+                    &stage.keys,
+                    &stage.chunk_setups,
+                ],
                 &[
                     &view(&stage.buckets_copy),
                     &view(&stage.targets),
@@ -1184,7 +1219,7 @@ impl SweepKernels {
         solve: &wgpu::ComputePipeline,
         (binds, stage): (&LevelBinds, &Stage),
         params_buf: &wgpu::Buffer,
-        (params, setups): (&GpuParams, ChunkSetups),
+        (params, setups): (&GpuParams, &ChunkSetups),
         refining: bool,
         level0: bool,
         parts: &mut Parts,
@@ -1215,10 +1250,12 @@ impl SweepKernels {
             bytemuck::bytes_of(&GpuCoverParams {
                 step: 0,
                 target_nside: stage.target_nside,
-                first_setup: setups.first,
-                setup_count: setups.count,
+                first_setup: setups.first(),
+                setup_count: setups.span(),
             }),
         );
+        ctx.queue
+            .write_buffer(&stage.chunk_setups, 0, bytemuck::cast_slice(&setups.setups));
         let mut part_start = 0u32;
         while part_start < params.eval_count {
             let started = std::time::Instant::now();
@@ -1278,7 +1315,7 @@ impl SweepKernels {
         &self,
         encoder: &mut wgpu::CommandEncoder,
         (binds, stage): (&LevelBinds, &Stage),
-        setups: ChunkSetups,
+        setups: &ChunkSetups,
         eval_count: u32,
     ) {
         copy_rows(
@@ -1297,7 +1334,7 @@ impl SweepKernels {
         encoder.clear_buffer(
             &stage.buckets,
             0,
-            Some(u64::from(setups.count) * u64::from(BUCKET_ROW) * 4),
+            Some(u64::from(setups.span()) * u64::from(BUCKET_ROW) * 4),
         );
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
@@ -1309,13 +1346,13 @@ impl SweepKernels {
             let mut pass = encoder.begin_compute_pass(&Default::default());
             pass.set_pipeline(&self.cover_scan);
             pass.set_bind_group(0, &stage.scan_bind, &[]);
-            pass.dispatch_workgroups(setups.count, 1, 1);
+            pass.dispatch_workgroups(setups.setups.len() as u32, 1, 1);
         }
         copy_rows(
             encoder,
             &stage.buckets,
             &stage.buckets_copy,
-            u64::from(setups.count) * u64::from(BUCKET_ROW),
+            u64::from(setups.span()) * u64::from(BUCKET_ROW),
         );
         for (pipeline, group, x, y) in [
             (
@@ -1328,7 +1365,7 @@ impl SweepKernels {
                 &self.cover_gather,
                 &binds.cover_gather,
                 stage.target_pairs.div_ceil(WORKGROUP_SIZE),
-                setups.count,
+                setups.setups.len() as u32,
             ),
         ] {
             let mut pass = encoder.begin_compute_pass(&Default::default());
@@ -1365,8 +1402,7 @@ impl SweepKernels {
         let solve = self.batch_solve_pipeline(ctx, input)?;
         let (params, params_buf) = one_chunk(ctx, p, count as u32);
         let span = ChunkSetups {
-            first: 0,
-            count: setups as u32,
+            setups: (0..setups as u32).collect(),
         };
         ctx.queue.write_buffer(
             &stage.chunk_params,
@@ -1374,10 +1410,12 @@ impl SweepKernels {
             bytemuck::bytes_of(&GpuCoverParams {
                 step: 0,
                 target_nside: stage.target_nside,
-                first_setup: span.first,
-                setup_count: span.count,
+                first_setup: span.first(),
+                setup_count: span.span(),
             }),
         );
+        ctx.queue
+            .write_buffer(&stage.chunk_setups, 0, bytemuck::cast_slice(&span.setups));
         let no_list = storage(ctx, "level_list", bytemuck::bytes_of(&0u32));
         let no_list_copy = table(
             ctx,
@@ -1402,22 +1440,27 @@ impl SweepKernels {
             },
         );
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        self.encode_cover_chunk(&mut encoder, (&binds, &stage), span, params.eval_count);
+        self.encode_cover_chunk(&mut encoder, (&binds, &stage), &span, params.eval_count);
         ctx.queue.submit([encoder.finish()]);
         let mut keys = read_back(ctx, &[&stage.keys])?.pop().unwrap_or_default();
         keys.truncate(stage.target_words as usize);
         Ok(keys)
     }
 
-    /// The metric reduction now (gap flooding, then metrics), read back with `flags`.
+    /// The metric reduction now (gap flooding, then metrics) of the setups `reduced`
+    /// (batch-local), read back with `flags`: every setup's metrics, the others' as last
+    /// reduced.
     fn reduce(
         &self,
         ctx: &GpuContext,
         stage: &Stage,
         p: &GpuParams,
-        setups: u64,
+        reduced: &[u32],
         flags: Option<&wgpu::Buffer>,
     ) -> Result<(Vec<GpuMetrics>, Vec<u32>), GpuError> {
+        ctx.queue
+            .write_buffer(&stage.reduce_setups, 0, bytemuck::cast_slice(reduced));
+        let setups = reduced.len() as u32;
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
         copy_rows(
             &mut encoder,
@@ -1435,13 +1478,13 @@ impl SweepKernels {
             let mut pass = encoder.begin_compute_pass(&Default::default());
             pass.set_pipeline(&self.gap);
             pass.set_bind_group(0, group, &[]);
-            pass.dispatch_workgroups(p.target_count.div_ceil(WORKGROUP_SIZE), setups as u32, 1);
+            pass.dispatch_workgroups(p.target_count.div_ceil(WORKGROUP_SIZE), setups, 1);
         }
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
             pass.set_pipeline(&self.metrics);
             pass.set_bind_group(0, &stage.metrics_bind, &[]);
-            pass.dispatch_workgroups(setups as u32, 1, 1);
+            pass.dispatch_workgroups(setups, 1, 1);
         }
         ctx.queue.submit([encoder.finish()]);
         let mut buffers = vec![&stage.metrics];
@@ -1502,12 +1545,22 @@ struct LevelBuffers<'a> {
     setup_first: &'a wgpu::Buffer,
 }
 
-/// The setups (batch-local) a chunk's evaluations belong to: `first` and the `count`
-/// from it.
-#[derive(Clone, Copy)]
+/// The setups (batch-local, ascending, at least one) a chunk's evaluations belong to. A
+/// refinement level's list holds only the setups still refining, so these need not be
+/// consecutive: cover_scan and cover_gather run on these alone.
 struct ChunkSetups {
-    first: u32,
-    count: u32,
+    setups: Vec<u32>,
+}
+
+impl ChunkSetups {
+    fn first(&self) -> u32 {
+        self.setups[0]
+    }
+
+    /// Setups from the first to the last: the chunk's rows of bucket counts.
+    fn span(&self) -> u32 {
+        self.setups[self.setups.len() - 1] - self.setups[0] + 1
+    }
 }
 
 /// The metric stage's buffers of a batch and its reduction's bind groups.
@@ -1543,6 +1596,10 @@ struct Stage {
     records: wgpu::Texture,
     /// The chunk's setups (GpuCoverParams).
     chunk_params: wgpu::Buffer,
+    /// The chunk's setups as a list (ChunkSetups::setups), for cover_scan and cover_gather.
+    chunk_setups: wgpu::Buffer,
+    /// The setups a reduction floods and measures (`reduce`).
+    reduce_setups: wgpu::Buffer,
     target_nside: u32,
     scan_bind: wgpu::BindGroup,
     keys: wgpu::Buffer,
