@@ -198,6 +198,40 @@ fn most_stuck(omega: vec3<f32>, eps: f32) -> u32 {
     return stuck;
 }
 
+// Sample j's part of the Newton system at ω: k = c / sqrt(|σ|² + ε²), k / s² and
+// t = σ × q, and its Hessian term k G − (k / s²) t tᵀ as (xx, xy, xz, yy, yz, zz). Its
+// gradient is k t and its part of the IRLS trace k tr(G). Twin:
+// sweep::cpu::solve::friction_term.
+struct FrictionTerm {
+    k: f32,
+    k_per_s2: f32,
+    t: vec3<f32>,
+    hessian: array<f32, 6>,
+}
+
+fn friction_term(j: u32, omega: vec3<f32>, eps: f32) -> FrictionTerm {
+    let sigma = slip(j, omega);
+    let s2 = dot(sigma, sigma) + eps * eps;
+    let k = c[j] / sqrt(s2);
+    let t = cross(sigma, q[j]);
+    let kt = k / s2;
+    let gd = gram_diag[j];
+    let go = gram_off[j];
+    return FrictionTerm(k, kt, t, array<f32, 6>(
+        k * gd.x - kt * t.x * t.x,
+        k * go.x - kt * t.x * t.y,
+        k * go.y - kt * t.x * t.z,
+        k * gd.y - kt * t.y * t.y,
+        k * go.z - kt * t.y * t.z,
+        k * gd.z - kt * t.z * t.z));
+}
+
+// tr(G) of sample j.
+fn gram_trace(j: u32) -> f32 {
+    let gd = gram_diag[j];
+    return gd.x + gd.y + gd.z;
+}
+
 // H⁻¹ g for the Newton step, H = Σ k (G − t tᵀ / s²) + λ tr(A) I, with the term of the
 // most stuck sample kept apart and solved in the frame (ẑ = q̂, e₁, e₂) where it lives in
 // the (e₁, e₂) block only, by the Schur complement on ẑ: in f32 that term's rounding
@@ -214,39 +248,28 @@ fn split_newton_solve(omega: vec3<f32>, eps: f32, g: vec3<f32>, trace: f32) -> v
         if (j == stuck) {
             continue;
         }
-        let sigma_j = slip(j, omega);
-        let s2_j = dot(sigma_j, sigma_j) + eps * eps;
-        let k_j = c[j] / sqrt(s2_j);
-        let t_j = cross(sigma_j, q[j]);
-        let kt_j = k_j / s2_j;
-        let gd = gram_diag[j];
-        let go = gram_off[j];
-        rest[0] = rest[0] + (k_j * gd.x - kt_j * t_j.x * t_j.x);
-        rest[1] = rest[1] + (k_j * go.x - kt_j * t_j.x * t_j.y);
-        rest[2] = rest[2] + (k_j * go.y - kt_j * t_j.x * t_j.z);
-        rest[3] = rest[3] + (k_j * gd.y - kt_j * t_j.y * t_j.y);
-        rest[4] = rest[4] + (k_j * go.z - kt_j * t_j.y * t_j.z);
-        rest[5] = rest[5] + (k_j * gd.z - kt_j * t_j.z * t_j.z);
-        trace_rest = trace_rest + k_j * (gd.x + gd.y + gd.z);
+        let term_j = friction_term(j, omega, eps);
+        for (var i = 0u; i < 6u; i = i + 1u) {
+            rest[i] = rest[i] + term_j.hessian[i];
+        }
+        trace_rest = trace_rest + term_j.k * gram_trace(j);
     }
     let lambda = REGULARISATION * trace;
     let qs = q[stuck];
-    let sigma = slip(stuck, omega);
-    let s2 = dot(sigma, sigma) + eps * eps;
-    let k = c[stuck] / sqrt(s2);
-    let kt = k / s2;
-    let t = cross(sigma, qs);
+    let term = friction_term(stuck, omega, eps);
+    let k = term.k;
+    let kt = term.k_per_s2;
+    let t = term.t;
     if (trace - trace_rest <= STUCK_SPLIT_RATIO * trace_rest) {
         // The plain solve in the world frame.
-        let gd = gram_diag[stuck];
-        let go = gram_off[stuck];
+        let h = term.hessian;
         return solve_symmetric(
-            rest[0] + (k * gd.x - kt * t.x * t.x) + lambda,
-            rest[1] + (k * go.x - kt * t.x * t.y),
-            rest[2] + (k * go.y - kt * t.x * t.z),
-            rest[3] + (k * gd.y - kt * t.y * t.y) + lambda,
-            rest[4] + (k * go.z - kt * t.y * t.z),
-            rest[5] + (k * gd.z - kt * t.z * t.z) + lambda,
+            rest[0] + h[0] + lambda,
+            rest[1] + h[1],
+            rest[2] + h[2],
+            rest[3] + h[3] + lambda,
+            rest[4] + h[4],
+            rest[5] + h[5] + lambda,
             g);
     }
     // tr(G) > 0, so q ≠ 0.
@@ -339,21 +362,15 @@ fn solve_dissipation(setup: Setup, max_speed: f32) -> Outcome {
         var g = vec3<f32>(0.0);
         var trace = 0.0;
         for (var j = 0u; j < SAMPLE_COUNT; j = j + 1u) {
-            let sigma = slip(j, omega);
-            let s2 = dot(sigma, sigma) + eps * eps;
-            let k = c[j] / sqrt(s2);
-            let t = cross(sigma, q[j]);
-            let kt = k / s2;
-            let gd = gram_diag[j];
-            let go = gram_off[j];
-            h0 = h0 + (k * gd.x - kt * t.x * t.x);
-            h1 = h1 + (k * go.x - kt * t.x * t.y);
-            h2 = h2 + (k * go.y - kt * t.x * t.z);
-            h3 = h3 + (k * gd.y - kt * t.y * t.y);
-            h4 = h4 + (k * go.z - kt * t.y * t.z);
-            h5 = h5 + (k * gd.z - kt * t.z * t.z);
-            g = g + t * k;
-            trace = trace + k * (gd.x + gd.y + gd.z);
+            let term = friction_term(j, omega, eps);
+            h0 = h0 + term.hessian[0];
+            h1 = h1 + term.hessian[1];
+            h2 = h2 + term.hessian[2];
+            h3 = h3 + term.hessian[3];
+            h4 = h4 + term.hessian[4];
+            h5 = h5 + term.hessian[5];
+            g = g + term.t * term.k;
+            trace = trace + term.k * gram_trace(j);
         }
         let last_stage = eps <= final_eps;
         if (last_stage && length(g) <= RESIDUAL_TOLERANCE * setup.lever_n_mm) {

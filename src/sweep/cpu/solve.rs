@@ -152,6 +152,50 @@ fn solve_symmetric(m: [f32; 6], r: Vec3) -> Vec3 {
     ) / det
 }
 
+/// Sample `s`'s part of the Newton system at ω: k = c / sqrt(|σ|² + ε²), k / s² and
+/// t = σ × q, and its Hessian term k G − (k / s²) t tᵀ as (xx, xy, xz, yy, yz, zz). Its
+/// gradient is k t and its part of the IRLS trace k tr(G). Twin of `friction_term` in
+/// solve.wgsl.
+struct FrictionTerm {
+    k: f32,
+    k_per_s2: f32,
+    t: Vec3,
+    hessian: [f32; 6],
+}
+
+fn friction_term(s: &GpuSample, speeds: &[f32; MAX_RINGS], omega: Vec3, eps: f32) -> FrictionTerm {
+    let sigma = slip(s, belt_velocity(s, speeds), omega);
+    let s2 = sigma.length_squared() + eps * eps;
+    let k = s.weight_n / s2.sqrt();
+    let t = sigma.cross(v3(s.point_mm));
+    let kt = k / s2;
+    FrictionTerm {
+        k,
+        k_per_s2: kt,
+        t,
+        hessian: [
+            k * s.gram_diag[0] - kt * t.x * t.x,
+            k * s.gram_off[0] - kt * t.x * t.y,
+            k * s.gram_off[1] - kt * t.x * t.z,
+            k * s.gram_diag[1] - kt * t.y * t.y,
+            k * s.gram_off[2] - kt * t.y * t.z,
+            k * s.gram_diag[2] - kt * t.z * t.z,
+        ],
+    }
+}
+
+/// tr(G) of sample `s`.
+fn gram_trace(s: &GpuSample) -> f32 {
+    s.gram_diag[0] + s.gram_diag[1] + s.gram_diag[2]
+}
+
+/// `sum += term`, element by element.
+fn add_hessian(sum: &mut [f32; 6], term: &[f32; 6]) {
+    for (total, part) in sum.iter_mut().zip(term) {
+        *total += part;
+    }
+}
+
 /// The sample whose smoothed friction is stiffest, largest k = c / sqrt(|σ|² + ε²): the
 /// one nearest to sticking. Twin of `most_stuck` in solve.wgsl.
 fn most_stuck(samples: &[GpuSample], speeds: &[f32; MAX_RINGS], omega: Vec3, eps: f32) -> usize {
@@ -200,48 +244,18 @@ fn split_newton_solve(
         if j == stuck_index {
             continue;
         }
-        let sigma = slip(s, belt_velocity(s, speeds), omega);
-        let s2 = sigma.length_squared() + eps * eps;
-        let k = s.weight_n / s2.sqrt();
-        let t = sigma.cross(v3(s.point_mm));
-        let kt = k / s2;
-        rest[0] += k * s.gram_diag[0] - kt * t.x * t.x;
-        rest[1] += k * s.gram_off[0] - kt * t.x * t.y;
-        rest[2] += k * s.gram_off[1] - kt * t.x * t.z;
-        rest[3] += k * s.gram_diag[1] - kt * t.y * t.y;
-        rest[4] += k * s.gram_off[2] - kt * t.y * t.z;
-        rest[5] += k * s.gram_diag[2] - kt * t.z * t.z;
-        trace_rest += k * (s.gram_diag[0] + s.gram_diag[1] + s.gram_diag[2]);
+        let term = friction_term(s, speeds, omega, eps);
+        add_hessian(&mut rest, &term.hessian);
+        trace_rest += term.k * gram_trace(s);
     }
     let stuck = &samples[stuck_index];
-    let sigma = slip(stuck, belt_velocity(stuck, speeds), omega);
     let lambda = REGULARISATION * trace;
     let q = v3(stuck.point_mm);
-    let s2 = sigma.length_squared() + eps * eps;
-    let k = stuck.weight_n / s2.sqrt();
-    let kt = k / s2;
-    let t = sigma.cross(q);
+    let term = friction_term(stuck, speeds, omega, eps);
+    let (k, kt, t) = (term.k, term.k_per_s2, term.t);
     if trace - trace_rest <= STUCK_SPLIT_RATIO * trace_rest {
-        let gram = [
-            stuck.gram_diag[0],
-            stuck.gram_off[0],
-            stuck.gram_off[1],
-            stuck.gram_diag[1],
-            stuck.gram_off[2],
-            stuck.gram_diag[2],
-        ];
-        let products = [
-            t.x * t.x,
-            t.x * t.y,
-            t.x * t.z,
-            t.y * t.y,
-            t.y * t.z,
-            t.z * t.z,
-        ];
         let mut h = rest;
-        for i in 0..6 {
-            h[i] += k * gram[i] - kt * products[i];
-        }
+        add_hessian(&mut h, &term.hessian);
         h[0] += lambda;
         h[3] += lambda;
         h[5] += lambda;
@@ -340,19 +354,10 @@ pub fn solve_dissipation(
         let mut g = Vec3::ZERO;
         let mut trace = 0.0;
         for s in samples {
-            let sigma = slip(s, belt_velocity(s, speeds), omega);
-            let s2 = sigma.length_squared() + eps * eps;
-            let k = s.weight_n / s2.sqrt();
-            let t = sigma.cross(v3(s.point_mm));
-            let kt = k / s2;
-            h[0] += k * s.gram_diag[0] - kt * t.x * t.x;
-            h[1] += k * s.gram_off[0] - kt * t.x * t.y;
-            h[2] += k * s.gram_off[1] - kt * t.x * t.z;
-            h[3] += k * s.gram_diag[1] - kt * t.y * t.y;
-            h[4] += k * s.gram_off[2] - kt * t.y * t.z;
-            h[5] += k * s.gram_diag[2] - kt * t.z * t.z;
-            g += t * k;
-            trace += k * (s.gram_diag[0] + s.gram_diag[1] + s.gram_diag[2]);
+            let term = friction_term(s, speeds, omega, eps);
+            add_hessian(&mut h, &term.hessian);
+            g += term.t * term.k;
+            trace += term.k * gram_trace(s);
         }
         let last_stage = eps <= final_eps;
         if last_stage && g.length() <= RESIDUAL_TOLERANCE * setup.lever_n_mm {
