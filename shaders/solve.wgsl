@@ -383,7 +383,7 @@ fn solve_dissipation(setup: Setup, max_speed: f32) -> Outcome {
         var direction: vec3<f32>;
         // Point contacts only (patches do not crawl: none of the tilt sweep's patch solves
         // reached the cap), so that patch kernels carry no split code: lavapipe runs the
-        // point kernel a fifth slower for it, taken or not.
+        // point kernel about a quarter slower for it, taken or not.
         if (POINT_CONTACTS && last_stage_iterations > SPLIT_AFTER_ITERATIONS) {
             direction = -split_newton_solve(omega, eps, g, trace);
         } else {
