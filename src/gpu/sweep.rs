@@ -826,14 +826,14 @@ impl SweepKernels {
                         list_mode: 1,
                         ..p
                     };
-                    let mut span = ChunkSetups { setups: Vec::new() };
-                    for entry in
-                        entries[2 * start as usize..2 * (start + count) as usize].chunks_exact(2)
-                    {
-                        if span.setups.last() != Some(&entry[0]) {
-                            span.setups.push(entry[0]);
-                        }
-                    }
+                    // The entries are setup by setup: their distinct setups, ascending.
+                    let mut setups: Vec<u32> = entries
+                        [2 * start as usize..2 * (start + count) as usize]
+                        .chunks_exact(2)
+                        .map(|entry| entry[0])
+                        .collect();
+                    setups.dedup();
+                    let span = ChunkSetups { setups };
                     if !self.dispatch_chunk(
                         ctx,
                         &solve,
