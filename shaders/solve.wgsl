@@ -17,8 +17,9 @@
 // Per setup × pixel: the largest |ω| (f32 bits) reached by an unambiguous solve (one whose
 // equally good axes span at most AMBIGUOUS_SOLVE_DEG).
 @group(0) @binding(5) var<storage, read_write> unambiguous_bits: array<atomic<u32>>;
-// List mode: (setup of the batch, sample) per entry, each setup's entries padded to whole
-// workgroups with sample 0xffffffff (one word when not in list mode).
+// List mode: (setup of the batch, sample, parent) per entry, each setup's entries padded
+// to whole workgroups with sample 0xffffffff (one word when not in list mode); the parent
+// is the entry of the warm store, from warm_read_start, that holds its parent's ω.
 @group(0) @binding(6) var<storage, read> level_list: array<u32>;
 // Per setup × pixel: the least energy per radian (energy_key words) over the solves
 // whose axis lies in the pixel (MODEL.md §8).
@@ -28,6 +29,9 @@
 @group(0) @binding(8) var setup_table: texture_2d<u32>;
 @group(0) @binding(9) var sample_table: texture_2d<u32>;
 @group(0) @binding(10) var max_speed_table: texture_2d<u32>;
+// The warm store (params.warm_start): ω (rad/s, xyz) of every dissipation solve, written
+// at warm_write_start + its evaluation, read as a child's start (one entry when off).
+@group(0) @binding(11) var<storage, read_write> warm: array<vec4<f32>>;
 
 fn load_setup(i: u32) -> Setup {
     let a = textureLoad(setup_table, texel(2u * i), 0);
@@ -325,7 +329,7 @@ fn split_newton_solve(omega: vec3<f32>, eps: f32, g: vec3<f32>, trace: f32) -> v
     return z * dz + e1 * d1 + e2 * d2;
 }
 
-// Warm start Σ r c ω_i / Σ r c; twin: sweep::solve::paper_first_iterate.
+// Cold start Σ r c ω_i / Σ r c; twin: sweep::solve::paper_first_iterate.
 fn paper_first_iterate() -> vec3<f32> {
     var sum = vec3<f32>(0.0);
     var total = 0.0;
@@ -337,8 +341,10 @@ fn paper_first_iterate() -> vec3<f32> {
     return sum / total;
 }
 
-// Newton on the smoothed power with continuation in ε; twin: sweep::solve::solve_dissipation.
-fn solve_dissipation(setup: Setup, max_speed: f32) -> Outcome {
+// Newton on the smoothed power with continuation in ε, from the paper's average (`start`
+// zero: cold) or from `start` in the last smoothing stage (warm: a refinement level's
+// parent's ω); twin: sweep::solve::solve_dissipation_from.
+fn solve_dissipation(setup: Setup, max_speed: f32, start: vec3<f32>) -> Outcome {
     var out = Outcome(vec3<f32>(0.0), 0u, false, 0.0);
     if (max_speed == 0.0) {
         out.converged = true;
@@ -348,6 +354,11 @@ fn solve_dissipation(setup: Setup, max_speed: f32) -> Outcome {
     var eps = CONTINUATION_START_REL * max_speed;
     let floor_rad_s = OMEGA_FLOOR_REL * max_speed / setup.max_radius_mm;
     var omega = paper_first_iterate();
+    var warm = any(start != vec3<f32>(0.0));
+    if (warm) {
+        omega = start;
+        eps = final_eps;
+    }
     var power = smoothed_power(omega, eps);
     var iterations = 0u;
     var converged = false;
@@ -409,6 +420,16 @@ fn solve_dissipation(setup: Setup, max_speed: f32) -> Outcome {
                 break;
             }
             step = step * 0.5;
+        }
+        if (warm && !accepted) {
+            // A warm start the line search cannot leave (flat in f32 about it, the answer
+            // elsewhere): start again, cold.
+            warm = false;
+            omega = paper_first_iterate();
+            eps = CONTINUATION_START_REL * max_speed;
+            power = smoothed_power(omega, eps);
+            last_stage_iterations = 0u;
+            continue;
         }
         var stage_done = true;
         if (accepted) {
@@ -812,8 +833,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
     var setup_local: u32;
     var sample: u32;
     if (params.list_mode != 0u) {
-        setup_local = level_list[2u * (params.eval_start + group_first)];
-        sample = level_list[2u * (params.eval_start + local) + 1u];
+        setup_local = level_list[3u * (params.eval_start + group_first)];
+        sample = level_list[3u * (params.eval_start + local) + 1u];
         if (sample == 0xffffffffu) {
             evals[local] = Eval(vec3<f32>(0.0), 0.0, 0.0, 0.0, 0.0, 0.0);
             return;
@@ -838,7 +859,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
         velocity = twist.velocity;
         record_translation(setup_local, setup, twist.omega, twist.velocity);
     } else {
-        outcome = solve_dissipation(setup, max_speed);
+        var start = vec3<f32>(0.0);
+        if (params.warm_start != 0u && params.list_mode != 0u) {
+            let parent = level_list[3u * (params.eval_start + local) + 2u];
+            start = warm[params.warm_read_start + parent].xyz;
+        }
+        outcome = solve_dissipation(setup, max_speed, start);
+        if (params.warm_start != 0u) {
+            warm[params.warm_write_start + params.eval_start + local] = vec4<f32>(outcome.omega, 0.0);
+        }
     }
     let speed = length(outcome.omega);
     var eval = Eval(vec3<f32>(0.0), 0.0, 0.0, 0.0, 0.0, 0.0);

@@ -187,6 +187,79 @@ fn cpu_twin_follows_a_sticking_contact_to_the_f64_answer() {
     assert!(solves > 100, "only {solves} unique solves");
 }
 
+/// The warm start (`GpuParams::warm_start`): a refinement level's child, solved from its
+/// parent's ω in the last smoothing stage, lands where the f64 reference does as often as
+/// the cold start does, in far fewer iterations. The children are those the bundled tilt
+/// sweep's first refinement level asks for (point contacts, 4 096 level-0 samples, every
+/// fifth tilt); equilibria that are not unique are left out (their midpoint is compared
+/// elsewhere). At 0° tilt, where one ring slips fast beside two slow ones, the smoothed
+/// power is flat in f32 about some parents' ω and a warm solve once stopped there, 180°
+/// from the answer; it now starts again cold when its line search cannot leave.
+#[test]
+fn warm_started_children_land_on_the_f64_answer_in_fewer_iterations() {
+    use ringsweep::sweep::cpu::batch::refinement_list;
+    use ringsweep::sweep::cpu::refine::level0_flags;
+    use ringsweep::sweep::cpu::solve::evaluate_from;
+    let mut preset = ringsweep::preset::Preset::bundled("three-rings-tilt-sweep").unwrap();
+    preset.layout.contact = ContactModel::Point;
+    preset.sweep.speed_samples = 4096;
+    let plan = preset.sweep_schedule(preset.equilibrium).unwrap();
+    let (setups, input) = plan.batch(0, plan.setup_count() as u32).unwrap();
+    assert_eq!(input.params.warm_start, 1, "the tilt sweep refines warm");
+    let grid = input.grid().unwrap();
+    let n = input.params.samples_per_setup;
+    let (mut children, mut iterations) = (0u64, [0u64; 2]);
+    // Cold, warm: the worst angle to the f64 answer and the count beyond 0.05°.
+    let (mut worst, mut loose) = ([0.0f64; 2], [0u64; 2]);
+    for (setup, gpu_setup) in setups.iter().zip(&input.setups).step_by(5) {
+        let (samples, max_speeds) = setup_data(&input, gpu_setup);
+        let solve = |sample: u32, start: glam::Vec3| {
+            evaluate_from(&input.params, gpu_setup, samples, max_speeds, sample, start)
+        };
+        let level0: Vec<_> = (0..n).map(|s| solve(s, glam::Vec3::ZERO)).collect();
+        let evals: Vec<_> = level0.iter().map(|(eval, _)| *eval).collect();
+        let flags = level0_flags(&grid, &evals, input.params.refine_cos, input.params.fan_cos);
+        let list = refinement_list(&grid, &(0..n).collect::<Vec<_>>(), &flags.refine);
+        for (&child, &parent) in list.samples.iter().zip(&list.parents) {
+            let speeds64 = speeds_f64(&input, gpu_setup, max_speeds, &setup.layout, child);
+            let reference = equilibrium::solve_dissipation(
+                &setup.layout.samples(&speeds64),
+                &SolverSettings::default(),
+            );
+            if reference.ambiguity.unbounded || reference.ambiguity.ambiguity_deg > 0.1 {
+                continue;
+            }
+            let parent_omega = level0[parent as usize].1.omega_rad_s;
+            for (k, start) in [glam::Vec3::ZERO, parent_omega].into_iter().enumerate() {
+                let (_, outcome) = solve(child, start);
+                let (angle, _) = difference(outcome.omega_rad_s.as_dvec3(), reference.omega_rad_s);
+                worst[k] = worst[k].max(angle);
+                loose[k] += u64::from(angle > 0.05);
+                iterations[k] += u64::from(outcome.iterations);
+            }
+            children += 1;
+        }
+    }
+    let mean = |k: usize| iterations[k] as f64 / children as f64;
+    eprintln!(
+        "{children} unique children: iterations cold {:.1}, warm {:.1}; beyond 0.05 deg of \
+         the f64 answer cold {}, warm {}; worst cold {:.3} deg, warm {:.3} deg",
+        mean(0),
+        mean(1),
+        loose[0],
+        loose[1],
+        worst[0],
+        worst[1]
+    );
+    assert!(children > 1000, "only {children} children");
+    assert!(mean(1) < 0.7 * mean(0), "the warm start saves too little");
+    assert!(
+        loose[1] <= loose[0] + children / 1000,
+        "warm solves miss the f64 answer more often than cold ones"
+    );
+    assert!(worst[1] < 1.0, "a warm solve is {:.2} deg off", worst[1]);
+}
+
 /// f32 twin vs the f64 reference: within 0.05° in axis and 0.1 % in speed for 99 % of
 /// evaluations, and within 1° / 2 % for all (f32 Newton near sticking contacts).
 #[test]

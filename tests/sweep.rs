@@ -346,3 +346,22 @@ fn a_level_split_into_passes_gives_the_same_batch() {
     assert!(whole.refinement.iter().filter(|r| r.levels > 1).count() >= 2);
     assert_eq!(whole, passes);
 }
+
+/// Only dissipation sweeps in rotation mode that refine start their refinement levels
+/// warm (`GpuParams::warm_start`): the paper's model has no Newton iteration to start,
+/// twist mode solves for (ω, v), and a sweep that does not refine has no parents.
+#[test]
+fn refinement_levels_start_warm_where_they_can() {
+    let warm = |name: &str, model: Option<EquilibriumModel>| {
+        let preset = Preset::bundled(name).unwrap();
+        let model = model.unwrap_or(preset.equilibrium);
+        preset.sweep_schedule(model).unwrap().params(1).warm_start
+    };
+    assert_eq!(warm("three-rings-tilt-sweep", None), 1);
+    assert_eq!(
+        warm("three-rings-tilt-sweep", Some(EquilibriumModel::Paper)),
+        0
+    );
+    assert_eq!(warm("tube-translate", None), 0);
+    assert_eq!(warm("stress-1e7", None), 0);
+}

@@ -111,6 +111,9 @@ struct SweepBench {
     ratio: f64,
     /// Every round's ratio.
     round_ratios: Vec<f64>,
+    /// Whether the refinement levels' solves started from their parents' ω (the kernel's
+    /// start cold).
+    warm_start: bool,
     adapter: String,
 }
 
@@ -162,6 +165,7 @@ fn bench_sweep(
             kernel_solves_per_s,
             ratio: solves_per_s / kernel_solves_per_s,
             round_ratios: Vec::new(),
+            warm_start: plan.params(1).warm_start != 0,
             adapter: backend.adapter(),
         });
     }
@@ -353,7 +357,8 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         }
         outln!();
         outln!(
-            "whole sweep ({SWEEP_PRESET}, point contacts, no detours: solves of every refinement level, metric stage, readback) beside the point-solve kernel"
+            "whole sweep ({SWEEP_PRESET}, point contacts, no detours: solves of every refinement level, metric stage, readback) beside the point-solve kernel (cold starts); refinement levels start warm from their parents' omega: {}",
+            sweeps.iter().any(|w| w.warm_start)
         );
         outln!(
             "{:<8} {:>7} {:>8} {:>10} {:>9} {:>12} {:>12} {:>7}  adapter",

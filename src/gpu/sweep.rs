@@ -13,10 +13,10 @@ use super::context::{GpuContext, GpuError};
 use super::shaders::{Specialisation, assemble};
 use crate::sweep::config::MAX_COVERAGE_NSIDE;
 use crate::sweep::coverage::{
-    BatchInput, BatchOutput, CALM_LEVELS, EVALS_PER_CHUNK, LIST_BUDGET_BYTES, MAP_BUDGET_BYTES,
-    MAP_BYTES_PER_PIXEL, Refinement, TARGET_BUDGET_BYTES, convergence_metrics,
+    BatchInput, BatchOutput, CALM_LEVELS, EVALS_PER_CHUNK, LIST_BUDGET_BYTES, LIST_ENTRY_BYTES,
+    MAP_BUDGET_BYTES, MAP_BYTES_PER_PIXEL, Refinement, TARGET_BUDGET_BYTES, convergence_metrics,
 };
-use crate::sweep::cpu::batch::refinement_list;
+use crate::sweep::cpu::batch::{LevelList, refinement_list};
 
 use crate::sweep::cover::{BUCKET_ROW, JUMP_STEPS};
 use crate::sweep::kernel_types::{
@@ -34,7 +34,7 @@ const _: () = {
     }
     assert!(TEXTURE_WIDTH <= 8192);
     assert!(rows(2 * EVALS_PER_CHUNK as u64) <= 8192);
-    assert!(rows(LIST_BUDGET_BYTES / 8) <= 8192);
+    assert!(rows(LIST_BUDGET_BYTES / LIST_ENTRY_BYTES) <= 8192);
     assert!(rows(TARGET_BUDGET_BYTES / 4) <= 8192);
     assert!(rows(MAP_BUDGET_BYTES / MAP_BYTES_PER_PIXEL) <= 8192);
     assert!(rows(12 * (MAX_COVERAGE_NSIDE * MAX_COVERAGE_NSIDE) as u64) <= 8192);
@@ -192,15 +192,17 @@ impl SolveBuffers {
         }
     }
 
-    /// The solve kernel's bind group with parameters `params` and the level's list.
+    /// The solve kernel's bind group with parameters `params`, the level's list and the
+    /// warm store.
     fn bind(
         &self,
         ctx: &GpuContext,
         solve: &wgpu::ComputePipeline,
         params: &wgpu::Buffer,
         list: &wgpu::Buffer,
+        warm: &wgpu::Buffer,
     ) -> wgpu::BindGroup {
-        bind_with_textures(
+        bind_with_textures_then(
             ctx,
             solve,
             &[
@@ -218,6 +220,7 @@ impl SolveBuffers {
                 &view(&self.sample_table),
                 &view(&self.max_speed_table),
             ],
+            &[warm],
         )
     }
 }
@@ -337,6 +340,17 @@ pub(super) fn bind_with_textures(
     buffers: &[&wgpu::Buffer],
     textures: &[&wgpu::TextureView],
 ) -> wgpu::BindGroup {
+    bind_with_textures_then(ctx, pipeline, buffers, textures, &[])
+}
+
+/// [`bind_with_textures`], then `more` buffers at the bindings after the textures.
+fn bind_with_textures_then(
+    ctx: &GpuContext,
+    pipeline: &wgpu::ComputePipeline,
+    buffers: &[&wgpu::Buffer],
+    textures: &[&wgpu::TextureView],
+    more: &[&wgpu::Buffer],
+) -> wgpu::BindGroup {
     let entries: Vec<wgpu::BindGroupEntry> = buffers
         .iter()
         .map(|b| b.as_entire_binding())
@@ -345,6 +359,7 @@ pub(super) fn bind_with_textures(
                 .iter()
                 .map(|view| wgpu::BindingResource::TextureView(view)),
         )
+        .chain(more.iter().map(|b| b.as_entire_binding()))
         .enumerate()
         .map(|(i, resource)| wgpu::BindGroupEntry {
             binding: i as u32,
@@ -463,7 +478,9 @@ impl SweepKernels {
         let buffers = SolveBuffers::new(ctx, input, chunk);
         let solve = self.batch_solve_pipeline(ctx, input)?;
         let no_list = storage(ctx, "level_list", bytemuck::bytes_of(&0u32));
-        // One uniform per chunk, so that all chunks go in one submission.
+        let no_warm = zeroed(ctx, "warm", 4);
+        // One uniform per chunk, so that all chunks go in one submission. The solves alone,
+        // cold (no warm store).
         let chunks: Vec<GpuParams> = (0..total.div_ceil(chunk))
             .map(|i| {
                 let count = chunk.min(total - i * chunk) as u32;
@@ -472,6 +489,7 @@ impl SweepKernels {
                     eval_count: count,
                     part_start: 0,
                     part_count: count,
+                    warm_start: 0,
                     ..p
                 }
             })
@@ -486,7 +504,7 @@ impl SweepKernels {
                         contents: bytemuck::bytes_of(params),
                         usage: wgpu::BufferUsages::UNIFORM,
                     });
-                let group = buffers.bind(ctx, &solve, &params_buf, &no_list);
+                let group = buffers.bind(ctx, &solve, &params_buf, &no_list, &no_warm);
                 (group, params.eval_count.div_ceil(WORKGROUP_SIZE))
             })
             .collect();
@@ -531,7 +549,8 @@ impl SweepKernels {
         let buffers = SolveBuffers::new(ctx, input, count);
         let solve = self.batch_solve_pipeline(ctx, input)?;
         let no_list = storage(ctx, "level_list", bytemuck::bytes_of(&0u32));
-        let solve_bind = buffers.bind(ctx, &solve, &params_buf, &no_list);
+        let no_warm = zeroed(ctx, "warm", 4);
+        let solve_bind = buffers.bind(ctx, &solve, &params_buf, &no_list, &no_warm);
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
@@ -621,6 +640,16 @@ impl SweepKernels {
         let grid = input.grid();
         let rule = input.refine;
         let refining = grid.is_some() && rule.budget > p.samples_per_setup;
+        let p = GpuParams {
+            warm_start: u32::from(refining && p.warm_start != 0),
+            ..p
+        };
+        // The warm store of level 0: every solve's ω, at its evaluation.
+        let warm0 = if p.warm_start != 0 {
+            self.warm_store(ctx, total_evals)?
+        } else {
+            zeroed(ctx, "warm", 4)
+        };
 
         // Level 0: setup-major, in chunks of whole setups.
         let no_list = storage(ctx, "level_list", bytemuck::bytes_of(&0u32));
@@ -648,6 +677,7 @@ impl SweepKernels {
                 list_copy: &no_list_copy,
                 flags: &level0_flags,
                 setup_first: &level0_first,
+                warm: &warm0,
             },
         );
         let n = u64::from(p.setup_stride);
@@ -719,6 +749,16 @@ impl SweepKernels {
             let mut last: Vec<Option<Vec<u32>>> = (0..setups)
                 .map(|_| Some((0..p.samples_per_setup).collect()))
                 .collect();
+            // Per setup: where its last level's ω are in a warm store (entry, count).
+            let mut homes: Vec<Option<WarmRange>> = (0..setups)
+                .map(|i| {
+                    Some(WarmRange {
+                        store: warm0.clone(),
+                        first: i * n,
+                        count: u64::from(p.samples_per_setup),
+                    })
+                })
+                .collect();
             let mut last_flags: Vec<Vec<bool>> = (0..setups as usize)
                 .map(|i| {
                     (0..p.samples_per_setup as u64)
@@ -730,11 +770,17 @@ impl SweepKernels {
                 // The next list, per setup, padded to whole workgroups; setups whose lists
                 // would take it past the list budget wait for the next pass (each setup's
                 // refinement is its own, so the order of the passes does not matter).
+                // (setup, sample) per entry for the kernels after the solve; (setup, sample,
+                // parent) for the solve, the parent counted from the pass's warm store.
                 let mut entries: Vec<u32> = Vec::new();
+                let mut solve_entries: Vec<u32> = Vec::new();
+                // The last levels' ω this pass reads, copied into its warm store.
+                let mut parents_in: Vec<WarmRange> = Vec::new();
+                let mut parent_count = 0u64;
                 let mut spans: Vec<Option<(usize, Vec<u32>)>> = Vec::new();
                 let mut deferred = vec![false; setups as usize];
                 // The lists on the host's threads (the device waits for them).
-                let lists: Vec<Option<Vec<u32>>> = last
+                let lists: Vec<Option<LevelList>> = last
                     .par_iter()
                     .zip(&last_flags)
                     .map(|(samples, flags)| {
@@ -749,35 +795,43 @@ impl SweepKernels {
                         continue;
                     };
                     let r = &mut refinement[i];
-                    if list.is_empty() {
+                    if list.samples.is_empty() {
                         // Nothing left to refine, unless flagged cells are at the deepest
                         // level.
                         r.converged = !last_flags[i].contains(&true);
                         spans.push(None);
                         continue;
                     }
-                    if r.speed_samples_used as usize + list.len() > rule.budget as usize {
+                    if r.speed_samples_used as usize + list.samples.len() > rule.budget as usize {
                         r.converged = false;
                         spans.push(None);
                         continue;
                     }
-                    let padded =
-                        list.len().div_ceil(WORKGROUP_SIZE as usize) * WORKGROUP_SIZE as usize;
+                    let padded = list.samples.len().div_ceil(WORKGROUP_SIZE as usize)
+                        * WORKGROUP_SIZE as usize;
                     if !entries.is_empty()
-                        && (entries.len() / 2 + padded) as u64 * 8 > rule.list_budget_bytes
+                        && (entries.len() / 2 + padded) as u64 * LIST_ENTRY_BYTES
+                            > rule.list_budget_bytes
                     {
                         deferred[i] = true;
                         spans.push(None);
                         continue;
                     }
                     let at = entries.len() / 2;
-                    for &s in &list {
+                    let parent_first = parent_count as u32;
+                    if let Some(home) = homes[i].take() {
+                        parent_count += home.count;
+                        parents_in.push(home);
+                    }
+                    for (&s, &parent) in list.samples.iter().zip(&list.parents) {
                         entries.extend([i as u32, s]);
+                        solve_entries.extend([i as u32, s, parent_first + parent]);
                     }
-                    for _ in list.len()..padded {
+                    for _ in list.samples.len()..padded {
                         entries.extend([i as u32, u32::MAX]);
+                        solve_entries.extend([i as u32, u32::MAX, 0]);
                     }
-                    spans.push(Some((at, list)));
+                    spans.push(Some((at, list.samples)));
                 }
                 if spans.iter().all(Option::is_none) {
                     break;
@@ -786,7 +840,28 @@ impl SweepKernels {
                     return Ok(BatchRun::Cancelled);
                 }
                 let total = (entries.len() / 2) as u64;
-                let list_buf = storage(ctx, "level_list", bytemuck::cast_slice(&entries));
+                let list_buf = storage(ctx, "level_list", bytemuck::cast_slice(&solve_entries));
+                // This pass's warm store: its parents' ω, then its own.
+                let warm = if p.warm_start != 0 {
+                    let store = self.warm_store(ctx, parent_count + total)?;
+                    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+                    let mut at = 0u64;
+                    for range in &parents_in {
+                        encoder.copy_buffer_to_buffer(
+                            &range.store,
+                            range.first * WARM_ENTRY_BYTES,
+                            &store,
+                            at * WARM_ENTRY_BYTES,
+                            range.count * WARM_ENTRY_BYTES,
+                        );
+                        at += range.count;
+                    }
+                    ctx.queue.submit([encoder.finish()]);
+                    store
+                } else {
+                    zeroed(ctx, "warm", 4)
+                };
+                drop(parents_in);
                 let list_copy = table(
                     ctx,
                     "level_list_copy",
@@ -810,6 +885,7 @@ impl SweepKernels {
                         list_copy: &list_copy,
                         flags: &level_flags,
                         setup_first: &setup_first,
+                        warm: &warm,
                     },
                 );
                 let list_chunk =
@@ -824,6 +900,8 @@ impl SweepKernels {
                         eval_start: start as u32,
                         eval_count: count as u32,
                         list_mode: 1,
+                        warm_read_start: 0,
+                        warm_write_start: parent_count as u32,
                         ..p
                     };
                     // The entries are setup by setup: their distinct setups, ascending.
@@ -866,6 +944,7 @@ impl SweepKernels {
                     let Some((at, list)) = span else {
                         if !deferred[i] {
                             last[i] = None;
+                            homes[i] = None;
                         }
                         continue;
                     };
@@ -888,6 +967,11 @@ impl SweepKernels {
                         last_flags[i] = (0..list.len())
                             .map(|k| bit(&flags[setups as usize..], (at + k) as u64))
                             .collect();
+                        homes[i] = Some(WarmRange {
+                            store: warm.clone(),
+                            first: parent_count + at as u64,
+                            count: list.len() as u64,
+                        });
                         last[i] = Some(list);
                     }
                 }
@@ -937,6 +1021,25 @@ impl SweepKernels {
             energy_winner,
             refinement,
         })))
+    }
+
+    /// A zeroed warm store of `entries` ω, or an error when the device cannot bind it.
+    fn warm_store(&self, ctx: &GpuContext, entries: u64) -> Result<wgpu::Buffer, GpuError> {
+        let bytes = entries.max(1) * WARM_ENTRY_BYTES;
+        let most = ctx
+            .limits
+            .max_storage_buffer_binding_size
+            .min(ctx.limits.max_buffer_size);
+        if bytes > most {
+            return Err(GpuError::TooLarge {
+                message: format!(
+                    "a warm store of {} MiB, the device binds {} MiB",
+                    bytes >> 20,
+                    most >> 20
+                ),
+            });
+        }
+        Ok(zeroed(ctx, "warm", bytes / 4))
     }
 
     /// The metric stage's buffers and reduction bind groups of a batch.
@@ -1140,9 +1243,10 @@ impl SweepKernels {
             list_copy,
             flags,
             setup_first,
+            warm,
         } = level;
         LevelBinds {
-            solve: buffers.bind(ctx, solve, params_buf, list),
+            solve: buffers.bind(ctx, solve, params_buf, list, warm),
             select: bind_with_textures(
                 ctx,
                 &self.select,
@@ -1426,6 +1530,7 @@ impl SweepKernels {
         let flags = zeroed(ctx, "flags", 1);
         let first: Vec<u32> = (0..setups as u32).map(|i| i * p.setup_stride).collect();
         let setup_first = storage(ctx, "setup_first", bytemuck::cast_slice(&first));
+        let no_warm = zeroed(ctx, "warm", 4);
         let binds = self.level_binds(
             ctx,
             &solve,
@@ -1437,6 +1542,7 @@ impl SweepKernels {
                 list_copy: &no_list_copy,
                 flags: &flags,
                 setup_first: &setup_first,
+                warm: &no_warm,
             },
         );
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
@@ -1498,14 +1604,15 @@ impl SweepKernels {
     }
 }
 
-/// The parameters of a batch run as one chunk and one part of `count` evaluations, and
-/// their uniform buffer.
+/// The parameters of a batch run as one chunk and one part of `count` evaluations, cold
+/// (no warm store), and their uniform buffer.
 fn one_chunk(ctx: &GpuContext, p: GpuParams, count: u32) -> (GpuParams, wgpu::Buffer) {
     let params = GpuParams {
         eval_start: 0,
         eval_count: count,
         part_start: 0,
         part_count: count,
+        warm_start: 0,
         ..p
     };
     let buffer = ctx
@@ -1516,6 +1623,16 @@ fn one_chunk(ctx: &GpuContext, p: GpuParams, count: u32) -> (GpuParams, wgpu::Bu
             usage: wgpu::BufferUsages::UNIFORM,
         });
     (params, buffer)
+}
+
+/// Bytes of an entry of a warm store (ω as vec4<f32>: `warm` in solve.wgsl).
+const WARM_ENTRY_BYTES: u64 = 16;
+
+/// Consecutive entries of a warm store: one setup's last level's ω.
+struct WarmRange {
+    store: wgpu::Buffer,
+    first: u64,
+    count: u64,
 }
 
 /// Bit `index` of a bit array.
@@ -1536,13 +1653,16 @@ struct LevelBinds {
 }
 
 /// A level's buffers beside the batch's: its list (or the one-word stand-in), its
-/// refinement flags, and per setup the index of its first evaluation in the level.
+/// refinement flags, per setup the index of its first evaluation in the level, and the
+/// warm store the level's solves read their parents' ω from and write theirs to.
 struct LevelBuffers<'a> {
+    /// (setup, sample, parent) per entry, for the solve.
     list: &'a wgpu::Buffer,
-    /// The list again, as texels (rg32uint), for the kernels after the solve.
+    /// (setup, sample) per entry, as texels (rg32uint), for the kernels after the solve.
     list_copy: &'a wgpu::Texture,
     flags: &'a wgpu::Buffer,
     setup_first: &'a wgpu::Buffer,
+    warm: &'a wgpu::Buffer,
 }
 
 /// The setups (batch-local, ascending, at least one) a chunk's evaluations belong to. A

@@ -129,7 +129,7 @@ pub struct RefineRule {
     pub gap_tolerance_deg: f64,
     /// Most samples per setup, every level included.
     pub budget: u32,
-    /// Most bytes of one pass of a level's list on the GPU (8 per sample; the setups
+    /// Most bytes of one pass of a level's list on the GPU (LIST_ENTRY_BYTES per sample; the setups
     /// that do not fit wait for the next pass): [`LIST_BUDGET_BYTES`].
     pub list_budget_bytes: u64,
 }
@@ -195,9 +195,14 @@ pub fn batch_setups(samples_per_setup: u32, pixel_count: u32, target_count: u32)
         .clamp(1, 65_535)
 }
 
-/// Bytes a refinement level's list may take on the GPU (8 per sample): the setups whose
-/// lists do not fit wait for the next pass of the level.
+/// Bytes a refinement level's list may take on the GPU ([`LIST_ENTRY_BYTES`] per sample):
+/// the setups whose lists do not fit wait for the next pass of the level.
 pub const LIST_BUDGET_BYTES: u64 = 64 << 20;
+
+/// Bytes a refinement level's list takes per sample on the GPU: (setup, sample, parent)
+/// for the solve (12), (setup, sample) as texels for the kernels after it (8), and the
+/// solve's ω in the pass's warm store (16).
+pub const LIST_ENTRY_BYTES: u64 = 36;
 
 /// The metrics of one setup (MODEL.md §4), as written to summary.json / summary.csv (in
 /// this order; the refinement's fields flattened in, the translation results at the end

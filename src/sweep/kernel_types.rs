@@ -16,6 +16,10 @@ pub const MAX_RINGS: usize = 16;
 pub const MAX_SAMPLES_PER_SETUP: usize = 128;
 /// Newton iteration cap of the f32 dissipation solve.
 pub const DISSIPATION_MAX_ITERATIONS: u32 = 48;
+/// Most speed samples per setup for which a refinement level's solves start warm, from
+/// their parents' ω ([`GpuParams::warm_start`]): the level-0 warm store holds 16 bytes per
+/// evaluation of a batch, at most max(EVALS_PER_CHUNK, this) evaluations (64 MiB).
+pub const WARM_START_MAX_SAMPLES: u32 = 1 << 22;
 /// Iteration cap of the f32 paper fixed-point solve (it converges linearly).
 pub const PAPER_MAX_ITERATIONS: u32 = 1000;
 /// Cap on the estimated contraction rate of the paper iteration in its error estimate.
@@ -297,10 +301,20 @@ pub struct GpuParams {
     /// cos of FAN_FACTOR × the refinement angle: neighbours further apart than this are a
     /// fan the level has not resolved (`sweep::coverage::FAN_FACTOR`).
     pub fan_cos: f32,
+    /// 1: a refinement level's dissipation solve starts from its parent's ω, in the last
+    /// smoothing stage (the warm start, [`WARM_START_MAX_SAMPLES`]); every solve writes
+    /// its ω to the warm store. 0: every solve starts cold.
+    pub warm_start: u32,
+    /// Where the solve reads the parents' ω in the warm store (list mode): entry
+    /// `warm_read_start + parent`.
+    pub warm_read_start: u32,
+    /// Where the solve writes its ω in the warm store: entry `warm_write_start +
+    /// eval_start + local`.
+    pub warm_write_start: u32,
     /// Padding.
-    pub pad: u32,
+    pub pad: [u32; 2],
 }
-const _: () = assert!(std::mem::size_of::<GpuParams>() == 128);
+const _: () = assert!(std::mem::size_of::<GpuParams>() == 144);
 
 /// The metric stage's uniform (16 bytes): the cover pass (0: best cos, 1: its axis) or the
 /// gap flooding round, and the target grid's nside. Keep in sync with `struct

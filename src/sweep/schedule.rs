@@ -12,7 +12,7 @@ use super::cpu::solve::{evaluate, speed_vector};
 use super::detour::{AxisChoice, ReachableAxis};
 use super::kernel_types::{
     AMBIGUOUS_SOLVE_DEG, GpuParams, MAX_RINGS, MAX_SAMPLES_PER_SETUP, MODEL_DISSIPATION,
-    MODEL_PAPER, energy_from_key, gpu_setup_data,
+    MODEL_PAPER, WARM_START_MAX_SAMPLES, energy_from_key, gpu_setup_data,
 };
 use super::setup::{Setup, SetupError, SetupSpace};
 use crate::healpix::pixel_count;
@@ -294,8 +294,20 @@ impl SweepSchedule {
                 .min(180.0)
                 .to_radians()
                 .cos() as f32,
+            warm_start: u32::from(self.warm_start()),
             ..Default::default()
         }
+    }
+
+    /// Whether a refinement level's solves start from their parents' ω
+    /// ([`GpuParams::warm_start`]): dissipation solves in rotation mode that refine, with
+    /// at most WARM_START_MAX_SAMPLES level-0 samples per setup. A function of the sweep
+    /// alone, not of its batching, so that shards merge identically.
+    fn warm_start(&self) -> bool {
+        self.model == EquilibriumModel::Dissipation
+            && self.free_directions.is_empty()
+            && self.refine_rule().budget > self.samples_per_setup
+            && self.samples_per_setup <= WARM_START_MAX_SAMPLES
     }
 
     /// When a setup's refinement stops.

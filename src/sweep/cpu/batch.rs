@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use super::metrics::metrics;
 use super::pairs::pairs;
 use super::select::{WinnerMap, select};
-use super::solve::{evaluate, record_translation};
+use super::solve::{SolveOutcome, evaluate_from, record_translation};
 use crate::healpix::vec_to_pixel_nest;
 use crate::sweep::coverage::*;
 use crate::sweep::kernel_types::*;
@@ -62,7 +62,7 @@ impl SetupState {
         input: &BatchInput,
         setup: &GpuSetup,
         samples: &[u32],
-        results: &[(GpuEval, super::solve::SolveOutcome)],
+        results: &[(GpuEval, SolveOutcome)],
     ) -> Vec<GpuEval> {
         let nside = input.params.nside;
         for (eval, outcome) in results {
@@ -116,46 +116,79 @@ impl SetupState {
     }
 }
 
-/// Solves `samples` of `setup` (rayon), polling `cancel` and adding to `solved` every
-/// CPU_POLL_EVALS.
+/// Solves `samples` of `setup` (rayon), sample `samples[i]` from `starts[i]`
+/// ([`evaluate_from`]), polling `cancel` and adding to `solved` every CPU_POLL_EVALS.
 fn solve_samples(
     input: &BatchInput,
     setup: &GpuSetup,
     samples: &[u32],
+    starts: &[Vec3],
     cancel: &std::sync::atomic::AtomicBool,
     solved: &std::sync::atomic::AtomicU64,
-) -> Option<Vec<(GpuEval, super::solve::SolveOutcome)>> {
+) -> Option<Vec<(GpuEval, SolveOutcome)>> {
     let contact = &input.samples
         [setup.sample_start as usize..(setup.sample_start + setup.sample_count) as usize];
     let max_speeds = &input.max_speeds_mm_s
         [setup.ring_start as usize..(setup.ring_start + setup.ring_count) as usize];
     let mut results = Vec::with_capacity(samples.len());
-    for piece in samples.chunks(CPU_POLL_EVALS as usize) {
+    let poll = CPU_POLL_EVALS as usize;
+    for (piece, piece_starts) in samples.chunks(poll).zip(starts.chunks(poll)) {
         if cancel.load(std::sync::atomic::Ordering::Relaxed) {
             return None;
         }
-        results.par_extend(
-            piece
-                .par_iter()
-                .map(|&sample| evaluate(&input.params, setup, contact, max_speeds, sample)),
-        );
+        results.par_extend(piece.par_iter().zip(piece_starts).map(|(&sample, &start)| {
+            evaluate_from(&input.params, setup, contact, max_speeds, sample, start)
+        }));
         solved.fetch_add(piece.len() as u64, std::sync::atomic::Ordering::Relaxed);
     }
     Some(results)
 }
 
-/// The children of the flagged samples, in order (the refinement list of one setup).
+/// The refinement list of one setup: the children of its last level's flagged samples,
+/// in order, and per child its parent's position in that level (whose ω the child's solve
+/// starts from: [`GpuParams::warm_start`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LevelList {
+    /// The children, in order.
+    pub samples: Vec<u32>,
+    /// Per child: its parent's position in the last level.
+    pub parents: Vec<u32>,
+}
+
+/// The children of the flagged `samples` (a setup's last level), in order.
 pub fn refinement_list(
     grid: &crate::sweep::speed_grid::SpeedGrid,
     samples: &[u32],
     flags: &[bool],
-) -> Vec<u32> {
-    samples
+) -> LevelList {
+    let mut list = LevelList::default();
+    for (position, (&sample, _)) in samples
         .iter()
         .zip(flags)
-        .filter(|(_, flagged)| **flagged)
-        .filter_map(|(&s, _)| grid.children(s))
-        .flatten()
+        .enumerate()
+        .filter(|(_, (_, flagged))| **flagged)
+    {
+        for child in grid.children(sample).into_iter().flatten() {
+            list.samples.push(child);
+            list.parents.push(position as u32);
+        }
+    }
+    list
+}
+
+/// The ω each solve of a level ended at, where its children's warm starts begin (zero:
+/// a cold start, as the GPU's warm store without `warm_start`).
+fn warm_omegas(params: &GpuParams, results: &[(GpuEval, SolveOutcome)]) -> Vec<Vec3> {
+    let warm = params.warm_start != 0;
+    results
+        .iter()
+        .map(|(_, outcome)| {
+            if warm {
+                outcome.omega_rad_s
+            } else {
+                Vec3::ZERO
+            }
+        })
         .collect()
 }
 
@@ -178,12 +211,15 @@ pub fn run_batch_cpu_until(
             let mut state = SetupState::new(input);
             // Level 0, in chunks as the GPU cuts it (orthogonality pairs within a chunk).
             let mut level0 = Vec::with_capacity(n as usize);
+            let mut omegas = Vec::with_capacity(n as usize);
             let mut orthogonality = 0.0f32;
             let mut offset = 0;
             while offset < n {
                 let count = EVALS_PER_CHUNK.min(n - offset);
                 let samples: Vec<u32> = (offset..offset + count).collect();
-                let results = solve_samples(input, setup, &samples, cancel, solved)?;
+                let cold = vec![Vec3::ZERO; samples.len()];
+                let results = solve_samples(input, setup, &samples, &cold, cancel, solved)?;
+                omegas.extend(warm_omegas(&input.params, &results));
                 let evals = state.fold(input, setup, &samples, &results);
                 orthogonality = orthogonality.max(pairs(&evals, offset, n));
                 level0.extend(evals);
@@ -203,19 +239,25 @@ pub fn run_batch_cpu_until(
                 let mut calm = 0;
                 loop {
                     let list = refinement_list(&grid, &samples, &flags.refine);
-                    if list.is_empty() {
+                    if list.samples.is_empty() {
                         // Nothing left to refine, unless flagged cells are at the deepest
                         // level.
                         refinement.converged = !flags.refine.contains(&true);
                         break;
                     }
-                    if refinement.speed_samples_used as usize + list.len() > rule.budget as usize {
+                    if refinement.speed_samples_used as usize + list.samples.len()
+                        > rule.budget as usize
+                    {
                         refinement.converged = false;
                         break;
                     }
-                    let results = solve_samples(input, setup, &list, cancel, solved)?;
-                    let evals = state.fold(input, setup, &list, &results);
-                    refinement.speed_samples_used += list.len() as u32;
+                    let starts: Vec<Vec3> =
+                        list.parents.iter().map(|&p| omegas[p as usize]).collect();
+                    let results =
+                        solve_samples(input, setup, &list.samples, &starts, cancel, solved)?;
+                    omegas = warm_omegas(&input.params, &results);
+                    let evals = state.fold(input, setup, &list.samples, &results);
+                    refinement.speed_samples_used += list.samples.len() as u32;
                     refinement.levels += 1;
                     let before = convergence_metrics(&m, targets);
                     m = state.metrics(input);
@@ -230,7 +272,7 @@ pub fn run_batch_cpu_until(
                     if refinement.converged {
                         break;
                     }
-                    samples = list;
+                    samples = list.samples;
                 }
             }
             Some((state, m, refinement))

@@ -311,7 +311,7 @@ fn max_belt_speed(samples: &[GpuSample], speeds: &[f32; MAX_RINGS]) -> f32 {
         .fold(0.0, f32::max)
 }
 
-/// The warm start Σ r c ω_i / Σ r c: the paper's average with equal slips, a cheap guess
+/// The cold start Σ r c ω_i / Σ r c: the paper's average with equal slips, a cheap guess
 /// that is usually near the answer.
 fn paper_first_iterate(samples: &[GpuSample], speeds: &[f32; MAX_RINGS]) -> Vec3 {
     let mut sum = Vec3::ZERO;
@@ -324,12 +324,24 @@ fn paper_first_iterate(samples: &[GpuSample], speeds: &[f32; MAX_RINGS]) -> Vec3
     sum / total
 }
 
-/// Newton on the smoothed power with continuation in ε, as `solve_dissipation` in
-/// solve.wgsl (the f64 reference: `model::equilibrium::solve_dissipation`).
+/// Newton on the smoothed power with continuation in ε from the paper's average (a cold
+/// start; the f64 reference: `model::equilibrium::solve_dissipation`).
 pub fn solve_dissipation(
     samples: &[GpuSample],
     setup: &GpuSetup,
     speeds: &[f32; MAX_RINGS],
+) -> SolveOutcome {
+    solve_dissipation_from(samples, setup, speeds, Vec3::ZERO)
+}
+
+/// [`solve_dissipation`] from `start` instead, in the last smoothing stage (a warm start:
+/// a refinement level's child from its parent's ω, which is near its own), as
+/// `solve_dissipation` in solve.wgsl; `start` zero is the cold start.
+pub fn solve_dissipation_from(
+    samples: &[GpuSample],
+    setup: &GpuSetup,
+    speeds: &[f32; MAX_RINGS],
+    start: Vec3,
 ) -> SolveOutcome {
     let max_speed = max_belt_speed(samples, speeds);
     if max_speed == 0.0 {
@@ -342,6 +354,11 @@ pub fn solve_dissipation(
     let mut eps = CONTINUATION_START_REL * max_speed;
     let floor = OMEGA_FLOOR_REL * max_speed / setup.max_radius_mm;
     let mut omega = paper_first_iterate(samples, speeds);
+    let mut warm = start != Vec3::ZERO;
+    if warm {
+        omega = start;
+        eps = final_eps;
+    }
     let mut power = smoothed_power(samples, speeds, omega, eps);
     let mut iterations = 0;
     let mut converged = false;
@@ -396,6 +413,17 @@ pub fn solve_dissipation(
                 break;
             }
             step *= 0.5;
+        }
+        if warm && !accepted {
+            // A warm start the line search cannot leave: the smoothed power, at the final
+            // ε, is flat in f32 about it (a ring slipping fast beside slow ones) while the
+            // answer is elsewhere. Start again, cold.
+            warm = false;
+            omega = paper_first_iterate(samples, speeds);
+            eps = CONTINUATION_START_REL * max_speed;
+            power = smoothed_power(samples, speeds, omega, eps);
+            last_stage_iterations = 0;
+            continue;
         }
         let mut stage_done = true;
         if accepted {
@@ -799,13 +827,26 @@ pub fn evaluate(
     max_speeds_mm_s: &[f32],
     sample: u32,
 ) -> (GpuEval, SolveOutcome) {
+    evaluate_from(params, setup, samples, max_speeds_mm_s, sample, Vec3::ZERO)
+}
+
+/// [`evaluate`] with the dissipation solve started from `start` (rotation mode;
+/// [`solve_dissipation_from`]: zero is the cold start; the other solves ignore it).
+pub fn evaluate_from(
+    params: &GpuParams,
+    setup: &GpuSetup,
+    samples: &[GpuSample],
+    max_speeds_mm_s: &[f32],
+    sample: u32,
+    start: Vec3,
+) -> (GpuEval, SolveOutcome) {
     let speeds = speed_vector(params, setup, max_speeds_mm_s, sample);
     let outcome = if params.model == MODEL_PAPER {
         solve_paper(samples, setup, &speeds)
     } else if params.free_count > 0 {
         solve_twist(samples, setup, &speeds, &free_directions(params))
     } else {
-        solve_dissipation(samples, setup, &speeds)
+        solve_dissipation_from(samples, setup, &speeds, start)
     };
     let speed = outcome.omega_rad_s.length();
     let eval = if speed >= setup.stall_rad_s && speed > 0.0 {
