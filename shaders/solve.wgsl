@@ -1,7 +1,7 @@
 // solve: one invocation per (setup, speed sample) evaluation of the chunk. Generates the
 // sample's belt speeds, solves the equilibrium in f32, writes the evaluation record and
 // folds |ω| into the coverage map (atomicMax on the f32 bits, for +axis and −axis).
-// CPU twin: src/sweep/solve.rs (same steps, same constants).
+// CPU twin: src/sweep/cpu/solve.rs (same steps, same constants).
 //
 // SAMPLE_COUNT (contact samples per setup, the same for every setup of a sweep) is a
 // constant generated at assembly, so the per-sample loops have a fixed trip count and
@@ -422,8 +422,9 @@ fn solve_dissipation(setup: Setup, max_speed: f32, start: vec3<f32>) -> Outcome 
             step = step * 0.5;
         }
         if (warm && !accepted) {
-            // A warm start the line search cannot leave (flat in f32 about it, the answer
-            // elsewhere): start again, cold.
+            // A warm solve whose line search fails (the smoothed power flat in f32 far
+            // from the answer, where a step from the parent's ω may land): start again,
+            // cold; twin: sweep::solve::solve_dissipation_from.
             warm = false;
             omega = paper_first_iterate();
             eps = CONTINUATION_START_REL * max_speed;

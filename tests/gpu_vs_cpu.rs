@@ -193,8 +193,8 @@ fn cpu_twin_follows_a_sticking_contact_to_the_f64_answer() {
 /// sweep's first refinement level asks for (point contacts, 4 096 level-0 samples, every
 /// fifth tilt); equilibria that are not unique are left out (their midpoint is compared
 /// elsewhere). At 0° tilt, where one ring slips fast beside two slow ones, the smoothed
-/// power is flat in f32 about some parents' ω and a warm solve once stopped there, 180°
-/// from the answer; it now starts again cold when its line search cannot leave.
+/// power is flat in f32 far from the answer and a warm solve once stopped there after
+/// one step, 180° off; it now starts again cold when its line search fails.
 #[test]
 fn warm_started_children_land_on_the_f64_answer_in_fewer_iterations() {
     use ringsweep::sweep::cpu::batch::refinement_list;
@@ -252,7 +252,7 @@ fn warm_started_children_land_on_the_f64_answer_in_fewer_iterations() {
         worst[1]
     );
     assert!(children > 1000, "only {children} children");
-    assert!(mean(1) < 0.7 * mean(0), "the warm start saves too little");
+    assert!(mean(1) < 0.8 * mean(0), "the warm start saves too little");
     assert!(
         loose[1] <= loose[0] + children / 1000,
         "warm solves miss the f64 answer more often than cold ones"

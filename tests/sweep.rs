@@ -365,3 +365,40 @@ fn refinement_levels_start_warm_where_they_can() {
     assert_eq!(warm("tube-translate", None), 0);
     assert_eq!(warm("stress-1e7", None), 0);
 }
+
+/// The GPU's warm starts follow the CPU twin's: on a refining batch of the tilt sweep
+/// (point contacts, 4 096 level-0 samples, tilts 20°–65°) the GPU leaves about as many
+/// solves at the iteration cap as the twin does, and clearly fewer than with cold starts
+/// (`warm_start` = 0). A child that read its parent's ω from the wrong entry of the warm
+/// store would start far from its answer: a cold restart or a crawl, as cold.
+#[test]
+fn gpu_warm_starts_follow_the_twin() {
+    let Some(gpu) = gpu_backend() else { return };
+    let mut preset = Preset::bundled("three-rings-tilt-sweep").unwrap();
+    preset.layout.contact = ringsweep::model::ContactModel::Point;
+    let plan = preset.sweep_schedule(preset.equilibrium).unwrap();
+    let (_, input) = plan.batch(4, 10).unwrap();
+    assert_eq!(input.params.warm_start, 1);
+    let mut cold = input.clone();
+    cold.params.warm_start = 0;
+    let never = AtomicBool::new(false);
+    let unconverged = |input: &ringsweep::sweep::coverage::BatchInput, backend: &Backend| {
+        let out = backend
+            .run_batch(input, &never, &mut |_| {})
+            .unwrap()
+            .unwrap();
+        out.stats.iter().map(|s| s.unconverged).sum::<u32>()
+    };
+    let gpu_warm = unconverged(&input, &gpu);
+    let gpu_cold = unconverged(&cold, &gpu);
+    let twin_warm = unconverged(&input, &cpu_backend());
+    eprintln!("solves at the cap: GPU warm {gpu_warm}, twin warm {twin_warm}, GPU cold {gpu_cold}");
+    assert!(
+        gpu_warm.abs_diff(twin_warm) <= twin_warm / 10 + 5,
+        "GPU warm {gpu_warm} against the twin's {twin_warm}"
+    );
+    assert!(
+        f64::from(gpu_cold) > 1.2 * f64::from(gpu_warm),
+        "cold {gpu_cold} against warm {gpu_warm}"
+    );
+}

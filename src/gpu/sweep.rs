@@ -749,10 +749,11 @@ impl SweepKernels {
             let mut last: Vec<Option<Vec<u32>>> = (0..setups)
                 .map(|_| Some((0..p.samples_per_setup).collect()))
                 .collect();
-            // Per setup: where its last level's ω are in a warm store (entry, count).
+            // Per setup, warm: where its last level's ω are in a warm store.
+            let warm = p.warm_start != 0;
             let mut homes: Vec<Option<WarmRange>> = (0..setups)
                 .map(|i| {
-                    Some(WarmRange {
+                    warm.then(|| WarmRange {
                         store: warm0.clone(),
                         first: i * n,
                         count: u64::from(p.samples_per_setup),
@@ -809,10 +810,13 @@ impl SweepKernels {
                     }
                     let padded = list.samples.len().div_ceil(WORKGROUP_SIZE as usize)
                         * WORKGROUP_SIZE as usize;
-                    if !entries.is_empty()
-                        && (entries.len() / 2 + padded) as u64 * LIST_ENTRY_BYTES
-                            > rule.list_budget_bytes
-                    {
+                    // The pass with this setup: its entries and, warm, their ω and the
+                    // parents' (the setups' whole last levels).
+                    let pass_entries = (entries.len() / 2 + padded) as u64;
+                    let parents = parent_count + homes[i].as_ref().map_or(0, |h| h.count);
+                    let pass_bytes = pass_entries * LIST_ENTRY_BYTES
+                        + u64::from(warm) * (pass_entries + parents) * WARM_ENTRY_BYTES;
+                    if !entries.is_empty() && pass_bytes > rule.list_budget_bytes {
                         deferred[i] = true;
                         spans.push(None);
                         continue;
@@ -842,7 +846,7 @@ impl SweepKernels {
                 let total = (entries.len() / 2) as u64;
                 let list_buf = storage(ctx, "level_list", bytemuck::cast_slice(&solve_entries));
                 // This pass's warm store: its parents' ω, then its own.
-                let warm = if p.warm_start != 0 {
+                let pass_warm = if warm {
                     let store = self.warm_store(ctx, parent_count + total)?;
                     let mut encoder = ctx.device.create_command_encoder(&Default::default());
                     let mut at = 0u64;
@@ -885,7 +889,7 @@ impl SweepKernels {
                         list_copy: &list_copy,
                         flags: &level_flags,
                         setup_first: &setup_first,
-                        warm: &warm,
+                        warm: &pass_warm,
                     },
                 );
                 let list_chunk =
@@ -967,8 +971,8 @@ impl SweepKernels {
                         last_flags[i] = (0..list.len())
                             .map(|k| bit(&flags[setups as usize..], (at + k) as u64))
                             .collect();
-                        homes[i] = Some(WarmRange {
-                            store: warm.clone(),
+                        homes[i] = warm.then(|| WarmRange {
+                            store: pass_warm.clone(),
                             first: parent_count + at as u64,
                             count: list.len() as u64,
                         });
@@ -1625,7 +1629,8 @@ fn one_chunk(ctx: &GpuContext, p: GpuParams, count: u32) -> (GpuParams, wgpu::Bu
     (params, buffer)
 }
 
-/// Bytes of an entry of a warm store (ω as vec4<f32>: `warm` in solve.wgsl).
+/// Bytes of an entry of a warm store (ω as vec4<f32>: `warm` in solve.wgsl), counted in a
+/// pass's list budget beside LIST_ENTRY_BYTES per entry.
 const WARM_ENTRY_BYTES: u64 = 16;
 
 /// Consecutive entries of a warm store: one setup's last level's ω.

@@ -129,8 +129,9 @@ pub struct RefineRule {
     pub gap_tolerance_deg: f64,
     /// Most samples per setup, every level included.
     pub budget: u32,
-    /// Most bytes of one pass of a level's list on the GPU (LIST_ENTRY_BYTES per sample; the setups
-    /// that do not fit wait for the next pass): [`LIST_BUDGET_BYTES`].
+    /// Most bytes of one pass of a level's list on the GPU ([`LIST_ENTRY_BYTES`] per
+    /// sample, and the warm store; the setups that do not fit wait for the next pass):
+    /// [`LIST_BUDGET_BYTES`].
     pub list_budget_bytes: u64,
 }
 
@@ -200,9 +201,10 @@ pub fn batch_setups(samples_per_setup: u32, pixel_count: u32, target_count: u32)
 pub const LIST_BUDGET_BYTES: u64 = 64 << 20;
 
 /// Bytes a refinement level's list takes per sample on the GPU: (setup, sample, parent)
-/// for the solve (12), (setup, sample) as texels for the kernels after it (8), and the
-/// solve's ω in the pass's warm store (16).
-pub const LIST_ENTRY_BYTES: u64 = 36;
+/// for the solve (12) and (setup, sample) as texels for the kernels after it (8). With the
+/// warm start the pass's warm store adds 16 per sample and per parent (the last levels'
+/// ω of the pass's setups).
+pub const LIST_ENTRY_BYTES: u64 = 20;
 
 /// The metrics of one setup (MODEL.md §4), as written to summary.json / summary.csv (in
 /// this order; the refinement's fields flattened in, the translation results at the end

@@ -415,9 +415,10 @@ pub fn solve_dissipation_from(
             step *= 0.5;
         }
         if warm && !accepted {
-            // A warm start the line search cannot leave: the smoothed power, at the final
-            // ε, is flat in f32 about it (a ring slipping fast beside slow ones) while the
-            // answer is elsewhere. Start again, cold.
+            // A warm solve whose line search fails: at the final ε the smoothed power can
+            // be flat in f32 far from the answer (a ring slipping fast beside slow ones),
+            // and a step from the parent's ω may land there and stay. Start again, cold
+            // (the continuation's stages smooth that flatness away).
             warm = false;
             omega = paper_first_iterate(samples, speeds);
             eps = CONTINUATION_START_REL * max_speed;
