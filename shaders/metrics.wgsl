@@ -6,13 +6,12 @@
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read_write> metrics_out: array<u32>;
 @group(0) @binding(2) var<storage, read> reduce_setups: array<u32>;
-// Texels (see texel()): the targets' keys and the speed map (copies), the flooded seeds,
-// the targets' directions and the seed pixels' centres (f32 bits).
+// Texels (see texel()): the targets' keys and the speed map (copies), the flooded seeds
+// (with their centres, as gap holds them) and the targets' directions (f32 bits).
 @group(0) @binding(3) var target_best: texture_2d<u32>;
 @group(0) @binding(4) var map_bits: texture_2d<u32>;
 @group(0) @binding(5) var flooded: texture_2d<u32>;
 @group(0) @binding(6) var target_dirs: texture_2d<u32>;
-@group(0) @binding(7) var seed_centres: texture_2d<u32>;
 
 // Twin: sweep::cover::key_within.
 fn key_within(key: u32, code: u32) -> bool {
@@ -44,11 +43,10 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
         c2 = c2 + select(0u, 1u, key_within(key, CODE_2DEG));
         c5 = c5 + select(0u, 1u, key_within(key, CODE_5DEG));
         c10 = c10 + select(0u, 1u, key_within(key, CODE_10DEG));
-        let seed = word_at(flooded, setup_local * params.target_count + t);
+        let seed = textureLoad(flooded, texel(setup_local * params.target_count + t), 0);
         var far = 0.0;
-        if (seed > 0u) {
-            let centre = bitcast<vec3<f32>>(textureLoad(seed_centres, texel(seed - 1u), 0).xyz);
-            far = abs(dot(centre, bitcast<vec3<f32>>(textureLoad(target_dirs, texel(t), 0).xyz)));
+        if (seed.x > 0u) {
+            far = abs(dot(bitcast<vec3<f32>>(seed.yzw), bitcast<vec3<f32>>(textureLoad(target_dirs, texel(t), 0).xyz)));
         }
         // A target with a key is as far as its key says (exactly); one without, as its
         // flooded seed.

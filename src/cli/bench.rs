@@ -104,10 +104,12 @@ struct SweepBench {
     solves: u64,
     seconds: f64,
     solves_per_s: f64,
-    /// The point-solve kernel's rate of this backend in this run.
+    /// The point-solve kernel's rate of this backend in this run: timed before and after
+    /// the sweep, over both timings.
     kernel_solves_per_s: f64,
     /// solves_per_s / kernel_solves_per_s: the median of `rounds` rounds, each timing
-    /// the kernel and then the sweep (this round's figures are the ones reported).
+    /// the kernel, the sweep and the kernel again (this round's figures are the ones
+    /// reported).
     ratio: f64,
     /// Every round's ratio.
     round_ratios: Vec<f64>,
@@ -121,8 +123,8 @@ struct SweepBench {
 /// contacts and `speed_samples` samples per setup, no detours.
 const SWEEP_PRESET: &str = "three-rings-tilt-sweep";
 
-/// Rounds of the whole-sweep measurement: the kernel and the sweep timed one after the
-/// other in each, so that both see the same load on a noisy machine.
+/// Rounds of the whole-sweep measurement: the kernel timed before and after the sweep in
+/// each, so that both see the same load on a noisy machine.
 const SWEEP_ROUNDS: usize = 3;
 
 fn bench_sweep(
@@ -137,7 +139,7 @@ fn bench_sweep(
     let never = std::sync::atomic::AtomicBool::new(false);
     let mut rounds = Vec::new();
     for _ in 0..SWEEP_ROUNDS {
-        let kernel_solves_per_s = kernel_rate()?;
+        let kernel_before = kernel_rate()?;
         let mut setups = 0u64;
         let mut solves = 0u64;
         let started = Instant::now();
@@ -152,6 +154,9 @@ fn bench_sweep(
             matches!(status, ringsweep::engine::SweepStatus::Completed { .. }),
             "the benchmark sweep did not complete"
         );
+        // The kernel's rate over both timings (the same solves each): the machine's load
+        // as it was before and after the sweep.
+        let kernel_solves_per_s = 2.0 / (1.0 / kernel_before + 1.0 / kernel_rate()?);
         let solves_per_s = solves as f64 / seconds;
         rounds.push(SweepBench {
             backend: backend.name(),
@@ -296,8 +301,8 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             }
         }
     }
-    // The point-solve kernel again before each round of the whole sweep (a quarter of the
-    // solves of the table's measurement).
+    // The point-solve kernel again before and after each round of the whole sweep (a
+    // quarter of the solves of the table's measurement each time).
     let point = Layout {
         contact: ContactModel::Point,
         ..preset.layout.clone()
@@ -385,7 +390,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
                 w.adapter
             );
             outln!(
-                "         ratio, median of {SWEEP_ROUNDS} rounds (kernel then sweep in each): {}",
+                "         ratio, median of {SWEEP_ROUNDS} rounds (the kernel timed before and after the sweep in each): {}",
                 w.round_ratios
                     .iter()
                     .map(|r| format!("{r:.2}"))

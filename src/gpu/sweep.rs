@@ -306,20 +306,42 @@ pub(super) fn copy_rows(
     texture: &wgpu::Texture,
     texels: u64,
 ) {
+    copy_row_span(encoder, buffer, texture, 0..texels);
+}
+
+/// Copies the whole rows of `buffer` that hold texels `span` into the same rows of
+/// `texture`.
+fn copy_row_span(
+    encoder: &mut wgpu::CommandEncoder,
+    buffer: &wgpu::Buffer,
+    texture: &wgpu::Texture,
+    span: std::ops::Range<u64>,
+) {
     let texel_bytes = texture.format().block_copy_size(None).unwrap_or(4);
+    let first_row = (span.start / u64::from(TEXTURE_WIDTH)) as u32;
+    let end_row = rows(span.end).max(first_row + 1);
     encoder.copy_buffer_to_texture(
         wgpu::TexelCopyBufferInfo {
             buffer,
             layout: wgpu::TexelCopyBufferLayout {
-                offset: 0,
+                offset: u64::from(first_row) * u64::from(TEXTURE_WIDTH * texel_bytes),
                 bytes_per_row: Some(TEXTURE_WIDTH * texel_bytes),
                 rows_per_image: None,
             },
         },
-        texture.as_image_copy(),
+        wgpu::TexelCopyTextureInfo {
+            texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d {
+                x: 0,
+                y: first_row,
+                z: 0,
+            },
+            aspect: wgpu::TextureAspect::All,
+        },
         wgpu::Extent3d {
             width: TEXTURE_WIDTH,
-            height: rows(texels),
+            height: end_row - first_row,
             depth_or_array_layers: 1,
         },
     );
@@ -730,7 +752,7 @@ impl SweepKernels {
             ctx,
             &stage,
             &p,
-            &every_setup,
+            (&every_setup, &every_setup),
             refining.then_some(&level0_flags),
         )?;
 
@@ -943,7 +965,14 @@ impl SweepKernels {
                 let reduced: Vec<u32> = (0..setups as u32)
                     .filter(|&i| spans[i as usize].is_some())
                     .collect();
-                let (now, flags) = self.reduce(ctx, &stage, &p, &reduced, Some(&level_flags))?;
+                // Keys only grow: a setup whose targets all had keys still has them.
+                let flooded: Vec<u32> = reduced
+                    .iter()
+                    .copied()
+                    .filter(|&i| metrics[i as usize].targets_within_10deg < p.target_count)
+                    .collect();
+                let (now, flags) =
+                    self.reduce(ctx, &stage, &p, (&reduced, &flooded), Some(&level_flags))?;
                 for (i, span) in spans.into_iter().enumerate() {
                     let Some((at, list)) = span else {
                         if !deferred[i] {
@@ -1081,9 +1110,11 @@ impl SweepKernels {
         // a copy (a texture): whole rows of both.
         let keys = zeroed(ctx, "target_keys", whole_rows(target_words));
         let keys_copy = texture(ctx, "target_keys_copy", uint, target_words, copied);
+        // Per (target, setup): the seed pixel + 1 it holds and that seed's centre.
+        let seeds = wgpu::TextureFormat::Rgba32Uint;
         let flood = [
-            texture(ctx, "flood_a", uint, target_words, read_write),
-            texture(ctx, "flood_b", uint, target_words, read_write),
+            texture(ctx, "flood_a", seeds, target_words, read_write),
+            texture(ctx, "flood_b", seeds, target_words, read_write),
         ];
         let metrics = zeroed(ctx, "metrics", setups * u64::from(METRIC_WORDS));
         // Batch-local setup lists, written before each reduction and each chunk.
@@ -1096,6 +1127,7 @@ impl SweepKernels {
             })
         };
         let reduce_setups = setup_list("reduce_setups");
+        let flood_setups = setup_list("flood_setups");
         let chunk_setups = setup_list("chunk_setups");
         let params_buf = ctx
             .device
@@ -1125,7 +1157,7 @@ impl SweepKernels {
                 bind_with_textures(
                     ctx,
                     &self.gap,
-                    &[&params_buf, &cover_uniform(round as u32), &reduce_setups],
+                    &[&params_buf, &cover_uniform(round as u32), &flood_setups],
                     &[
                         &view(&targets),
                         &view(&jumps),
@@ -1148,7 +1180,6 @@ impl SweepKernels {
                 &view(&map_copy),
                 &view(flooded),
                 &view(&targets),
-                &view(&seed_centres),
             ],
         );
         let bucket_words = setups * u64::from(BUCKET_ROW);
@@ -1201,6 +1232,7 @@ impl SweepKernels {
             map_copy,
             energy_copy: texture(ctx, "energy_copy", uint, map_words, copied),
             map_words,
+            pixel_count: p.pixel_count,
             evals_copy: texture(
                 ctx,
                 "evals_copy",
@@ -1219,6 +1251,7 @@ impl SweepKernels {
             chunk_params,
             chunk_setups,
             reduce_setups,
+            flood_setups,
             target_nside: cover.target_nside,
             scan_bind,
             keys,
@@ -1432,13 +1465,12 @@ impl SweepKernels {
             &stage.evals_copy,
             u64::from(eval_count) * TEXELS_PER_EVAL,
         );
-        copy_rows(encoder, &stage.map_bits, &stage.map_copy, stage.map_words);
-        copy_rows(
-            encoder,
-            &stage.energy_keys,
-            &stage.energy_copy,
-            stage.map_words,
-        );
+        // The maps' rows of the chunk's setups, which select compares with.
+        let pixels = u64::from(stage.pixel_count);
+        let map_span =
+            u64::from(setups.first()) * pixels..u64::from(setups.first() + setups.span()) * pixels;
+        copy_row_span(encoder, &stage.map_bits, &stage.map_copy, map_span.clone());
+        copy_row_span(encoder, &stage.energy_keys, &stage.energy_copy, map_span);
         encoder.clear_buffer(
             &stage.buckets,
             0,
@@ -1559,17 +1591,21 @@ impl SweepKernels {
 
     /// The metric reduction now (gap flooding, then metrics) of the setups `reduced`
     /// (batch-local), read back with `flags`: every setup's metrics, the others' as last
-    /// reduced.
+    /// reduced. Only the setups in `flooded` are flooded: a setup whose every target has
+    /// a key (an axis within 10°) needs no flooding, its distances are its keys' (the
+    /// metrics read no flooded seed of a target with a key).
     fn reduce(
         &self,
         ctx: &GpuContext,
         stage: &Stage,
         p: &GpuParams,
-        reduced: &[u32],
+        (reduced, flooded): (&[u32], &[u32]),
         flags: Option<&wgpu::Buffer>,
     ) -> Result<(Vec<GpuMetrics>, Vec<u32>), GpuError> {
         ctx.queue
             .write_buffer(&stage.reduce_setups, 0, bytemuck::cast_slice(reduced));
+        ctx.queue
+            .write_buffer(&stage.flood_setups, 0, bytemuck::cast_slice(flooded));
         let setups = reduced.len() as u32;
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
         copy_rows(
@@ -1584,11 +1620,15 @@ impl SweepKernels {
             &stage.map_copy,
             stage.map_words,
         );
-        for group in &stage.gap_rounds {
+        for group in stage.gap_rounds.iter().filter(|_| !flooded.is_empty()) {
             let mut pass = encoder.begin_compute_pass(&Default::default());
             pass.set_pipeline(&self.gap);
             pass.set_bind_group(0, group, &[]);
-            pass.dispatch_workgroups(p.target_count.div_ceil(WORKGROUP_SIZE), setups, 1);
+            pass.dispatch_workgroups(
+                p.target_count.div_ceil(WORKGROUP_SIZE),
+                flooded.len() as u32,
+                1,
+            );
         }
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
@@ -1715,6 +1755,8 @@ struct Stage {
     map_copy: wgpu::Texture,
     energy_copy: wgpu::Texture,
     map_words: u64,
+    /// Pixels per setup of the maps.
+    pixel_count: u32,
     /// Per evaluation of a chunk: the bucket slots and seed pixels of a and −a.
     slots: wgpu::Buffer,
     /// Two records per evaluation of a chunk (a and −a), bucket by bucket.
@@ -1723,8 +1765,10 @@ struct Stage {
     chunk_params: wgpu::Buffer,
     /// The chunk's setups as a list (ChunkSetups::setups), for cover_scan and cover_gather.
     chunk_setups: wgpu::Buffer,
-    /// The setups a reduction floods and measures (`reduce`).
+    /// The setups a reduction measures (`reduce`).
     reduce_setups: wgpu::Buffer,
+    /// Those of them it floods: the ones with far targets.
+    flood_setups: wgpu::Buffer,
     target_nside: u32,
     scan_bind: wgpu::BindGroup,
     keys: wgpu::Buffer,

@@ -59,6 +59,10 @@ pub const LOOKUP_NSIDE: u32 = SEED_NSIDE / 2;
 /// Words per setup of the GPU's bucket offsets: one per lookup pixel (the GPU's buckets)
 /// and the total.
 pub const BUCKET_ROW: u32 = 12 * LOOKUP_NSIDE * LOOKUP_NSIDE + 1;
+/// HEALPix nside of the sub-pixels that bound how near an axis in a lookup pixel can be
+/// to a target (a lookup pixel's 64 descendants): the least distance to their centres
+/// less their radius, [`fine_radius_deg`].
+pub const FINE_NSIDE: u32 = LOOKUP_NSIDE * 8;
 /// HEALPix nside of the tiles the gather skips whole (a lookup pixel's ancestor:
 /// pixel >> 4, 16 lookup pixels).
 pub const TILE_NSIDE: u32 = LOOKUP_NSIDE / 4;
@@ -181,29 +185,69 @@ pub fn pixel_radius_deg(nside: u32) -> f64 {
     (worst * 1.05).to_degrees()
 }
 
+/// The radius (degrees) of the pixels at [`FINE_NSIDE`]: [`pixel_radius_deg`] of the
+/// lookup pixels scaled by their size and widened by 5 % more (measured directly, the
+/// radius times nside rises by under 1 % from nside 16 to 64; probing a pixel at 256
+/// as densely would take seconds).
+pub fn fine_radius_deg() -> f64 {
+    lookup_radius_deg() * f64::from(LOOKUP_NSIDE) / f64::from(FINE_NSIDE) * 1.05
+}
+
+/// [`pixel_radius_deg`] at [`LOOKUP_NSIDE`], measured once per process.
+pub fn lookup_radius_deg() -> f64 {
+    static RADIUS: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+    *RADIUS.get_or_init(|| pixel_radius_deg(LOOKUP_NSIDE))
+}
+
+/// The least angle (radians) from `direction` to a point of lookup pixel `pixel`: to the
+/// nearest centre of its sub-pixels at [`FINE_NSIDE`] (`fine`, all of them in nested
+/// order) less their radius.
+fn least_angle(fine: &[DVec3], fine_radius: f64, pixel: usize, direction: DVec3) -> f64 {
+    let per_pixel = ((FINE_NSIDE / LOOKUP_NSIDE) as usize).pow(2);
+    let nearest = fine[pixel * per_pixel..(pixel + 1) * per_pixel]
+        .iter()
+        .map(|c| c.dot(direction))
+        .fold(-1.0f64, f64::max);
+    (nearest.clamp(-1.0, 1.0).acos() - fine_radius).max(0.0)
+}
+
 /// The gather lists (`CoverTables::tiles` with its CSR offsets, and `gather`): the
 /// neighbourhood lists inverted, per target the lookup pixels whose list holds it, with
-/// the least distance code an axis in that pixel can have from it — from the angle to
-/// the pixel's centre less its radius, floored and lowered by 2
-/// codes for the f32 rounding of the code the kernels compute — grouped by tile and
-/// sorted by that bound, so that a gather skips tiles that hold no axis and stops at the
-/// first tile or pixel that cannot beat the target's key.
+/// the least distance code an axis in that pixel can have from it — from
+/// [`least_angle`], floored and lowered by 2 codes for the f32 rounding of the code the
+/// kernels compute — grouped by tile and sorted by that bound, so that a gather skips
+/// tiles that hold no axis and stops at the first tile or pixel that cannot beat the
+/// target's key.
 fn gather_lists(
     near_offsets: &[u32],
     near: &[NearTarget],
     targets: &[[f32; 4]],
 ) -> (Vec<u32>, Vec<[u32; 4]>, Vec<[u32; 2]>) {
+    use rayon::prelude::*;
     let scale = f64::from(key_scale());
-    let radius = pixel_radius_deg(LOOKUP_NSIDE).to_radians();
+    let fine = pixel_centres(FINE_NSIDE);
+    let fine_radius = fine_radius_deg().to_radians();
     let shift = 2 * (LOOKUP_NSIDE / TILE_NSIDE).trailing_zeros();
+    // Per lookup pixel, its list's targets with their bounds.
+    let bounds: Vec<Vec<(u32, u32)>> = (0..near_offsets.len() - 1)
+        .into_par_iter()
+        .map(|p| {
+            near[near_offsets[p] as usize..near_offsets[p + 1] as usize]
+                .iter()
+                .map(|entry| {
+                    let t = targets[entry.index() as usize];
+                    let direction = DVec3::new(f64::from(t[0]), f64::from(t[1]), f64::from(t[2]));
+                    let least = least_angle(&fine, fine_radius, p, direction);
+                    let code = ((1.0 - least.cos()) * scale).floor().max(0.0) as u32;
+                    (entry.index(), code.saturating_sub(2))
+                })
+                .collect()
+        })
+        .collect();
     let mut per_target: Vec<Vec<[u32; 2]>> = vec![Vec::new(); targets.len()];
-    for (p, centre) in pixel_centres(LOOKUP_NSIDE).iter().enumerate() {
-        for entry in &near[near_offsets[p] as usize..near_offsets[p + 1] as usize] {
-            let t = targets[entry.index() as usize];
-            let direction = DVec3::new(f64::from(t[0]), f64::from(t[1]), f64::from(t[2]));
-            let least = (centre.angle_between(direction) - radius).max(0.0);
-            let code = ((1.0 - least.cos()) * scale).floor().max(0.0) as u32;
-            per_target[entry.index() as usize].push([p as u32, code.saturating_sub(2)]);
+    for (p, list) in bounds.into_iter().enumerate() {
+        for (t, code) in list {
+            per_target[t as usize].push([p as u32, code]);
         }
     }
     let (mut tile_offsets, mut tiles, mut gather) = (vec![0u32], Vec::new(), Vec::new());
@@ -259,7 +303,7 @@ impl CoverTables {
             })
             .collect();
         let lookup = pixel_centres(LOOKUP_NSIDE);
-        let near_radius_deg = NEAR_DEG + pixel_radius_deg(LOOKUP_NSIDE);
+        let near_radius_deg = NEAR_DEG + lookup_radius_deg();
         debug_assert!(near_radius_deg < KEY_RANGE_DEG);
         let cos_near = near_radius_deg.to_radians().cos();
         let radius = near_radius_deg.to_radians();
@@ -479,6 +523,26 @@ mod tests {
                 "case {case}: max gap {ours:.3}°, brute force {truth:.3}°"
             );
         }
+    }
+
+    /// Every point lies within `fine_radius_deg` of its sub-pixel's centre, so that the
+    /// gather's bounds (`least_angle`) hold: probed at the centres of the pixels at nside
+    /// 1024 (16 per sub-pixel).
+    #[test]
+    fn sub_pixels_lie_within_their_radius() {
+        let centres = pixel_centres(FINE_NSIDE);
+        let worst = pixel_centres(crate::healpix::MAX_NSIDE)
+            .iter()
+            .map(|d| {
+                let c = centres[vec_to_pixel_nest(FINE_NSIDE, d.as_vec3()) as usize];
+                d.angle_between(c).to_degrees()
+            })
+            .fold(0.0f64, f64::max);
+        let radius = fine_radius_deg();
+        eprintln!(
+            "sub-pixels at nside {FINE_NSIDE}: farthest probe {worst:.4} deg, radius {radius:.4} deg"
+        );
+        assert!(worst < radius / 1.05, "{worst} deg against {radius} deg");
     }
 
     #[test]

@@ -108,9 +108,14 @@ impl SetupState {
         evals
     }
 
-    /// The metric reduction now (the gap flooded afresh).
+    /// The metric reduction now (the gap flooded afresh, where a target has no key: with
+    /// a key everywhere, every distance is a key's).
     fn metrics(&self, input: &BatchInput) -> GpuMetrics {
-        let flooded = input.cover.flood(&self.keys);
+        let flooded = if self.keys.contains(&0) {
+            input.cover.flood(&self.keys)
+        } else {
+            vec![0; self.keys.len()]
+        };
         let nearest = input.cover.nearest_cos(&self.keys, &flooded);
         metrics(&self.keys, &nearest, &self.bits)
     }
