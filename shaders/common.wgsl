@@ -52,10 +52,10 @@ struct Params {
     part_count: u32,
     fan_cos: f32,
     warm_start: u32,
-    warm_read_start: u32,
     warm_write_start: u32,
     pad0: u32,
     pad1: u32,
+    pad2: u32,
 }
 
 // The metric stage's round (gap: the flooding round), target grid, and the setups of the

@@ -19,7 +19,8 @@
 @group(0) @binding(5) var<storage, read_write> unambiguous_bits: array<atomic<u32>>;
 // List mode: (setup of the batch, sample, parent) per entry, each setup's entries padded
 // to whole workgroups with sample 0xffffffff (one word when not in list mode); the parent
-// is the entry of the warm store, from warm_read_start, that holds its parent's ω.
+// is the entry of the warm store that holds its parent's ω (a pass's store holds its
+// parents' ω first).
 @group(0) @binding(6) var<storage, read> level_list: array<u32>;
 // Per setup × pixel: the least energy per radian (energy_key words) over the solves
 // whose axis lies in the pixel (MODEL.md §8).
@@ -863,7 +864,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
         var start = vec3<f32>(0.0);
         if (params.warm_start != 0u && params.list_mode != 0u) {
             let parent = level_list[3u * (params.eval_start + local) + 2u];
-            start = warm[params.warm_read_start + parent].xyz;
+            start = warm[parent].xyz;
         }
         outcome = solve_dissipation(setup, max_speed, start);
         if (params.warm_start != 0u) {

@@ -114,6 +114,12 @@ fn storage(ctx: &GpuContext, label: &str, bytes: &[u8]) -> wgpu::Buffer {
         })
 }
 
+/// The one-entry stand-in for a warm store where solves start cold (binding 11 must hold
+/// a buffer).
+fn cold_store(ctx: &GpuContext) -> wgpu::Buffer {
+    zeroed(ctx, "warm", 4)
+}
+
 fn zeroed(ctx: &GpuContext, label: &str, words: u64) -> wgpu::Buffer {
     // Zero-initialised by wgpu.
     ctx.device.create_buffer(&wgpu::BufferDescriptor {
@@ -500,7 +506,7 @@ impl SweepKernels {
         let buffers = SolveBuffers::new(ctx, input, chunk);
         let solve = self.batch_solve_pipeline(ctx, input)?;
         let no_list = storage(ctx, "level_list", bytemuck::bytes_of(&0u32));
-        let no_warm = zeroed(ctx, "warm", 4);
+        let no_warm = cold_store(ctx);
         // One uniform per chunk, so that all chunks go in one submission. The solves alone,
         // cold (no warm store).
         let chunks: Vec<GpuParams> = (0..total.div_ceil(chunk))
@@ -571,7 +577,7 @@ impl SweepKernels {
         let buffers = SolveBuffers::new(ctx, input, count);
         let solve = self.batch_solve_pipeline(ctx, input)?;
         let no_list = storage(ctx, "level_list", bytemuck::bytes_of(&0u32));
-        let no_warm = zeroed(ctx, "warm", 4);
+        let no_warm = cold_store(ctx);
         let solve_bind = buffers.bind(ctx, &solve, &params_buf, &no_list, &no_warm);
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
         {
@@ -670,7 +676,7 @@ impl SweepKernels {
         let warm0 = if p.warm_start != 0 {
             self.warm_store(ctx, total_evals)?
         } else {
-            zeroed(ctx, "warm", 4)
+            cold_store(ctx)
         };
 
         // Level 0: setup-major, in chunks of whole setups.
@@ -885,9 +891,8 @@ impl SweepKernels {
                     ctx.queue.submit([encoder.finish()]);
                     store
                 } else {
-                    zeroed(ctx, "warm", 4)
+                    cold_store(ctx)
                 };
-                drop(parents_in);
                 let list_copy = table(
                     ctx,
                     "level_list_copy",
@@ -926,7 +931,6 @@ impl SweepKernels {
                         eval_start: start as u32,
                         eval_count: count as u32,
                         list_mode: 1,
-                        warm_read_start: 0,
                         warm_write_start: parent_count as u32,
                         ..p
                     };
@@ -1566,7 +1570,7 @@ impl SweepKernels {
         let flags = zeroed(ctx, "flags", 1);
         let first: Vec<u32> = (0..setups as u32).map(|i| i * p.setup_stride).collect();
         let setup_first = storage(ctx, "setup_first", bytemuck::cast_slice(&first));
-        let no_warm = zeroed(ctx, "warm", 4);
+        let no_warm = cold_store(ctx);
         let binds = self.level_binds(
             ctx,
             &solve,

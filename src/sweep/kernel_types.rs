@@ -305,14 +305,12 @@ pub struct GpuParams {
     /// smoothing stage (the warm start, [`WARM_START_MAX_SAMPLES`]); every solve writes
     /// its ω to the warm store. 0: every solve starts cold.
     pub warm_start: u32,
-    /// Where the solve reads the parents' ω in the warm store (list mode): entry
-    /// `warm_read_start + parent`.
-    pub warm_read_start: u32,
     /// Where the solve writes its ω in the warm store: entry `warm_write_start +
-    /// eval_start + local`.
+    /// eval_start + local` (a refinement pass's store holds its parents' ω first, read
+    /// at entry `parent`).
     pub warm_write_start: u32,
     /// Padding.
-    pub pad: [u32; 2],
+    pub pad: [u32; 3],
 }
 const _: () = assert!(std::mem::size_of::<GpuParams>() == 144);
 
