@@ -799,9 +799,8 @@ impl SweepKernels {
                 // The next list, per setup, padded to whole workgroups; setups whose lists
                 // would take it past the list budget wait for the next pass (each setup's
                 // refinement is its own, so the order of the passes does not matter).
-                // (setup, sample) per entry for the kernels after the solve; (setup, sample,
-                // parent) for the solve, the parent counted from the pass's warm store.
-                let mut entries: Vec<u32> = Vec::new();
+                // (setup, sample, parent) per entry, the parent counted from the pass's warm
+                // store.
                 let mut solve_entries: Vec<u32> = Vec::new();
                 // The last levels' ω this pass reads, copied into its warm store.
                 let mut parents_in: Vec<WarmRange> = Vec::new();
@@ -840,27 +839,25 @@ impl SweepKernels {
                         * WORKGROUP_SIZE as usize;
                     // The pass with this setup: its entries and, warm, their ω and the
                     // parents' (the setups' whole last levels).
-                    let pass_entries = (entries.len() / 2 + padded) as u64;
+                    let pass_entries = (solve_entries.len() / 3 + padded) as u64;
                     let parents = parent_count + homes[i].as_ref().map_or(0, |h| h.count);
                     let pass_bytes = pass_entries * LIST_ENTRY_BYTES
                         + u64::from(warm) * (pass_entries + parents) * WARM_ENTRY_BYTES;
-                    if !entries.is_empty() && pass_bytes > rule.list_budget_bytes {
+                    if !solve_entries.is_empty() && pass_bytes > rule.list_budget_bytes {
                         deferred[i] = true;
                         spans.push(None);
                         continue;
                     }
-                    let at = entries.len() / 2;
+                    let at = solve_entries.len() / 3;
                     let parent_first = parent_count as u32;
                     if let Some(home) = homes[i].take() {
                         parent_count += home.count;
                         parents_in.push(home);
                     }
                     for (&s, &parent) in list.samples.iter().zip(&list.parents) {
-                        entries.extend([i as u32, s]);
                         solve_entries.extend([i as u32, s, parent_first + parent]);
                     }
                     for _ in list.samples.len()..padded {
-                        entries.extend([i as u32, u32::MAX]);
                         solve_entries.extend([i as u32, u32::MAX, 0]);
                     }
                     spans.push(Some((at, list.samples)));
@@ -871,7 +868,12 @@ impl SweepKernels {
                 if cancel.load(Ordering::Relaxed) {
                     return Ok(BatchRun::Cancelled);
                 }
-                let total = (entries.len() / 2) as u64;
+                let total = (solve_entries.len() / 3) as u64;
+                // (setup, sample) per entry, for the kernels after the solve.
+                let entries: Vec<u32> = solve_entries
+                    .chunks_exact(3)
+                    .flat_map(|entry| [entry[0], entry[1]])
+                    .collect();
                 let list_buf = storage(ctx, "level_list", bytemuck::cast_slice(&solve_entries));
                 // This pass's warm store: its parents' ω, then its own.
                 let pass_warm = if warm {
