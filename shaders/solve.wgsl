@@ -365,6 +365,11 @@ fn solve_dissipation(setup: Setup, max_speed: f32, start: vec3<f32>) -> Outcome 
     var converged = false;
     // Iterations of the last smoothing stage so far.
     var last_stage_iterations = 0u;
+    // The last stage's residual and power when it last made progress, and the iterations
+    // since (STALL_ITERATIONS).
+    var stall_residual = 0.0;
+    var stall_power = 0.0;
+    var stalled = 0u;
     loop {
         if (iterations >= DISSIPATION_MAX_ITERATIONS) {
             break;
@@ -391,6 +396,21 @@ fn solve_dissipation(setup: Setup, max_speed: f32, start: vec3<f32>) -> Outcome 
         }
         if (last_stage) {
             last_stage_iterations = last_stage_iterations + 1u;
+            let residual = length(g);
+            let progress = residual < 0.5 * stall_residual
+                || power < stall_power * (1.0 - POWER_ROUNDING_REL);
+            if (last_stage_iterations == 1u || progress) {
+                stall_residual = residual;
+                stall_power = power;
+                stalled = 0u;
+            } else {
+                stalled = stalled + 1u;
+                if (stalled >= STALL_ITERATIONS) {
+                    // The f32 floor: the steps jitter at the answer.
+                    converged = true;
+                    break;
+                }
+            }
         }
         var direction: vec3<f32>;
         // Point contacts only (patches do not crawl: none of the tilt sweep's patch solves

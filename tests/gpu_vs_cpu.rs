@@ -260,6 +260,65 @@ fn warm_started_children_land_on_the_f64_answer_in_fewer_iterations() {
     assert!(worst[1] < 1.0, "a warm solve is {:.2} deg off", worst[1]);
 }
 
+/// The f32 floor (`STALL_ITERATIONS`): at 65° tilt (the tilt sweep's setup 13, point
+/// contacts, 65 536 level-0 samples) ten level-0 solves, with one contact sticking, used to
+/// jitter at the answer within rounding until the iteration cap. Now none reaches the cap,
+/// and the solves that take more than 20 iterations (the hard ones) and have a unique
+/// answer land as near the f64 reference as before (measured: 385 of them, the worst
+/// 0.049° off; with the cap, 395 and 0.065°): 99 % within 0.05°, all within 0.1°.
+#[test]
+fn solves_at_the_f32_floor_stop_before_the_cap_at_the_answer() {
+    let mut preset = ringsweep::preset::Preset::bundled("three-rings-tilt-sweep").unwrap();
+    preset.layout.contact = ContactModel::Point;
+    preset.sweep.speed_samples = 65536;
+    let plan = preset.sweep_schedule(preset.equilibrium).unwrap();
+    let (setups, input) = plan.batch(13, 1).unwrap();
+    assert_eq!(
+        setups[0].tilt_deg,
+        vec![65.0; 3],
+        "setup 13 is the 65° tilt"
+    );
+    let gpu_setup = &input.setups[0];
+    let (samples, max_speeds) = setup_data(&input, gpu_setup);
+    let (mut capped, mut hard, mut loose, mut worst) = (0u32, 0u32, 0u32, 0.0f64);
+    for sample in 0..input.params.samples_per_setup {
+        let (_, outcome) = evaluate(&input.params, gpu_setup, samples, max_speeds, sample);
+        capped += u32::from(!outcome.converged);
+        if outcome.iterations <= 20 {
+            continue;
+        }
+        let speeds = speeds_f64(&input, gpu_setup, max_speeds, &setups[0].layout, sample);
+        let reference = equilibrium::solve_dissipation(
+            &setups[0].layout.samples(&speeds),
+            &SolverSettings::default(),
+        );
+        if reference.ambiguity.unbounded || reference.ambiguity.ambiguity_deg > 0.1 {
+            continue;
+        }
+        let (angle, _) = difference(outcome.omega_rad_s.as_dvec3(), reference.omega_rad_s);
+        worst = worst.max(angle);
+        loose += u32::from(angle > 0.05);
+        hard += 1;
+    }
+    eprintln!(
+        "{capped} solves at the cap; {hard} hard unique solves, {loose} beyond 0.05 deg, the \
+         worst {worst:.4} deg off"
+    );
+    assert_eq!(capped, 0, "solves ran to the iteration cap");
+    assert!(
+        hard >= 10,
+        "only {hard} hard solves: the test no longer tests the floor"
+    );
+    assert!(
+        loose * 100 <= hard,
+        "{loose} of {hard} hard solves beyond 0.05 deg"
+    );
+    assert!(
+        worst < 0.1,
+        "a hard solve is {worst:.3} deg from the f64 answer"
+    );
+}
+
 /// f32 twin vs the f64 reference: within 0.05° in axis and 0.1 % in speed for 99 % of
 /// evaluations, and within 1° / 2 % for all (f32 Newton near sticking contacts).
 #[test]

@@ -43,6 +43,15 @@ pub const STUCK_SPLIT_RATIO: f32 = 100.0;
 /// stage: most solves end within them, and the split step's two extra passes over the
 /// samples are then spent on the solves that crawl.
 pub const SPLIT_AFTER_ITERATIONS: u32 = 3;
+/// The last smoothing stage stops, converged, once for STALL_ITERATIONS iterations in a
+/// row neither the residual torque has fallen below half its value at the stage's last
+/// progress nor the power below its value then beyond f32 rounding (POWER_ROUNDING_REL):
+/// the f32 floor. There, with a point contact sticking, the steps jitter at the answer
+/// within rounding that the step and residual tests cannot see through, and such solves
+/// ran to the iteration cap: 1.8 % of the point-contact tilt sweep's solves (65 536
+/// level-0 samples), nearly all in the refinement levels, whose groups of lanes waited
+/// for them (`tests/gpu_vs_cpu.rs`, `solves_at_the_f32_floor_stop_before_the_cap_at_the_answer`).
+pub const STALL_ITERATIONS: u32 = 4;
 /// Most step halvings per line search.
 pub const LINE_SEARCH_HALVINGS: u32 = 16;
 /// First smoothing stage: ε = CONTINUATION_START_REL · max|u| (as the f64 reference).
@@ -168,6 +177,7 @@ pub fn wgsl_constants() -> String {
          const STUCK_SPLIT_RATIO: f32 = {STUCK_SPLIT_RATIO:e};\n\
          const SPLIT_AFTER_ITERATIONS: u32 = {SPLIT_AFTER_ITERATIONS}u;\n\
          const LINE_SEARCH_HALVINGS: u32 = {LINE_SEARCH_HALVINGS}u;\n\
+         const STALL_ITERATIONS: u32 = {STALL_ITERATIONS}u;\n\
          const CONTINUATION_START_REL: f32 = {CONTINUATION_START_REL:e};\n\
          const CONTINUATION_FACTOR: f32 = {CONTINUATION_FACTOR:e};\n\
          const CONTINUATION_STAGE_TOLERANCE: f32 = {CONTINUATION_STAGE_TOLERANCE:e};\n\

@@ -364,6 +364,9 @@ pub fn solve_dissipation_from(
     let mut converged = false;
     // Iterations of the last smoothing stage so far.
     let mut last_stage_iterations = 0;
+    // The last stage's residual and power when it last made progress, and the iterations
+    // since (STALL_ITERATIONS).
+    let (mut stall_residual, mut stall_power, mut stalled) = (0.0f32, 0.0f32, 0u32);
     while iterations < DISSIPATION_MAX_ITERATIONS {
         iterations += 1;
         // Hessian (xx, xy, xz, yy, yz, zz), gradient, trace of the IRLS matrix.
@@ -383,6 +386,19 @@ pub fn solve_dissipation_from(
         }
         if last_stage {
             last_stage_iterations += 1;
+            let residual = g.length();
+            let progress =
+                residual < 0.5 * stall_residual || power < stall_power * (1.0 - POWER_ROUNDING_REL);
+            if last_stage_iterations == 1 || progress {
+                (stall_residual, stall_power, stalled) = (residual, power, 0);
+            } else {
+                stalled += 1;
+                if stalled >= STALL_ITERATIONS {
+                    // The f32 floor: the steps jitter at the answer.
+                    converged = true;
+                    break;
+                }
+            }
         }
         let lambda = REGULARISATION * trace;
         // Point contacts only (one sample per ring), as the shader's POINT_CONTACTS.
