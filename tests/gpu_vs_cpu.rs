@@ -105,6 +105,22 @@ fn speeds_f64(
         .collect()
 }
 
+/// The f64 reference's ω for speed sample `sample` where its answer is unique (equally
+/// good axes within 0.1°); None where it is not.
+fn unique_f64_omega(
+    input: &BatchInput,
+    setup: &GpuSetup,
+    max_speeds: &[f32],
+    layout: &Layout,
+    sample: u32,
+) -> Option<DVec3> {
+    let speeds = speeds_f64(input, setup, max_speeds, layout, sample);
+    let reference =
+        equilibrium::solve_dissipation(&layout.samples(&speeds), &SolverSettings::default());
+    let unique = !reference.ambiguity.unbounded && reference.ambiguity.ambiguity_deg <= 0.1;
+    unique.then_some(reference.omega_rad_s)
+}
+
 /// Angle (degrees) and relative speed difference between two angular velocities.
 fn difference(a: DVec3, b: DVec3) -> (f64, f64) {
     let scale = a.length().max(b.length());
@@ -221,18 +237,15 @@ fn warm_started_children_land_on_the_f64_answer_in_fewer_iterations() {
         let flags = level0_flags(&grid, &evals, input.params.refine_cos, input.params.fan_cos);
         let list = refinement_list(&grid, &(0..n).collect::<Vec<_>>(), &flags.refine);
         for (&child, &parent) in list.samples.iter().zip(&list.parents) {
-            let speeds64 = speeds_f64(&input, gpu_setup, max_speeds, &setup.layout, child);
-            let reference = equilibrium::solve_dissipation(
-                &setup.layout.samples(&speeds64),
-                &SolverSettings::default(),
-            );
-            if reference.ambiguity.unbounded || reference.ambiguity.ambiguity_deg > 0.1 {
+            let Some(reference) =
+                unique_f64_omega(&input, gpu_setup, max_speeds, &setup.layout, child)
+            else {
                 continue;
-            }
+            };
             let parent_omega = level0[parent as usize].1.omega_rad_s;
             for (k, start) in [glam::Vec3::ZERO, parent_omega].into_iter().enumerate() {
                 let (_, outcome) = solve(child, start);
-                let (angle, _) = difference(outcome.omega_rad_s.as_dvec3(), reference.omega_rad_s);
+                let (angle, _) = difference(outcome.omega_rad_s.as_dvec3(), reference);
                 worst[k] = worst[k].max(angle);
                 loose[k] += u64::from(angle > 0.05);
                 iterations[k] += u64::from(outcome.iterations);
@@ -287,15 +300,12 @@ fn solves_at_the_f32_floor_stop_before_the_cap_at_the_answer() {
         if outcome.iterations <= 20 {
             continue;
         }
-        let speeds = speeds_f64(&input, gpu_setup, max_speeds, &setups[0].layout, sample);
-        let reference = equilibrium::solve_dissipation(
-            &setups[0].layout.samples(&speeds),
-            &SolverSettings::default(),
-        );
-        if reference.ambiguity.unbounded || reference.ambiguity.ambiguity_deg > 0.1 {
+        let Some(reference) =
+            unique_f64_omega(&input, gpu_setup, max_speeds, &setups[0].layout, sample)
+        else {
             continue;
-        }
-        let (angle, _) = difference(outcome.omega_rad_s.as_dvec3(), reference.omega_rad_s);
+        };
+        let (angle, _) = difference(outcome.omega_rad_s.as_dvec3(), reference);
         worst = worst.max(angle);
         loose += u32::from(angle > 0.05);
         hard += 1;
