@@ -74,8 +74,10 @@ struct Eval {
     energy_mj_per_rad: f32,
     // 1 when the equilibrium is not unique (AMBIGUOUS_SOLVE_DEG), else 0.
     ambiguous: f32,
-    pad0: f32,
-    pad1: f32,
+    // The nested pixels of +axis and −axis at eval_pixel_nside() (0 for a stall); twin:
+    // GpuEval::pixels.
+    pixel_plus: u32,
+    pixel_minus: u32,
 }
 
 // The texel of entry `index` of a table stored as a texture, TEXTURE_WIDTH entries per row.
@@ -93,7 +95,17 @@ fn word_at(table: texture_2d<u32>, index: u32) -> u32 {
 fn load_eval(copy: texture_2d<u32>, local: u32) -> Eval {
     let a = textureLoad(copy, texel(2u * local), 0);
     let b = textureLoad(copy, texel(2u * local + 1u), 0);
-    return Eval(bitcast<vec3<f32>>(a.xyz), bitcast<f32>(a.w), bitcast<f32>(b.x), bitcast<f32>(b.y), 0.0, 0.0);
+    return Eval(bitcast<vec3<f32>>(a.xyz), bitcast<f32>(a.w), bitcast<f32>(b.x), bitcast<f32>(b.y), b.z, b.w);
+}
+
+// The nside of the pixels an evaluation carries (twin: kernel_types::eval_pixel_nside).
+fn eval_pixel_nside(map_nside: u32) -> u32 {
+    return max(map_nside, SEED_NSIDE);
+}
+
+// The pixel at to_nside containing pixel at from_nside (twin: healpix::ancestor; exact).
+fn ancestor(pixel: u32, from_nside: u32, to_nside: u32) -> u32 {
+    return pixel >> (2u * (countTrailingZeros(from_nside) - countTrailingZeros(to_nside)));
 }
 
 // Its axis and |ω| only (one texel).

@@ -46,19 +46,21 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         sample = entry.y;
     }
     let row = (setup_local - cover.first_setup) * BUCKET_ROW;
-    let seed = healpix_pixel(SEED_NSIDE, eval.axis);
-    let seed_opposite = healpix_pixel(SEED_NSIDE, -eval.axis);
+    // The solve's pixels: the seed and map pixels are their ancestors.
+    let fine = eval_pixel_nside(params.nside);
+    let seed = ancestor(eval.pixel_plus, fine, SEED_NSIDE);
+    let seed_opposite = ancestor(eval.pixel_minus, fine, SEED_NSIDE);
     let slot = atomicAdd(&buckets[row + (seed >> 2u)], 1u);
     let slot_opposite = atomicAdd(&buckets[row + (seed_opposite >> 2u)], 1u);
     slots[local] = vec4<u32>(slot, slot_opposite, seed, seed_opposite);
 
     let bits = bitcast<u32>(eval.speed_rad_s);
     let base = setup_local * params.pixel_count;
-    let plus = base + healpix_pixel(params.nside, eval.axis);
+    let plus = base + ancestor(eval.pixel_plus, fine, params.nside);
     if (word_at(map_bits, plus) == bits) {
         atomicMax(&map_winner[plus], 1u + 2u * sample);
     }
-    let minus = base + healpix_pixel(params.nside, -eval.axis);
+    let minus = base + ancestor(eval.pixel_minus, fine, params.nside);
     if (word_at(map_bits, minus) == bits) {
         atomicMax(&map_winner[minus], 2u + 2u * sample);
     }

@@ -858,14 +858,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
         setup_local = level_list[3u * (params.eval_start + group_first)];
         sample = level_list[3u * (params.eval_start + local) + 1u];
         if (sample == 0xffffffffu) {
-            evals[local] = Eval(vec3<f32>(0.0), 0.0, 0.0, 0.0, 0.0, 0.0);
+            evals[local] = Eval(vec3<f32>(0.0), 0.0, 0.0, 0.0, 0u, 0u);
             return;
         }
     } else {
         setup_local = (params.eval_start + group_first) / params.setup_stride;
         sample = (params.eval_start + local) % params.setup_stride;
         if (sample >= params.samples_per_setup) {
-            evals[local] = Eval(vec3<f32>(0.0), 0.0, 0.0, 0.0, 0.0, 0.0);
+            evals[local] = Eval(vec3<f32>(0.0), 0.0, 0.0, 0.0, 0u, 0u);
             return;
         }
     }
@@ -892,16 +892,20 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
         }
     }
     let speed = length(outcome.omega);
-    var eval = Eval(vec3<f32>(0.0), 0.0, 0.0, 0.0, 0.0, 0.0);
+    var eval = Eval(vec3<f32>(0.0), 0.0, 0.0, 0.0, 0u, 0u);
     let stat = setup_local * STATS_PER_SETUP;
     if (speed >= setup.stall_rad_s && speed > 0.0) {
         let axis = outcome.omega / speed;
         let energy = frictional_power(outcome.omega, velocity) / speed;
-        eval = Eval(axis, speed, energy, select(0.0, 1.0, outcome.ambiguity_deg > AMBIGUOUS_SOLVE_DEG), 0.0, 0.0);
+        // The pixels at the finer nside once; the map's are their ancestors (exact).
+        let fine = eval_pixel_nside(params.nside);
+        let fine_plus = healpix_pixel(fine, axis);
+        let fine_minus = healpix_pixel(fine, -axis);
+        eval = Eval(axis, speed, energy, select(0.0, 1.0, outcome.ambiguity_deg > AMBIGUOUS_SOLVE_DEG), fine_plus, fine_minus);
         let bits = bitcast<u32>(speed);
         let base = setup_local * params.pixel_count;
-        let pixel_plus = base + healpix_pixel(params.nside, axis);
-        let pixel_minus = base + healpix_pixel(params.nside, -axis);
+        let pixel_plus = base + ancestor(fine_plus, fine, params.nside);
+        let pixel_minus = base + ancestor(fine_minus, fine, params.nside);
         atomicMax(&map_bits[pixel_plus], bits);
         atomicMax(&map_bits[pixel_minus], bits);
         let key = energy_key(energy);

@@ -17,6 +17,15 @@ pub fn is_valid_nside(nside: u32) -> bool {
     nside.is_power_of_two() && nside <= MAX_NSIDE
 }
 
+/// The pixel at `to_nside` that contains nested pixel `pixel` at `from_nside` (both powers
+/// of two, `to_nside <= from_nside`): its ancestor, a shift. For any direction v,
+/// `ancestor(vec_to_pixel_nest(m, v), m, n) == vec_to_pixel_nest(n, v)` exactly, not only
+/// up to rounding: every product with nside in [`vec_to_pixel_nest`] scales a value that
+/// does not depend on nside by a power of two, which f32 does exactly.
+pub fn ancestor(pixel: u32, from_nside: u32, to_nside: u32) -> u32 {
+    pixel >> (2 * (from_nside.trailing_zeros() - to_nside.trailing_zeros()))
+}
+
 /// Mean pixel spacing in degrees, sqrt(4π / N) in degrees.
 pub fn pixel_spacing_deg(nside: u32) -> f64 {
     (4.0 * std::f64::consts::PI / f64::from(pixel_count(nside)))
@@ -185,6 +194,36 @@ mod tests {
             let v = rng.unit_vector();
             let centre = pixel_to_vec_nest(nside, vec_to_pixel_nest(nside, v.as_vec3()));
             assert!(v.angle_between(centre) < limit, "{v}");
+        }
+    }
+
+    #[test]
+    fn a_pixel_at_a_finer_nside_names_the_coarser_pixel_exactly() {
+        // Random directions and directions on (f32 roundings of) the pixel boundaries at
+        // nside 1024, where a coarser nside could round the other way if it did not
+        // compute the same values scaled by powers of two.
+        let mut rng = SplitMix64::new(11);
+        let mut directions: Vec<Vec3> = (0..20_000).map(|_| rng.unit_vector().as_vec3()).collect();
+        for k in 0..4096u32 {
+            let phi = std::f32::consts::FRAC_PI_2 * k as f32 / 1024.0;
+            for z in [0.0f32, 0.25, -0.5, 2.0 / 3.0, -2.0 / 3.0, 0.9, -0.999] {
+                let z = z + (k % 7) as f32 / (0.75 * 1024.0) * (1.0 - z.abs());
+                let r = (1.0 - z * z).max(0.0).sqrt();
+                directions.push(Vec3::new(r * phi.cos(), r * phi.sin(), z));
+            }
+        }
+        let nsides = [1u32, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024];
+        for v in directions {
+            for (i, &fine) in nsides.iter().enumerate() {
+                let pixel = vec_to_pixel_nest(fine, v);
+                for &coarse in &nsides[..=i] {
+                    assert_eq!(
+                        ancestor(pixel, fine, coarse),
+                        vec_to_pixel_nest(coarse, v),
+                        "{v} at nside {fine} -> {coarse}"
+                    );
+                }
+            }
         }
     }
 }

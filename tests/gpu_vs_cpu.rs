@@ -723,10 +723,9 @@ fn the_gpu_cover_stage_gives_the_keys_of_the_cpu_fold() {
     input.params.target_count = tables.target_count() as u32;
     input.cover = tables.clone();
     let unit = |v: DVec3| v.normalize().as_vec3().to_array();
-    let eval = |axis: [f32; 3]| ringsweep::sweep::kernel_types::GpuEval {
-        axis,
-        speed_rad_s: 1.0,
-        ..Default::default()
+    let nside = input.params.nside;
+    let eval = |axis: [f32; 3]| {
+        ringsweep::sweep::kernel_types::GpuEval::reached(axis, 1.0, 1.0, false, nside)
     };
     let mut evals = Vec::new();
     for setup in 0..3 {

@@ -357,10 +357,42 @@ pub struct GpuEval {
     /// 1 when the equilibrium is not unique (its equally good axes span more than
     /// AMBIGUOUS_SOLVE_DEG; the axis is their midpoint), else 0.
     pub ambiguous: f32,
-    /// Padding.
-    pub _pad: [f32; 2],
+    /// The nested pixels of +axis and −axis at [`eval_pixel_nside`] (0 for a stall): the
+    /// solve computes them once, the kernels after it take the map's pixels and the
+    /// metric stage's seed pixels as their ancestors (`healpix::ancestor`, exact).
+    pub pixels: [u32; 2],
 }
 const _: () = assert!(std::mem::size_of::<GpuEval>() == 32);
+
+/// HEALPix nside of the pixels an evaluation carries ([`GpuEval::pixels`]) for a map at
+/// `map_nside`: the finer of the map's and the seed pixels' (`cover::SEED_NSIDE`).
+pub fn eval_pixel_nside(map_nside: u32) -> u32 {
+    map_nside.max(crate::sweep::cover::SEED_NSIDE)
+}
+
+impl GpuEval {
+    /// A reached axis with its pixels for a map at `map_nside` (the solve's record).
+    pub fn reached(
+        axis: [f32; 3],
+        speed_rad_s: f32,
+        energy_mj_per_rad: f32,
+        ambiguous: bool,
+        map_nside: u32,
+    ) -> Self {
+        let nside = eval_pixel_nside(map_nside);
+        let v = glam::Vec3::from_array(axis);
+        Self {
+            axis,
+            speed_rad_s,
+            energy_mj_per_rad,
+            ambiguous: if ambiguous { 1.0 } else { 0.0 },
+            pixels: [
+                crate::healpix::vec_to_pixel_nest(nside, v),
+                crate::healpix::vec_to_pixel_nest(nside, -v),
+            ],
+        }
+    }
+}
 
 /// The energy map's word for an energy per radian: the complement of its f32 bits, so
 /// that `atomicMax` on zero-initialised words keeps the least energy (positive f32 bits

@@ -869,17 +869,13 @@ pub fn evaluate_from(
     let eval = if speed >= setup.stall_rad_s && speed > 0.0 {
         let power_mw =
             frictional_power(samples, &speeds, outcome.omega_rad_s, outcome.velocity_mm_s);
-        GpuEval {
-            axis: (outcome.omega_rad_s / speed).to_array(),
-            speed_rad_s: speed,
-            energy_mj_per_rad: power_mw / speed,
-            ambiguous: if outcome.ambiguity_deg > AMBIGUOUS_SOLVE_DEG {
-                1.0
-            } else {
-                0.0
-            },
-            _pad: [0.0; 2],
-        }
+        GpuEval::reached(
+            (outcome.omega_rad_s / speed).to_array(),
+            speed,
+            power_mw / speed,
+            outcome.ambiguity_deg > AMBIGUOUS_SOLVE_DEG,
+            params.nside,
+        )
     } else {
         GpuEval::default()
     };
