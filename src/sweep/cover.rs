@@ -193,10 +193,14 @@ pub fn fine_radius_deg() -> f64 {
     lookup_radius_deg() * f64::from(LOOKUP_NSIDE) / f64::from(FINE_NSIDE) * 1.05
 }
 
-/// [`pixel_radius_deg`] at [`LOOKUP_NSIDE`], measured once per process.
+/// [`pixel_radius_deg`] at [`LOOKUP_NSIDE`]: a property of the HEALPix grid alone, stated
+/// here because measuring it (3 million probes) took every process 0.3 s before its first
+/// sweep; `the_lookup_radius_is_the_measured_one` measures it again.
+pub const LOOKUP_RADIUS_DEG: f64 = 1.872459421359247;
+
+/// [`LOOKUP_RADIUS_DEG`].
 pub fn lookup_radius_deg() -> f64 {
-    static RADIUS: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
-    *RADIUS.get_or_init(|| pixel_radius_deg(LOOKUP_NSIDE))
+    LOOKUP_RADIUS_DEG
 }
 
 /// The least angle (radians) from `direction` to a point of lookup pixel `pixel`: to the
@@ -440,6 +444,15 @@ mod tests {
             }
         }
         axes
+    }
+
+    #[test]
+    fn the_lookup_radius_is_the_measured_one() {
+        let measured = pixel_radius_deg(LOOKUP_NSIDE);
+        assert!(
+            (measured - LOOKUP_RADIUS_DEG).abs() < 1e-9,
+            "measured {measured}, stated {LOOKUP_RADIUS_DEG}"
+        );
     }
 
     /// The gather the GPU runs (buckets by lookup pixel, lists walked by least code)
