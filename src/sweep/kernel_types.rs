@@ -392,6 +392,14 @@ impl GpuEval {
             ],
         }
     }
+
+    /// The pixels of +axis and −axis in a map at `map_nside`: the ancestors of
+    /// [`pixels`](Self::pixels), as the kernels after the solve take them.
+    pub fn map_pixels(&self, map_nside: u32) -> [u32; 2] {
+        let nside = eval_pixel_nside(map_nside);
+        self.pixels
+            .map(|pixel| crate::healpix::ancestor(pixel, nside, map_nside))
+    }
 }
 
 /// The energy map's word for an energy per radian: the complement of its f32 bits, so

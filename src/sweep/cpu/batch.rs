@@ -8,7 +8,6 @@ use super::metrics::metrics;
 use super::pairs::pairs;
 use super::select::{WinnerMap, select};
 use super::solve::{SolveOutcome, evaluate_from, record_translation};
-use crate::healpix::vec_to_pixel_nest;
 use crate::sweep::coverage::*;
 use crate::sweep::kernel_types::*;
 
@@ -72,10 +71,9 @@ impl SetupState {
             let ambiguous = outcome.ambiguity_deg > AMBIGUOUS_SOLVE_DEG;
             self.stats.ambiguous += u32::from(ambiguous);
             if !ambiguous && eval.speed_rad_s > 0.0 {
-                let axis = Vec3::from_array(eval.axis);
                 let bits = eval.speed_rad_s.to_bits();
-                for direction in [axis, -axis] {
-                    let pixel = vec_to_pixel_nest(nside, direction) as usize;
+                for pixel in eval.map_pixels(nside) {
+                    let pixel = pixel as usize;
                     self.unambiguous[pixel] = self.unambiguous[pixel].max(bits);
                 }
             }

@@ -1,9 +1,6 @@
 //! CPU twin of `shaders/select.wgsl` (with the binning half of `shaders/solve.wgsl`):
 //! per pixel the largest |ω| and the least energy per radian, and which sample won.
 
-use glam::Vec3;
-
-use crate::healpix::vec_to_pixel_nest;
 use crate::sweep::kernel_types::*;
 
 /// One map a batch keeps per pixel and its winners: the largest word wins, and among
@@ -40,11 +37,10 @@ pub fn select(
         if eval.speed_rad_s <= 0.0 {
             continue;
         }
-        let axis = Vec3::from_array(eval.axis);
         let speed_bits = eval.speed_rad_s.to_bits();
         let key = energy_key(eval.energy_mj_per_rad);
-        for (sign, direction) in [(0u32, axis), (1u32, -axis)] {
-            let pixel = vec_to_pixel_nest(nside, direction) as usize;
+        for (sign, pixel) in (0u32..).zip(eval.map_pixels(nside)) {
+            let pixel = pixel as usize;
             let code = 1 + 2 * sample + sign;
             speed.offer(pixel, speed_bits, code);
             energy.offer(pixel, key, code);
