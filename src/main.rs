@@ -10,6 +10,7 @@ use clap::Parser;
 const EXIT_CLOSED_STDOUT: u8 = 141;
 
 fn main() -> ExitCode {
+    keep_freed_memory();
     let args = cli::Cli::parse();
     let outcome = cli::run(args).and_then(|()| cli::streams::flush_stdout());
     match outcome {
@@ -24,3 +25,29 @@ fn main() -> ExitCode {
         }
     }
 }
+
+/// Tells glibc to keep the memory the process frees for its own reuse instead of
+/// handing it back to the system. On lavapipe a GPU buffer is host memory, and each
+/// batch of a sweep allocates its buffers afresh (maps, copies, buckets, warm stores,
+/// staging: about 300 MB for a batch of 256 setups); glibc returned them when they were
+/// dropped (mapped chunks, or the heap's top trimmed), so the next batch faulted every
+/// page in again, about 5.5 µs per 4 KB page on the 2-vCPU CI machine. `stress-1e8` took
+/// 8.4 · 10^6 page faults and 225 s, with this 9.9 · 10^4 and 193 s (README,
+/// Performance); its peak memory grows from 338 MB to 429 MB, and freed memory goes
+/// back to the system only when the process exits.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+#[allow(unsafe_code)]
+fn keep_freed_memory() {
+    // SAFETY: mallopt only sets two of glibc's allocator parameters, called before any
+    // other thread exists: allocations are never mapped on their own (so never unmapped
+    // when freed), and the heap's top is never trimmed. A refused setting (return 0)
+    // leaves glibc's default, which is correct, only slower.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_MAX, 0);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, libc::c_int::MAX);
+    }
+}
+
+/// Other allocators keep their defaults.
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn keep_freed_memory() {}
