@@ -80,6 +80,32 @@ struct Eval {
     pixel_minus: u32,
 }
 
+// n / d, exactly, for any n and 0 < d < 2^30. llvmpipe divides integers by a divisor it
+// does not know lane by lane; this runs in its vector lanes: an f32 estimate (within
+// 1 + 3·2^-24 n/d of the quotient: n − q d within d + 768), one refinement from that
+// remainder (within one of the quotient), then one correction. For divisors that vary
+// only by setup or level (sample strides, grid resolutions); tests/shaders.rs checks it
+// against integer division on the GPU.
+fn udiv(n: u32, d: u32) -> u32 {
+    let inv = 1.0 / f32(d);
+    // The largest f32 below 2^32: no estimate converts out of range.
+    var q = u32(min(f32(n) * inv, 4294967040.0));
+    q = bitcast<u32>(bitcast<i32>(q) + i32(floor(f32(bitcast<i32>(n - q * d)) * inv)));
+    let r = bitcast<i32>(n - q * d);
+    if (r < 0) {
+        return q - 1u;
+    }
+    if (bitcast<u32>(r) >= d) {
+        return q + 1u;
+    }
+    return q;
+}
+
+// n % d, exactly, as udiv.
+fn umod(n: u32, d: u32) -> u32 {
+    return n - udiv(n, d) * d;
+}
+
 // The texel of entry `index` of a table stored as a texture, TEXTURE_WIDTH entries per row.
 fn texel(index: u32) -> vec2<u32> {
     return vec2<u32>(index % TEXTURE_WIDTH, index / TEXTURE_WIDTH);
@@ -152,18 +178,18 @@ fn grid_unit_speeds(rings: u32, m: u32, max_level: u32, sample: u32) -> array<f3
         face_cells = face_cells * resolution;
     }
     let local = sample - first;
-    let face = local / face_cells;
-    var rest = local % face_cells;
+    let face = udiv(local, face_cells);
+    var rest = local - face * face_cells;
     let full = face / 2u;
+    // Zero beyond the setup's rings.
     var out: array<f32, MAX_RINGS>;
-    for (var ring = 0u; ring < MAX_RINGS; ring = ring + 1u) {
-        if (ring >= rings) {
-            out[ring] = 0.0;
-        } else if (ring == full) {
+    for (var ring = 0u; ring < rings; ring = ring + 1u) {
+        if (ring == full) {
             out[ring] = select(-1.0, 1.0, face % 2u == 0u);
         } else {
-            let k = rest % resolution;
-            rest = rest / resolution;
+            let next = udiv(rest, resolution);
+            let k = rest - next * resolution;
+            rest = next;
             out[ring] = -1.0 + (2.0 * f32(k) + 1.0) / f32(resolution);
         }
     }
@@ -217,8 +243,9 @@ fn healpix_pixel(nside: u32, v_in: vec3<f32>) -> u32 {
         let temp2 = nside_f * (z * 0.75);
         let jp = u32(max(temp1 - temp2, 0.0));
         let jm = u32(max(temp1 + temp2, 0.0));
-        let ifp = jp / nside;
-        let ifm = jm / nside;
+        // nside is a power of two.
+        let ifp = jp >> countTrailingZeros(nside);
+        let ifm = jm >> countTrailingZeros(nside);
         if (ifp == ifm) {
             face = (ifp % 4u) | 4u;
         } else if (ifp < ifm) {

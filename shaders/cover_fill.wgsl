@@ -27,7 +27,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (eval.w <= 0.0) {
         return;
     }
-    var setup_local = (params.eval_start + local) / params.setup_stride;
+    var setup_local = udiv(params.eval_start + local, params.setup_stride);
     if (params.list_mode != 0u) {
         setup_local = list_entry(level_list, params.eval_start + local).x;
     }

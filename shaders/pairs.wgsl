@@ -23,7 +23,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let n = params.setup_stride;
-    let setup_local = (params.eval_start + first) / n;
+    let setup_local = udiv(params.eval_start + first, n);
     // Nothing can raise an orthogonality of exactly 1 (two axes orthogonal in f32).
     let stat = setup_local * STATS_PER_SETUP + STAT_ORTHOGONALITY;
     if (atomicLoad(&stats[stat]) == bitcast<u32>(1.0)) {

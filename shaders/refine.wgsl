@@ -49,8 +49,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let entry = params.eval_start + local;
     let eval = load_eval(evals, local);
     if (params.list_mode == 0u) {
-        let setup_local = entry / params.setup_stride;
-        let sample = entry % params.setup_stride;
+        let setup_local = udiv(entry, params.setup_stride);
+        let sample = entry - setup_local * params.setup_stride;
         if (sample >= params.samples_per_setup) {
             return;
         }
@@ -58,7 +58,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         let m = params.grid_m;
         var stride = 1u;
         for (var j = 0u; j < dims; j = j + 1u) {
-            let k = (sample / stride) % m;
+            let k = umod(udiv(sample, stride), m);
             let n = entry + stride;
             if (k + 1u < m && n < params.eval_start + params.eval_count) {
                 compare(eval, entry, load_eval(evals, n - params.eval_start), n, setup_local);
@@ -73,7 +73,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         let setup_local = listed.x;
         let dims = setups[setup_local].ring_count - 1u;
         let block = 1u << dims;
-        let rank = local % block;
+        let rank = local & (block - 1u);
         let start = local - rank;
         for (var j = 0u; j < dims; j = j + 1u) {
             let bit = 1u << j;

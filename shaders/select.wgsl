@@ -38,8 +38,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let e = params.eval_start + local;
-    var setup_local = e / params.setup_stride;
-    var sample = e % params.setup_stride;
+    var setup_local = udiv(e, params.setup_stride);
+    var sample = e - setup_local * params.setup_stride;
     if (params.list_mode != 0u) {
         let entry = list_entry(level_list, e);
         setup_local = entry.x;

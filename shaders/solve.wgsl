@@ -103,7 +103,7 @@ fn load_samples(setup: Setup, sample: u32) -> f32 {
             max_speed = max(max_speed, abs(speed));
         }
     } else {
-        let face = random_bits(params.seed_lo, params.seed_hi, setup.setup_index, sample, 0u) % (2u * rings);
+        let face = umod(random_bits(params.seed_lo, params.seed_hi, setup.setup_index, sample, 0u), 2u * rings);
         for (var i = 0u; i < MAX_RINGS; i = i + 1u) {
             var speed = 0.0;
             if (i < rings) {
@@ -862,8 +862,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
             return;
         }
     } else {
-        setup_local = (params.eval_start + group_first) / params.setup_stride;
-        sample = (params.eval_start + local) % params.setup_stride;
+        setup_local = udiv(params.eval_start + group_first, params.setup_stride);
+        sample = umod(params.eval_start + local, params.setup_stride);
         if (sample >= params.samples_per_setup) {
             evals[local] = Eval(vec3<f32>(0.0), 0.0, 0.0, 0.0, 0u, 0u);
             return;

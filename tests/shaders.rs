@@ -2,8 +2,12 @@
 //! assembles it at run time, and every .wgsl file is part of some kernel.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use ringsweep::gpu::shaders::{KERNELS, Specialisation, assemble};
+use ringsweep::gpu::shaders::{KERNELS, Specialisation, assemble, assemble_source};
+use ringsweep::rng::SplitMix64;
 use ringsweep::sweep::kernel_types::MAX_SAMPLES_PER_SETUP;
+use wgpu::util::DeviceExt;
+
+mod common;
 
 #[test]
 fn every_shader_validates_as_assembled() {
@@ -61,4 +65,123 @@ fn every_shader_validates_as_assembled() {
         validated += 1;
     }
     assert_eq!(validated, KERNELS.len(), "every kernel must have its file");
+}
+
+/// The kernel that runs common.wgsl's udiv and umod over (n, d) pairs.
+const DIVIDE_KERNEL: &str = "
+@group(0) @binding(0) var<storage, read> pairs: array<vec2<u32>>;
+@group(0) @binding(1) var<storage, read_write> out: array<vec2<u32>>;
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x < arrayLength(&pairs)) {
+        let p = pairs[gid.x];
+        out[gid.x] = vec2<u32>(udiv(p.x, p.y), umod(p.x, p.y));
+    }
+}
+";
+
+/// The (n, d) pairs the division is checked on: every divisor the sweeps use in kind
+/// (strides, grid resolutions and their powers, powers of two and their neighbours, up
+/// to 2^30 − 1) with the dividends where an f32 estimate is most likely off: 0, 1, the
+/// multiples of d and their neighbours, the f32 rounding boundaries near 2^24 and the top
+/// of the u32 range; then random pairs.
+fn division_cases() -> Vec<[u32; 2]> {
+    let mut divisors: Vec<u32> = vec![
+        1, 2, 3, 5, 6, 7, 10, 64, 100, 104, 832, 1664, 6656, 10_816, 64_896, 65_536, 692_224,
+        2_768_896, 11_075_584,
+    ];
+    for k in 1..30 {
+        divisors.extend([(1u32 << k) - 1, 1 << k, (1 << k) + 1]);
+    }
+    let mut rng = SplitMix64::new(12);
+    for _ in 0..200 {
+        divisors.push(1 + rng.below(1 << 30) as u32);
+    }
+    let mut cases = Vec::new();
+    for &d in &divisors {
+        let mut dividends: Vec<u64> = vec![0, 1, 2, u64::from(u32::MAX), u64::from(u32::MAX) - 1];
+        for base in [1u64 << 24, 1 << 31, u64::from(u32::MAX) - u64::from(d)] {
+            for delta in 0..4 {
+                dividends.extend([base + delta, base.saturating_sub(delta + 1)]);
+            }
+        }
+        for q in (0..64u64).chain((0..64).map(|_| rng.below((u32::MAX / d) as usize + 1) as u64)) {
+            let m = q * u64::from(d);
+            dividends.extend([m, m + 1, m + u64::from(d) - 1, m.saturating_sub(1)]);
+        }
+        for _ in 0..64 {
+            dividends.push(rng.below(1 << 32) as u64);
+        }
+        for n in dividends {
+            if let Ok(n) = u32::try_from(n) {
+                cases.push([n, d]);
+            }
+        }
+    }
+    cases
+}
+
+#[test]
+fn udiv_and_umod_divide_exactly_on_the_gpu() {
+    let Some(ringsweep::engine::Backend::Gpu { ctx, .. }) = common::gpu_backend() else {
+        return;
+    };
+    let cases = division_cases();
+    let source = assemble_source(DIVIDE_KERNEL, Specialisation::NONE);
+    let pipeline = ctx.compute_pipeline("divide", &source).unwrap();
+    let pairs = ctx
+        .device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("pairs"),
+            contents: bytemuck::cast_slice(&cases),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+    let out = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("out"),
+        size: (cases.len() * 8) as u64,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
+    let group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: None,
+        layout: &pipeline.get_bind_group_layout(0),
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: pairs.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: out.as_entire_binding(),
+            },
+        ],
+    });
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    {
+        let mut pass = encoder.begin_compute_pass(&Default::default());
+        pass.set_pipeline(&pipeline);
+        pass.set_bind_group(0, &group, &[]);
+        pass.dispatch_workgroups((cases.len() as u32).div_ceil(64), 1, 1);
+    }
+    ctx.queue.submit([encoder.finish()]);
+    let words = ringsweep::gpu::sweep::read_back(&ctx, &[&out])
+        .unwrap()
+        .remove(0);
+    let mut wrong = Vec::new();
+    for (k, &[n, d]) in cases.iter().enumerate() {
+        let got = [words[2 * k], words[2 * k + 1]];
+        if got != [n / d, n % d] {
+            wrong.push(format!("{n} / {d}: {got:?}, not {:?}", [n / d, n % d]));
+        }
+    }
+    assert!(
+        wrong.is_empty(),
+        "{} of {} divisions wrong on {}, e.g. {:?}",
+        wrong.len(),
+        cases.len(),
+        ctx.describe(),
+        &wrong[..wrong.len().min(5)]
+    );
+    eprintln!("{} divisions exact on {}", cases.len(), ctx.describe());
 }

@@ -51,15 +51,22 @@ impl Specialisation {
 /// The full source of kernel `name` specialised on `spec`, or `None` if there is no such
 /// kernel.
 pub fn assemble(name: &str, spec: Specialisation) -> Option<String> {
-    KERNELS.iter().find(|(n, _)| *n == name).map(|(_, kernel)| {
-        format!(
-            "{}{}{}const SAMPLE_COUNT: u32 = {}u;\nconst TWIST: bool = {};\nconst POINT_CONTACTS: bool = {};\nconst DETOUR_WORKGROUP_SIZE: u32 = {DETOUR_WORKGROUP_SIZE}u;\nconst DETOUR_UNREACHABLE: f32 = {UNREACHABLE:e};\n{COMMON}\n{kernel}",
-            wgsl_constants(),
-            wgsl_coverage_constants(),
-            wgsl_cover_constants(),
-            spec.sample_count.max(1),
-            spec.twist,
-            spec.point_contacts
-        )
-    })
+    KERNELS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, kernel)| assemble_source(kernel, spec))
+}
+
+/// `kernel` (WGSL source) after the generated constants and `shaders/common.wgsl`, as
+/// [`assemble`] builds every kernel (tests run common functions through it).
+pub fn assemble_source(kernel: &str, spec: Specialisation) -> String {
+    format!(
+        "{}{}{}const SAMPLE_COUNT: u32 = {}u;\nconst TWIST: bool = {};\nconst POINT_CONTACTS: bool = {};\nconst DETOUR_WORKGROUP_SIZE: u32 = {DETOUR_WORKGROUP_SIZE}u;\nconst DETOUR_UNREACHABLE: f32 = {UNREACHABLE:e};\n{COMMON}\n{kernel}",
+        wgsl_constants(),
+        wgsl_coverage_constants(),
+        wgsl_cover_constants(),
+        spec.sample_count.max(1),
+        spec.twist,
+        spec.point_contacts
+    )
 }
