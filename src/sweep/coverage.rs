@@ -7,6 +7,9 @@ use super::kernel_types::*;
 /// is searched over pairs within a chunk; a setup of at most this many samples is one
 /// chunk, so its search is exhaustive).
 pub const EVALS_PER_CHUNK: u32 = 1 << 20;
+/// Level-0 evaluations of a batch, in chunks (at most: a batch also fits the map and
+/// target budgets).
+pub const BATCH_CHUNKS: u32 = 2;
 /// Bytes a batch's coverage maps may take.
 pub const MAP_BUDGET_BYTES: u64 = 32 << 20;
 /// Map bytes per pixel of a setup: speed bits and winner, unambiguous speed bits, energy
@@ -181,9 +184,12 @@ pub fn convergence_metrics(m: &GpuMetrics, targets: u32) -> [f64; 3] {
 /// level's list is kept within [`LIST_BUDGET_BYTES`] by deferring setups to a later
 /// pass of the level, so it does not limit the batch.)
 pub fn batch_setups(samples_per_setup: u32, pixel_count: u32, target_count: u32) -> u32 {
-    // The GPU pads each setup to whole workgroups (GpuParams::setup_stride).
+    // The GPU pads each setup to whole workgroups (GpuParams::setup_stride). Two chunks'
+    // worth of level-0 evaluations: each refinement pass has a fixed cost (its lists, a
+    // synchronisation, the gap flooding's dispatches), so fewer, fuller passes are faster
+    // (the bundled tilt sweep's 19 setups in one batch: 7 passes, not 2 × 7).
     let stride = samples_per_setup.max(1).div_ceil(WORKGROUP_SIZE) * WORKGROUP_SIZE;
-    let by_chunk = (EVALS_PER_CHUNK / stride).max(1);
+    let by_chunk = (BATCH_CHUNKS * EVALS_PER_CHUNK / stride).max(1);
     let by_map = (MAP_BUDGET_BYTES / (u64::from(pixel_count) * MAP_BYTES_PER_PIXEL)).max(1) as u32;
     let by_targets = (TARGET_BUDGET_BYTES / (u64::from(target_count) * TARGET_BYTES)).max(1) as u32;
     // The GPU's cover buckets: BUCKET_ROW words per setup of a chunk.
