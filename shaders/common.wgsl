@@ -84,8 +84,9 @@ struct Eval {
 // does not know lane by lane; this runs in its vector lanes: an f32 estimate (within
 // 1 + 3·2^-24 n/d of the quotient: n − q d within d + 768), one refinement from that
 // remainder (within one of the quotient), then one correction. For divisors that vary
-// only by setup or level (sample strides, grid resolutions); tests/shaders.rs checks it
-// against integer division on the GPU.
+// only by setup or level (sample strides, at most 2^28 + 63 as MAX_SPEED_SAMPLES is
+// 2^28; grid resolutions and face cells, below 2^30 as a level's 2R · face cells fit a
+// u32 with R ≥ 2); tests/shaders.rs checks it against integer division on the GPU.
 fn udiv(n: u32, d: u32) -> u32 {
     let inv = 1.0 / f32(d);
     // The largest f32 below 2^32: no estimate converts out of range.

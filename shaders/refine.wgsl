@@ -57,8 +57,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         let dims = setups[setup_local].ring_count - 1u;
         let m = params.grid_m;
         var stride = 1u;
+        // The sample's digits in base m, lowest first: coordinate j is k.
+        var rest = sample;
         for (var j = 0u; j < dims; j = j + 1u) {
-            let k = umod(udiv(sample, stride), m);
+            let next = udiv(rest, m);
+            let k = rest - next * m;
+            rest = next;
             let n = entry + stride;
             if (k + 1u < m && n < params.eval_start + params.eval_count) {
                 compare(eval, entry, load_eval(evals, n - params.eval_start), n, setup_local);
