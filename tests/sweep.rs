@@ -402,3 +402,53 @@ fn gpu_warm_starts_follow_the_twin() {
         "cold {gpu_cold} against warm {gpu_warm}"
     );
 }
+
+/// The GPU measures a level's largest gap only where a decision or the output needs it
+/// (its batch floods lazily); the CPU twin measures every level. Both must refine the
+/// same levels, stop for the same reasons and report the same last changes: on the tilt
+/// sweep, whose low tilts leave targets far from every axis (flooded) and refine until
+/// the sample budget or the deepest level stops them.
+#[test]
+fn gpu_refinement_decisions_and_gaps_follow_the_twin() {
+    let Some(gpu) = gpu_backend() else { return };
+    let cpu = cpu_backend();
+    let mut preset = Preset::bundled("three-rings-tilt-sweep").unwrap();
+    preset.layout.contact = ringsweep::model::ContactModel::Point;
+    preset.sweep.speed_samples = 1024;
+    let plan = preset.sweep_schedule(preset.equilibrium).unwrap();
+    let (_, input) = plan.batch(0, 19).unwrap();
+    let never = AtomicBool::new(false);
+    let on_gpu = gpu.run_batch(&input, &never, &mut |_| {}).unwrap().unwrap();
+    let on_cpu = cpu.run_batch(&input, &never, &mut |_| {}).unwrap().unwrap();
+    let targets = input.params.target_count;
+    let gap = |m: &ringsweep::sweep::kernel_types::GpuMetrics| {
+        ringsweep::sweep::coverage::convergence_metrics(m, targets)[2]
+    };
+    let mut far = 0;
+    for (i, (g, c)) in on_gpu.refinement.iter().zip(&on_cpu.refinement).enumerate() {
+        let (gm, cm) = (&on_gpu.metrics[i], &on_cpu.metrics[i]);
+        far += usize::from(cm.targets_within_10deg < targets && c.levels > 1);
+        // The refinement flags can differ by f32 rounding where two neighbours' axes
+        // are at the refinement angle: a few cells of thousands.
+        assert_eq!(
+            (g.levels, g.converged),
+            (c.levels, c.converged),
+            "setup {i}"
+        );
+        assert!(
+            g.speed_samples_used.abs_diff(c.speed_samples_used) * 200 <= c.speed_samples_used,
+            "setup {i}: {g:?} vs {c:?}"
+        );
+        assert!(
+            (gap(gm) - gap(cm)).abs() < 0.05,
+            "setup {i}: {gm:?} vs {cm:?}"
+        );
+        assert!(
+            (g.max_gap_change_deg - c.max_gap_change_deg).abs() < 0.05,
+            "setup {i}: {g:?} vs {c:?}"
+        );
+        assert!((g.coverage_change - c.coverage_change).abs() < 2.0 / f64::from(targets));
+    }
+    // The case the lazy measurement is for: setups with far targets that refined.
+    assert!(far >= 5, "{far} setups with far targets refined");
+}

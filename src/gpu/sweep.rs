@@ -754,13 +754,22 @@ impl SweepKernels {
             }
         }
         let every_setup: Vec<u32> = (0..setups as u32).collect();
+        // With refinement to follow, level 0's largest gaps are measured only where a
+        // level needs them (`LazyGaps`).
+        let level0_flooded = if refining {
+            Vec::new()
+        } else {
+            every_setup.clone()
+        };
         let (mut metrics, flags) = self.reduce(
             ctx,
             &stage,
             &p,
-            (&every_setup, &every_setup),
+            (&every_setup, &level0_flooded),
+            Reduction::Keys,
             refining.then_some(&level0_flags),
         )?;
+        let mut gaps = LazyGaps::new(&metrics, p.target_count, !refining);
 
         // Refinement levels: each setup's flagged cells' children, as a list.
         let mut refinement: Vec<Refinement> = (0..setups)
@@ -921,6 +930,17 @@ impl SweepKernels {
                         warm: &pass_warm,
                     },
                 );
+                // The keys of this pass's setups as their last level left them: the
+                // previous level's largest gap, should this level need it.
+                {
+                    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+                    let row = u64::from(p.target_count) * 4;
+                    for (i, _) in spans.iter().enumerate().filter(|(_, span)| span.is_some()) {
+                        let at = i as u64 * row;
+                        encoder.copy_buffer_to_buffer(&stage.keys, at, &stage.keys_before, at, row);
+                    }
+                    ctx.queue.submit([encoder.finish()]);
+                }
                 let list_chunk =
                     (chunk / u64::from(WORKGROUP_SIZE)).max(1) * u64::from(WORKGROUP_SIZE);
                 let mut start = 0u64;
@@ -971,14 +991,30 @@ impl SweepKernels {
                 let reduced: Vec<u32> = (0..setups as u32)
                     .filter(|&i| spans[i as usize].is_some())
                     .collect();
-                // Keys only grow: a setup whose targets all had keys still has them.
-                let flooded: Vec<u32> = reduced
+                let (mut now, flags) = self.reduce(
+                    ctx,
+                    &stage,
+                    &p,
+                    (&reduced, &[]),
+                    Reduction::Keys,
+                    Some(&level_flags),
+                )?;
+                // A level decides on its largest gap only when its coverage changed less
+                // than the tolerance and it left no fan: otherwise it is not calm
+                // whatever the gap did.
+                let decisive: Vec<u32> = reduced
                     .iter()
                     .copied()
-                    .filter(|&i| metrics[i as usize].targets_within_10deg < p.target_count)
+                    .filter(|&i| {
+                        let (_, coverage, _) = rule.converged(
+                            convergence_metrics(&metrics[i as usize], targets),
+                            convergence_metrics(&now[i as usize], targets),
+                        );
+                        let fan = flags.get(i as usize).is_some_and(|&w| w != 0);
+                        coverage < rule.tolerance && !fan
+                    })
                     .collect();
-                let (now, flags) =
-                    self.reduce(ctx, &stage, &p, (&reduced, &flooded), Some(&level_flags))?;
+                gaps.measure(self, ctx, (&stage, &p), &decisive, (&mut metrics, &mut now))?;
                 for (i, span) in spans.into_iter().enumerate() {
                     let Some((at, list)) = span else {
                         if !deferred[i] {
@@ -1016,8 +1052,11 @@ impl SweepKernels {
                 }
                 // Setups that stopped keep the metrics of their last level: later levels
                 // add nothing to them.
-                metrics = now;
+                for &i in &reduced {
+                    gaps.advance(i, &mut metrics, &now);
+                }
             }
+            gaps.finish(self, ctx, (&stage, &p), &mut metrics, &mut refinement)?;
         }
         let mut words = read_back(
             ctx,
@@ -1115,6 +1154,7 @@ impl SweepKernels {
         // The keys are gathered into in place (a buffer) and read by the flooding through
         // a copy (a texture): whole rows of both.
         let keys = zeroed(ctx, "target_keys", whole_rows(target_words));
+        let keys_before = zeroed(ctx, "target_keys_before", whole_rows(target_words));
         let keys_copy = texture(ctx, "target_keys_copy", uint, target_words, copied);
         // Per (target, setup): the seed pixel + 1 it holds and that seed's centre.
         let seeds = wgpu::TextureFormat::Rgba32Uint;
@@ -1261,6 +1301,7 @@ impl SweepKernels {
             target_nside: cover.target_nside,
             scan_bind,
             keys,
+            keys_before,
             keys_copy,
             target_words,
             map_winner: zeroed(ctx, "map_winner", map_words),
@@ -1596,16 +1637,18 @@ impl SweepKernels {
     }
 
     /// The metric reduction now (gap flooding, then metrics) of the setups `reduced`
-    /// (batch-local), read back with `flags`: every setup's metrics, the others' as last
-    /// reduced. Only the setups in `flooded` are flooded: a setup whose every target has
-    /// a key (an axis within 10°) needs no flooding, its distances are its keys' (the
-    /// metrics read no flooded seed of a target with a key).
+    /// (batch-local) on `keys`, read back with `flags`: every setup's metrics, the others'
+    /// as last reduced. Only the setups in `flooded` are flooded: a setup whose every
+    /// target has a key (an axis within 10°) needs no flooding, its distances are its
+    /// keys' (the metrics read no flooded seed of a target with a key); another's
+    /// worst_target_cos is measured only if it is flooded.
     fn reduce(
         &self,
         ctx: &GpuContext,
         stage: &Stage,
         p: &GpuParams,
         (reduced, flooded): (&[u32], &[u32]),
+        keys: Reduction,
         flags: Option<&wgpu::Buffer>,
     ) -> Result<(Vec<GpuMetrics>, Vec<u32>), GpuError> {
         ctx.queue
@@ -1616,7 +1659,10 @@ impl SweepKernels {
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
         copy_rows(
             &mut encoder,
-            &stage.keys,
+            match keys {
+                Reduction::Keys => &stage.keys,
+                Reduction::KeysBefore => &stage.keys_before,
+            },
             &stage.keys_copy,
             stage.target_words,
         );
@@ -1651,6 +1697,157 @@ impl SweepKernels {
             bytemuck::cast_slice(&metric_words).to_vec(),
             words.next().unwrap_or_default(),
         ))
+    }
+}
+
+/// Which keys a reduction measures.
+#[derive(Clone, Copy)]
+enum Reduction {
+    /// The keys now (`Stage::keys`).
+    Keys,
+    /// Each setup's keys as its last level left them (`Stage::keys_before`).
+    KeysBefore,
+}
+
+/// The largest gaps (max_gap_deg) of a refining batch, measured only where they decide
+/// something or are reported. Flooding the far targets costs about a twentieth of a
+/// sweep, and most levels do not need it: a level whose coverage changed by at least the
+/// tolerance, or that left a fan, is not calm whatever its gap did. So a level's gap is
+/// measured when the level is decisive (and its previous level's then too, from the keys
+/// that level left: `Stage::keys_before`), and each setup's last two levels' when the
+/// batch ends (its max_gap_deg and max_gap_change_deg). These are the floods of the same
+/// keys that measuring every level would run, so the metrics and the decisions are the
+/// same as the CPU twin's, which measures every level.
+struct LazyGaps {
+    /// Whether each setup's current metrics hold a measured gap: a setup whose every
+    /// target has a key needs no flooding, so always.
+    known: Vec<bool>,
+    /// Each setup's metrics of the level before its current one, and whether their gap
+    /// is measured.
+    before: Vec<GpuMetrics>,
+    before_known: Vec<bool>,
+    /// Whether this pass measured a setup's new gap (`measure`, then `advance`).
+    measured: Vec<bool>,
+    target_count: u32,
+}
+
+impl LazyGaps {
+    /// After level 0's reduction, `flooded` or not.
+    fn new(metrics: &[GpuMetrics], target_count: u32, flooded: bool) -> Self {
+        let known: Vec<bool> = metrics
+            .iter()
+            .map(|m| flooded || m.targets_within_10deg >= target_count)
+            .collect();
+        Self {
+            before: metrics.to_vec(),
+            before_known: known.clone(),
+            measured: vec![false; known.len()],
+            known,
+            target_count,
+        }
+    }
+
+    fn far(&self, m: &GpuMetrics) -> bool {
+        m.targets_within_10deg < self.target_count
+    }
+
+    /// Floods the `setups` on `keys` and puts their gaps into `into`.
+    fn flood(
+        kernels: &SweepKernels,
+        ctx: &GpuContext,
+        (stage, p): (&Stage, &GpuParams),
+        setups: &[u32],
+        keys: Reduction,
+        into: &mut [GpuMetrics],
+    ) -> Result<(), GpuError> {
+        if setups.is_empty() {
+            return Ok(());
+        }
+        let (measured, _) = kernels.reduce(ctx, stage, p, (setups, setups), keys, None)?;
+        for &i in setups {
+            into[i as usize].worst_target_cos = measured[i as usize].worst_target_cos;
+        }
+        Ok(())
+    }
+
+    /// Measures the gaps that the `decisive` setups' convergence needs: their new level's
+    /// (in `now`) and their previous level's (in `metrics`) where not yet measured.
+    fn measure(
+        &mut self,
+        kernels: &SweepKernels,
+        ctx: &GpuContext,
+        stage: (&Stage, &GpuParams),
+        decisive: &[u32],
+        (metrics, now): (&mut [GpuMetrics], &mut [GpuMetrics]),
+    ) -> Result<(), GpuError> {
+        let before: Vec<u32> = decisive
+            .iter()
+            .copied()
+            .filter(|&i| !self.known[i as usize])
+            .collect();
+        Self::flood(kernels, ctx, stage, &before, Reduction::KeysBefore, metrics)?;
+        for &i in &before {
+            self.known[i as usize] = true;
+        }
+        let new: Vec<u32> = decisive
+            .iter()
+            .copied()
+            .filter(|&i| self.far(&now[i as usize]))
+            .collect();
+        Self::flood(kernels, ctx, stage, &new, Reduction::Keys, now)?;
+        for &i in &new {
+            self.measured[i as usize] = true;
+        }
+        Ok(())
+    }
+
+    /// Setup `i` moves on to its new level's metrics.
+    fn advance(&mut self, i: u32, metrics: &mut [GpuMetrics], now: &[GpuMetrics]) {
+        let i = i as usize;
+        self.before[i] = metrics[i];
+        self.before_known[i] = self.known[i];
+        metrics[i] = now[i];
+        self.known[i] = std::mem::take(&mut self.measured[i]) || !self.far(&now[i]);
+    }
+
+    /// Once no setup refines further: measures every setup's last gap and the one before
+    /// it where not yet measured, and its last level's max_gap_change_deg from them.
+    fn finish(
+        &mut self,
+        kernels: &SweepKernels,
+        ctx: &GpuContext,
+        stage: (&Stage, &GpuParams),
+        metrics: &mut [GpuMetrics],
+        refinement: &mut [Refinement],
+    ) -> Result<(), GpuError> {
+        let refined: Vec<bool> = refinement.iter().map(|r| r.levels > 0).collect();
+        let before: Vec<u32> = (0..metrics.len() as u32)
+            .filter(|&i| !self.before_known[i as usize] && refined[i as usize])
+            .collect();
+        Self::flood(
+            kernels,
+            ctx,
+            stage,
+            &before,
+            Reduction::KeysBefore,
+            &mut self.before,
+        )?;
+        let last: Vec<u32> = (0..metrics.len() as u32)
+            .filter(|&i| !self.known[i as usize])
+            .collect();
+        Self::flood(kernels, ctx, stage, &last, Reduction::Keys, metrics)?;
+        let targets = self.target_count;
+        for i in before.iter().chain(&last).copied() {
+            if !refined[i as usize] {
+                continue;
+            }
+            let i = i as usize;
+            let gap = |m: &GpuMetrics| convergence_metrics(m, targets)[2];
+            refinement[i].max_gap_change_deg = (gap(&metrics[i]) - gap(&self.before[i])).abs();
+        }
+        self.known.fill(true);
+        self.before_known.fill(true);
+        Ok(())
     }
 }
 
@@ -1778,6 +1975,9 @@ struct Stage {
     target_nside: u32,
     scan_bind: wgpu::BindGroup,
     keys: wgpu::Buffer,
+    /// Per setup, its keys as its last level left them, copied before each pass that
+    /// holds it (`LazyGaps`).
+    keys_before: wgpu::Buffer,
     /// The keys, copied for the flooding to read as texels.
     keys_copy: wgpu::Texture,
     /// Setups × targets: the words of `keys` in use.
