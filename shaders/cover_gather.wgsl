@@ -6,7 +6,8 @@
 // (TILE_NSIDE pixels, by increasing least code) and in each its lookup pixels whose
 // neighbourhood list holds the target (by increasing least code) are walked, skipping
 // tiles that hold no axis, until a tile's or a pixel's least code exceeds the key's: no
-// axis there can beat it. The same keys as folding every axis into every target of its
+// axis there can beat it; an axis below the key's floor_of is skipped before its code is
+// computed. The same keys as folding every axis into every target of its
 // neighbourhood list (CPU twin: sweep::cover::CoverTables::fold;
 // CoverTables::gather_fold mirrors this kernel).
 
@@ -36,6 +37,14 @@ fn code_of(key: u32) -> u32 {
     return 65535u - (key >> 16u);
 }
 
+// Below this cos an axis is farther than 10° or its code exceeds the key's by at least
+// one (1 − c > (q + 1) / KEY_SCALE rounds to q + 1 or more), so it can raise neither the
+// key nor the antipode's (they have the same code): it is skipped before its code is
+// computed. Twin: sweep::cover::floor_cos.
+fn floor_of(key: u32) -> f32 {
+    return max(COS_10DEG, 1.0 - (f32(code_of(key)) + 1.0) / KEY_SCALE);
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (gid.x >= params.target_count / 2u) {
@@ -52,6 +61,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let old = target_keys[j];
     var best = old;
     var best_antipode = target_keys[j_antipode];
+    var floor_cos = floor_of(best);
     let tiles_end = word_at(tile_offsets, t + 1u);
     for (var k = word_at(tile_offsets, t); k < tiles_end; k = k + 1u) {
         let tile = textureLoad(tiles, texel(k), 0);
@@ -71,12 +81,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             for (var r = base + word_at(buckets, row + entry.x); r < end; r = r + 1u) {
                 let record = textureLoad(records, texel(r), 0);
                 let c = dot(bitcast<vec3<f32>>(record.xyz), direction);
-                if (c < COS_10DEG) {
+                if (c < floor_cos) {
                     continue;
                 }
                 let code = (65535u - u32(round(clamp((1.0 - c) * KEY_SCALE, 0.0, 65534.0)))) << 16u;
                 best = max(best, code | (record.w & 0xffffu));
                 best_antipode = max(best_antipode, code | (record.w >> 16u));
+                floor_cos = floor_of(best);
             }
         }
     }

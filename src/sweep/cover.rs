@@ -93,6 +93,16 @@ pub fn key_cos(key: u32) -> f32 {
     }
 }
 
+/// The least cos an axis needs to raise `key` (or its antipode's, which has the same
+/// code) — the gather's skip rule: below it an axis is farther than NEAR_DEG or
+/// 1 − cos > (q + 1) / KEY_SCALE, whose code rounds to q + 1 or more. As the shader
+/// computes it in f32 (cover_gather.wgsl, `floor_of`).
+pub fn floor_cos(key: u32) -> f32 {
+    let code = 65535 - (key >> 16);
+    let cos_near = super::coverage::coverage_cos()[2];
+    cos_near.max(1.0 - (code as f32 + 1.0) / key_scale())
+}
+
 /// Whether a key is within `cos_threshold`: its code is at most the threshold's.
 pub fn key_within(key: u32, threshold_code: u32) -> bool {
     key != 0 && 65535 - (key >> 16) <= threshold_code

@@ -37,10 +37,10 @@ impl CoverTables {
     /// negation's) into buckets by lookup pixel, then per pair of antipodal targets the
     /// lower one's tiles and their pixels walked, skipping tiles without an axis, until a
     /// tile's or a pixel's least code exceeds the key's; each axis x found keys the target
-    /// with x's seed pixel and the antipode (−x, at the same distance from it) with −x's.
-    /// A test checks that it equals `fold`.
+    /// with x's seed pixel and the antipode (−x, at the same distance from it) with −x's;
+    /// an axis below the key's [`floor_cos`] is skipped (it can raise neither). A test
+    /// checks that it equals `fold`.
     pub fn gather_fold(&self, evals: &[GpuEval], keys: &mut [u32]) {
-        let cos_near = crate::sweep::coverage::coverage_cos()[2];
         // Per bucket: (axis, its seed pixel, its negation's).
         let mut buckets: Vec<Vec<(Vec3, u32, u32)>> = vec![Vec::new(); (BUCKET_ROW - 1) as usize];
         for eval in evals.iter().filter(|e| e.speed_rad_s > 0.0) {
@@ -61,6 +61,7 @@ impl CoverTables {
             let (t, antipode) = (t as usize, antipode as usize);
             let direction = self.target(t as u32);
             let (mut best, mut best_antipode) = (keys[t], keys[antipode]);
+            let mut floor = floor_cos(best);
             for &[tile, least_code, first, end] in
                 &self.tiles[self.tile_offsets[t] as usize..self.tile_offsets[t + 1] as usize]
             {
@@ -76,9 +77,10 @@ impl CoverTables {
                     }
                     for &(x, seed, seed_opposite) in &buckets[pixel as usize] {
                         let c = x.dot(direction);
-                        if c >= cos_near {
+                        if c >= floor {
                             best = best.max(key(c, seed));
                             best_antipode = best_antipode.max(key(c, seed_opposite));
+                            floor = floor_cos(best);
                         }
                     }
                 }
