@@ -5,8 +5,8 @@
 // (−x is as far from it as x from t, and the axes come in pairs ±a). The target's tiles
 // (TILE_NSIDE pixels, by increasing least code) and in each its lookup pixels whose
 // neighbourhood list holds the target (by increasing least code) are walked, skipping
-// tiles that hold no axis, until a tile's or a pixel's least code exceeds the key's: no
-// axis there can beat it; an axis below the key's floor_of is skipped before its code is
+// tiles that hold no axis, until a tile's or a pixel's least code exceeds the key's (10°'s
+// without a key): no axis there can beat it; an axis below the key's floor_of is skipped before its code is
 // computed. The same keys as folding every axis into every target of its
 // neighbourhood list (CPU twin: sweep::cover::CoverTables::fold;
 // CoverTables::gather_fold mirrors this kernel).
@@ -32,9 +32,15 @@
 // cover_fill's records.
 @group(0) @binding(11) var records: texture_2d<u32>;
 
-// The distance code of a key; 65535 for no key, which no bound exceeds.
+// The distance code of a key; 65535 for no key.
 fn code_of(key: u32) -> u32 {
     return 65535u - (key >> 16u);
+}
+
+// The walk stops at a tile or pixel whose least code exceeds this: the key's code, and
+// without a key 10°'s (an axis farther than 10° keys nothing).
+fn bound_of(key: u32) -> u32 {
+    return min(code_of(key), CODE_10DEG);
 }
 
 // Below this cos an axis is farther than 10° or its code exceeds the key's by at least
@@ -65,7 +71,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let tiles_end = word_at(tile_offsets, t + 1u);
     for (var k = word_at(tile_offsets, t); k < tiles_end; k = k + 1u) {
         let tile = textureLoad(tiles, texel(k), 0);
-        if (tile.y > code_of(best)) {
+        if (tile.y > bound_of(best)) {
             break;
         }
         let first = row + tile.x * TILE_PIXELS;
@@ -74,7 +80,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         for (var e = tile.z; e < tile.w; e = e + 1u) {
             let entry = textureLoad(gather, texel(e), 0).xy;
-            if (entry.y > code_of(best)) {
+            if (entry.y > bound_of(best)) {
                 break;
             }
             let end = base + word_at(buckets, row + entry.x + 1u);

@@ -56,7 +56,9 @@ impl CoverTables {
         let empty = |tile: u32| {
             (tile * per_tile..(tile + 1) * per_tile).all(|p| buckets[p as usize].is_empty())
         };
-        let code = |key: u32| 65535 - (key >> 16);
+        // The walk's bound: the key's code, and without a key 10°'s.
+        let code_10deg = quantise(crate::sweep::coverage::coverage_cos()[2]);
+        let code = |key: u32| (65535 - (key >> 16)).min(code_10deg);
         for &[t, antipode] in &self.gather_targets {
             let (t, antipode) = (t as usize, antipode as usize);
             let direction = self.target(t as u32);
