@@ -6,9 +6,9 @@
 // (TILE_NSIDE pixels, by increasing least code) and in each its lookup pixels whose
 // neighbourhood list holds the target (by increasing least code) are walked, skipping
 // tiles that hold no axis, until a tile's or a pixel's least code exceeds the key's (10°'s
-// without a key): no axis there can beat it; an axis below the key's floor_of is skipped before its code is
-// computed. The same keys as folding every axis into every target of its
-// neighbourhood list (CPU twin: sweep::cover::CoverTables::fold;
+// without a key): no axis there can beat it; an axis below the key's floor_of is skipped
+// before its code is computed. The same keys as folding every axis into every target of
+// its neighbourhood list (CPU twin: sweep::cover::CoverTables::fold;
 // CoverTables::gather_fold mirrors this kernel).
 
 @group(0) @binding(0) var<uniform> params: Params;

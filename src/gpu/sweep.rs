@@ -1836,14 +1836,15 @@ impl LazyGaps {
             .filter(|&i| !self.known[i as usize])
             .collect();
         Self::flood(kernels, ctx, stage, &last, Reduction::Keys, metrics)?;
-        let targets = self.target_count;
-        for i in before.iter().chain(&last).copied() {
-            if !refined[i as usize] {
-                continue;
-            }
-            let i = i as usize;
-            let gap = |m: &GpuMetrics| convergence_metrics(m, targets)[2];
-            refinement[i].max_gap_change_deg = (gap(&metrics[i]) - gap(&self.before[i])).abs();
+        // Every refined setup's last change, now from measured gaps (the same as a
+        // decisive last level computed).
+        let gap = |m: &GpuMetrics| convergence_metrics(m, self.target_count)[2];
+        for (i, r) in refinement
+            .iter_mut()
+            .enumerate()
+            .filter(|(i, _)| refined[*i])
+        {
+            r.max_gap_change_deg = (gap(&metrics[i]) - gap(&self.before[i])).abs();
         }
         self.known.fill(true);
         self.before_known.fill(true);

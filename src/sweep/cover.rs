@@ -84,12 +84,17 @@ pub fn key(cos: f32, seed_pixel: u32) -> u32 {
     ((65535 - quantise(cos)) << 16) | seed_pixel
 }
 
+/// The distance code q of a key (65535 for no key; the shaders' `code_of`).
+pub fn key_code(key: u32) -> u32 {
+    65535 - (key >> 16)
+}
+
 /// The cos a key stands for (0 for no key).
 pub fn key_cos(key: u32) -> f32 {
     if key == 0 {
         0.0
     } else {
-        1.0 - (65535 - (key >> 16)) as f32 / key_scale()
+        1.0 - key_code(key) as f32 / key_scale()
     }
 }
 
@@ -98,14 +103,13 @@ pub fn key_cos(key: u32) -> f32 {
 /// 1 − cos > (q + 1) / KEY_SCALE, whose code rounds to q + 1 or more. As the shader
 /// computes it in f32 (cover_gather.wgsl, `floor_of`).
 pub fn floor_cos(key: u32) -> f32 {
-    let code = 65535 - (key >> 16);
     let cos_near = super::coverage::coverage_cos()[2];
-    cos_near.max(1.0 - (code as f32 + 1.0) / key_scale())
+    cos_near.max(1.0 - (key_code(key) as f32 + 1.0) / key_scale())
 }
 
 /// Whether a key is within `cos_threshold`: its code is at most the threshold's.
 pub fn key_within(key: u32, threshold_code: u32) -> bool {
-    key != 0 && 65535 - (key >> 16) <= threshold_code
+    key != 0 && key_code(key) <= threshold_code
 }
 
 /// WGSL constants of the metric stage.

@@ -56,9 +56,10 @@ impl CoverTables {
         let empty = |tile: u32| {
             (tile * per_tile..(tile + 1) * per_tile).all(|p| buckets[p as usize].is_empty())
         };
-        // The walk's bound: the key's code, and without a key 10°'s.
+        // The walk's bound (the shader's bound_of): the key's code, and without a key
+        // 10°'s.
         let code_10deg = quantise(crate::sweep::coverage::coverage_cos()[2]);
-        let code = |key: u32| (65535 - (key >> 16)).min(code_10deg);
+        let bound = |key: u32| key_code(key).min(code_10deg);
         for &[t, antipode] in &self.gather_targets {
             let (t, antipode) = (t as usize, antipode as usize);
             let direction = self.target(t as u32);
@@ -67,14 +68,14 @@ impl CoverTables {
             for &[tile, least_code, first, end] in
                 &self.tiles[self.tile_offsets[t] as usize..self.tile_offsets[t + 1] as usize]
             {
-                if least_code > code(best) {
+                if least_code > bound(best) {
                     break;
                 }
                 if empty(tile) {
                     continue;
                 }
                 for &[pixel, least_code] in &self.gather[first as usize..end as usize] {
-                    if least_code > code(best) {
+                    if least_code > bound(best) {
                         break;
                     }
                     for &(x, seed, seed_opposite) in &buckets[pixel as usize] {
