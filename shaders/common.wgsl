@@ -53,9 +53,9 @@ struct Params {
     fan_cos: f32,
     warm_start: u32,
     warm_write_start: u32,
+    gather_stride: u32,
     pad0: u32,
     pad1: u32,
-    pad2: u32,
 }
 
 // The metric stage's round (gap: the flooding round), target grid, and the setups of the
@@ -110,6 +110,16 @@ fn umod(n: u32, d: u32) -> u32 {
 // The texel of entry `index` of a table stored as a texture, TEXTURE_WIDTH entries per row.
 fn texel(index: u32) -> vec2<u32> {
     return vec2<u32>(index % TEXTURE_WIDTH, index / TEXTURE_WIDTH);
+}
+
+// The block of work of workgroup w of a dispatch of `groups`: (w · stride) mod groups,
+// or w for stride 0 (twin: kernel_types::group_stride, which says why). groups < 2^16
+// (a dispatch's dimension), so the product fits.
+fn spread_group(w: u32, groups: u32, stride: u32) -> u32 {
+    if (stride == 0u) {
+        return w;
+    }
+    return (w * stride) % groups;
 }
 
 // Word `index` of a table of one word per texel (r32uint).

@@ -9,7 +9,9 @@
 // without a key): no axis there can beat it; an axis below the key's floor_of is skipped
 // before its code is computed. The same keys as folding every axis into every target of
 // its neighbourhood list (CPU twin: sweep::cover::CoverTables::fold;
-// CoverTables::gather_fold mirrors this kernel).
+// CoverTables::gather_fold mirrors this kernel). Its workgroups, one per block of pairs
+// and setup, are spread over them (spread_group): the walks beside a band cost many times
+// the others, and llvmpipe gives each thread one contiguous run of workgroups.
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<uniform> cover: CoverParams;
@@ -52,13 +54,24 @@ fn floor_of(key: u32) -> f32 {
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    if (gid.x >= params.target_count / 2u) {
+fn main(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) groups: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    // Workgroup k (spread) gathers block k % blocks of the pairs for the chunk's setup
+    // k / blocks.
+    let blocks = (params.target_count / 2u + WORKGROUP_SIZE - 1u) / WORKGROUP_SIZE;
+    let k = spread_group(wid.x, groups.x, params.gather_stride);
+    let block = k % blocks;
+    let row_of_setup = k / blocks;
+    let pair_index = block * WORKGROUP_SIZE + lid;
+    if (pair_index >= params.target_count / 2u) {
         return;
     }
-    let pair = textureLoad(gather_targets, texel(gid.x), 0).xy;
+    let pair = textureLoad(gather_targets, texel(pair_index), 0).xy;
     let t = pair.x;
-    let setup_local = chunk_setups[gid.y];
+    let setup_local = chunk_setups[row_of_setup];
     let row = (setup_local - cover.first_setup) * BUCKET_ROW;
     let base = 2u * (max(setup_first[setup_local], params.eval_start) - params.eval_start);
     let j = setup_local * params.target_count + t;

@@ -21,7 +21,7 @@ use crate::sweep::cpu::batch::{LevelList, refinement_list};
 use crate::sweep::cover::{BUCKET_ROW, JUMP_STEPS};
 use crate::sweep::kernel_types::{
     GpuCoverParams, GpuEval, GpuMetrics, GpuParams, METRIC_WORDS, STATS_PER_SETUP, TEXTURE_WIDTH,
-    WORKGROUP_SIZE,
+    WORKGROUP_SIZE, group_stride,
 };
 
 // The textures of a batch stay within the 8192 rows every WebGPU device allows: a chunk's
@@ -57,6 +57,8 @@ pub struct SweepKernels {
     metrics: wgpu::ComputePipeline,
     /// Evaluations per dispatch on this device.
     pub chunk_evals: u32,
+    /// Workgroups a dispatch may have in one dimension on this device.
+    max_groups: u32,
 }
 
 /// Wall time a chunk of a batch should take: the interrupt is polled between chunks.
@@ -573,7 +575,7 @@ impl SweepKernels {
                 message: format!("solve_and_read takes at most one chunk, got {count} evaluations"),
             });
         }
-        let (_, params_buf) = one_chunk(ctx, p, count as u32);
+        let (_, params_buf) = one_chunk(ctx, p, count as u32, 0);
         let buffers = SolveBuffers::new(ctx, input, count);
         let solve = self.batch_solve_pipeline(ctx, input)?;
         let no_list = storage(ctx, "level_list", bytemuck::bytes_of(&0u32));
@@ -621,6 +623,7 @@ impl SweepKernels {
             pairs: build("pairs")?,
             metrics: build("metrics")?,
             chunk_evals: EVALS_PER_CHUNK.min(by_dispatch).min(by_binding),
+            max_groups: ctx.limits.max_compute_workgroups_per_dimension.min(65_535),
         })
     }
 
@@ -655,6 +658,11 @@ impl SweepKernels {
                 ),
             });
         }
+        check_gather_groups(
+            input.cover.gather_targets.len() as u32,
+            setups,
+            self.max_groups,
+        )?;
         let chunk = u64::from(self.chunk_evals).min(total_evals.max(1));
         let buffers = SolveBuffers::new(ctx, input, chunk);
         let stage = self.stage(ctx, input, &buffers, setups, chunk);
@@ -1471,6 +1479,10 @@ impl SweepKernels {
         let whole = GpuParams {
             part_start: 0,
             part_count: params.eval_count,
+            gather_stride: group_stride(gather_groups(
+                stage.target_pairs,
+                setups.setups.len() as u64,
+            ) as u32),
             ..*params
         };
         ctx.queue
@@ -1551,8 +1563,8 @@ impl SweepKernels {
             (
                 &self.cover_gather,
                 &binds.cover_gather,
-                stage.target_pairs.div_ceil(WORKGROUP_SIZE),
-                setups.setups.len() as u32,
+                gather_groups(stage.target_pairs, setups.setups.len() as u64) as u32,
+                1,
             ),
         ] {
             let mut pass = encoder.begin_compute_pass(&Default::default());
@@ -1587,10 +1599,11 @@ impl SweepKernels {
             .write_buffer(&buffers.evals, 0, bytemuck::cast_slice(evals));
         let stage = self.stage(ctx, input, &buffers, setups, count);
         let solve = self.batch_solve_pipeline(ctx, input)?;
-        let (params, params_buf) = one_chunk(ctx, p, count as u32);
         let span = ChunkSetups {
             setups: (0..setups as u32).collect(),
         };
+        let groups = check_gather_groups(stage.target_pairs, setups, self.max_groups)?;
+        let (params, params_buf) = one_chunk(ctx, p, count as u32, group_stride(groups));
         ctx.queue.write_buffer(
             &stage.chunk_params,
             0,
@@ -1852,15 +1865,44 @@ impl LazyGaps {
     }
 }
 
+/// cover_gather's workgroups for `setups` setups of a chunk: a block of WORKGROUP_SIZE
+/// pairs of targets per setup, in one row that `gather_stride` spreads over them
+/// ([`group_stride`]).
+fn gather_groups(target_pairs: u32, setups: u64) -> u64 {
+    u64::from(target_pairs.div_ceil(WORKGROUP_SIZE)) * setups
+}
+
+/// Whether a chunk of `setups` setups can be gathered in one dispatch on this device. The
+/// batch budgets keep it so (at most TARGET_BUDGET_BYTES / TARGET_BYTES targets per
+/// batch, a block per 64 pairs: about 22 000 workgroups).
+fn check_gather_groups(target_pairs: u32, setups: u64, max_groups: u32) -> Result<u32, GpuError> {
+    let groups = gather_groups(target_pairs, setups);
+    u32::try_from(groups)
+        .ok()
+        .filter(|&g| g <= max_groups)
+        .ok_or_else(|| GpuError::TooLarge {
+            message: format!(
+                "a batch of {setups} setups needs {groups} workgroups for the metric stage, the device dispatches {max_groups}"
+            ),
+        })
+}
+
 /// The parameters of a batch run as one chunk and one part of `count` evaluations, cold
-/// (no warm store), and their uniform buffer.
-fn one_chunk(ctx: &GpuContext, p: GpuParams, count: u32) -> (GpuParams, wgpu::Buffer) {
+/// (no warm store), with cover_gather's spread `gather_stride` ([`gather_groups`]), and
+/// their uniform buffer.
+fn one_chunk(
+    ctx: &GpuContext,
+    p: GpuParams,
+    count: u32,
+    gather_stride: u32,
+) -> (GpuParams, wgpu::Buffer) {
     let params = GpuParams {
         eval_start: 0,
         eval_count: count,
         part_start: 0,
         part_count: count,
         warm_start: 0,
+        gather_stride,
         ..p
     };
     let buffer = ctx

@@ -319,10 +319,35 @@ pub struct GpuParams {
     /// eval_start + local` (a refinement pass's store holds its parents' ω first, read
     /// at entry `parent`).
     pub warm_write_start: u32,
+    /// The spread of cover_gather's workgroups over its (block of targets, setup) pairs
+    /// ([`group_stride`] of their count).
+    pub gather_stride: u32,
     /// Padding.
-    pub pad: [u32; 3],
+    pub pad: [u32; 2],
 }
 const _: () = assert!(std::mem::size_of::<GpuParams>() == 144);
+
+/// The stride that spreads a dispatch's `groups` workgroups over its blocks of work:
+/// workgroup w does block (w · stride) mod groups (`spread_group` in common.wgsl), the
+/// stride coprime with `groups` and near 0.618 of it (Fibonacci hashing), so that every
+/// run of consecutive workgroups does blocks from all over the dispatch. llvmpipe gives
+/// each of its threads one contiguous run of a dispatch's workgroups (Mesa's
+/// lp_cs_tpool); without the spread the thread whose run holds the costlier blocks (the
+/// targets beside a band, a setup that reaches more) sets the dispatch's time while the
+/// others wait. 0 (no spread) for fewer than three.
+pub fn group_stride(groups: u32) -> u32 {
+    fn gcd(a: u32, b: u32) -> u32 {
+        if b == 0 { a } else { gcd(b, a % b) }
+    }
+    if groups < 3 {
+        return 0;
+    }
+    let mut stride = ((f64::from(groups) * 0.618_034).round() as u32) | 1;
+    while gcd(stride, groups) != 1 {
+        stride += 2;
+    }
+    stride % groups
+}
 
 /// The metric stage's uniform (16 bytes): the cover pass (0: best cos, 1: its axis) or the
 /// gap flooding round, and the target grid's nside. Keep in sync with `struct
@@ -508,4 +533,55 @@ pub fn gpu_setup_data(
         .map(|r| r.max_speed_mm_s as f32)
         .collect();
     (setup, samples, max_speeds)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::group_stride;
+
+    /// The spread is a permutation of the workgroups, and every run of consecutive
+    /// workgroups (what llvmpipe gives one thread) draws its blocks from all over the
+    /// dispatch: with the blocks' cost rising steadily across the dispatch (as the
+    /// gather's do from one setup to the next, or towards a band), each of T equal runs
+    /// costs within 7 % of the mean (two runs from 256 workgroups, up to 16 from 1024),
+    /// where unspread the first and last of two runs differ threefold.
+    #[test]
+    fn spread_workgroups_are_a_permutation_that_balances_every_run() {
+        for groups in (1..400).chain([1023, 1024, 4096, 16_368, 21_792, 65_535]) {
+            let stride = group_stride(groups);
+            let block = |w: u32| {
+                if stride == 0 {
+                    w
+                } else {
+                    ((u64::from(w) * u64::from(stride)) % u64::from(groups)) as u32
+                }
+            };
+            let mut seen = vec![false; groups as usize];
+            for w in 0..groups {
+                let b = block(w) as usize;
+                assert!(!seen[b], "{groups} workgroups: block {b} twice");
+                seen[b] = true;
+            }
+            // In WGSL the product w · stride must fit 32 bits.
+            assert!(u64::from(groups) * u64::from(stride) < 1 << 32);
+            let threads: &[u32] = match groups {
+                0..256 => &[],
+                256..1024 => &[2],
+                _ => &[2, 4, 16],
+            };
+            for &threads in threads {
+                let run = groups / threads;
+                let costs: Vec<f64> = (0..threads)
+                    .map(|t| (t * run..(t + 1) * run).map(|w| f64::from(block(w))).sum())
+                    .collect();
+                let mean = costs.iter().sum::<f64>() / f64::from(threads);
+                for cost in &costs {
+                    assert!(
+                        (cost / mean - 1.0).abs() < 0.07,
+                        "{groups} workgroups on {threads} threads: runs cost {costs:?}"
+                    );
+                }
+            }
+        }
+    }
 }
