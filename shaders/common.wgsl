@@ -113,8 +113,9 @@ fn texel(index: u32) -> vec2<u32> {
 }
 
 // The block of work of workgroup w of a dispatch of `groups`: (w · stride) mod groups,
-// or w for stride 0 (twin: kernel_types::group_stride, which says why). groups < 2^16
-// (a dispatch's dimension), so the product fits.
+// or w for stride 0 (twin: kernel_types::spread_group; kernel_types::group_stride picks
+// the stride and says why). groups < 2^16 (a dispatch's dimension), so the product
+// fits.
 fn spread_group(w: u32, groups: u32, stride: u32) -> u32 {
     if (stride == 0u) {
         return w;

@@ -349,6 +349,17 @@ pub fn group_stride(groups: u32) -> u32 {
     stride % groups
 }
 
+/// The block of work of workgroup `w` of a dispatch of `groups` spread by `stride`
+/// ([`group_stride`]): (w · stride) mod groups, or w for stride 0. Twin of
+/// `spread_group` in common.wgsl.
+pub fn spread_group(w: u32, groups: u32, stride: u32) -> u32 {
+    if stride == 0 {
+        w
+    } else {
+        ((u64::from(w) * u64::from(stride)) % u64::from(groups)) as u32
+    }
+}
+
 /// The metric stage's uniform (16 bytes): the cover pass (0: best cos, 1: its axis) or the
 /// gap flooding round, and the target grid's nside. Keep in sync with `struct
 /// CoverParams` in shaders/common.wgsl.
@@ -537,7 +548,7 @@ pub fn gpu_setup_data(
 
 #[cfg(test)]
 mod tests {
-    use super::group_stride;
+    use super::{group_stride, spread_group};
 
     /// The spread is a permutation of the workgroups, and every run of consecutive
     /// workgroups (what llvmpipe gives one thread) draws its blocks from all over the
@@ -549,13 +560,7 @@ mod tests {
     fn spread_workgroups_are_a_permutation_that_balances_every_run() {
         for groups in (1..400).chain([1023, 1024, 4096, 16_368, 21_792, 65_535]) {
             let stride = group_stride(groups);
-            let block = |w: u32| {
-                if stride == 0 {
-                    w
-                } else {
-                    ((u64::from(w) * u64::from(stride)) % u64::from(groups)) as u32
-                }
-            };
+            let block = |w: u32| spread_group(w, groups, stride);
             let mut seen = vec![false; groups as usize];
             for w in 0..groups {
                 let b = block(w) as usize;
