@@ -54,8 +54,12 @@ struct Params {
     warm_start: u32,
     warm_write_start: u32,
     gather_stride: u32,
+    gather_lane_bits: u32,
+    gather_window: u32,
+    gather_step_limit: u32,
     pad0: u32,
     pad1: u32,
+    pad2: u32,
 }
 
 // The metric stage's round (gap: the flooding round), target grid, and the setups of the

@@ -750,34 +750,102 @@ fn the_gpu_cover_stage_gives_the_keys_of_the_cpu_fold() {
             });
         }
     }
-    let gpu_keys = kernels.cover_keys(&ctx, &input, &evals).unwrap();
     let targets = tables.target_count();
-    assert_eq!(gpu_keys.len(), 3 * targets);
     let mut cpu_keys = vec![0u32; 3 * targets];
     for (setup, keys) in cpu_keys.chunks_mut(targets).enumerate() {
         let chunk = &evals[setup * per_setup as usize..(setup + 1) * per_setup as usize];
         tables.fold(chunk, keys);
     }
     let code = |key: u32| 65535 - i64::from(key >> 16);
-    for setup in 0..3 {
-        let range = setup * targets..(setup + 1) * targets;
-        let mut rounded = 0;
-        for j in range.clone() {
-            let (g, c) = (gpu_keys[j], cpu_keys[j]);
-            assert_eq!(g == 0, c == 0, "setup {setup}, target {}", j - range.start);
-            if g != c {
-                assert!(
-                    (code(g) - code(c)).abs() <= 1,
-                    "setup {setup}, target {}: {g:#x} vs {c:#x}",
+    // Gathered as level 0 gathers and as a refinement level does (GatherSplit).
+    for crowded in [true, false] {
+        let gpu_keys = kernels.cover_keys(&ctx, &input, &evals, crowded).unwrap();
+        assert_eq!(gpu_keys.len(), 3 * targets);
+        for setup in 0..3 {
+            let range = setup * targets..(setup + 1) * targets;
+            let mut rounded = 0;
+            for j in range.clone() {
+                let (g, c) = (gpu_keys[j], cpu_keys[j]);
+                let what = format!(
+                    "crowded {crowded}, setup {setup}, target {}",
                     j - range.start
                 );
-                rounded += 1;
+                assert_eq!(g == 0, c == 0, "{what}");
+                if g != c {
+                    assert!((code(g) - code(c)).abs() <= 1, "{what}: {g:#x} vs {c:#x}");
+                    rounded += 1;
+                }
+            }
+            assert!(
+                rounded * 100 <= targets,
+                "setup {setup}: {rounded} keys rounded apart"
+            );
+            assert!(cpu_keys[range].iter().any(|&k| k != 0));
+        }
+    }
+}
+
+/// The same on axes crowded far past a walk's loop budget on lavapipe (llvmpipe stops a
+/// SIMD vector's loops after 65 535 iterations in all, silently): each setup's axes in
+/// caps of 0.01° (the second setup's in two caps 6° apart), so that one lookup pixel
+/// holds thousands of records and the targets up to 10° away must still find them.
+/// Gathered as level 0 gathers, 2^16 axes a setup take one window of eight lanes a pair
+/// and 2^18 several; gathered as a refinement level gathers, 2^14 take one lane a pair,
+/// overflow its step limit, and are gathered again.
+#[test]
+fn the_gpu_cover_stage_gives_the_keys_of_the_cpu_fold_on_crowded_pixels() {
+    let Some((ctx, kernels)) = gpu() else { return };
+    let mut rng = SplitMix64::new(32);
+    let tables = std::sync::Arc::new(ringsweep::sweep::cover::CoverTables::new(16));
+    let targets = tables.target_count();
+    let code = |key: u32| 65535 - i64::from(key >> 16);
+    for (per_setup, crowded) in [(1u32 << 16, true), (1 << 18, true), (1 << 14, false)] {
+        let layouts = vec![random_layout(&mut rng); 2];
+        let mut input = input_for(&layouts, MODEL_DISSIPATION, per_setup);
+        input.params.target_count = targets as u32;
+        input.cover = tables.clone();
+        let nside = input.params.nside;
+        let mut evals = Vec::new();
+        for setup in 0..2 {
+            let centre = rng.unit_vector();
+            let aside = rng.unit_vector().cross(centre).normalize();
+            for k in 0..per_setup {
+                let at = if setup == 1 && k % 2 == 1 {
+                    (centre + 0.105 * aside).normalize()
+                } else {
+                    centre
+                };
+                let axis = (at + 0.0002 * rng.unit_vector())
+                    .normalize()
+                    .as_vec3()
+                    .to_array();
+                evals.push(ringsweep::sweep::kernel_types::GpuEval::reached(
+                    axis, 1.0, 1.0, false, nside,
+                ));
             }
         }
-        assert!(
-            rounded * 100 <= targets,
-            "setup {setup}: {rounded} keys rounded apart"
-        );
-        assert!(cpu_keys[range].iter().any(|&k| k != 0));
+        let regathers = kernels.regathers();
+        let gpu_keys = kernels.cover_keys(&ctx, &input, &evals, crowded).unwrap();
+        if !crowded {
+            assert!(
+                kernels.regathers() > regathers,
+                "no walk overflowed its step limit"
+            );
+        }
+        let mut cpu_keys = vec![0u32; 2 * targets];
+        for (setup, keys) in cpu_keys.chunks_mut(targets).enumerate() {
+            let chunk = &evals[setup * per_setup as usize..(setup + 1) * per_setup as usize];
+            tables.fold(chunk, keys);
+        }
+        let mut keyed = 0;
+        for j in 0..2 * targets {
+            let (g, c) = (gpu_keys[j], cpu_keys[j]);
+            let what = format!("{per_setup} per setup, target {j}: {g:#x} vs {c:#x}");
+            assert_eq!(g == 0, c == 0, "{what}");
+            assert!((code(g) - code(c)).abs() <= 1, "{what}");
+            keyed += usize::from(c != 0);
+        }
+        eprintln!("{per_setup} axes per setup: {keyed} targets keyed, as the fold keys them");
+        assert!(keyed > 100, "{keyed}");
     }
 }

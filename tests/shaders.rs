@@ -67,6 +67,55 @@ fn every_shader_validates_as_assembled() {
     assert_eq!(validated, KERNELS.len(), "every kernel must have its file");
 }
 
+/// Runs `source` — binding 0 `input` (read), binding 1 an output of as many words — with
+/// `invocations` invocations in workgroups of 64, and reads back the output.
+fn run_words_kernel(
+    ctx: &ringsweep::gpu::GpuContext,
+    source: &str,
+    input: &[u32],
+    invocations: usize,
+) -> Vec<u32> {
+    let pipeline = ctx.compute_pipeline("test kernel", source).unwrap();
+    let input = ctx
+        .device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("input"),
+            contents: bytemuck::cast_slice(input),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+    let out = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("out"),
+        size: input.size().max(4),
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
+    let group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: None,
+        layout: &pipeline.get_bind_group_layout(0),
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: input.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: out.as_entire_binding(),
+            },
+        ],
+    });
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    {
+        let mut pass = encoder.begin_compute_pass(&Default::default());
+        pass.set_pipeline(&pipeline);
+        pass.set_bind_group(0, &group, &[]);
+        pass.dispatch_workgroups((invocations as u32).div_ceil(64), 1, 1);
+    }
+    ctx.queue.submit([encoder.finish()]);
+    ringsweep::gpu::sweep::read_back(ctx, &[&out])
+        .unwrap()
+        .remove(0)
+}
+
 /// The kernel that runs common.wgsl's udiv and umod over (n, d) pairs.
 const DIVIDE_KERNEL: &str = "
 @group(0) @binding(0) var<storage, read> pairs: array<vec2<u32>>;
@@ -129,45 +178,7 @@ fn udiv_and_umod_divide_exactly_on_the_gpu() {
     };
     let cases = division_cases();
     let source = assemble_source(DIVIDE_KERNEL, Specialisation::NONE);
-    let pipeline = ctx.compute_pipeline("divide", &source).unwrap();
-    let pairs = ctx
-        .device
-        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("pairs"),
-            contents: bytemuck::cast_slice(&cases),
-            usage: wgpu::BufferUsages::STORAGE,
-        });
-    let out = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("out"),
-        size: (cases.len() * 8) as u64,
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-        mapped_at_creation: false,
-    });
-    let group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: None,
-        layout: &pipeline.get_bind_group_layout(0),
-        entries: &[
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: pairs.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: out.as_entire_binding(),
-            },
-        ],
-    });
-    let mut encoder = ctx.device.create_command_encoder(&Default::default());
-    {
-        let mut pass = encoder.begin_compute_pass(&Default::default());
-        pass.set_pipeline(&pipeline);
-        pass.set_bind_group(0, &group, &[]);
-        pass.dispatch_workgroups((cases.len() as u32).div_ceil(64), 1, 1);
-    }
-    ctx.queue.submit([encoder.finish()]);
-    let words = ringsweep::gpu::sweep::read_back(&ctx, &[&out])
-        .unwrap()
-        .remove(0);
+    let words = run_words_kernel(&ctx, &source, bytemuck::cast_slice(&cases), cases.len());
     let mut wrong = Vec::new();
     for (k, &[n, d]) in cases.iter().enumerate() {
         let got = [words[2 * k], words[2 * k + 1]];
@@ -184,4 +195,63 @@ fn udiv_and_umod_divide_exactly_on_the_gpu() {
         &wrong[..wrong.len().min(5)]
     );
     eprintln!("{} divisions exact on {}", cases.len(), ctx.describe());
+}
+
+/// A kernel in which invocation i runs a loop of counts[i] iterations, nested in an
+/// outer loop of three (llvmpipe counts every loop's iterations against one budget).
+const LOOP_KERNEL: &str = "
+@group(0) @binding(0) var<storage, read> counts: array<u32>;
+@group(0) @binding(1) var<storage, read_write> out: array<u32>;
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let n = counts[gid.x];
+    var done = 0u;
+    for (var round = 0u; round < 3u; round = round + 1u) {
+        for (var i = 0u; i < n / 3u; i = i + 1u) {
+            done = done + 1u;
+        }
+    }
+    out[gid.x] = done;
+}
+";
+
+/// The loop budget the gather keeps to (`sweep::cover::LOOP_BUDGET`, for llvmpipe, which
+/// ends every loop of a SIMD vector once it has run 65 535 iterations in all) runs in
+/// full on this adapter, in every lane of a vector; and on llvmpipe a longer loop is
+/// indeed cut short, which is what the budget is for.
+#[test]
+fn the_gathers_loop_budget_runs_in_full() {
+    use ringsweep::sweep::cover::{LOOP_BUDGET, VECTOR_LANES};
+    let Some(ringsweep::engine::Backend::Gpu { ctx, .. }) = common::gpu_backend() else {
+        return;
+    };
+    let budget = LOOP_BUDGET as u32 / 3 * 3;
+    // Lanes 0..8 at the budget; lanes 8..16 at 120 000.
+    let counts: Vec<u32> = (0..64u32)
+        .map(|i| match i {
+            0..8 => budget,
+            8..16 => 120_000,
+            _ => 0,
+        })
+        .collect();
+    let done = run_words_kernel(&ctx, LOOP_KERNEL, &counts, counts.len());
+    assert_eq!(
+        &done[..VECTOR_LANES as usize],
+        &vec![budget; VECTOR_LANES as usize][..],
+        "loops of the budget cut short on {}",
+        ctx.describe()
+    );
+    eprintln!(
+        "on {}: loops of {budget} iterations run in full; of 120000: {}",
+        ctx.describe(),
+        done[8]
+    );
+    if ctx.describe().contains("llvmpipe") {
+        assert!(
+            done[8] < 120_000,
+            "llvmpipe ran 120000 loop iterations: {}",
+            done[8]
+        );
+    }
 }

@@ -12,6 +12,7 @@ use wgpu::util::DeviceExt;
 use super::context::{GpuContext, GpuError};
 use super::shaders::{Specialisation, assemble};
 use crate::sweep::config::MAX_COVERAGE_NSIDE;
+use crate::sweep::cover::GatherSplit;
 use crate::sweep::coverage::{
     BatchInput, BatchOutput, CALM_LEVELS, EVALS_PER_CHUNK, LIST_BUDGET_BYTES, LIST_ENTRY_BYTES,
     MAP_BUDGET_BYTES, MAP_BYTES_PER_PIXEL, Refinement, TARGET_BUDGET_BYTES, convergence_metrics,
@@ -59,6 +60,8 @@ pub struct SweepKernels {
     pub chunk_evals: u32,
     /// Workgroups a dispatch may have in one dimension on this device.
     max_groups: u32,
+    /// [`regathers`](Self::regathers).
+    regathers: std::sync::atomic::AtomicU64,
 }
 
 /// Wall time a chunk of a batch should take: the interrupt is polled between chunks.
@@ -547,13 +550,7 @@ impl SweepKernels {
                 pass.set_bind_group(0, group, &[]);
                 pass.dispatch_workgroups(*groups, 1, 1);
             }
-            ctx.queue.submit([encoder.finish()]);
-            ctx.device
-                .poll(wgpu::PollType::wait_indefinitely())
-                .map(|_| ())
-                .map_err(|e| GpuError::Readback {
-                    message: e.to_string(),
-                })
+            submit_and_wait(ctx, encoder)
         };
         run(&binds[..1])?;
         let started = std::time::Instant::now();
@@ -575,7 +572,7 @@ impl SweepKernels {
                 message: format!("solve_and_read takes at most one chunk, got {count} evaluations"),
             });
         }
-        let (_, params_buf) = one_chunk(ctx, p, count as u32, 0);
+        let (_, params_buf) = one_chunk(ctx, p, count as u32, &GatherShape::NONE);
         let buffers = SolveBuffers::new(ctx, input, count);
         let solve = self.batch_solve_pipeline(ctx, input)?;
         let no_list = storage(ctx, "level_list", bytemuck::bytes_of(&0u32));
@@ -624,6 +621,7 @@ impl SweepKernels {
             metrics: build("metrics")?,
             chunk_evals: EVALS_PER_CHUNK.min(by_dispatch).min(by_binding),
             max_groups: ctx.limits.max_compute_workgroups_per_dimension.min(65_535),
+            regathers: Default::default(),
         })
     }
 
@@ -738,6 +736,7 @@ impl SweepKernels {
             };
             let span = ChunkSetups {
                 setups: ((start / n) as u32..=((start + count - 1) / n) as u32).collect(),
+                most_evals: n.min(count),
             };
             if !self.dispatch_chunk(
                 ctx,
@@ -964,14 +963,21 @@ impl SweepKernels {
                         warm_write_start: parent_count as u32,
                         ..p
                     };
-                    // The entries are setup by setup: their distinct setups, ascending.
-                    let mut setups: Vec<u32> = entries
+                    // The entries are setup by setup: their distinct setups, ascending, and
+                    // the longest run of one.
+                    let of_entries: Vec<u32> = entries
                         [2 * start as usize..2 * (start + count) as usize]
                         .chunks_exact(2)
                         .map(|entry| entry[0])
                         .collect();
+                    let most_evals = of_entries
+                        .chunk_by(|a, b| a == b)
+                        .map(|run| run.len() as u64)
+                        .max()
+                        .unwrap_or(0);
+                    let mut setups = of_entries;
                     setups.dedup();
-                    let span = ChunkSetups { setups };
+                    let span = ChunkSetups { setups, most_evals };
                     if !self.dispatch_chunk(
                         ctx,
                         &solve,
@@ -1278,6 +1284,15 @@ impl SweepKernels {
                 bytemuck::cast_slice(&cover.gather_targets),
             ),
             target_pairs: cover.gather_targets.len() as u32,
+            walk_steps: cover.walk_steps,
+            gather_overflow: ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("gather_overflow"),
+                size: 4,
+                usage: wgpu::BufferUsages::STORAGE
+                    | wgpu::BufferUsages::COPY_SRC
+                    | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
             buckets,
             buckets_copy: texture(ctx, "buckets_copy", uint, bucket_words, copied),
             evals: buffers.evals.clone(),
@@ -1368,7 +1383,7 @@ impl SweepKernels {
                     &view(&stage.records),
                 ],
             ),
-            cover_gather: bind_with_textures(
+            cover_gather: bind_with_textures_then(
                 ctx,
                 &self.cover_gather,
                 &[
@@ -1387,6 +1402,7 @@ impl SweepKernels {
                     &view(&stage.gather),
                     &view(&stage.records),
                 ],
+                &[&stage.gather_overflow],
             ),
             pairs: bind_with_textures(
                 ctx,
@@ -1431,15 +1447,7 @@ impl SweepKernels {
             pass.set_bind_group(0, group, &[]);
             pass.dispatch_workgroups(x, 1, 1);
         };
-        let submit = |encoder: wgpu::CommandEncoder| {
-            ctx.queue.submit([encoder.finish()]);
-            ctx.device
-                .poll(wgpu::PollType::wait_indefinitely())
-                .map(|_| ())
-                .map_err(|e| GpuError::Readback {
-                    message: e.to_string(),
-                })
-        };
+        let submit = |encoder: wgpu::CommandEncoder| submit_and_wait(ctx, encoder);
         ctx.queue.write_buffer(
             &stage.chunk_params,
             0,
@@ -1476,20 +1484,26 @@ impl SweepKernels {
                 return Ok(false);
             }
         }
+        let shape = GatherShape::new(stage, setups, level0, self.max_groups)?;
         let whole = GpuParams {
             part_start: 0,
             part_count: params.eval_count,
-            gather_stride: group_stride(gather_groups(
-                stage.target_pairs,
-                setups.setups.len() as u64,
-            ) as u32),
+            gather_stride: shape.stride,
+            gather_lane_bits: shape.split.lane_bits,
+            gather_window: shape.split.window_records,
+            gather_step_limit: shape.split.step_limit,
             ..*params
         };
         ctx.queue
             .write_buffer(params_buf, 0, bytemuck::bytes_of(&whole));
         let groups = params.eval_count.div_ceil(WORKGROUP_SIZE);
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        self.encode_cover_chunk(&mut encoder, (binds, stage), setups, params.eval_count);
+        self.encode_cover_chunk(
+            &mut encoder,
+            (binds, stage),
+            (setups, &shape),
+            params.eval_count,
+        );
         if level0 {
             let blocks = params
                 .eval_count
@@ -1505,6 +1519,7 @@ impl SweepKernels {
             run(&mut encoder, &self.refine, &binds.refine, groups);
         }
         submit(encoder)?;
+        self.gather_again_if_overflowed(ctx, (binds, stage), (params_buf, &whole), setups, &shape)?;
         Ok(true)
     }
 
@@ -1515,7 +1530,7 @@ impl SweepKernels {
         &self,
         encoder: &mut wgpu::CommandEncoder,
         (binds, stage): (&LevelBinds, &Stage),
-        setups: &ChunkSetups,
+        (setups, shape): (&ChunkSetups, &GatherShape),
         eval_count: u32,
     ) {
         copy_rows(
@@ -1553,36 +1568,83 @@ impl SweepKernels {
             &stage.buckets_copy,
             u64::from(setups.span()) * u64::from(BUCKET_ROW),
         );
-        for (pipeline, group, x, y) in [
-            (
-                &self.cover_fill,
-                &binds.cover_fill,
-                eval_count.div_ceil(WORKGROUP_SIZE),
-                1,
-            ),
-            (
-                &self.cover_gather,
-                &binds.cover_gather,
-                gather_groups(stage.target_pairs, setups.setups.len() as u64) as u32,
-                1,
-            ),
-        ] {
+        {
             let mut pass = encoder.begin_compute_pass(&Default::default());
-            pass.set_pipeline(pipeline);
-            pass.set_bind_group(0, group, &[]);
-            pass.dispatch_workgroups(x, y, 1);
+            pass.set_pipeline(&self.cover_fill);
+            pass.set_bind_group(0, &binds.cover_fill, &[]);
+            pass.dispatch_workgroups(eval_count.div_ceil(WORKGROUP_SIZE), 1, 1);
         }
+        self.encode_gather(encoder, (binds, stage), shape);
+    }
+
+    /// The gather of a chunk into its targets' keys: a row of workgroups per window, with
+    /// the overflow flag cleared first where the split has a step limit.
+    fn encode_gather(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        (binds, stage): (&LevelBinds, &Stage),
+        shape: &GatherShape,
+    ) {
+        if shape.split.step_limit != 0 {
+            encoder.clear_buffer(&stage.gather_overflow, 0, None);
+        }
+        let mut pass = encoder.begin_compute_pass(&Default::default());
+        pass.set_pipeline(&self.cover_gather);
+        pass.set_bind_group(0, &binds.cover_gather, &[]);
+        pass.dispatch_workgroups(shape.groups, shape.split.windows, 1);
+    }
+
+    /// After a chunk's gather with a step limit has run: if a walk overflowed it (its
+    /// vector might have reached llvmpipe's loop budget, and its key might be short), the
+    /// chunk is gathered again with a safe split, over the same records (keys are maxima,
+    /// so they end exact). `params` are the chunk's.
+    fn gather_again_if_overflowed(
+        &self,
+        ctx: &GpuContext,
+        (binds, stage): (&LevelBinds, &Stage),
+        (params_buf, params): (&wgpu::Buffer, &GpuParams),
+        setups: &ChunkSetups,
+        shape: &GatherShape,
+    ) -> Result<(), GpuError> {
+        if shape.split.step_limit == 0 || read_back(ctx, &[&stage.gather_overflow])?[0][0] == 0 {
+            return Ok(());
+        }
+        let safe = GatherShape::safe(stage, setups, self.max_groups)?;
+        ctx.queue.write_buffer(
+            params_buf,
+            0,
+            bytemuck::bytes_of(&GpuParams {
+                gather_stride: safe.stride,
+                gather_lane_bits: safe.split.lane_bits,
+                gather_window: safe.split.window_records,
+                gather_step_limit: 0,
+                ..*params
+            }),
+        );
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        self.encode_gather(&mut encoder, (binds, stage), &safe);
+        submit_and_wait(ctx, encoder)?;
+        self.regathers.fetch_add(1, Ordering::Relaxed);
+        Ok(())
+    }
+
+    /// Chunks gathered again after a walk overflowed its step limit
+    /// ([`GatherSplit`]), since these kernels were built.
+    pub fn regathers(&self) -> u64 {
+        self.regathers.load(Ordering::Relaxed)
     }
 
     /// Runs only the cover kernels on `evals` — given, not solved: setup-major,
     /// `setup_stride` per setup of `input`, at most one chunk — and reads back every
-    /// target's key (setup-major). For agreement tests with the CPU twin's
-    /// `CoverTables::fold`.
+    /// target's key (setup-major), gathered as level 0 gathers (`crowded`) or as a
+    /// refinement level does ([`GatherSplit::for_records`]). For agreement tests with the
+    /// CPU twin's `CoverTables::fold`.
     pub fn cover_keys(
         &self,
         ctx: &GpuContext,
         input: &BatchInput,
         evals: &[GpuEval],
+        crowded: bool,
     ) -> Result<Vec<u32>, GpuError> {
         let p = with_stride(input.params);
         let setups = input.setups.len() as u64;
@@ -1601,9 +1663,11 @@ impl SweepKernels {
         let solve = self.batch_solve_pipeline(ctx, input)?;
         let span = ChunkSetups {
             setups: (0..setups as u32).collect(),
+            most_evals: u64::from(p.setup_stride),
         };
-        let groups = check_gather_groups(stage.target_pairs, setups, self.max_groups)?;
-        let (params, params_buf) = one_chunk(ctx, p, count as u32, group_stride(groups));
+        check_gather_groups(stage.target_pairs, setups, self.max_groups)?;
+        let shape = GatherShape::new(&stage, &span, crowded, self.max_groups)?;
+        let (params, params_buf) = one_chunk(ctx, p, count as u32, &shape);
         ctx.queue.write_buffer(
             &stage.chunk_params,
             0,
@@ -1642,8 +1706,20 @@ impl SweepKernels {
             },
         );
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        self.encode_cover_chunk(&mut encoder, (&binds, &stage), &span, params.eval_count);
-        ctx.queue.submit([encoder.finish()]);
+        self.encode_cover_chunk(
+            &mut encoder,
+            (&binds, &stage),
+            (&span, &shape),
+            params.eval_count,
+        );
+        submit_and_wait(ctx, encoder)?;
+        self.gather_again_if_overflowed(
+            ctx,
+            (&binds, &stage),
+            (&params_buf, &params),
+            &span,
+            &shape,
+        )?;
         let mut keys = read_back(ctx, &[&stage.keys])?.pop().unwrap_or_default();
         keys.truncate(stage.target_words as usize);
         Ok(keys)
@@ -1865,18 +1941,89 @@ impl LazyGaps {
     }
 }
 
-/// cover_gather's workgroups for `setups` setups of a chunk: a block of WORKGROUP_SIZE
-/// pairs of targets per setup, in one row that `gather_stride` spreads over them
-/// ([`group_stride`]).
-fn gather_groups(target_pairs: u32, setups: u64) -> u64 {
-    u64::from(target_pairs.div_ceil(WORKGROUP_SIZE)) * setups
+/// cover_gather's workgroups for `setups` setups of a chunk, per window: a block of
+/// WORKGROUP_SIZE >> lane_bits pairs of targets per setup, in one row that
+/// `gather_stride` spreads over them ([`group_stride`]).
+fn gather_groups(target_pairs: u32, setups: u64, lane_bits: u32) -> u64 {
+    u64::from(target_pairs.div_ceil(WORKGROUP_SIZE >> lane_bits)) * setups
+}
+
+/// How cover_gather is dispatched for a chunk: its split (lanes per pair, windows of
+/// records, step limit), and a row of `groups` workgroups per window, spread by `stride`.
+struct GatherShape {
+    split: GatherSplit,
+    groups: u32,
+    stride: u32,
+}
+
+impl GatherShape {
+    /// For a dispatch without a gather.
+    const NONE: Self = Self {
+        split: GatherSplit {
+            lane_bits: 0,
+            window_records: 0,
+            windows: 0,
+            step_limit: 0,
+        },
+        groups: 0,
+        stride: 0,
+    };
+
+    /// The shape for a chunk of `setups`: [`GatherSplit::for_records`] for twice its most
+    /// evaluations of one setup, crowded at level 0 (`list_mode` 0).
+    fn new(
+        stage: &Stage,
+        setups: &ChunkSetups,
+        crowded: bool,
+        max_groups: u32,
+    ) -> Result<Self, GpuError> {
+        let split = GatherSplit::for_records(2 * setups.most_evals, stage.walk_steps, crowded);
+        Self::fitted(stage, setups, split, max_groups)
+    }
+
+    /// A safe shape for the chunk, eight lanes to a pair where the dispatch fits them.
+    fn safe(stage: &Stage, setups: &ChunkSetups, max_groups: u32) -> Result<Self, GpuError> {
+        let split = GatherSplit::safe(3, 2 * setups.most_evals, stage.walk_steps);
+        Self::fitted(stage, setups, split, max_groups)
+    }
+
+    /// The shape of `split`, with fewer lanes (safe, in more windows) where a row of
+    /// workgroups would not fit a dispatch.
+    fn fitted(
+        stage: &Stage,
+        setups: &ChunkSetups,
+        mut split: GatherSplit,
+        max_groups: u32,
+    ) -> Result<Self, GpuError> {
+        let (pairs, count) = (stage.target_pairs, setups.setups.len() as u64);
+        while split.lane_bits > 0
+            && gather_groups(pairs, count, split.lane_bits) > u64::from(max_groups)
+        {
+            split = GatherSplit::safe(split.lane_bits - 1, 2 * setups.most_evals, stage.walk_steps);
+        }
+        let groups = gather_groups(pairs, count, split.lane_bits);
+        if groups > u64::from(max_groups) || split.windows > max_groups {
+            return Err(GpuError::TooLarge {
+                message: format!(
+                    "a chunk of {count} setups needs {groups} x {} workgroups for the metric stage, the device dispatches {max_groups} per dimension",
+                    split.windows
+                ),
+            });
+        }
+        let groups = groups as u32;
+        Ok(Self {
+            split,
+            groups,
+            stride: group_stride(groups),
+        })
+    }
 }
 
 /// Whether a chunk of `setups` setups can be gathered in one dispatch on this device. The
 /// batch budgets keep it so (at most TARGET_BUDGET_BYTES / TARGET_BYTES targets per
 /// batch, a block per 64 pairs: about 22 000 workgroups).
 fn check_gather_groups(target_pairs: u32, setups: u64, max_groups: u32) -> Result<u32, GpuError> {
-    let groups = gather_groups(target_pairs, setups);
+    let groups = gather_groups(target_pairs, setups, 0);
     u32::try_from(groups)
         .ok()
         .filter(|&g| g <= max_groups)
@@ -1888,13 +2035,13 @@ fn check_gather_groups(target_pairs: u32, setups: u64, max_groups: u32) -> Resul
 }
 
 /// The parameters of a batch run as one chunk and one part of `count` evaluations, cold
-/// (no warm store), with cover_gather's spread `gather_stride` ([`gather_groups`]), and
-/// their uniform buffer.
+/// (no warm store), with cover_gather's `shape`, and their uniform buffer (writable, for
+/// a second gather).
 fn one_chunk(
     ctx: &GpuContext,
     p: GpuParams,
     count: u32,
-    gather_stride: u32,
+    shape: &GatherShape,
 ) -> (GpuParams, wgpu::Buffer) {
     let params = GpuParams {
         eval_start: 0,
@@ -1902,7 +2049,10 @@ fn one_chunk(
         part_start: 0,
         part_count: count,
         warm_start: 0,
-        gather_stride,
+        gather_stride: shape.stride,
+        gather_lane_bits: shape.split.lane_bits,
+        gather_window: shape.split.window_records,
+        gather_step_limit: shape.split.step_limit,
         ..p
     };
     let buffer = ctx
@@ -1910,9 +2060,20 @@ fn one_chunk(
         .create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("params"),
             contents: bytemuck::bytes_of(&params),
-            usage: wgpu::BufferUsages::UNIFORM,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
     (params, buffer)
+}
+
+/// Submits `encoder` and waits until the device has run it.
+fn submit_and_wait(ctx: &GpuContext, encoder: wgpu::CommandEncoder) -> Result<(), GpuError> {
+    ctx.queue.submit([encoder.finish()]);
+    ctx.device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map(|_| ())
+        .map_err(|e| GpuError::Readback {
+            message: e.to_string(),
+        })
 }
 
 /// Bytes of an entry of a warm store (ω as vec4<f32>: `warm` in solve.wgsl), counted in a
@@ -1961,6 +2122,8 @@ struct LevelBuffers<'a> {
 /// consecutive: cover_scan and cover_gather run on these alone.
 struct ChunkSetups {
     setups: Vec<u32>,
+    /// The most evaluations of one setup in the chunk.
+    most_evals: u64,
 }
 
 impl ChunkSetups {
@@ -1984,6 +2147,11 @@ struct Stage {
     gather_targets: wgpu::Texture,
     /// Number of pairs of antipodal targets (`gather_targets`).
     target_pairs: u32,
+    /// `CoverTables::walk_steps`.
+    walk_steps: u64,
+    /// cover_gather's overflow flag (one word): set when a walk takes more loop trips
+    /// than its split's step limit.
+    gather_overflow: wgpu::Buffer,
     /// Per setup of a chunk: bucket counts, then offsets (BUCKET_ROW words).
     buckets: wgpu::Buffer,
     /// The offsets, copied for cover_fill and cover_gather to read as texels.

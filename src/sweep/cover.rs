@@ -34,6 +34,9 @@
 //!   that too). Axes crowd (three rings reach bands of a few thousand seed pixels),
 //!   so a target beside a band still reads a few hundred of them; on the bundled tilt
 //!   sweep the stage takes about a third of the solves' time (README, Performance).
+//!   The walks are split ([`GatherSplit`]: lanes per pair, windows of records, a step
+//!   limit with a second gather) so that none runs into llvmpipe's loop limit, which
+//!   would end it early without a word.
 //! - **Far targets, by jump flooding.** `max_gap_deg` needs the nearest axis of targets
 //!   farther than NEAR_DEG from everything. Each such far target starts from nothing
 //!   and takes, over [`JUMP_STEPS`] rounds, the nearest (by its centre) of its own seed
@@ -160,6 +163,94 @@ pub struct CoverTables {
     /// pixel, lower bound of the distance code of any axis in that pixel], in increasing
     /// bound.
     pub gather: Vec<[u32; 2]>,
+    /// The most loop trips a walk takes outside the records of its pixels: over the
+    /// targets, the most tiles plus twice the most lookup pixels (a lane's share of a
+    /// pixel's records rounds up by one trip).
+    pub walk_steps: u64,
+}
+
+/// llvmpipe — lavapipe, the Vulkan driver that runs the kernels on machines without a
+/// GPU and in CI — ends every loop of a SIMD vector of invocations once the vector has
+/// run 65 535 loop iterations in all, every loop and nesting counted, silently (Mesa's
+/// LP_MAX_TGSI_LOOP_ITERATIONS; `tests/shaders.rs` measures it). A gather keeps each
+/// vector's walks within this many.
+pub const LOOP_BUDGET: u64 = 60_000;
+/// Invocations of one SIMD vector of llvmpipe (256 bits of 32-bit lanes), which share
+/// its loop budget.
+pub const VECTOR_LANES: u64 = 8;
+
+/// How cover_gather splits a chunk's walks: each pair of targets walked by
+/// 2^`lane_bits` lanes, each reading every lanes-th record of a pixel, and each setup's
+/// records read in `windows` windows of `window_records` (a walk each).
+///
+/// A walk's lanes keep in step (they share their key after each pixel). In a vector of p
+/// = max(1, VECTOR_LANES / lanes) pairs whose walks take at most s loop trips each, the
+/// vector runs at most 3 + 3 · p · s loop passes: a loop runs one pass more than its
+/// longest lane's trips, and one even when every lane skipped it, so each of the walk's
+/// three nested loops passes at most once per pass of the loop around it beyond the
+/// trips. A window of R records bounds s by walk_steps + R / lanes; a split is `safe`
+/// when that keeps the vector within [`LOOP_BUDGET`]. Otherwise `step_limit` is the most
+/// trips a walk may take within the budget: a walk that takes more sets the gather's
+/// overflow flag, and the chunk is gathered again with a safe split (keys are maxima, so
+/// a second gather over the same records leaves them exact).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GatherSplit {
+    /// log2 of the lanes per pair of targets.
+    pub lane_bits: u32,
+    /// Records of a setup per window (from its first).
+    pub window_records: u32,
+    /// Windows per setup.
+    pub windows: u32,
+    /// 0 for a safe split; else the most loop trips a walk may take.
+    pub step_limit: u32,
+}
+
+impl GatherSplit {
+    /// The most loop trips a walk may take with 2^lane_bits lanes per pair.
+    fn trips_within_budget(lane_bits: u32) -> u64 {
+        let pairs_per_vector = (VECTOR_LANES >> lane_bits).max(1);
+        (LOOP_BUDGET - 3) / (3 * pairs_per_vector)
+    }
+
+    /// The most records a window of 2^lane_bits lanes per pair may hold for a safe split.
+    fn window_for(lane_bits: u32, walk_steps: u64) -> u64 {
+        (Self::trips_within_budget(lane_bits).saturating_sub(walk_steps) << lane_bits).max(1)
+    }
+
+    /// The split for a chunk whose setups hold at most `most_records` records each
+    /// (twice their evaluations in it). One lane per pair where one window of them is
+    /// safe. Otherwise, for `crowded` records (level 0's uniform samples, hundreds to a
+    /// pixel beside a band), eight lanes in safe windows; for the rest (refinement
+    /// levels, a few records to a pixel, where more lanes would only repeat the walk's
+    /// steps), one lane in one window, with its step limit.
+    pub fn for_records(most_records: u64, walk_steps: u64, crowded: bool) -> Self {
+        if most_records <= Self::window_for(0, walk_steps) {
+            Self::safe(0, most_records, walk_steps)
+        } else if crowded {
+            Self::safe(3, most_records, walk_steps)
+        } else {
+            Self {
+                lane_bits: 0,
+                window_records: most_records.min(u64::from(u32::MAX)) as u32,
+                windows: 1,
+                step_limit: Self::trips_within_budget(0) as u32,
+            }
+        }
+    }
+
+    /// The safe split with 2^lane_bits lanes per pair: the largest safe window, and as
+    /// many as `most_records` records take.
+    pub fn safe(lane_bits: u32, most_records: u64, walk_steps: u64) -> Self {
+        let window = Self::window_for(lane_bits, walk_steps)
+            .min(most_records.max(1))
+            .min(1 << 30);
+        Self {
+            lane_bits,
+            window_records: window as u32,
+            windows: most_records.div_ceil(window).max(1) as u32,
+            step_limit: 0,
+        }
+    }
 }
 
 /// One entry of a neighbourhood list: a target's direction and, in `indices`, its index
@@ -355,6 +446,20 @@ impl CoverTables {
             near_offsets.push(near.len() as u32);
         }
         let (tile_offsets, tiles, gather) = gather_lists(&near_offsets, &near, &targets);
+        let walk_steps = {
+            let span = |k: usize| &tiles[tile_offsets[k] as usize..tile_offsets[k + 1] as usize];
+            let most_tiles = (0..n).map(|k| span(k).len()).max().unwrap_or(0);
+            let most_pixels = (0..n)
+                .map(|k| {
+                    span(k)
+                        .iter()
+                        .map(|tile| (tile[3] - tile[2]) as usize)
+                        .sum::<usize>()
+                })
+                .max()
+                .unwrap_or(0);
+            (most_tiles + 2 * most_pixels) as u64
+        };
         let gather_targets = (0..n as u32)
             .filter(|&j| j < antipode[j as usize])
             .map(|j| [j, antipode[j as usize]])
@@ -392,6 +497,7 @@ impl CoverTables {
             tile_offsets,
             tiles,
             gather,
+            walk_steps,
         }
     }
 
@@ -490,13 +596,83 @@ mod tests {
             let (first, second) = batch.split_at(batch.len() / 3);
             let mut folded = vec![0u32; tables.target_count()];
             let mut gathered = folded.clone();
+            // The GPU's split, and lanes with windows far smaller than its (a window
+            // of 7 records cuts most crowded pixels).
+            let mut split_keys = vec![folded.clone(); 4];
             for part in [first, second] {
                 tables.fold(part, &mut folded);
                 tables.gather_fold(part, &mut gathered);
                 assert_eq!(folded, gathered, "case {case}");
+                let records = 2 * part.len() as u32;
+                for (keys, (lane_bits, window_records)) in
+                    split_keys
+                        .iter_mut()
+                        .zip([(0, 7), (1, 100), (2, 7), (3, 1000)])
+                {
+                    let split = GatherSplit {
+                        lane_bits,
+                        window_records,
+                        windows: records.div_ceil(window_records),
+                        step_limit: 0,
+                    };
+                    tables.gather_walk(part, keys, split);
+                    assert_eq!(&folded, keys, "case {case}, {split:?}");
+                }
             }
             assert!(folded.iter().any(|&k| k != 0));
         }
+    }
+
+    /// Safe splits keep a vector of lanes within llvmpipe's loop budget (3 + 3 · pairs
+    /// per vector · trips, `GatherSplit`), one window holds level 0's records at up to
+    /// 65 536 samples per setup, and a split with a step limit stops within it too.
+    #[test]
+    fn gather_splits_stay_within_the_loop_budget() {
+        let tables = CoverTables::new(16);
+        let steps = tables.walk_steps;
+        assert!(steps > 100 && steps < 1000, "{steps}");
+        eprintln!(
+            "walk_steps {steps}; safe windows {:?} records",
+            [0, 2, 3].map(|bits| GatherSplit::safe(bits, u64::MAX, steps).window_records)
+        );
+        let passes = |split: GatherSplit, trips: u64| {
+            3 + 3 * (VECTOR_LANES >> split.lane_bits).max(1) * trips
+        };
+        for records in [
+            0u64,
+            1,
+            500,
+            2000,
+            7000,
+            8192,
+            131_072,
+            500_000,
+            4_000_000,
+            1 << 28,
+        ] {
+            for crowded in [false, true] {
+                let split = GatherSplit::for_records(records, steps, crowded);
+                if split.step_limit == 0 {
+                    let trips =
+                        steps + u64::from(split.window_records).div_ceil(1 << split.lane_bits);
+                    assert!(passes(split, trips) <= LOOP_BUDGET, "{records}: {split:?}");
+                    assert!(
+                        u64::from(split.windows) * u64::from(split.window_records) >= records,
+                        "{records}: {split:?}"
+                    );
+                } else {
+                    assert!(!crowded && split.windows == 1, "{records}: {split:?}");
+                    assert!(
+                        passes(split, split.step_limit.into()) <= LOOP_BUDGET,
+                        "{split:?}"
+                    );
+                }
+                if crowded && records <= 131_072 {
+                    assert_eq!(split.windows, 1, "{records}: {split:?}");
+                }
+            }
+        }
+        assert_eq!(GatherSplit::for_records(2000, steps, true).lane_bits, 0);
     }
 
     /// Coverage counts exact and the largest gap within a degree of brute force; and

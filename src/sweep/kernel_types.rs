@@ -322,10 +322,19 @@ pub struct GpuParams {
     /// The spread of cover_gather's workgroups over its (block of targets, setup) pairs
     /// ([`group_stride`] of their count).
     pub gather_stride: u32,
+    /// cover_gather walks each pair of targets with 2^gather_lane_bits invocations
+    /// (`sweep::cover::GatherSplit`).
+    pub gather_lane_bits: u32,
+    /// cover_gather's row y of workgroups reads records [y · gather_window, (y + 1) ·
+    /// gather_window) of each setup's.
+    pub gather_window: u32,
+    /// 0, or the most loop trips a cover_gather walk may take before it sets the
+    /// overflow flag.
+    pub gather_step_limit: u32,
     /// Padding.
-    pub pad: [u32; 2],
+    pub pad: [u32; 3],
 }
-const _: () = assert!(std::mem::size_of::<GpuParams>() == 144);
+const _: () = assert!(std::mem::size_of::<GpuParams>() == 160);
 
 /// The stride that spreads a dispatch's `groups` workgroups over its blocks of work:
 /// workgroup w does block (w · stride) mod groups (`spread_group` in common.wgsl), the
