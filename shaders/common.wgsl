@@ -57,9 +57,9 @@ struct Params {
     gather_lane_bits: u32,
     gather_window: u32,
     gather_step_limit: u32,
+    loop_canary: u32,
     pad0: u32,
     pad1: u32,
-    pad2: u32,
 }
 
 // The metric stage's round (gap: the flooding round), target grid, and the setups of the
@@ -125,6 +125,19 @@ fn spread_group(w: u32, groups: u32, stride: u32) -> u32 {
         return w;
     }
     return (w * stride) % groups;
+}
+
+// Whether the driver has cut this invocation's loops short: llvmpipe (lavapipe) ends
+// every loop of a SIMD vector once the vector has run 65 535 loop passes in all, every
+// loop and nesting counted, silently; after that a loop of `canary_trips` (2, from a
+// uniform: twin kernel_types::LOOP_CANARY_TRIPS) runs only one. Call it last: it sees the
+// cuts of every loop before it (at the limit's very edge it also answers true).
+fn loops_were_cut(canary_trips: u32) -> bool {
+    var trips = 0u;
+    for (var i = 0u; i < canary_trips; i = i + 1u) {
+        trips = trips + 1u;
+    }
+    return trips < canary_trips;
 }
 
 // Word `index` of a table of one word per texel (r32uint).

@@ -45,7 +45,8 @@
 @group(0) @binding(10) var gather: texture_2d<u32>;
 // cover_fill's records.
 @group(0) @binding(11) var records: texture_2d<u32>;
-// Set when a walk takes more than params.gather_step_limit loop trips (0: no limit).
+// Set when a walk takes more than params.gather_step_limit loop trips (0: no limit), or
+// its loops were cut short (loops_were_cut).
 @group(0) @binding(12) var<storage, read_write> overflow: atomic<u32>;
 
 // The distance code of a key; 65535 for no key.
@@ -141,7 +142,10 @@ fn main(
             }
         }
     }
-    if (params.gather_step_limit != 0u && trips > params.gather_step_limit) {
+    // A walk over its step limit might have reached the loop limit; a walk whose loops
+    // were cut short did (loops_were_cut, last).
+    let over = params.gather_step_limit != 0u && trips > params.gather_step_limit;
+    if (loops_were_cut(params.loop_canary) || over) {
         atomicStore(&overflow, 1u);
     }
     if (best != old) {

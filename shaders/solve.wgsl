@@ -925,5 +925,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
     if (outcome.ambiguity_deg > AMBIGUOUS_SOLVE_DEG) {
         atomicAdd(&stats[stat + STAT_AMBIGUOUS], 1u);
     }
+    if (loops_were_cut(params.loop_canary)) {
+        atomicAdd(&stats[stat + STAT_LOOPS_CUT], 1u);
+    }
     evals[local] = eval;
 }

@@ -198,7 +198,9 @@ fn udiv_and_umod_divide_exactly_on_the_gpu() {
 }
 
 /// A kernel in which invocation i runs a loop of counts[i] iterations, nested in an
-/// outer loop of three (llvmpipe counts every loop's iterations against one budget).
+/// outer loop of three (llvmpipe counts every loop's iterations against one budget), then
+/// asks common.wgsl's canary whether its loops were cut (counts[63]: the canary's trips):
+/// out[i] is the iterations run, with bit 31 set when the canary says so.
 const LOOP_KERNEL: &str = "
 @group(0) @binding(0) var<storage, read> counts: array<u32>;
 @group(0) @binding(1) var<storage, read_write> out: array<u32>;
@@ -212,16 +214,17 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             done = done + 1u;
         }
     }
-    out[gid.x] = done;
+    out[gid.x] = done | (u32(loops_were_cut(counts[63])) << 31u);
 }
 ";
 
 /// The loop budget the gather keeps to (`sweep::cover::LOOP_BUDGET`, for llvmpipe, which
 /// ends every loop of a SIMD vector once it has run 65 535 iterations in all) runs in
-/// full on this adapter, in every lane of a vector; and on llvmpipe a longer loop is
-/// indeed cut short, which is what the budget is for.
+/// full on this adapter, in every lane of a vector, and the canary (`loops_were_cut`)
+/// sees no cut; on llvmpipe a longer loop is indeed cut short, which is what the budget
+/// is for, and the canary says so.
 #[test]
-fn the_gathers_loop_budget_runs_in_full() {
+fn the_loop_budget_runs_in_full_and_the_canary_sees_cuts() {
     use ringsweep::sweep::cover::{LOOP_BUDGET, VECTOR_LANES};
     let Some(ringsweep::engine::Backend::Gpu { ctx, .. }) = common::gpu_backend() else {
         return;
@@ -232,10 +235,18 @@ fn the_gathers_loop_budget_runs_in_full() {
         .map(|i| match i {
             0..8 => budget,
             8..16 => 120_000,
+            63 => ringsweep::sweep::kernel_types::LOOP_CANARY_TRIPS,
             _ => 0,
         })
         .collect();
-    let done = run_words_kernel(&ctx, LOOP_KERNEL, &counts, counts.len());
+    let source = assemble_source(LOOP_KERNEL, Specialisation::NONE);
+    let words = run_words_kernel(&ctx, &source, &counts, counts.len());
+    let done: Vec<u32> = words.iter().map(|w| w & 0x7fff_ffff).collect();
+    let cut: Vec<bool> = words.iter().map(|w| w >> 31 == 1).collect();
+    let llvmpipe = ctx.is_llvmpipe();
+    for (i, &cut) in cut.iter().enumerate() {
+        assert_eq!(cut, llvmpipe && (8..16).contains(&i), "the canary of invocation {i}");
+    }
     assert_eq!(
         &done[..VECTOR_LANES as usize],
         &vec![budget; VECTOR_LANES as usize][..],
@@ -247,7 +258,7 @@ fn the_gathers_loop_budget_runs_in_full() {
         ctx.describe(),
         done[8]
     );
-    if ctx.describe().contains("llvmpipe") {
+    if llvmpipe {
         assert!(
             done[8] < 120_000,
             "llvmpipe ran 120000 loop iterations: {}",

@@ -452,3 +452,44 @@ fn gpu_refinement_decisions_and_gaps_follow_the_twin() {
     // The case the lazy measurement is for: setups with far targets that refined.
     assert!(far >= 5, "{far} setups with far targets refined");
 }
+
+/// lavapipe ends every loop of a group of 8 invocations after 65 535 passes in all
+/// (`loops_were_cut` in common.wgsl): a twist sweep of 96 contact samples per setup (3
+/// rings × 32) runs past that, and on llvmpipe the GPU backend refuses it with an error
+/// that says so and what to do, instead of returning solves cut short; the bundled
+/// tube-translate (15 samples) runs within it. On another GPU both run.
+#[test]
+fn a_sweep_whose_loops_lavapipe_would_cut_is_refused_there() {
+    let Some(backend) = gpu_backend() else { return };
+    let Backend::Gpu { ctx, .. } = &backend else {
+        unreachable!("asked for the GPU")
+    };
+    let llvmpipe = ctx.is_llvmpipe();
+    let mut preset = Preset::bundled("tube-translate").unwrap();
+    preset.sweep.speed_samples = 256;
+    let bundled = preset.clone();
+    preset.layout.contact = ringsweep::model::ContactModel::Patch { samples: 32 };
+    let plan = preset.sweep_schedule(preset.equilibrium).unwrap();
+    let outcome = run_sweep(
+        &plan,
+        &backend,
+        &AtomicBool::new(false),
+        &mut |_, _| {},
+        &mut |_| Ok(()),
+    );
+    if llvmpipe {
+        let Err(error) = outcome else {
+            panic!("a sweep with its loops cut short ran")
+        };
+        let error = format!("{error:#}");
+        assert!(
+            error.contains("cut the loops of") && error.contains("--backend cpu"),
+            "{error}"
+        );
+        eprintln!("refused: {error}");
+    } else {
+        outcome.unwrap();
+    }
+    let results = sweep(&bundled, bundled.equilibrium, &backend);
+    assert!(results.iter().all(|r| r.metrics.coverage_10deg > 0.0));
+}

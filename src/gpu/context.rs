@@ -40,6 +40,19 @@ pub enum GpuError {
         /// What does not fit.
         message: String,
     },
+    /// The driver cut a kernel's loops short: llvmpipe (lavapipe) ends every loop of a
+    /// group of 8 invocations once the group has run 65 535 loop passes in all.
+    #[error(
+        "{adapter} cut the loops of {what} short (llvmpipe ends every loop of a group of 8 invocations after 65 535 passes in all), so its results would be wrong; {hint}; or run it with --backend cpu, or on a GPU"
+    )]
+    LoopsCut {
+        /// The adapter.
+        adapter: String,
+        /// What was cut, with a count.
+        what: String,
+        /// What takes so many passes.
+        hint: String,
+    },
 }
 
 /// Whether this process has already told its user that no GPU adapter opens.
@@ -116,6 +129,12 @@ impl GpuContext {
             adapter_info,
             limits,
         })
+    }
+
+    /// Whether this is llvmpipe (lavapipe), whose loops stop after 65 535 passes per
+    /// SIMD vector (`GpuError::LoopsCut`).
+    pub fn is_llvmpipe(&self) -> bool {
+        self.adapter_info.name.contains("llvmpipe")
     }
 
     /// "name (driver, type)" for reports.

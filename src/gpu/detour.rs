@@ -42,6 +42,16 @@ impl DetourKernel {
         max_sweeps: u32,
         cancel: &std::sync::atomic::AtomicBool,
     ) -> Result<Option<DetourField>, GpuError> {
+        // Each cell's sweep is one loop over the axes: llvmpipe would end it at its loop
+        // limit (GpuError::LoopsCut), and the cell would miss the axes after.
+        let axes = problem.axes.len() as u64;
+        if ctx.is_llvmpipe() && axes + 2 > crate::sweep::cover::LOOP_BUDGET {
+            return Err(GpuError::LoopsCut {
+                adapter: ctx.describe(),
+                what: format!("value iteration over {axes} axes"),
+                hint: "each cell's relaxation loops once over every axis; a coarser [detour] axis_nside would fit".to_owned(),
+            });
+        }
         let cells = problem.grid.cell_count() as u64;
         let initial = problem.initial_values();
         let device = &ctx.device;

@@ -21,8 +21,8 @@ use crate::sweep::cpu::batch::{LevelList, refinement_list};
 
 use crate::sweep::cover::{BUCKET_ROW, JUMP_STEPS};
 use crate::sweep::kernel_types::{
-    GpuCoverParams, GpuEval, GpuMetrics, GpuParams, METRIC_WORDS, STATS_PER_SETUP, TEXTURE_WIDTH,
-    WORKGROUP_SIZE, group_stride,
+    GpuCoverParams, GpuEval, GpuMetrics, GpuParams, LOOP_CANARY_TRIPS, METRIC_WORDS,
+    STATS_PER_SETUP, SetupCounters, TEXTURE_WIDTH, WORKGROUP_SIZE, group_stride,
 };
 
 // The textures of a batch stay within the 8192 rows every WebGPU device allows: a chunk's
@@ -102,10 +102,12 @@ pub enum BatchRun {
     Cancelled,
 }
 
-/// `params` with `setup_stride` set: samples per setup rounded up to whole workgroups.
+/// `params` as the kernels run them: `setup_stride` set (samples per setup rounded up to
+/// whole workgroups), and the loop canary's trips.
 pub fn with_stride(params: GpuParams) -> GpuParams {
     GpuParams {
         setup_stride: params.samples_per_setup.div_ceil(WORKGROUP_SIZE) * WORKGROUP_SIZE,
+        loop_canary: LOOP_CANARY_TRIPS,
         ..params
     }
 }
@@ -1090,7 +1092,15 @@ impl SweepKernels {
         let mut map_speed_bits = next();
         map_speed_bits.truncate(map_words);
         let map_winner = next();
-        let stats = bytemuck::pod_collect_to_vec(&next());
+        let stats: Vec<SetupCounters> = bytemuck::pod_collect_to_vec(&next());
+        let cut: u64 = stats.iter().map(|s| u64::from(s.loops_cut)).sum();
+        if cut > 0 {
+            return Err(GpuError::LoopsCut {
+                adapter: ctx.describe(),
+                what: format!("{cut} solves"),
+                hint: "solves of many contact samples take that many (twist mode: tube-translate's from 36 per setup; at worst the dissipation model's from 35 and the paper model's from 64); fewer patch samples would fit".to_owned(),
+            });
+        }
         let unambiguous_speed_bits = next();
         let mut energy_keys = next();
         energy_keys.truncate(map_words);
@@ -1585,19 +1595,18 @@ impl SweepKernels {
         (binds, stage): (&LevelBinds, &Stage),
         shape: &GatherShape,
     ) {
-        if shape.split.step_limit != 0 {
-            encoder.clear_buffer(&stage.gather_overflow, 0, None);
-        }
+        encoder.clear_buffer(&stage.gather_overflow, 0, None);
         let mut pass = encoder.begin_compute_pass(&Default::default());
         pass.set_pipeline(&self.cover_gather);
         pass.set_bind_group(0, &binds.cover_gather, &[]);
         pass.dispatch_workgroups(shape.groups, shape.split.windows, 1);
     }
 
-    /// After a chunk's gather with a step limit has run: if a walk overflowed it (its
-    /// vector might have reached llvmpipe's loop budget, and its key might be short), the
-    /// chunk is gathered again with a safe split, over the same records (keys are maxima,
-    /// so they end exact). `params` are the chunk's.
+    /// After a chunk's gather has run: if a walk overflowed its step limit (its vector
+    /// might have reached llvmpipe's loop budget, and its key might be short), the chunk
+    /// is gathered again with a safe split, over the same records (keys are maxima, so
+    /// they end exact). `params` are the chunk's. A gather whose loops were cut short all
+    /// the same (the canary, `loops_were_cut`) is an error.
     fn gather_again_if_overflowed(
         &self,
         ctx: &GpuContext,
@@ -1606,8 +1615,19 @@ impl SweepKernels {
         setups: &ChunkSetups,
         shape: &GatherShape,
     ) -> Result<(), GpuError> {
-        if shape.split.step_limit == 0 || read_back(ctx, &[&stage.gather_overflow])?[0][0] == 0 {
+        let overflowed = |ctx: &GpuContext| -> Result<bool, GpuError> {
+            Ok(read_back(ctx, &[&stage.gather_overflow])?[0][0] != 0)
+        };
+        if !overflowed(ctx)? {
             return Ok(());
+        }
+        let cut = |split: &GatherSplit| GpuError::LoopsCut {
+            adapter: ctx.describe(),
+            what: format!("a metric-stage gather ({split:?})"),
+            hint: "its split should have kept within that; please report it".to_owned(),
+        };
+        if shape.split.step_limit == 0 {
+            return Err(cut(&shape.split));
         }
         let safe = GatherShape::safe(stage, setups, self.max_groups)?;
         ctx.queue.write_buffer(
@@ -1625,6 +1645,9 @@ impl SweepKernels {
         self.encode_gather(&mut encoder, (binds, stage), &safe);
         submit_and_wait(ctx, encoder)?;
         self.regathers.fetch_add(1, Ordering::Relaxed);
+        if overflowed(ctx)? {
+            return Err(cut(&safe.split));
+        }
         Ok(())
     }
 

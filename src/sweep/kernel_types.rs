@@ -108,13 +108,16 @@ pub struct SetupCounters {
     pub pure_translation_speed_max_bits: u32,
     /// Solves whose equilibrium is not unique.
     pub ambiguous: u32,
+    /// Solves whose loops the driver cut short (llvmpipe's loop limit: `loops_were_cut`
+    /// in common.wgsl). The GPU backend refuses a batch with any.
+    pub loops_cut: u32,
 }
 
 /// Words per setup in the stats buffer.
 pub const STATS_PER_SETUP: u32 = (std::mem::size_of::<SetupCounters>() / 4) as u32;
 
 /// The word offset of each counter within a setup's [`SetupCounters`], by WGSL name.
-fn counter_offsets() -> [(&'static str, usize); 7] {
+fn counter_offsets() -> [(&'static str, usize); 8] {
     use std::mem::offset_of;
     [
         ("STAT_STALLED", offset_of!(SetupCounters, stalled)),
@@ -136,6 +139,7 @@ fn counter_offsets() -> [(&'static str, usize); 7] {
             offset_of!(SetupCounters, pure_translation_speed_max_bits),
         ),
         ("STAT_AMBIGUOUS", offset_of!(SetupCounters, ambiguous)),
+        ("STAT_LOOPS_CUT", offset_of!(SetupCounters, loops_cut)),
     ]
     .map(|(name, bytes)| (name, bytes / 4))
 }
@@ -257,6 +261,12 @@ pub struct GpuSetup {
 }
 const _: () = assert!(std::mem::size_of::<GpuSetup>() == 32);
 
+/// Trips of the canary loop (`loops_were_cut` in common.wgsl): llvmpipe ends every loop
+/// of a SIMD vector of invocations once the vector has run 65 535 loop passes in all, so
+/// that after it a loop of two trips runs one. Read from a uniform, so that no compiler
+/// can unroll it.
+pub const LOOP_CANARY_TRIPS: u32 = 2;
+
 /// Per-dispatch parameters (uniform, 128 bytes).
 /// Keep in sync with `struct Params` in shaders/common.wgsl.
 #[repr(C)]
@@ -331,8 +341,11 @@ pub struct GpuParams {
     /// 0, or the most loop trips a cover_gather walk may take before it sets the
     /// overflow flag.
     pub gather_step_limit: u32,
+    /// [`LOOP_CANARY_TRIPS`]: the trips of the last loop a kernel runs, which tells
+    /// whether the driver cut its loops short (`loops_were_cut` in common.wgsl).
+    pub loop_canary: u32,
     /// Padding.
-    pub pad: [u32; 3],
+    pub pad: [u32; 2],
 }
 const _: () = assert!(std::mem::size_of::<GpuParams>() == 160);
 
