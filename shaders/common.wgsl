@@ -133,11 +133,13 @@ fn spread_group(w: u32, groups: u32, stride: u32) -> u32 {
 // uniform: twin kernel_types::LOOP_CANARY_TRIPS) runs only one. Call it last: it sees the
 // cuts of every loop before it (at the limit's very edge it also answers true).
 fn loops_were_cut(canary_trips: u32) -> bool {
+    // At least two, should a caller's uniform leave it 0.
+    let wanted = max(canary_trips, 2u);
     var trips = 0u;
-    for (var i = 0u; i < canary_trips; i = i + 1u) {
+    for (var i = 0u; i < wanted; i = i + 1u) {
         trips = trips + 1u;
     }
-    return trips < canary_trips;
+    return trips < wanted;
 }
 
 // Word `index` of a table of one word per texel (r32uint).

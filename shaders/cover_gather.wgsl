@@ -1,5 +1,5 @@
-// cover_gather: one invocation per (pair of antipodal targets, setup of the chunk) folds
-// the chunk's axes near the lower target t into its key and its antipode's: the largest
+// cover_gather: 2^gather_lane_bits invocations per (pair of antipodal targets, setup of
+// the chunk, window of its records) fold the chunk's axes near the lower target t into its key and its antipode's: the largest
 // ((65535 − q) << 16 | seed pixel) over the axes x within 10° of t and the key it had,
 // q = round((1 − cos) · KEY_SCALE), with x's seed pixel for t and −x's for the antipode
 // (−x is as far from it as x from t, and the axes come in pairs ±a). The target's tiles

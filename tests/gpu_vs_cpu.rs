@@ -791,7 +791,7 @@ fn the_gpu_cover_stage_gives_the_keys_of_the_cpu_fold() {
 /// holds thousands of records and the targets up to 10° away must still find them.
 /// Gathered as level 0 gathers, 2^16 axes a setup take one window of eight lanes a pair
 /// and 2^18 several; gathered as a refinement level gathers, 2^14 take one lane a pair,
-/// overflow its step limit, and are gathered again.
+/// and on llvmpipe overflow its step limit and are gathered again.
 #[test]
 fn the_gpu_cover_stage_gives_the_keys_of_the_cpu_fold_on_crowded_pixels() {
     let Some((ctx, kernels)) = gpu() else { return };
@@ -826,7 +826,7 @@ fn the_gpu_cover_stage_gives_the_keys_of_the_cpu_fold_on_crowded_pixels() {
         }
         let regathers = kernels.regathers();
         let gpu_keys = kernels.cover_keys(&ctx, &input, &evals, crowded).unwrap();
-        if !crowded {
+        if !crowded && ctx.is_llvmpipe() {
             assert!(
                 kernels.regathers() > regathers,
                 "no walk overflowed its step limit"

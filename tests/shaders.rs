@@ -245,7 +245,11 @@ fn the_loop_budget_runs_in_full_and_the_canary_sees_cuts() {
     let cut: Vec<bool> = words.iter().map(|w| w >> 31 == 1).collect();
     let llvmpipe = ctx.is_llvmpipe();
     for (i, &cut) in cut.iter().enumerate() {
-        assert_eq!(cut, llvmpipe && (8..16).contains(&i), "the canary of invocation {i}");
+        assert_eq!(
+            cut,
+            llvmpipe && (8..16).contains(&i),
+            "the canary of invocation {i}"
+        );
     }
     assert_eq!(
         &done[..VECTOR_LANES as usize],

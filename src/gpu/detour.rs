@@ -45,7 +45,7 @@ impl DetourKernel {
         // Each cell's sweep is one loop over the axes: llvmpipe would end it at its loop
         // limit (GpuError::LoopsCut), and the cell would miss the axes after.
         let axes = problem.axes.len() as u64;
-        if ctx.is_llvmpipe() && axes + 2 > crate::sweep::cover::LOOP_BUDGET {
+        if ctx.is_llvmpipe() && axes > crate::sweep::cover::LOOP_BUDGET {
             return Err(GpuError::LoopsCut {
                 adapter: ctx.describe(),
                 what: format!("value iteration over {axes} axes"),

@@ -62,6 +62,9 @@ pub struct SweepKernels {
     max_groups: u32,
     /// [`regathers`](Self::regathers).
     regathers: std::sync::atomic::AtomicU64,
+    /// Whether the device is llvmpipe, whose loops stop at a limit: there the gather's
+    /// refinement walks have a step limit and every gather's overflow flag is read.
+    llvmpipe: bool,
 }
 
 /// Wall time a chunk of a batch should take: the interrupt is polled between chunks.
@@ -624,6 +627,7 @@ impl SweepKernels {
             chunk_evals: EVALS_PER_CHUNK.min(by_dispatch).min(by_binding),
             max_groups: ctx.limits.max_compute_workgroups_per_dimension.min(65_535),
             regathers: Default::default(),
+            llvmpipe: ctx.is_llvmpipe(),
         })
     }
 
@@ -1098,7 +1102,7 @@ impl SweepKernels {
             return Err(GpuError::LoopsCut {
                 adapter: ctx.describe(),
                 what: format!("{cut} solves"),
-                hint: "solves of many contact samples take that many (twist mode: tube-translate's from 36 per setup; at worst the dissipation model's from 35 and the paper model's from 64); fewer patch samples would fit".to_owned(),
+                hint: "solves of many contact samples take that many (twist mode: tube-translate's from 36 per setup, at worst from 13; the dissipation model's at worst from 35, the paper model's from 64); fewer patch samples would fit".to_owned(),
             });
         }
         let unambiguous_speed_bits = next();
@@ -1494,7 +1498,7 @@ impl SweepKernels {
                 return Ok(false);
             }
         }
-        let shape = GatherShape::new(stage, setups, level0, self.max_groups)?;
+        let shape = GatherShape::new(stage, setups, level0, self.llvmpipe, self.max_groups)?;
         let whole = GpuParams {
             part_start: 0,
             part_count: params.eval_count,
@@ -1588,7 +1592,7 @@ impl SweepKernels {
     }
 
     /// The gather of a chunk into its targets' keys: a row of workgroups per window, with
-    /// the overflow flag cleared first where the split has a step limit.
+    /// the overflow flag cleared first (the step limit and the canary raise it).
     fn encode_gather(
         &self,
         encoder: &mut wgpu::CommandEncoder,
@@ -1606,7 +1610,8 @@ impl SweepKernels {
     /// might have reached llvmpipe's loop budget, and its key might be short), the chunk
     /// is gathered again with a safe split, over the same records (keys are maxima, so
     /// they end exact). `params` are the chunk's. A gather whose loops were cut short all
-    /// the same (the canary, `loops_were_cut`) is an error.
+    /// the same (the canary, `loops_were_cut`) is an error. Only llvmpipe has the limit:
+    /// elsewhere the flag is not read.
     fn gather_again_if_overflowed(
         &self,
         ctx: &GpuContext,
@@ -1618,7 +1623,7 @@ impl SweepKernels {
         let overflowed = |ctx: &GpuContext| -> Result<bool, GpuError> {
             Ok(read_back(ctx, &[&stage.gather_overflow])?[0][0] != 0)
         };
-        if !overflowed(ctx)? {
+        if !self.llvmpipe || !overflowed(ctx)? {
             return Ok(());
         }
         let cut = |split: &GatherSplit| GpuError::LoopsCut {
@@ -1689,7 +1694,7 @@ impl SweepKernels {
             most_evals: u64::from(p.setup_stride),
         };
         check_gather_groups(stage.target_pairs, setups, self.max_groups)?;
-        let shape = GatherShape::new(&stage, &span, crowded, self.max_groups)?;
+        let shape = GatherShape::new(&stage, &span, crowded, self.llvmpipe, self.max_groups)?;
         let (params, params_buf) = one_chunk(ctx, p, count as u32, &shape);
         ctx.queue.write_buffer(
             &stage.chunk_params,
@@ -1993,14 +1998,19 @@ impl GatherShape {
     };
 
     /// The shape for a chunk of `setups`: [`GatherSplit::for_records`] for twice its most
-    /// evaluations of one setup, crowded at level 0 (`list_mode` 0).
+    /// evaluations of one setup, crowded at level 0 (`list_mode` 0); without a step limit
+    /// on a device other than llvmpipe, which has no loop limit.
     fn new(
         stage: &Stage,
         setups: &ChunkSetups,
         crowded: bool,
+        llvmpipe: bool,
         max_groups: u32,
     ) -> Result<Self, GpuError> {
-        let split = GatherSplit::for_records(2 * setups.most_evals, stage.walk_steps, crowded);
+        let mut split = GatherSplit::for_records(2 * setups.most_evals, stage.walk_steps, crowded);
+        if !llvmpipe {
+            split.step_limit = 0;
+        }
         Self::fitted(stage, setups, split, max_groups)
     }
 
@@ -2042,9 +2052,10 @@ impl GatherShape {
     }
 }
 
-/// Whether a chunk of `setups` setups can be gathered in one dispatch on this device. The
-/// batch budgets keep it so (at most TARGET_BUDGET_BYTES / TARGET_BYTES targets per
-/// batch, a block per 64 pairs: about 22 000 workgroups).
+/// Whether a chunk of `setups` setups can be gathered in one dispatch on this device, one
+/// lane a pair. The batch budgets keep it so (at most TARGET_BUDGET_BYTES / TARGET_BYTES
+/// targets per batch, a block per 64 pairs: about 22 000 workgroups); a split with more
+/// lanes a pair takes fewer where its row would not fit ([`GatherShape::fitted`]).
 fn check_gather_groups(target_pairs: u32, setups: u64, max_groups: u32) -> Result<u32, GpuError> {
     let groups = gather_groups(target_pairs, setups, 0);
     u32::try_from(groups)
@@ -2173,7 +2184,7 @@ struct Stage {
     /// `CoverTables::walk_steps`.
     walk_steps: u64,
     /// cover_gather's overflow flag (one word): set when a walk takes more loop trips
-    /// than its split's step limit.
+    /// than its split's step limit, or its loops were cut short (the canary).
     gather_overflow: wgpu::Buffer,
     /// Per setup of a chunk: bucket counts, then offsets (BUCKET_ROW words).
     buckets: wgpu::Buffer,

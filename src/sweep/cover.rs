@@ -172,8 +172,8 @@ pub struct CoverTables {
 /// llvmpipe — lavapipe, the Vulkan driver that runs the kernels on machines without a
 /// GPU and in CI — ends every loop of a SIMD vector of invocations once the vector has
 /// run 65 535 loop iterations in all, every loop and nesting counted, silently (Mesa's
-/// LP_MAX_TGSI_LOOP_ITERATIONS; `tests/shaders.rs` measures it). A gather keeps each
-/// vector's walks within this many.
+/// LP_MAX_TGSI_LOOP_ITERATIONS; `tests/shaders.rs` checks that this many run in full and
+/// that 120 000 are cut). A gather keeps each vector's walks within this many.
 pub const LOOP_BUDGET: u64 = 60_000;
 /// Invocations of one SIMD vector of llvmpipe (256 bits of 32-bit lanes), which share
 /// its loop budget.
@@ -214,6 +214,7 @@ impl GatherSplit {
 
     /// The most records a window of 2^lane_bits lanes per pair may hold for a safe split.
     fn window_for(lane_bits: u32, walk_steps: u64) -> u64 {
+        debug_assert!(walk_steps < Self::trips_within_budget(lane_bits));
         (Self::trips_within_budget(lane_bits).saturating_sub(walk_steps) << lane_bits).max(1)
     }
 
@@ -231,7 +232,7 @@ impl GatherSplit {
         } else {
             Self {
                 lane_bits: 0,
-                window_records: most_records.min(u64::from(u32::MAX)) as u32,
+                window_records: most_records.clamp(1, 1 << 30) as u32,
                 windows: 1,
                 step_limit: Self::trips_within_budget(0) as u32,
             }
@@ -247,7 +248,7 @@ impl GatherSplit {
         Self {
             lane_bits,
             window_records: window as u32,
-            windows: most_records.div_ceil(window).max(1) as u32,
+            windows: most_records.div_ceil(window).clamp(1, u64::from(u32::MAX)) as u32,
             step_limit: 0,
         }
     }

@@ -267,7 +267,7 @@ const _: () = assert!(std::mem::size_of::<GpuSetup>() == 32);
 /// can unroll it.
 pub const LOOP_CANARY_TRIPS: u32 = 2;
 
-/// Per-dispatch parameters (uniform, 128 bytes).
+/// Per-dispatch parameters (uniform, 160 bytes).
 /// Keep in sync with `struct Params` in shaders/common.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
