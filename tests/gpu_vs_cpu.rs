@@ -849,3 +849,57 @@ fn the_gpu_cover_stage_gives_the_keys_of_the_cpu_fold_on_crowded_pixels() {
         assert!(keyed > 100, "{keyed}");
     }
 }
+
+/// The same where eight lanes a pair would not fit a dispatch: 400 setups of 1 216 axes,
+/// gathered as level 0 does, take a row of 76 800 workgroups at eight lanes a pair, so
+/// the gather walks four lanes a pair (GatherShape::fitted).
+#[test]
+fn the_gpu_cover_stage_gives_the_keys_of_the_cpu_fold_with_four_lanes_a_pair() {
+    let Some((ctx, kernels)) = gpu() else { return };
+    let mut rng = SplitMix64::new(33);
+    let tables = std::sync::Arc::new(ringsweep::sweep::cover::CoverTables::new(16));
+    let targets = tables.target_count();
+    let (setups, per_setup) = (400usize, 1216u32);
+    let mut input = input_for(
+        &vec![random_layout(&mut rng); setups],
+        MODEL_DISSIPATION,
+        per_setup,
+    );
+    input.params.target_count = targets as u32;
+    input.cover = tables.clone();
+    let nside = input.params.nside;
+    let mut evals = Vec::new();
+    for _ in 0..setups {
+        let centre = rng.unit_vector();
+        for _ in 0..per_setup {
+            let axis = (centre + 0.2 * rng.unit_vector())
+                .normalize()
+                .as_vec3()
+                .to_array();
+            evals.push(ringsweep::sweep::kernel_types::GpuEval::reached(
+                axis, 1.0, 1.0, false, nside,
+            ));
+        }
+    }
+    let gpu_keys = kernels.cover_keys(&ctx, &input, &evals, true).unwrap();
+    let code = |key: u32| 65535 - i64::from(key >> 16);
+    let mut rounded = 0;
+    for (setup, chunk) in evals.chunks(per_setup as usize).enumerate() {
+        let mut keys = vec![0u32; targets];
+        tables.fold(chunk, &mut keys);
+        for (t, (&g, &c)) in gpu_keys[setup * targets..][..targets]
+            .iter()
+            .zip(&keys)
+            .enumerate()
+        {
+            let what = format!("setup {setup}, target {t}: {g:#x} vs {c:#x}");
+            assert_eq!(g == 0, c == 0, "{what}");
+            assert!((code(g) - code(c)).abs() <= 1, "{what}");
+            rounded += usize::from(g != c);
+        }
+    }
+    assert!(
+        rounded * 100 <= setups * targets,
+        "{rounded} keys rounded apart"
+    );
+}
