@@ -850,16 +850,17 @@ fn the_gpu_cover_stage_gives_the_keys_of_the_cpu_fold_on_crowded_pixels() {
     }
 }
 
-/// The same where eight lanes a pair would not fit a dispatch: 400 setups of 1 216 axes,
-/// gathered as level 0 does, take a row of 76 800 workgroups at eight lanes a pair, so
-/// the gather walks four lanes a pair (GatherShape::fitted).
+/// The same where eight lanes a pair would not fit a dispatch: 400 setups of 2 560 axes
+/// in 0.01° caps, gathered as a refinement level does, overflow one lane's step limit on
+/// llvmpipe, and the second gather would take a row of 76 800 workgroups at eight lanes
+/// a pair, so it walks four (GatherShape::fitted).
 #[test]
 fn the_gpu_cover_stage_gives_the_keys_of_the_cpu_fold_with_four_lanes_a_pair() {
     let Some((ctx, kernels)) = gpu() else { return };
     let mut rng = SplitMix64::new(33);
     let tables = std::sync::Arc::new(ringsweep::sweep::cover::CoverTables::new(16));
     let targets = tables.target_count();
-    let (setups, per_setup) = (400usize, 1216u32);
+    let (setups, per_setup) = (400usize, 2560u32);
     let mut input = input_for(
         &vec![random_layout(&mut rng); setups],
         MODEL_DISSIPATION,
@@ -872,7 +873,7 @@ fn the_gpu_cover_stage_gives_the_keys_of_the_cpu_fold_with_four_lanes_a_pair() {
     for _ in 0..setups {
         let centre = rng.unit_vector();
         for _ in 0..per_setup {
-            let axis = (centre + 0.2 * rng.unit_vector())
+            let axis = (centre + 0.0002 * rng.unit_vector())
                 .normalize()
                 .as_vec3()
                 .to_array();
@@ -881,7 +882,14 @@ fn the_gpu_cover_stage_gives_the_keys_of_the_cpu_fold_with_four_lanes_a_pair() {
             ));
         }
     }
-    let gpu_keys = kernels.cover_keys(&ctx, &input, &evals, true).unwrap();
+    let regathers = kernels.regathers();
+    let gpu_keys = kernels.cover_keys(&ctx, &input, &evals, false).unwrap();
+    if ctx.is_llvmpipe() {
+        assert!(
+            kernels.regathers() > regathers,
+            "no walk overflowed its step limit"
+        );
+    }
     let code = |key: u32| 65535 - i64::from(key >> 16);
     let mut rounded = 0;
     for (setup, chunk) in evals.chunks(per_setup as usize).enumerate() {

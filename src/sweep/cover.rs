@@ -178,6 +178,10 @@ pub const LOOP_BUDGET: u64 = 60_000;
 /// Invocations of one SIMD vector of llvmpipe (256 bits of 32-bit lanes), which share
 /// its loop budget.
 pub const VECTOR_LANES: u64 = 8;
+/// Records per setup from which a level-0 chunk is gathered eight lanes a pair: at 65 536
+/// samples (131 072 records) eight lanes gather level 0 in 0.135 s against one lane's
+/// 0.175 s; at 4 096 samples they took a 10^7-solve sweep from 21 s to 33 s.
+pub const CROWDED_RECORDS: u64 = 1 << 16;
 
 /// How cover_gather splits a chunk's walks: each pair of targets walked by
 /// 2^`lane_bits` lanes, each reading every lanes-th record of a pixel, and each setup's
@@ -220,14 +224,15 @@ impl GatherSplit {
 
     /// The split for a chunk whose setups hold at most `most_records` records each
     /// (twice their evaluations in it). One lane per pair where one window of them is
-    /// safe. Otherwise, for `crowded` records (level 0's uniform samples, hundreds to a
-    /// pixel beside a band), eight lanes in safe windows; for the rest (refinement
-    /// levels, a few records to a pixel, where more lanes would only repeat the walk's
-    /// steps), one lane in one window, with its step limit.
+    /// safe. Otherwise, for `crowded` records of at least [`CROWDED_RECORDS`] (level 0 at
+    /// 32 768 samples or more: hundreds to a pixel beside a band), eight lanes in safe
+    /// windows; for the rest (refinement levels and level 0 at fewer samples, a few records
+    /// to a pixel, where more lanes would only repeat the walk's steps), one lane in one
+    /// window, with its step limit.
     pub fn for_records(most_records: u64, walk_steps: u64, crowded: bool) -> Self {
         if most_records <= Self::window_for(0, walk_steps) {
             Self::safe(0, most_records, walk_steps)
-        } else if crowded {
+        } else if crowded && most_records >= CROWDED_RECORDS {
             Self::safe(3, most_records, walk_steps)
         } else {
             Self {
@@ -662,7 +667,10 @@ mod tests {
                         "{records}: {split:?}"
                     );
                 } else {
-                    assert!(!crowded && split.windows == 1, "{records}: {split:?}");
+                    assert!(
+                        (!crowded || records < CROWDED_RECORDS) && split.windows == 1,
+                        "{records}: {split:?}"
+                    );
                     assert!(
                         passes(split, split.step_limit.into()) <= LOOP_BUDGET,
                         "{split:?}"
