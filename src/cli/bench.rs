@@ -107,9 +107,9 @@ struct SweepBench {
     /// The point-solve kernel's rate of this backend in this run: timed before and after
     /// the sweep, over both timings.
     kernel_solves_per_s: f64,
-    /// solves_per_s / kernel_solves_per_s: the median of `rounds` rounds, each timing
-    /// the kernel, the sweep and the kernel again (this round's figures are the ones
-    /// reported).
+    /// solves_per_s / kernel_solves_per_s: the median of [`SWEEP_ROUNDS`] rounds, each
+    /// a sweep between two timings of the kernel, the one after a round being the one
+    /// before the next (the median round's figures are the ones reported).
     ratio: f64,
     /// Every round's ratio.
     round_ratios: Vec<f64>,
@@ -124,8 +124,10 @@ struct SweepBench {
 const SWEEP_PRESET: &str = "three-rings-tilt-sweep";
 
 /// Rounds of the whole-sweep measurement: the kernel timed before and after the sweep in
-/// each, so that both see the same load on a noisy machine.
-const SWEEP_ROUNDS: usize = 3;
+/// each, so that both see the same load on a noisy machine. On lavapipe with 2 vCPUs
+/// single rounds range over ±0.15 about their mean (the machine's load moves by that
+/// much within seconds), so the median of five is reported.
+const SWEEP_ROUNDS: usize = 5;
 
 fn bench_sweep(
     backend: &Backend,
@@ -138,8 +140,8 @@ fn bench_sweep(
     let plan = preset.sweep_schedule(preset.equilibrium)?;
     let never = std::sync::atomic::AtomicBool::new(false);
     let mut rounds = Vec::new();
+    let mut kernel_before = kernel_rate()?;
     for _ in 0..SWEEP_ROUNDS {
-        let kernel_before = kernel_rate()?;
         let mut setups = 0u64;
         let mut solves = 0u64;
         let started = Instant::now();
@@ -156,7 +158,9 @@ fn bench_sweep(
         );
         // The kernel's rate over both timings (the same solves each): the machine's load
         // as it was before and after the sweep.
-        let kernel_solves_per_s = 2.0 / (1.0 / kernel_before + 1.0 / kernel_rate()?);
+        let kernel_after = kernel_rate()?;
+        let kernel_solves_per_s = 2.0 / (1.0 / kernel_before + 1.0 / kernel_after);
+        kernel_before = kernel_after;
         let solves_per_s = solves as f64 / seconds;
         rounds.push(SweepBench {
             backend: backend.name(),

@@ -427,6 +427,20 @@ pub fn read_back(ctx: &GpuContext, buffers: &[&wgpu::Buffer]) -> Result<Vec<Vec<
         offset += b.size();
     }
     ctx.queue.submit([encoder.finish()]);
+    let words = mapped_words(ctx, &staging)?;
+    let mut out = Vec::new();
+    let mut start = 0usize;
+    for b in buffers {
+        let n = (b.size() / 4) as usize;
+        out.push(words[start..start + n].to_vec());
+        start += n;
+    }
+    Ok(out)
+}
+
+/// The words of the mappable buffer `staging` once the device has run what was
+/// submitted (it waits); the buffer is unmapped again.
+fn mapped_words(ctx: &GpuContext, staging: &wgpu::Buffer) -> Result<Vec<u32>, GpuError> {
     let slice = staging.slice(..);
     let (sender, receiver) = std::sync::mpsc::channel();
     slice.map_async(wgpu::MapMode::Read, move |result| {
@@ -448,17 +462,10 @@ pub fn read_back(ctx: &GpuContext, buffers: &[&wgpu::Buffer]) -> Result<Vec<Vec<
     let data = slice.get_mapped_range().map_err(|e| GpuError::Readback {
         message: e.to_string(),
     })?;
-    let words: &[u32] = bytemuck::cast_slice(&data);
-    let mut out = Vec::new();
-    let mut start = 0usize;
-    for b in buffers {
-        let n = (b.size() / 4) as usize;
-        out.push(words[start..start + n].to_vec());
-        start += n;
-    }
+    let words = bytemuck::cast_slice(&data).to_vec();
     drop(data);
     staging.unmap();
-    Ok(out)
+    Ok(words)
 }
 
 impl SweepKernels {
@@ -1307,6 +1314,12 @@ impl SweepKernels {
                     | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             }),
+            gather_overflow_read: ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("gather_overflow_read"),
+                size: 4,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
             buckets,
             buckets_copy: texture(ctx, "buckets_copy", uint, bucket_words, copied),
             evals: buffers.evals.clone(),
@@ -1461,7 +1474,6 @@ impl SweepKernels {
             pass.set_bind_group(0, group, &[]);
             pass.dispatch_workgroups(x, 1, 1);
         };
-        let submit = |encoder: wgpu::CommandEncoder| submit_and_wait(ctx, encoder);
         ctx.queue.write_buffer(
             &stage.chunk_params,
             0,
@@ -1474,9 +1486,25 @@ impl SweepKernels {
         );
         ctx.queue
             .write_buffer(&stage.chunk_setups, 0, bytemuck::cast_slice(&setups.setups));
+        // One part stays queued behind the one running, and the cover stage behind the
+        // last, so that the device does not wait for the host between them (a write to
+        // params_buf is ordered after the submissions before it).
+        let mut started = std::time::Instant::now();
+        // Waits for a part and reports it; false when cancelled.
+        let mut finished =
+            |parts: &mut Parts, (index, part_count): (wgpu::SubmissionIndex, u32)| {
+                wait_for(ctx, index)?;
+                // The part's time from the end of the one before it.
+                parts.adapt(started.elapsed().as_secs_f64());
+                started = std::time::Instant::now();
+                if let Some(progress) = progress.as_mut() {
+                    progress(u64::from(part_count));
+                }
+                Ok::<bool, GpuError>(!cancel.load(Ordering::Relaxed))
+            };
+        let mut running: Option<(wgpu::SubmissionIndex, u32)> = None;
         let mut part_start = 0u32;
         while part_start < params.eval_count {
-            let started = std::time::Instant::now();
             let part_count = parts.evals.min(params.eval_count - part_start);
             let part = GpuParams {
                 part_start,
@@ -1488,14 +1516,13 @@ impl SweepKernels {
             let groups = part_count.div_ceil(WORKGROUP_SIZE);
             let mut encoder = ctx.device.create_command_encoder(&Default::default());
             run(&mut encoder, solve, &binds.solve, groups);
-            submit(encoder)?;
             part_start += part_count;
-            parts.adapt(started.elapsed().as_secs_f64());
-            if let Some(progress) = progress.as_mut() {
-                progress(u64::from(part_count));
-            }
-            if cancel.load(Ordering::Relaxed) {
-                return Ok(false);
+            let index = ctx.queue.submit([encoder.finish()]);
+            if let Some(before) = running.replace((index.clone(), part_count)) {
+                if !finished(parts, before)? {
+                    wait_for(ctx, index)?;
+                    return Ok(false);
+                }
             }
         }
         let shape = GatherShape::new(stage, setups, level0, self.llvmpipe, self.max_groups)?;
@@ -1532,7 +1559,14 @@ impl SweepKernels {
         if refining {
             run(&mut encoder, &self.refine, &binds.refine, groups);
         }
-        submit(encoder)?;
+        let cover = ctx.queue.submit([encoder.finish()]);
+        if let Some(last) = running {
+            if !finished(parts, last)? {
+                wait_for(ctx, cover)?;
+                return Ok(false);
+            }
+        }
+        wait_for(ctx, cover)?;
         self.gather_again_if_overflowed(ctx, (binds, stage), (params_buf, &whole), setups, &shape)?;
         Ok(true)
     }
@@ -1592,7 +1626,8 @@ impl SweepKernels {
     }
 
     /// The gather of a chunk into its targets' keys: a row of workgroups per window, with
-    /// the overflow flag cleared first (the step limit and the canary raise it).
+    /// the overflow flag cleared first (the step limit and the canary raise it) and, on
+    /// llvmpipe, copied into `gather_overflow_read` after.
     fn encode_gather(
         &self,
         encoder: &mut wgpu::CommandEncoder,
@@ -1600,10 +1635,21 @@ impl SweepKernels {
         shape: &GatherShape,
     ) {
         encoder.clear_buffer(&stage.gather_overflow, 0, None);
-        let mut pass = encoder.begin_compute_pass(&Default::default());
-        pass.set_pipeline(&self.cover_gather);
-        pass.set_bind_group(0, &binds.cover_gather, &[]);
-        pass.dispatch_workgroups(shape.groups, shape.split.windows, 1);
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&self.cover_gather);
+            pass.set_bind_group(0, &binds.cover_gather, &[]);
+            pass.dispatch_workgroups(shape.groups, shape.split.windows, 1);
+        }
+        if self.llvmpipe {
+            encoder.copy_buffer_to_buffer(
+                &stage.gather_overflow,
+                0,
+                &stage.gather_overflow_read,
+                0,
+                4,
+            );
+        }
     }
 
     /// After a chunk's gather has run: if a walk overflowed its step limit (its vector
@@ -1621,7 +1667,7 @@ impl SweepKernels {
         shape: &GatherShape,
     ) -> Result<(), GpuError> {
         let overflowed = |ctx: &GpuContext| -> Result<bool, GpuError> {
-            Ok(read_back(ctx, &[&stage.gather_overflow])?[0][0] != 0)
+            Ok(mapped_words(ctx, &stage.gather_overflow_read)?[0] != 0)
         };
         if !self.llvmpipe || !overflowed(ctx)? {
             return Ok(());
@@ -2101,9 +2147,17 @@ fn one_chunk(
 
 /// Submits `encoder` and waits until the device has run it.
 fn submit_and_wait(ctx: &GpuContext, encoder: wgpu::CommandEncoder) -> Result<(), GpuError> {
-    ctx.queue.submit([encoder.finish()]);
+    let index = ctx.queue.submit([encoder.finish()]);
+    wait_for(ctx, index)
+}
+
+/// Waits until the device has run the submission `index` (and those before it).
+fn wait_for(ctx: &GpuContext, index: wgpu::SubmissionIndex) -> Result<(), GpuError> {
     ctx.device
-        .poll(wgpu::PollType::wait_indefinitely())
+        .poll(wgpu::PollType::Wait {
+            submission_index: Some(index),
+            timeout: None,
+        })
         .map(|_| ())
         .map_err(|e| GpuError::Readback {
             message: e.to_string(),
@@ -2186,6 +2240,9 @@ struct Stage {
     /// cover_gather's overflow flag (one word): set when a walk takes more loop trips
     /// than its split's step limit, or its loops were cut short (the canary).
     gather_overflow: wgpu::Buffer,
+    /// The flag copied after each gather, in the gather's submission, to be mapped
+    /// without another one.
+    gather_overflow_read: wgpu::Buffer,
     /// Per setup of a chunk: bucket counts, then offsets (BUCKET_ROW words).
     buckets: wgpu::Buffer,
     /// The offsets, copied for cover_fill and cover_gather to read as texels.
