@@ -708,3 +708,64 @@ fn solve_with_an_orientation_re_finds_the_contacts_on_the_turned_object() {
         );
     }
 }
+
+#[test]
+fn bench_times_the_whole_sweep_beside_the_kernel_in_rounds() {
+    let output = ringsweep(&[
+        "bench",
+        "--json",
+        "--gpu-solves",
+        "16384",
+        "--cpu-solves",
+        "2048",
+        "--sweep-samples",
+        "4096",
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let json: serde_json::Value = serde_json::from_str(&stdout(&output)).expect("bench --json");
+    let sweeps = json["sweep"].as_array().expect("sweep entries");
+    let gpu_opens = ringsweep::engine::Backend::open(ringsweep::engine::BackendChoice::Gpu).is_ok();
+    let expected: &[&str] = if gpu_opens { &["gpu", "cpu"] } else { &["cpu"] };
+    if !gpu_opens {
+        common::skip_part_or_fail(
+            "the GPU half of bench_times_the_whole_sweep_beside_the_kernel_in_rounds",
+            common::REQUIRE_GPU,
+            "no GPU adapter opens",
+            "install a Vulkan driver, e.g. Debian's mesa-vulkan-drivers (lavapipe)",
+        );
+    }
+    let backends: Vec<&str> = sweeps
+        .iter()
+        .map(|w| w["backend"].as_str().unwrap())
+        .collect();
+    assert_eq!(backends, expected);
+    for w in sweeps {
+        let backend = w["backend"].as_str().unwrap();
+        let rounds: Vec<f64> = w["round_ratios"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r.as_f64().unwrap())
+            .collect();
+        assert_eq!(rounds.len(), 5, "{backend}: {w}");
+        // The ratio reported is the median round's, and its figures are that round's.
+        let mut sorted = rounds.clone();
+        sorted.sort_by(f64::total_cmp);
+        let ratio = w["ratio"].as_f64().unwrap();
+        assert_eq!(ratio, sorted[2], "{backend}: {w}");
+        let solves = w["solves"].as_f64().unwrap();
+        let seconds = w["seconds"].as_f64().unwrap();
+        let kernel = w["kernel_solves_per_s"].as_f64().unwrap();
+        assert!(solves >= 19.0 * w["speed_samples"].as_f64().unwrap(), "{w}");
+        assert!(seconds > 0.0 && kernel > 0.0, "{w}");
+        assert!((solves / seconds / kernel - ratio).abs() < 1e-9, "{w}");
+        assert!(rounds.iter().all(|r| r.is_finite() && *r > 0.0), "{w}");
+        if backend == "gpu" {
+            assert_eq!(w["kernel_timing"], "interleaved", "{w}");
+            assert!(w["kernel_timings"].as_u64().unwrap() >= 1, "{w}");
+            assert_eq!(w["kernel_solves_each"], 16384, "{w}");
+        } else {
+            assert_eq!(w["kernel_timing"], "before and after", "{w}");
+        }
+    }
+}

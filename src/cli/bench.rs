@@ -9,6 +9,8 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use ringsweep::engine::{Backend, BackendChoice, run_sweep};
+use ringsweep::gpu::GpuContext;
+use ringsweep::gpu::sweep::SolveTimer;
 use ringsweep::healpix::pixel_centres;
 use ringsweep::healpix::pixel_count;
 use ringsweep::model::{ContactModel, Layout};
@@ -102,14 +104,19 @@ struct SweepBench {
     setups: u64,
     speed_samples: u32,
     solves: u64,
+    /// The sweep's wall time, less the interleaved kernel slices' where there are any.
     seconds: f64,
     solves_per_s: f64,
-    /// The point-solve kernel's rate of this backend in this run: timed before and after
-    /// the sweep, over both timings.
+    /// The point-solve kernel's rate of this backend in this run, beside the sweep
+    /// ([`KernelTiming`]).
     kernel_solves_per_s: f64,
-    /// solves_per_s / kernel_solves_per_s: the median of [`SWEEP_ROUNDS`] rounds, each
-    /// a sweep between two timings of the kernel, the one after a round being the one
-    /// before the next (the median round's figures are the ones reported).
+    /// How the kernel was timed: "interleaved" or "before and after".
+    kernel_timing: &'static str,
+    /// Timings of the kernel in the round reported, and the solves of each.
+    kernel_timings: usize,
+    kernel_solves_each: u64,
+    /// solves_per_s / kernel_solves_per_s: the median of [`SWEEP_ROUNDS`] rounds (the
+    /// median round's figures are the ones reported).
     ratio: f64,
     /// Every round's ratio.
     round_ratios: Vec<f64>,
@@ -123,16 +130,34 @@ struct SweepBench {
 /// contacts and `speed_samples` samples per setup, no detours.
 const SWEEP_PRESET: &str = "three-rings-tilt-sweep";
 
-/// Rounds of the whole-sweep measurement: the kernel timed before and after the sweep in
-/// each, so that both see the same load on a noisy machine. On lavapipe with 2 vCPUs
-/// single rounds range over ±0.15 about their mean (the machine's load moves by that
-/// much within seconds), so the median of five is reported.
+/// Solves of a slice of the GPU kernel between a sweep's chunks (about 15 ms on lavapipe).
+const SLICE_SOLVES: u32 = 1 << 14;
+
+/// Rounds of the whole-sweep measurement, of which the median is reported.
 const SWEEP_ROUNDS: usize = 5;
+
+/// Sweep seconds between two slices of the kernel ([`KernelTiming::Interleaved`]).
+const SLICE_EVERY_S: f64 = 0.1;
+
+/// How the kernel's rate is taken beside a sweep, so that both see the same load. The
+/// load of a shared machine moves within seconds: on lavapipe with 2 vCPUs the kernel
+/// alone runs at 0.75–0.85 · 10^6 solves/s for a second or two, then at 1.2–1.4 · 10^6,
+/// and back.
+enum KernelTiming<'a> {
+    /// Timed before and after each round (its timing after one round is the one before
+    /// the next), over both: the CPU twin, whose thread pool the sweep's solves share.
+    Around(&'a dyn Fn() -> anyhow::Result<f64>),
+    /// Slices of the kernel between the sweep's chunks (the GPU): at a progress report
+    /// once the sweep has run for SLICE_EVERY_S since the last slice, the device finishes
+    /// what the sweep queued, then runs the slice; the slices' seconds are taken out of
+    /// the sweep's. A sweep too short for one has one after it.
+    Interleaved(&'a SolveTimer, &'a GpuContext),
+}
 
 fn bench_sweep(
     backend: &Backend,
     speed_samples: u32,
-    kernel_rate: &dyn Fn() -> anyhow::Result<f64>,
+    kernel: KernelTiming,
 ) -> anyhow::Result<SweepBench> {
     let mut preset = Preset::bundled(SWEEP_PRESET)?;
     preset.layout.contact = ContactModel::Point;
@@ -140,27 +165,67 @@ fn bench_sweep(
     let plan = preset.sweep_schedule(preset.equilibrium)?;
     let never = std::sync::atomic::AtomicBool::new(false);
     let mut rounds = Vec::new();
-    let mut kernel_before = kernel_rate()?;
+    let mut kernel_before = match &kernel {
+        KernelTiming::Around(rate) => rate()?,
+        KernelTiming::Interleaved(..) => 0.0,
+    };
     for _ in 0..SWEEP_ROUNDS {
         let mut setups = 0u64;
         let mut solves = 0u64;
+        // The interleaved slices: their seconds, and the first error of one.
+        let mut slices: Vec<f64> = Vec::new();
+        let mut slice_error = None;
         let started = Instant::now();
-        let status = run_sweep(&plan, backend, &never, &mut |_, _| {}, &mut |result| {
+        let mut last_slice = started;
+        let mut progress = |_, _| {
+            let KernelTiming::Interleaved(timer, ctx) = &kernel else {
+                return;
+            };
+            if slice_error.is_some() || last_slice.elapsed().as_secs_f64() < SLICE_EVERY_S {
+                return;
+            }
+            match timer.run(ctx) {
+                Ok(seconds) => slices.push(seconds),
+                Err(error) => slice_error = Some(error),
+            }
+            last_slice = Instant::now();
+        };
+        let status = run_sweep(&plan, backend, &never, &mut progress, &mut |result| {
             setups += 1;
             solves += u64::from(result.metrics.refinement.speed_samples_used);
             std::hint::black_box(result.metrics.coverage_5deg);
             Ok(())
         })?;
-        let seconds = started.elapsed().as_secs_f64();
+        let wall = started.elapsed().as_secs_f64();
         anyhow::ensure!(
             matches!(status, ringsweep::engine::SweepStatus::Completed { .. }),
             "the benchmark sweep did not complete"
         );
-        // The kernel's rate over both timings (the same solves each): the machine's load
-        // as it was before and after the sweep.
-        let kernel_after = kernel_rate()?;
-        let kernel_solves_per_s = 2.0 / (1.0 / kernel_before + 1.0 / kernel_after);
-        kernel_before = kernel_after;
+        if let Some(error) = slice_error {
+            return Err(error).context("a slice of the kernel between the sweep's chunks");
+        }
+        let (seconds, kernel_solves_per_s, kernel_timings, kernel_solves_each) = match &kernel {
+            KernelTiming::Around(rate) => {
+                // The same solves each time: the rate over both timings.
+                let kernel_after = rate()?;
+                let both = 2.0 / (1.0 / kernel_before + 1.0 / kernel_after);
+                kernel_before = kernel_after;
+                (wall, both, 2, 0)
+            }
+            KernelTiming::Interleaved(timer, ctx) => {
+                // A sweep too short for a slice between its chunks has one after it.
+                if slices.is_empty() {
+                    slices.push(timer.run(ctx)?);
+                }
+                let slice_seconds: f64 = slices.iter().sum();
+                (
+                    wall - slice_seconds,
+                    (timer.solves() * slices.len() as u64) as f64 / slice_seconds,
+                    slices.len(),
+                    timer.solves(),
+                )
+            }
+        };
         let solves_per_s = solves as f64 / seconds;
         rounds.push(SweepBench {
             backend: backend.name(),
@@ -172,6 +237,12 @@ fn bench_sweep(
             seconds,
             solves_per_s,
             kernel_solves_per_s,
+            kernel_timing: match kernel {
+                KernelTiming::Around(_) => "before and after",
+                KernelTiming::Interleaved(..) => "interleaved",
+            },
+            kernel_timings,
+            kernel_solves_each,
             ratio: solves_per_s / kernel_solves_per_s,
             round_ratios: Vec::new(),
             warm_start: plan.params(1).warm_start != 0,
@@ -305,19 +376,22 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             }
         }
     }
-    // The point-solve kernel again before and after each round of the whole sweep (a
-    // quarter of the solves of the table's measurement each time).
+    // The point-solve kernel beside each round of the whole sweep: on the GPU in slices
+    // between its chunks, on the CPU before and after it.
     let point = Layout {
         contact: ContactModel::Point,
         ..preset.layout.clone()
     };
     let mut sweeps = Vec::new();
     if let Backend::Gpu { ctx, kernels, .. } = &backend {
-        let input = input_for(&point, (args.gpu_solves / 4).max(1));
-        let rate = || -> anyhow::Result<f64> {
-            Ok(f64::from(input.params.samples_per_setup) / kernels.time_solve(ctx, &input)?)
-        };
-        sweeps.push(bench_sweep(&backend, args.sweep_samples, &rate)?);
+        let timer = kernels.solve_timer(ctx, &input_for(&point, SLICE_SOLVES))?;
+        // The first run compiles the pipeline on some drivers.
+        timer.run(ctx)?;
+        sweeps.push(bench_sweep(
+            &backend,
+            args.sweep_samples,
+            KernelTiming::Interleaved(&timer, ctx),
+        )?);
     }
     let input = input_for(&point, args.cpu_solves);
     let rate = || -> anyhow::Result<f64> {
@@ -326,7 +400,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     sweeps.push(bench_sweep(
         &Backend::Cpu { threads },
         (args.sweep_samples / 16).max(64),
-        &rate,
+        KernelTiming::Around(&rate),
     )?);
     let mut detours = Vec::new();
     if matches!(backend, Backend::Gpu { .. }) {
@@ -394,7 +468,16 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
                 w.adapter
             );
             outln!(
-                "         ratio, median of {SWEEP_ROUNDS} rounds (the kernel timed before and after the sweep in each): {}",
+                "         ratio, median of {SWEEP_ROUNDS} rounds (the kernel timed {}{}): {}",
+                w.kernel_timing,
+                if w.kernel_solves_each > 0 {
+                    format!(
+                        ": {} slices of {} solves between the sweep's chunks in the round reported, their time taken out of the sweep's",
+                        w.kernel_timings, w.kernel_solves_each
+                    )
+                } else {
+                    " each sweep".to_owned()
+                },
                 w.round_ratios
                     .iter()
                     .map(|r| format!("{r:.2}"))

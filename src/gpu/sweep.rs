@@ -97,6 +97,42 @@ impl Parts {
     }
 }
 
+/// The solve kernel on one batch, ready to run ([`SweepKernels::solve_timer`]).
+pub struct SolveTimer {
+    solve: wgpu::ComputePipeline,
+    /// Per chunk: its bind group and workgroups.
+    binds: Vec<(wgpu::BindGroup, u32)>,
+    solves: u64,
+    _buffers: SolveBuffers,
+}
+
+impl SolveTimer {
+    /// The solves of one run.
+    pub fn solves(&self) -> u64 {
+        self.solves
+    }
+
+    /// Runs every chunk in one submission and waits for it, after waiting for what was
+    /// submitted before. Returns the seconds from its submission.
+    pub fn run(&self, ctx: &GpuContext) -> Result<f64, GpuError> {
+        self.run_chunks(ctx, self.binds.len())
+    }
+
+    fn run_chunks(&self, ctx: &GpuContext, chunks: usize) -> Result<f64, GpuError> {
+        wait_for_all(ctx)?;
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        for (group, groups) in &self.binds[..chunks] {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&self.solve);
+            pass.set_bind_group(0, group, &[]);
+            pass.dispatch_workgroups(*groups, 1, 1);
+        }
+        let started = std::time::Instant::now();
+        submit_and_wait(ctx, encoder)?;
+        Ok(started.elapsed().as_secs_f64())
+    }
+}
+
 /// What a batch run ended with.
 pub enum BatchRun {
     /// The batch completed.
@@ -515,8 +551,22 @@ impl SweepKernels {
     }
 
     /// Times the solve kernel (with its coverage binning) over every evaluation of the
-    /// batch, chunk by chunk, without reading anything back. Returns seconds.
+    /// batch, chunk by chunk, without reading anything back, after a first run of its
+    /// first chunk (the first dispatch compiles the pipeline on some drivers). Returns
+    /// seconds.
     pub fn time_solve(&self, ctx: &GpuContext, input: &BatchInput) -> Result<f64, GpuError> {
+        let timer = self.solve_timer(ctx, input)?;
+        timer.run_chunks(ctx, 1)?;
+        timer.run(ctx)
+    }
+
+    /// The solve kernel prepared on `input` (buffers and bind groups made once), to be
+    /// timed again and again.
+    pub fn solve_timer(
+        &self,
+        ctx: &GpuContext,
+        input: &BatchInput,
+    ) -> Result<SolveTimer, GpuError> {
         let p = with_stride(input.params);
         let total = input.setups.len() as u64 * u64::from(p.setup_stride);
         let chunk = u64::from(self.chunk_evals).min(total.max(1));
@@ -526,48 +576,34 @@ impl SweepKernels {
         let no_warm = cold_store(ctx);
         // One uniform per chunk, so that all chunks go in one submission. The solves alone,
         // cold (no warm store).
-        let chunks: Vec<GpuParams> = (0..total.div_ceil(chunk))
+        let binds = (0..total.div_ceil(chunk))
             .map(|i| {
                 let count = chunk.min(total - i * chunk) as u32;
-                GpuParams {
+                let params = GpuParams {
                     eval_start: (i * chunk) as u32,
                     eval_count: count,
                     part_start: 0,
                     part_count: count,
                     warm_start: 0,
                     ..p
-                }
-            })
-            .collect();
-        let binds: Vec<(wgpu::BindGroup, u32)> = chunks
-            .iter()
-            .map(|params| {
+                };
                 let params_buf = ctx
                     .device
                     .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                         label: Some("params"),
-                        contents: bytemuck::bytes_of(params),
+                        contents: bytemuck::bytes_of(&params),
                         usage: wgpu::BufferUsages::UNIFORM,
                     });
                 let group = buffers.bind(ctx, &solve, &params_buf, &no_list, &no_warm);
-                (group, params.eval_count.div_ceil(WORKGROUP_SIZE))
+                (group, count.div_ceil(WORKGROUP_SIZE))
             })
             .collect();
-        // Warm-up: the first dispatch compiles the pipeline on some drivers.
-        let run = |binds: &[(wgpu::BindGroup, u32)]| -> Result<(), GpuError> {
-            let mut encoder = ctx.device.create_command_encoder(&Default::default());
-            for (group, groups) in binds {
-                let mut pass = encoder.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&solve);
-                pass.set_bind_group(0, group, &[]);
-                pass.dispatch_workgroups(*groups, 1, 1);
-            }
-            submit_and_wait(ctx, encoder)
-        };
-        run(&binds[..1])?;
-        let started = std::time::Instant::now();
-        run(&binds)?;
-        Ok(started.elapsed().as_secs_f64())
+        Ok(SolveTimer {
+            solve,
+            binds,
+            solves: input.setups.len() as u64 * u64::from(p.samples_per_setup),
+            _buffers: buffers,
+        })
     }
 
     /// Runs only the solve kernel over the batch (at most one chunk) and reads back every
@@ -1518,11 +1554,11 @@ impl SweepKernels {
             run(&mut encoder, solve, &binds.solve, groups);
             part_start += part_count;
             let index = ctx.queue.submit([encoder.finish()]);
-            if let Some(before) = running.replace((index.clone(), part_count)) {
-                if !finished(parts, before)? {
-                    wait_for(ctx, index)?;
-                    return Ok(false);
-                }
+            if let Some(before) = running.replace((index.clone(), part_count))
+                && !finished(parts, before)?
+            {
+                wait_for(ctx, index)?;
+                return Ok(false);
             }
         }
         let shape = GatherShape::new(stage, setups, level0, self.llvmpipe, self.max_groups)?;
@@ -1560,11 +1596,11 @@ impl SweepKernels {
             run(&mut encoder, &self.refine, &binds.refine, groups);
         }
         let cover = ctx.queue.submit([encoder.finish()]);
-        if let Some(last) = running {
-            if !finished(parts, last)? {
-                wait_for(ctx, cover)?;
-                return Ok(false);
-            }
+        if let Some(last) = running
+            && !finished(parts, last)?
+        {
+            wait_for(ctx, cover)?;
+            return Ok(false);
         }
         wait_for(ctx, cover)?;
         self.gather_again_if_overflowed(ctx, (binds, stage), (params_buf, &whole), setups, &shape)?;
@@ -2149,6 +2185,16 @@ fn one_chunk(
 fn submit_and_wait(ctx: &GpuContext, encoder: wgpu::CommandEncoder) -> Result<(), GpuError> {
     let index = ctx.queue.submit([encoder.finish()]);
     wait_for(ctx, index)
+}
+
+/// Waits until the device has run every submission so far.
+fn wait_for_all(ctx: &GpuContext) -> Result<(), GpuError> {
+    ctx.device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map(|_| ())
+        .map_err(|e| GpuError::Readback {
+            message: e.to_string(),
+        })
 }
 
 /// Waits until the device has run the submission `index` (and those before it).
