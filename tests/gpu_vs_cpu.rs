@@ -751,38 +751,57 @@ fn the_gpu_cover_stage_gives_the_keys_of_the_cpu_fold() {
         }
     }
     let targets = tables.target_count();
-    let mut cpu_keys = vec![0u32; 3 * targets];
-    for (setup, keys) in cpu_keys.chunks_mut(targets).enumerate() {
-        let chunk = &evals[setup * per_setup as usize..(setup + 1) * per_setup as usize];
-        tables.fold(chunk, keys);
-    }
-    let code = |key: u32| 65535 - i64::from(key >> 16);
     // Gathered as level 0 gathers and as a refinement level does (GatherSplit).
     for crowded in [true, false] {
         let gpu_keys = kernels.cover_keys(&ctx, &input, &evals, crowded).unwrap();
-        assert_eq!(gpu_keys.len(), 3 * targets);
-        for setup in 0..3 {
-            let range = setup * targets..(setup + 1) * targets;
-            let mut rounded = 0;
-            for j in range.clone() {
-                let (g, c) = (gpu_keys[j], cpu_keys[j]);
-                let what = format!(
-                    "crowded {crowded}, setup {setup}, target {}",
-                    j - range.start
-                );
-                assert_eq!(g == 0, c == 0, "{what}");
-                if g != c {
-                    assert!((code(g) - code(c)).abs() <= 1, "{what}: {g:#x} vs {c:#x}");
-                    rounded += 1;
-                }
-            }
+        let what = format!("crowded {crowded}");
+        let per_setup = per_setup as usize;
+        for (setup, (keyed, rounded)) in
+            assert_keys_match_fold(&tables, &evals, per_setup, &gpu_keys, &what)
+                .into_iter()
+                .enumerate()
+        {
             assert!(
                 rounded * 100 <= targets,
                 "setup {setup}: {rounded} keys rounded apart"
             );
-            assert!(cpu_keys[range].iter().any(|&k| k != 0));
+            assert!(keyed > 0, "setup {setup}: no target keyed");
         }
     }
+}
+
+/// Per setup of `evals` (setup-major, `per_setup` each): the GPU's `gpu_keys` against
+/// the CPU twin's fold of the same axes — the same targets keyed, each key within one
+/// distance code (f32 rounding) — and how many targets the fold keyed and how many keys
+/// were rounded apart. `what` names the case in a failure.
+fn assert_keys_match_fold(
+    tables: &ringsweep::sweep::cover::CoverTables,
+    evals: &[ringsweep::sweep::kernel_types::GpuEval],
+    per_setup: usize,
+    gpu_keys: &[u32],
+    what: &str,
+) -> Vec<(usize, usize)> {
+    let targets = tables.target_count();
+    let code = |key: u32| 65535 - i64::from(key >> 16);
+    assert_eq!(gpu_keys.len(), evals.len() / per_setup * targets, "{what}");
+    evals
+        .chunks(per_setup)
+        .zip(gpu_keys.chunks(targets))
+        .enumerate()
+        .map(|(setup, (chunk, gpu))| {
+            let mut keys = vec![0u32; targets];
+            tables.fold(chunk, &mut keys);
+            let (mut keyed, mut rounded) = (0, 0);
+            for (t, (&g, &c)) in gpu.iter().zip(&keys).enumerate() {
+                let at = format!("{what}, setup {setup}, target {t}: {g:#x} vs {c:#x}");
+                assert_eq!(g == 0, c == 0, "{at}");
+                assert!((code(g) - code(c)).abs() <= 1, "{at}");
+                keyed += usize::from(c != 0);
+                rounded += usize::from(g != c);
+            }
+            (keyed, rounded)
+        })
+        .collect()
 }
 
 /// The same on axes crowded far past a walk's loop budget on lavapipe (llvmpipe stops a
@@ -798,7 +817,6 @@ fn the_gpu_cover_stage_gives_the_keys_of_the_cpu_fold_on_crowded_pixels() {
     let mut rng = SplitMix64::new(32);
     let tables = std::sync::Arc::new(ringsweep::sweep::cover::CoverTables::new(16));
     let targets = tables.target_count();
-    let code = |key: u32| 65535 - i64::from(key >> 16);
     for (per_setup, crowded) in [(1u32 << 16, true), (1 << 18, true), (1 << 14, false)] {
         let layouts = vec![random_layout(&mut rng); 2];
         let mut input = input_for(&layouts, MODEL_DISSIPATION, per_setup);
@@ -832,19 +850,12 @@ fn the_gpu_cover_stage_gives_the_keys_of_the_cpu_fold_on_crowded_pixels() {
                 "no walk overflowed its step limit"
             );
         }
-        let mut cpu_keys = vec![0u32; 2 * targets];
-        for (setup, keys) in cpu_keys.chunks_mut(targets).enumerate() {
-            let chunk = &evals[setup * per_setup as usize..(setup + 1) * per_setup as usize];
-            tables.fold(chunk, keys);
-        }
-        let mut keyed = 0;
-        for j in 0..2 * targets {
-            let (g, c) = (gpu_keys[j], cpu_keys[j]);
-            let what = format!("{per_setup} per setup, target {j}: {g:#x} vs {c:#x}");
-            assert_eq!(g == 0, c == 0, "{what}");
-            assert!((code(g) - code(c)).abs() <= 1, "{what}");
-            keyed += usize::from(c != 0);
-        }
+        let what = format!("{per_setup} per setup");
+        let keyed: usize =
+            assert_keys_match_fold(&tables, &evals, per_setup as usize, &gpu_keys, &what)
+                .iter()
+                .map(|(keyed, _)| keyed)
+                .sum();
         eprintln!("{per_setup} axes per setup: {keyed} targets keyed, as the fold keys them");
         assert!(keyed > 100, "{keyed}");
     }
@@ -890,22 +901,11 @@ fn the_gpu_cover_stage_gives_the_keys_of_the_cpu_fold_with_four_lanes_a_pair() {
             "no walk overflowed its step limit"
         );
     }
-    let code = |key: u32| 65535 - i64::from(key >> 16);
-    let mut rounded = 0;
-    for (setup, chunk) in evals.chunks(per_setup as usize).enumerate() {
-        let mut keys = vec![0u32; targets];
-        tables.fold(chunk, &mut keys);
-        for (t, (&g, &c)) in gpu_keys[setup * targets..][..targets]
+    let rounded: usize =
+        assert_keys_match_fold(&tables, &evals, per_setup as usize, &gpu_keys, "four lanes")
             .iter()
-            .zip(&keys)
-            .enumerate()
-        {
-            let what = format!("setup {setup}, target {t}: {g:#x} vs {c:#x}");
-            assert_eq!(g == 0, c == 0, "{what}");
-            assert!((code(g) - code(c)).abs() <= 1, "{what}");
-            rounded += usize::from(g != c);
-        }
-    }
+            .map(|(_, rounded)| rounded)
+            .sum();
     assert!(
         rounded * 100 <= setups * targets,
         "{rounded} keys rounded apart"
