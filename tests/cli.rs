@@ -766,6 +766,7 @@ fn bench_times_the_whole_sweep_beside_the_kernel_in_rounds() {
             assert_eq!(w["kernel_solves_each"], 16384, "{w}");
         } else {
             assert_eq!(w["kernel_timing"], "before and after", "{w}");
+            assert_eq!(w["kernel_solves_each"], 2048, "{w}");
         }
     }
 }

@@ -104,7 +104,7 @@ struct SweepBench {
     setups: u64,
     speed_samples: u32,
     solves: u64,
-    /// The sweep's wall time, less the interleaved kernel slices' where there are any.
+    /// The sweep's wall time, less that of the kernel slices run within it.
     seconds: f64,
     solves_per_s: f64,
     /// The point-solve kernel's rate of this backend in this run, beside the sweep
@@ -145,12 +145,14 @@ const SLICE_EVERY_S: f64 = 0.1;
 /// and back.
 enum KernelTiming<'a> {
     /// Timed before and after each round (its timing after one round is the one before
-    /// the next), over both: the CPU twin, whose thread pool the sweep's solves share.
-    Around(&'a dyn Fn() -> anyhow::Result<f64>),
-    /// Slices of the kernel between the sweep's chunks (the GPU): at a progress report
-    /// once the sweep has run for SLICE_EVERY_S since the last slice, the device finishes
-    /// what the sweep queued, then runs the slice; the slices' seconds are taken out of
-    /// the sweep's. A sweep too short for one has one after it.
+    /// the next), over both: the CPU twin, whose thread pool the sweep's solves share. The
+    /// rate of one timing, and its solves.
+    Around(&'a dyn Fn() -> anyhow::Result<f64>, u64),
+    /// Slices of the kernel within the sweep (the GPU): at a progress report (after each
+    /// part of a level-0 chunk, after each refinement pass) once the sweep has run for
+    /// SLICE_EVERY_S since the last slice, the device finishes what the sweep queued,
+    /// then runs the slice; the slices' seconds are taken out of the sweep's. A sweep too
+    /// short for one has one after it, not taken out.
     Interleaved(&'a SolveTimer, &'a GpuContext),
 }
 
@@ -166,7 +168,7 @@ fn bench_sweep(
     let never = std::sync::atomic::AtomicBool::new(false);
     let mut rounds = Vec::new();
     let mut kernel_before = match &kernel {
-        KernelTiming::Around(rate) => rate()?,
+        KernelTiming::Around(rate, _) => rate()?,
         KernelTiming::Interleaved(..) => 0.0,
     };
     for _ in 0..SWEEP_ROUNDS {
@@ -202,24 +204,26 @@ fn bench_sweep(
             "the benchmark sweep did not complete"
         );
         if let Some(error) = slice_error {
-            return Err(error).context("a slice of the kernel between the sweep's chunks");
+            return Err(error).context("a slice of the kernel within the sweep");
         }
         let (seconds, kernel_solves_per_s, kernel_timings, kernel_solves_each) = match &kernel {
-            KernelTiming::Around(rate) => {
+            KernelTiming::Around(rate, solves_each) => {
                 // The same solves each time: the rate over both timings.
                 let kernel_after = rate()?;
                 let both = 2.0 / (1.0 / kernel_before + 1.0 / kernel_after);
                 kernel_before = kernel_after;
-                (wall, both, 2, 0)
+                (wall, both, 2, *solves_each)
             }
             KernelTiming::Interleaved(timer, ctx) => {
-                // A sweep too short for a slice between its chunks has one after it.
+                // The slices within the sweep, whose time it did not spend on itself.
+                let within: f64 = slices.iter().sum();
+                // A sweep too short for one has one after it.
                 if slices.is_empty() {
                     slices.push(timer.run(ctx)?);
                 }
                 let slice_seconds: f64 = slices.iter().sum();
                 (
-                    wall - slice_seconds,
+                    wall - within,
                     (timer.solves() * slices.len() as u64) as f64 / slice_seconds,
                     slices.len(),
                     timer.solves(),
@@ -238,7 +242,7 @@ fn bench_sweep(
             solves_per_s,
             kernel_solves_per_s,
             kernel_timing: match kernel {
-                KernelTiming::Around(_) => "before and after",
+                KernelTiming::Around(..) => "before and after",
                 KernelTiming::Interleaved(..) => "interleaved",
             },
             kernel_timings,
@@ -377,7 +381,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         }
     }
     // The point-solve kernel beside each round of the whole sweep: on the GPU in slices
-    // between its chunks, on the CPU before and after it.
+    // within it, on the CPU before and after it.
     let point = Layout {
         contact: ContactModel::Point,
         ..preset.layout.clone()
@@ -400,7 +404,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     sweeps.push(bench_sweep(
         &Backend::Cpu { threads },
         (args.sweep_samples / 16).max(64),
-        KernelTiming::Around(&rate),
+        KernelTiming::Around(&rate, u64::from(args.cpu_solves)),
     )?);
     let mut detours = Vec::new();
     if matches!(backend, Backend::Gpu { .. }) {
@@ -470,13 +474,13 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             outln!(
                 "         ratio, median of {SWEEP_ROUNDS} rounds (the kernel timed {}{}): {}",
                 w.kernel_timing,
-                if w.kernel_solves_each > 0 {
+                if w.kernel_timing == "interleaved" {
                     format!(
-                        ": {} slices of {} solves between the sweep's chunks in the round reported, their time taken out of the sweep's",
+                        ": {} slices of {} solves within the sweep in the round reported, their time taken out of the sweep's",
                         w.kernel_timings, w.kernel_solves_each
                     )
                 } else {
-                    " each sweep".to_owned()
+                    format!(" each sweep, {} solves each time", w.kernel_solves_each)
                 },
                 w.round_ratios
                     .iter()

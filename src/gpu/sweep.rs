@@ -676,8 +676,9 @@ impl SweepKernels {
 
     /// Runs one batch — level 0, then the refinement levels of the speed grid until every
     /// setup converges (as the CPU twin decides it) — and calls `progress(evaluations
-    /// done)` after each part of a level-0 chunk (parts take about `PART_TARGET_S`); stops
-    /// after the current part once `cancel` is set.
+    /// done)` after each part of a level-0 chunk (parts take about `PART_TARGET_S`); once
+    /// `cancel` is set it stops when the running part ends and the part (or the chunk's
+    /// cover stage) queued behind it has run.
     pub fn run_batch(
         &self,
         ctx: &GpuContext,
@@ -1482,11 +1483,12 @@ impl SweepKernels {
         }
     }
 
-    /// Dispatches one chunk: the solve in parts of at most `parts.evals` evaluations (each
-    /// submitted and waited for; `progress` hears of each part's evaluations when given,
-    /// and `cancel` is checked after each), then on the whole chunk the cover stage
-    /// (select with the bucket counts, scan, fill, gather over the chunk's setups), pairs
-    /// (level 0) and refine. Returns false when cancelled.
+    /// Dispatches one chunk: the solve in parts of at most `parts.evals` evaluations, then
+    /// on the whole chunk the cover stage (select with the bucket counts, scan, fill,
+    /// gather over the chunk's setups), pairs (level 0) and refine. One part stays queued
+    /// behind the one running, and the cover stage behind the last; as each part ends,
+    /// `progress` hears of its evaluations when given and `cancel` is checked. Returns
+    /// false when cancelled, once what was queued has run.
     #[allow(clippy::too_many_arguments)]
     fn dispatch_chunk(
         &self,
@@ -1522,20 +1524,29 @@ impl SweepKernels {
         );
         ctx.queue
             .write_buffer(&stage.chunk_setups, 0, bytemuck::cast_slice(&setups.setups));
+        let shape = GatherShape::new(stage, setups, level0, self.llvmpipe, self.max_groups)?;
         // One part stays queued behind the one running, and the cover stage behind the
         // last, so that the device does not wait for the host between them (a write to
         // params_buf is ordered after the submissions before it).
         let mut started = std::time::Instant::now();
+        let mut timed = true;
         // Waits for a part and reports it; false when cancelled.
         let mut finished =
             |parts: &mut Parts, (index, part_count): (wgpu::SubmissionIndex, u32)| {
                 wait_for(ctx, index)?;
-                // The part's time from the end of the one before it.
-                parts.adapt(started.elapsed().as_secs_f64());
-                started = std::time::Instant::now();
+                // The part's time from the end of the one before it, which is when it
+                // started unless a slow report came between them.
+                if timed {
+                    parts.adapt(started.elapsed().as_secs_f64());
+                }
+                let reported = std::time::Instant::now();
                 if let Some(progress) = progress.as_mut() {
                     progress(u64::from(part_count));
                 }
+                // A report that took long (`bench` times the kernel in some, once the
+                // device has run what was queued) leaves the next part's own time unknown.
+                timed = reported.elapsed().as_secs_f64() < 0.1 * PART_TARGET_S;
+                started = std::time::Instant::now();
                 Ok::<bool, GpuError>(!cancel.load(Ordering::Relaxed))
             };
         let mut running: Option<(wgpu::SubmissionIndex, u32)> = None;
@@ -1561,7 +1572,6 @@ impl SweepKernels {
                 return Ok(false);
             }
         }
-        let shape = GatherShape::new(stage, setups, level0, self.llvmpipe, self.max_groups)?;
         let whole = GpuParams {
             part_start: 0,
             part_count: params.eval_count,
