@@ -804,6 +804,40 @@ fn assert_keys_match_fold(
         .collect()
 }
 
+/// An evaluation reaching an axis within about 0.01° of `at`.
+fn axis_near(
+    at: DVec3,
+    rng: &mut SplitMix64,
+    nside: u32,
+) -> ringsweep::sweep::kernel_types::GpuEval {
+    let axis = (at + 0.0002 * rng.unit_vector())
+        .normalize()
+        .as_vec3()
+        .to_array();
+    ringsweep::sweep::kernel_types::GpuEval::reached(axis, 1.0, 1.0, false, nside)
+}
+
+/// The GPU cover stage's keys for crowded `evals`, gathered as level 0 does (`crowded`)
+/// or as a refinement level does, which on llvmpipe must overflow its step limit and
+/// gather again.
+fn crowded_cover_keys(
+    ctx: &GpuContext,
+    kernels: &SweepKernels,
+    input: &BatchInput,
+    evals: &[ringsweep::sweep::kernel_types::GpuEval],
+    crowded: bool,
+) -> Vec<u32> {
+    let regathers = kernels.regathers();
+    let keys = kernels.cover_keys(ctx, input, evals, crowded).unwrap();
+    if !crowded && ctx.is_llvmpipe() {
+        assert!(
+            kernels.regathers() > regathers,
+            "no walk overflowed its step limit"
+        );
+    }
+    keys
+}
+
 /// The same on axes crowded far past a walk's loop budget on lavapipe (llvmpipe stops a
 /// SIMD vector's loops after 65 535 iterations in all, silently): each setup's axes in
 /// caps of 0.01° (the second setup's in two caps 6° apart), so that one lookup pixel
@@ -833,23 +867,10 @@ fn the_gpu_cover_stage_gives_the_keys_of_the_cpu_fold_on_crowded_pixels() {
                 } else {
                     centre
                 };
-                let axis = (at + 0.0002 * rng.unit_vector())
-                    .normalize()
-                    .as_vec3()
-                    .to_array();
-                evals.push(ringsweep::sweep::kernel_types::GpuEval::reached(
-                    axis, 1.0, 1.0, false, nside,
-                ));
+                evals.push(axis_near(at, &mut rng, nside));
             }
         }
-        let regathers = kernels.regathers();
-        let gpu_keys = kernels.cover_keys(&ctx, &input, &evals, crowded).unwrap();
-        if !crowded && ctx.is_llvmpipe() {
-            assert!(
-                kernels.regathers() > regathers,
-                "no walk overflowed its step limit"
-            );
-        }
+        let gpu_keys = crowded_cover_keys(&ctx, &kernels, &input, &evals, crowded);
         let what = format!("{per_setup} per setup");
         let keyed: usize =
             assert_keys_match_fold(&tables, &evals, per_setup as usize, &gpu_keys, &what)
@@ -884,23 +905,10 @@ fn the_gpu_cover_stage_gives_the_keys_of_the_cpu_fold_with_four_lanes_a_pair() {
     for _ in 0..setups {
         let centre = rng.unit_vector();
         for _ in 0..per_setup {
-            let axis = (centre + 0.0002 * rng.unit_vector())
-                .normalize()
-                .as_vec3()
-                .to_array();
-            evals.push(ringsweep::sweep::kernel_types::GpuEval::reached(
-                axis, 1.0, 1.0, false, nside,
-            ));
+            evals.push(axis_near(centre, &mut rng, nside));
         }
     }
-    let regathers = kernels.regathers();
-    let gpu_keys = kernels.cover_keys(&ctx, &input, &evals, false).unwrap();
-    if ctx.is_llvmpipe() {
-        assert!(
-            kernels.regathers() > regathers,
-            "no walk overflowed its step limit"
-        );
-    }
+    let gpu_keys = crowded_cover_keys(&ctx, &kernels, &input, &evals, false);
     let rounded: usize =
         assert_keys_match_fold(&tables, &evals, per_setup as usize, &gpu_keys, "four lanes")
             .iter()

@@ -130,7 +130,7 @@ struct SweepBench {
 /// contacts and `speed_samples` samples per setup, no detours.
 const SWEEP_PRESET: &str = "three-rings-tilt-sweep";
 
-/// Solves of a slice of the GPU kernel between a sweep's chunks (about 15 ms on lavapipe).
+/// Solves of a slice of the GPU kernel within a sweep (about 15 ms on lavapipe).
 const SLICE_SOLVES: u32 = 1 << 14;
 
 /// Rounds of the whole-sweep measurement, of which the median is reported.

@@ -482,11 +482,7 @@ fn mapped_words(ctx: &GpuContext, staging: &wgpu::Buffer) -> Result<Vec<u32>, Gp
     slice.map_async(wgpu::MapMode::Read, move |result| {
         let _ = sender.send(result);
     });
-    ctx.device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .map_err(|e| GpuError::Readback {
-            message: e.to_string(),
-        })?;
+    wait_for_all(ctx)?;
     receiver
         .recv()
         .map_err(|e| GpuError::Readback {
@@ -2199,19 +2195,19 @@ fn submit_and_wait(ctx: &GpuContext, encoder: wgpu::CommandEncoder) -> Result<()
 
 /// Waits until the device has run every submission so far.
 fn wait_for_all(ctx: &GpuContext) -> Result<(), GpuError> {
-    ctx.device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .map(|_| ())
-        .map_err(|e| GpuError::Readback {
-            message: e.to_string(),
-        })
+    wait_until(ctx, None)
 }
 
 /// Waits until the device has run the submission `index` (and those before it).
 fn wait_for(ctx: &GpuContext, index: wgpu::SubmissionIndex) -> Result<(), GpuError> {
+    wait_until(ctx, Some(index))
+}
+
+/// Waits until the device has run `index`, or without one every submission so far.
+fn wait_until(ctx: &GpuContext, index: Option<wgpu::SubmissionIndex>) -> Result<(), GpuError> {
     ctx.device
         .poll(wgpu::PollType::Wait {
-            submission_index: Some(index),
+            submission_index: index,
             timeout: None,
         })
         .map(|_| ())
